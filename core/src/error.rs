@@ -1,0 +1,97 @@
+//! The one error type of `tessera-core`: every variant names the offending item.
+
+use std::path::PathBuf;
+
+/// Result alias used throughout the kernel.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything that can go wrong between an input and a written file.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A domain with a non-positive or non-finite extent.
+    #[error("invalid domain: {0}")]
+    Domain(String),
+    /// A control curve that is malformed (NaN, does not span `0..T`, turns back in z, ...).
+    #[error("curve {index}: {reason}")]
+    Curve {
+        /// Index of the curve in the input.
+        index: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// No sites at all.
+    #[error("the site list is empty")]
+    EmptySites,
+    /// Two sites at the same point of one layer (their cells would be empty).
+    #[error("sites {a} and {b} coincide at z = {z} (distance {distance:.3e})")]
+    CoincidentSites {
+        /// First site.
+        a: usize,
+        /// Second site.
+        b: usize,
+        /// Height of the layer.
+        z: f64,
+        /// Their distance in the periodic domain.
+        distance: f64,
+    },
+    /// A layer of a layer stack that is malformed.
+    #[error("layer {index}: {reason}")]
+    Layer {
+        /// Index of the layer in the stack.
+        index: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An unknown wallpaper group name.
+    #[error("unknown wallpaper group '{0}' (expected one of p1 p2 pm pg cm pmm pmg pgg cmm p4 p4m p4g p3 p3m1 p31m p6 p6m)")]
+    UnknownGroup(String),
+    /// An unknown preset name.
+    #[error("unknown preset '{name}' (known: {known})")]
+    UnknownPreset {
+        /// The name asked for.
+        name: String,
+        /// The names that exist.
+        known: String,
+    },
+    /// A parameter that the preset does not have, or a value out of range.
+    #[error("preset '{preset}': parameter '{key}': {reason}")]
+    Parameter {
+        /// Preset name.
+        preset: String,
+        /// Parameter name.
+        key: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A request larger than the memory budget.
+    #[error("{what} = {requested} exceeds the budget of {limit}")]
+    Budget {
+        /// What is too large (layers, tiles, triangles...).
+        what: String,
+        /// The requested amount.
+        requested: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// A malformed input file (JSON schema violations and the like).
+    #[error("input: {0}")]
+    Input(String),
+    /// The geometry engine could not keep one of its invariants (a bug or a degenerate input).
+    #[error("geometry: {0}")]
+    Geometry(String),
+    /// The job was cancelled through its cancellation flag.
+    #[error("cancelled")]
+    Cancelled,
+    /// An output file that could not be written; nothing is left at `path`.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The destination path.
+        path: PathBuf,
+        /// The underlying I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An output format that the exporters do not know.
+    #[error("unknown output format for {0} (expected .obj, .stl, .ply or .3mf)")]
+    Format(PathBuf),
+}

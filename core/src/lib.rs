@@ -1,0 +1,30 @@
+//! `tessera-core`: the geometry kernel of Tessera.
+//!
+//! The pipeline, one module per noun: control [`curve`]s (or a [`layer`] stack of
+//! [`wallpaper`] point sets) → periodic Delaunay diagrams per layer ([`voronoi2d`]) →
+//! Delaunay Lofts with exact topology events ([`loft`]) → [`mesh`] tiles → an
+//! [`assembly`] with its [`congruence`] classes → [`report`] and [`export`].
+//! Named [`preset`]s reproduce the figures of the thesis (chapter 3).
+#![deny(clippy::all)]
+#![warn(missing_docs)]
+
+pub mod assembly;
+pub mod clearance;
+pub mod congruence;
+pub mod curve;
+pub mod domain;
+pub mod error;
+pub mod export;
+pub mod layer;
+pub mod loft;
+pub mod mesh;
+pub mod preset;
+pub mod report;
+pub mod sites;
+pub mod voronoi2d;
+pub mod wallpaper;
+
+pub use assembly::{Assembly, Instance, RigidMap, ShapeClass, ShapeClasses, TopologyEvent};
+pub use domain::Domain;
+pub use error::{Error, Result};
+pub use mesh::{MeshCheck, Neighbor, Tile};

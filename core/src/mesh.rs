@@ -1,0 +1,219 @@
+//! Tiles as indexed triangle meshes, with the per-face neighbour tags and the checks
+//! every generator must pass (closed, 2-manifold, outward, positive volume).
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// What lies on the other side of a tile face.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Neighbor {
+    /// Another tile of the domain, seen through the lattice translation `offset` (in domain
+    /// periods): the face mirrors one of that tile's faces moved by `offset * size`.
+    Tile {
+        /// Index of the neighbouring tile.
+        id: usize,
+        /// Lattice cell of the neighbour relative to this tile, `[dx, dy, dz]`.
+        offset: [i32; 3],
+    },
+    /// The cap at `z = 0`.
+    Bottom,
+    /// The cap at `z = T`.
+    Top,
+}
+
+/// One tile: the cell of one site, as a closed, outward-oriented triangle mesh in unwrapped
+/// coordinates (one connected solid, not cut at the domain border).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Tile {
+    /// Vertex positions.
+    pub vertices: Vec<DVec3>,
+    /// Counter-clockwise (seen from outside) vertex index triples.
+    pub triangles: Vec<[u32; 3]>,
+    /// For each triangle, what lies behind it.
+    pub neighbors: Vec<Neighbor>,
+}
+
+/// The result of checking one mesh.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeshCheck {
+    /// Every edge is used by exactly two triangles, once in each direction.
+    pub closed: bool,
+    /// Closed, and the triangles around every vertex form one disc.
+    pub manifold: bool,
+    /// The signed volume is positive (faces point outward).
+    pub outward: bool,
+    /// Signed volume (divergence theorem).
+    pub volume: f64,
+    /// Surface area.
+    pub area: f64,
+    /// Number of connected components (by shared vertices).
+    pub components: usize,
+}
+
+impl Tile {
+    /// Signed volume by the divergence theorem, relative to the first vertex for accuracy.
+    pub fn volume(&self) -> f64 {
+        signed_volume(&self.vertices, &self.triangles)
+    }
+
+    /// Surface area.
+    pub fn area(&self) -> f64 {
+        self.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| self.vertices[i as usize]);
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum()
+    }
+
+    /// Centroid of the solid (volume-weighted).
+    pub fn centroid(&self) -> DVec3 {
+        let origin = self.vertices.first().copied().unwrap_or_default();
+        let mut moment = DVec3::ZERO;
+        let mut volume = 0.0;
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.vertices[i as usize] - origin);
+            let v = a.dot(b.cross(c)) / 6.0;
+            volume += v;
+            moment += v * (a + b + c) / 4.0;
+        }
+        if volume.abs() > 0.0 {
+            origin + moment / volume
+        } else {
+            origin
+        }
+    }
+
+    /// Axis-aligned bounds `(min, max)`.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        self.vertices.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), &v| (lo.min(v), hi.max(v)),
+        )
+    }
+
+    /// The tile moved by `delta`.
+    pub fn translated(&self, delta: DVec3) -> Tile {
+        Tile {
+            vertices: self.vertices.iter().map(|&v| v + delta).collect(),
+            triangles: self.triangles.clone(),
+            neighbors: self.neighbors.clone(),
+        }
+    }
+
+    /// Closedness, manifoldness, orientation and volume of this mesh.
+    pub fn check(&self) -> MeshCheck {
+        check_mesh(self.vertices.len(), &self.vertices, &self.triangles)
+    }
+}
+
+/// Signed volume of a triangle soup by the divergence theorem.
+pub fn signed_volume(vertices: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
+    let origin = vertices.first().copied().unwrap_or_default();
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| vertices[i as usize] - origin);
+            a.dot(b.cross(c))
+        })
+        .sum::<f64>()
+        / 6.0
+}
+
+fn check_mesh(vertex_count: usize, vertices: &[DVec3], triangles: &[[u32; 3]]) -> MeshCheck {
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut degenerate = false;
+    for t in triangles {
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            degenerate = true;
+        }
+        for k in 0..3 {
+            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    let closed = !degenerate
+        && !triangles.is_empty()
+        && directed
+            .iter()
+            .all(|(&(a, b), &n)| n == 1 && directed.get(&(b, a)) == Some(&1));
+
+    // Vertex links: around each vertex the triangles must form a single cycle.
+    let mut manifold = closed;
+    if closed {
+        let mut next: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut fan_size: HashMap<u32, usize> = HashMap::new();
+        for t in triangles {
+            for k in 0..3 {
+                let (v, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+                next.insert((v, a), b);
+                *fan_size.entry(v).or_default() += 1;
+            }
+        }
+        for (&v, &size) in &fan_size {
+            let start = next.keys().find(|k| k.0 == v).map(|k| k.1);
+            let Some(start) = start else { continue };
+            let mut cur = start;
+            let mut steps = 0;
+            loop {
+                match next.get(&(v, cur)) {
+                    Some(&n) => cur = n,
+                    None => {
+                        manifold = false;
+                        break;
+                    }
+                }
+                steps += 1;
+                if cur == start || steps > size {
+                    break;
+                }
+            }
+            if steps != size {
+                manifold = false;
+            }
+            if !manifold {
+                break;
+            }
+        }
+    }
+
+    let components = components(vertex_count, triangles);
+    let volume = signed_volume(vertices, triangles);
+    let area = triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| vertices[i as usize]);
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum();
+    MeshCheck { closed, manifold, outward: volume > 0.0, volume, area, components }
+}
+
+fn components(vertex_count: usize, triangles: &[[u32; 3]]) -> usize {
+    let mut parent: Vec<usize> = (0..vertex_count).collect();
+    fn find(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    let mut used = vec![false; vertex_count];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        used[a] = true;
+        used[b] = true;
+        used[c] = true;
+        let ra = find(&mut parent, a);
+        let rb = find(&mut parent, b);
+        parent[rb] = ra;
+        let ra = find(&mut parent, a);
+        let rc = find(&mut parent, c);
+        parent[rc] = ra;
+    }
+    (0..vertex_count)
+        .filter(|&v| used[v] && find(&mut parent, v) == v)
+        .count()
+}
