@@ -1,1 +1,652 @@
-//! TODO
+//! Delaunay Lofts (thesis chapter 3) with exact topology events and conforming tiles.
+//!
+//! 1. The curves are sampled at initial layers; each slab between two of them starts from a
+//!    fresh periodic Delaunay triangulation (spade), slabs in parallel.
+//! 2. Inside a slab the triangulation is followed in z: an edge that stops being Delaunay
+//!    is flipped at the height where its four sites are co-circular (bisection on the signed
+//!    Voronoi edge length), and that height becomes a layer: a *topology event*.
+//!    Every resulting slab has one constant triangulation.
+//! 3. Slabs are halved where a Voronoi vertex path leaves its chord by more than the
+//!    tolerance.
+//! 4. Each layer's mesh vertices are its Delaunay *diagram* faces, so triangles that are
+//!    co-circular there (below and above an event) share one vertex. Each Voronoi edge of a
+//!    slab sweeps one side face, used by both neighbouring tiles with opposite orientation:
+//!    the tiles are conforming and fill the domain exactly.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+
+use crate::assembly::{Assembly, TopologyEvent};
+use crate::curve::ControlCurve;
+use crate::domain::Domain;
+use crate::error::{Error, Result};
+use crate::mesh::{Neighbor, Tile};
+use crate::voronoi2d::{add, sub, Diagram, EdgeKey, Layer, PeriodicTriangulation, VRef};
+
+/// Options of the loft engine.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoftOptions {
+    /// Largest allowed distance (domain units) between a Voronoi vertex path and the chord
+    /// the mesh uses for it; `None` picks `1e-3` times the mean site spacing.
+    pub tolerance: Option<f64>,
+    /// Initial uniform layers (besides the curves' knots), at least 1.
+    pub min_layers: usize,
+    /// Co-circularity tolerance relative to the mean site spacing: triangles whose common
+    /// Voronoi edge is shorter than this share one Voronoi vertex.
+    pub cocircular: f64,
+    /// Most layers the refinement may create.
+    pub max_layers: usize,
+    /// Most triangles all tiles may have together (memory budget).
+    pub max_triangles: u64,
+}
+
+impl Default for LoftOptions {
+    fn default() -> Self {
+        Self {
+            tolerance: None,
+            min_layers: 4,
+            cocircular: 1e-9,
+            max_layers: 20_000,
+            max_triangles: 50_000_000,
+        }
+    }
+}
+
+/// Progress reporting and cancellation for long jobs.
+#[derive(Clone, Copy, Default)]
+pub struct Control<'a> {
+    /// Set to `true` from another thread to stop the job with [`Error::Cancelled`].
+    pub cancel: Option<&'a AtomicBool>,
+    /// Called with a fraction in `0..=1` as the job advances.
+    pub progress: Option<&'a (dyn Fn(f64) + Sync)>,
+}
+
+impl Control<'_> {
+    fn step(&self, fraction: f64) -> Result<()> {
+        if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return Err(Error::Cancelled);
+        }
+        if let Some(p) = self.progress {
+            p(fraction);
+        }
+        Ok(())
+    }
+}
+
+/// Relative (of the slab height) offset used to decide the structure "just after" a height.
+const JUST_AFTER: f64 = 1e-6;
+/// Relative (of `T`) precision of the topology event heights.
+const EVENT_PRECISION: f64 = 1e-14;
+/// Relative (of the spacing) length below which a signed Voronoi edge length is noise.
+const NOISE: f64 = 1e-12;
+/// Deepest halving of one slab by the refinement.
+const MAX_DEPTH: u32 = 12;
+
+/// One slab: a constant triangulation between two heights.
+#[derive(Clone, Debug)]
+struct Slab {
+    z0: f64,
+    z1: f64,
+    tri: PeriodicTriangulation,
+}
+
+struct Sites<'a> {
+    curves: &'a [ControlCurve],
+    domain: Domain,
+}
+
+impl Sites<'_> {
+    fn at(&self, z: f64) -> Vec<DVec2> {
+        self.curves
+            .iter()
+            .map(|c| c.eval(z, self.domain.thickness()))
+            .collect()
+    }
+
+    fn pos(&self, v: VRef, z: f64) -> DVec2 {
+        self.curves[v.site as usize].eval(z, self.domain.thickness())
+            + self.domain.lattice(v.off[0], v.off[1])
+    }
+
+    fn edge_length(&self, q: [VRef; 4], z: f64) -> f64 {
+        crate::voronoi2d::voronoi_edge_length(q.map(|v| self.pos(v, z)))
+    }
+
+    fn period(&self) -> DVec2 {
+        self.domain.size.truncate()
+    }
+}
+
+/// Build the tiles of one domain from control curves.
+pub fn build(
+    domain: Domain,
+    curves: &[ControlCurve],
+    options: &LoftOptions,
+    control: Control,
+) -> Result<Assembly> {
+    if curves.is_empty() {
+        return Err(Error::EmptySites);
+    }
+    for (i, c) in curves.iter().enumerate() {
+        c.validate(i, &domain)?;
+    }
+    if !(options.cocircular.is_finite() && options.cocircular >= 0.0) {
+        return Err(Error::Input(format!(
+            "cocircular tolerance {} must be >= 0",
+            options.cocircular
+        )));
+    }
+    let n = curves.len();
+    let spacing = (domain.width() * domain.height() / n as f64).sqrt();
+    let tolerance = options.tolerance.unwrap_or(1e-3 * spacing);
+    if !(tolerance.is_finite() && tolerance > 0.0) {
+        return Err(Error::Input(format!(
+            "tolerance {tolerance} must be finite and > 0"
+        )));
+    }
+    if options.min_layers == 0 || options.min_layers > options.max_layers {
+        return Err(Error::Budget {
+            what: "layers".into(),
+            requested: options.min_layers as u64,
+            limit: options.max_layers as u64,
+        });
+    }
+    let sites = Sites { curves, domain };
+    let eps = options.cocircular * spacing;
+    let noise = NOISE * spacing;
+    let t = domain.thickness();
+
+    // Initial layers: uniform, plus every curve knot.
+    let mut zs: Vec<f64> = (0..=options.min_layers)
+        .map(|k| t * k as f64 / options.min_layers as f64)
+        .collect();
+    zs.extend(
+        curves
+            .iter()
+            .flat_map(ControlCurve::knots)
+            .filter(|z| *z > 0.0 && *z < t),
+    );
+    zs.sort_by(f64::total_cmp);
+    zs.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * t);
+    if let Some(last) = zs.last_mut() {
+        *last = t;
+    }
+    control.step(0.0)?;
+
+    // Sweep every initial slab for topology events.
+    let swept: Vec<Result<Vec<Slab>>> = zs
+        .par_windows(2)
+        .map(|w| {
+            control.step(0.0)?;
+            sweep(&sites, w[0], w[1], eps, noise)
+        })
+        .collect();
+    let mut slabs = Vec::new();
+    for s in swept {
+        slabs.extend(s?);
+    }
+    control.step(0.3)?;
+
+    // Refine slabs whose Voronoi vertex paths leave their chords.
+    let refined: Vec<Vec<Slab>> = slabs
+        .into_par_iter()
+        .map(|s| {
+            let mut out = Vec::new();
+            refine(&sites, s, tolerance, eps, 0, &mut out);
+            out
+        })
+        .collect();
+    let slabs: Vec<Slab> = refined.into_iter().flatten().collect();
+    if slabs.len() > options.max_layers {
+        return Err(Error::Budget {
+            what: "layers".into(),
+            requested: slabs.len() as u64 + 1,
+            limit: options.max_layers as u64,
+        });
+    }
+    let estimate = slabs.len() as u64 * 2 * 3 * 2 * n as u64;
+    if estimate > options.max_triangles {
+        return Err(Error::Budget {
+            what: "triangles".into(),
+            requested: estimate,
+            limit: options.max_triangles,
+        });
+    }
+    control.step(0.5)?;
+
+    let layers = LayerDiagrams::new(&sites, &slabs, eps)?;
+    control.step(0.7)?;
+    let events = layers.events(&slabs);
+
+    let corners = corners_by_site(&slabs, n);
+    let tiles: Vec<Result<Tile>> = (0..n)
+        .into_par_iter()
+        .map(|a| {
+            control.step(0.7)?;
+            tile(&sites, &slabs, &layers, &corners, a as u32)
+        })
+        .collect();
+    let tiles = tiles.into_iter().collect::<Result<Vec<_>>>()?;
+    control.step(1.0)?;
+    Ok(Assembly {
+        domain,
+        tiles,
+        grid: [1, 1],
+        events,
+        layers: layers.z.clone(),
+    })
+}
+
+/// Follow the triangulation from `z0` to `z1`, splitting at every topology event.
+fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64, noise: f64) -> Result<Vec<Slab>> {
+    let period = sites.period();
+    let start = sites.at(z0);
+    let mut tri = PeriodicTriangulation::delaunay(
+        &Layer {
+            sites: &start,
+            period,
+        },
+        z0,
+        eps,
+    )?;
+    let delta = JUST_AFTER * (z1 - z0);
+    let after = sites.at(z0 + delta);
+    tri.make_delaunay(
+        &Layer {
+            sites: &after,
+            period,
+        },
+        noise,
+    );
+    let precision = EVENT_PRECISION * sites.domain.thickness();
+    let mut out = Vec::new();
+    let mut zc = z0;
+    // Every edge is Delaunay just after `zc`: roots are searched above `lo_start`.
+    let mut lo_start = z0 + delta;
+    let top = sites.at(z1);
+    let top_layer = Layer {
+        sites: &top,
+        period,
+    };
+    for _ in 0..100_000 {
+        let mut first: Option<f64> = None;
+        for (t, k) in tri.undirected_edges() {
+            if tri.edge_length(&top_layer, t, k) >= -eps {
+                continue;
+            }
+            let Some((q, _)) = tri.quad(t, k) else {
+                continue;
+            };
+            // Bisection for the co-circular height: length >= 0 at lo, < 0 at hi.
+            let (mut lo, mut hi) = (lo_start, z1);
+            if sites.edge_length(q, lo) < 0.0 {
+                hi = lo;
+            }
+            while hi - lo > precision {
+                let mid = 0.5 * (lo + hi);
+                if sites.edge_length(q, mid) >= 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let root = 0.5 * (lo + hi);
+            first = Some(first.map_or(root, |f: f64| f.min(root)));
+        }
+        let Some(ze) = first else {
+            out.push(Slab { z0: zc, z1, tri });
+            return Ok(out);
+        };
+        if z1 - ze <= precision {
+            out.push(Slab { z0: zc, z1, tri });
+            return Ok(out);
+        }
+        out.push(Slab {
+            z0: zc,
+            z1: ze,
+            tri: tri.clone(),
+        });
+        let step = JUST_AFTER * (z1 - ze);
+        let just_after = sites.at(ze + step);
+        tri.make_delaunay(
+            &Layer {
+                sites: &just_after,
+                period,
+            },
+            noise,
+        );
+        zc = ze;
+        lo_start = ze + step;
+    }
+    Err(Error::Geometry(format!(
+        "too many topology events between z = {z0} and z = {z1}"
+    )))
+}
+
+/// Halve `slab` until every Voronoi vertex path is within `tolerance` of its chord and no
+/// Voronoi edge is degenerate at both ends while alive in between.
+fn refine(sites: &Sites, slab: Slab, tolerance: f64, eps: f64, depth: u32, out: &mut Vec<Slab>) {
+    let zm = 0.5 * (slab.z0 + slab.z1);
+    let needs_split = depth < MAX_DEPTH && {
+        let period = sites.period();
+        let (p0, pm, p1) = (sites.at(slab.z0), sites.at(zm), sites.at(slab.z1));
+        let (l0, lm, l1) = (
+            Layer { sites: &p0, period },
+            Layer { sites: &pm, period },
+            Layer { sites: &p1, period },
+        );
+        let deviates = slab.tri.triangles.iter().any(|t| {
+            let chord = 0.5 * (l0.circumcentre(t) + l1.circumcentre(t));
+            (lm.circumcentre(t) - chord).length() > tolerance
+        });
+        deviates
+            || slab.tri.undirected_edges().into_iter().any(|(t, k)| {
+                slab.tri.edge_length(&l0, t, k).abs() <= eps
+                    && slab.tri.edge_length(&l1, t, k).abs() <= eps
+                    && slab.tri.edge_length(&lm, t, k).abs() > eps
+            })
+    };
+    if needs_split {
+        let lower = Slab {
+            z0: slab.z0,
+            z1: zm,
+            tri: slab.tri.clone(),
+        };
+        let upper = Slab {
+            z0: zm,
+            z1: slab.z1,
+            tri: slab.tri,
+        };
+        refine(sites, lower, tolerance, eps, depth + 1, out);
+        refine(sites, upper, tolerance, eps, depth + 1, out);
+    } else {
+        out.push(slab);
+    }
+}
+
+/// A mesh vertex as a tile sees it: layer, diagram face, lattice shift into the tile's frame.
+type Corner = (u32, u32, [i32; 2]);
+
+/// The Delaunay diagram of every layer, and for every slab which diagram face each of its
+/// triangles maps to at its bottom and its top.
+struct LayerDiagrams {
+    z: Vec<f64>,
+    faces: Vec<Vec<crate::voronoi2d::DiagramFace>>,
+    /// Per slab: per triangle, `(face, shift)` at the bottom layer.
+    bottom: Vec<Vec<(u32, [i32; 2])>>,
+    /// Per slab: per triangle, `(face, shift)` at the top layer.
+    top: Vec<Vec<(u32, [i32; 2])>>,
+}
+
+impl LayerDiagrams {
+    fn new(sites: &Sites, slabs: &[Slab], eps: f64) -> Result<Self> {
+        let mut z: Vec<f64> = slabs.iter().map(|s| s.z0).collect();
+        z.push(slabs.last().map_or(0.0, |s| s.z1));
+        let period = sites.period();
+        // Layer k: the diagram of the slab above (the last layer: below), and the map of the
+        // other slab's triangles onto it by canonical polygon.
+        let per_layer: Vec<Result<(Vec<crate::voronoi2d::DiagramFace>, Option<Vec<(u32, [i32; 2])>>, Vec<(u32, [i32; 2])>)>> = (0..z.len())
+            .into_par_iter()
+            .map(|k| {
+                let pts = sites.at(z[k]);
+                let layer = Layer { sites: &pts, period };
+                let primary = if k < slabs.len() { &slabs[k].tri } else { &slabs[k - 1].tri };
+                let d = Diagram::new(primary, &layer, eps)?;
+                let other = if k > 0 && k < slabs.len() {
+                    let below = Diagram::new(&slabs[k - 1].tri, &layer, eps)?;
+                    let index: HashMap<&[VRef], u32> =
+                        d.faces.iter().enumerate().map(|(i, f)| (f.cycle.as_slice(), i as u32)).collect();
+                    let mut map = Vec::with_capacity(below.of_triangle.len());
+                    for &(face, shift) in &below.of_triangle {
+                        let cycle = &below.faces[face as usize].cycle;
+                        let i = index.get(cycle.as_slice()).ok_or_else(|| {
+                            Error::Geometry(format!(
+                                "Delaunay diagrams below and above z = {} disagree (co-circularity tolerance too tight or too loose?)",
+                                z[k]
+                            ))
+                        })?;
+                        map.push((*i, shift));
+                    }
+                    Some(map)
+                } else {
+                    None
+                };
+                Ok((d.faces, other, d.of_triangle))
+            })
+            .collect();
+        let mut faces = Vec::with_capacity(z.len());
+        let mut bottom = vec![Vec::new(); slabs.len()];
+        let mut top = vec![Vec::new(); slabs.len()];
+        for (k, r) in per_layer.into_iter().enumerate() {
+            let (f, other, own) = r?;
+            faces.push(f);
+            if k < slabs.len() {
+                bottom[k] = own;
+                if let Some(map) = other {
+                    top[k - 1] = map;
+                }
+            } else {
+                top[k - 1] = own;
+            }
+        }
+        Ok(Self {
+            z,
+            faces,
+            bottom,
+            top,
+        })
+    }
+
+    fn position(&self, c: Corner, period: DVec2) -> DVec3 {
+        let (layer, face, shift) = c;
+        let centre = self.faces[layer as usize][face as usize].centre
+            + period * DVec2::new(f64::from(shift[0]), f64::from(shift[1]));
+        centre.extend(self.z[layer as usize])
+    }
+
+    /// Layers whose triangulations below and above differ, with their co-circular polygons.
+    fn events(&self, slabs: &[Slab]) -> Vec<TopologyEvent> {
+        let mut out = Vec::new();
+        for k in 1..slabs.len() {
+            let (below, above) = (&slabs[k - 1].tri, &slabs[k].tri);
+            if below.triangles == above.triangles {
+                continue;
+            }
+            let mut a = above.triangles.clone();
+            let mut b = below.triangles.clone();
+            a.sort();
+            b.sort();
+            if a == b {
+                continue;
+            }
+            for f in &self.faces[k] {
+                if f.cycle.len() >= 4 {
+                    let mut s: Vec<usize> = f.cycle.iter().map(|v| v.site as usize).collect();
+                    s.sort_unstable();
+                    out.push(TopologyEvent {
+                        z: self.z[k],
+                        valence: f.cycle.len(),
+                        sites: s,
+                    });
+                }
+            }
+        }
+        out
+    }
+}
+
+/// For each site, the `(slab, triangle, corner)` triples where it is a triangle corner.
+fn corners_by_site(slabs: &[Slab], n: usize) -> Vec<Vec<(u32, u32, u8)>> {
+    let mut out = vec![Vec::new(); n];
+    for (s, slab) in slabs.iter().enumerate() {
+        for (t, tri) in slab.tri.triangles.iter().enumerate() {
+            for k in 0..3 {
+                out[tri[k].site as usize].push((s as u32, t as u32, k as u8));
+            }
+        }
+    }
+    out
+}
+
+/// The quad swept by one Voronoi edge in one slab, as seen by the tile on its left:
+/// `[A1, A2, B2, B1]` (bottom from `f1` to `f2`, counter-clockwise around the tile, then top),
+/// and `centre`, the corner standing for its midpoint. Returns its triangles, outward for that
+/// tile: a fan around the midpoint (the bilinear patch's centre), so no diagonal is chosen and
+/// congruent tiles stay congruent; one triangle where an end has collapsed to a point.
+fn quad_triangles(q: [Corner; 4], centre: Corner) -> Vec<[Corner; 3]> {
+    let [a1, a2, b2, b1] = q;
+    match (a1 == a2, b1 == b2) {
+        (true, true) => Vec::new(),
+        (true, false) => vec![[a1, b2, b1]],
+        (false, true) => vec![[a1, a2, b2]],
+        (false, false) => vec![
+            [a1, a2, centre],
+            [a2, b2, centre],
+            [b2, b1, centre],
+            [b1, a1, centre],
+        ],
+    }
+}
+
+/// Assemble the tile of site `a` in its own frame (site `a` in cell `(0, 0)`).
+fn tile(
+    sites: &Sites,
+    slabs: &[Slab],
+    layers: &LayerDiagrams,
+    corners: &[Vec<(u32, u32, u8)>],
+    a: u32,
+) -> Result<Tile> {
+    let period = sites.period();
+    let layer_count = layers.z.len() as u32;
+    let mut mesh = TileMesh::default();
+    let last = slabs.len() as u32;
+    // Bottom cap.
+    let ring = cap_ring(&slabs[0].tri, &layers.bottom[0], corners, a, 0, 0)?;
+    let mut pos = |c: Corner| layers.position(c, period);
+    for k in 1..ring.len().saturating_sub(1) {
+        mesh.emit([ring[0], ring[k + 1], ring[k]], Neighbor::Bottom, &mut pos);
+    }
+    // Side faces, slab by slab.
+    for &(s, t, k) in &corners[a as usize] {
+        let slab = &slabs[s as usize];
+        let tri = &slab.tri;
+        let Some(([va, b, _c, _d], (t1, k1))) = tri.quad(t, k) else {
+            return Err(Error::Geometry(format!(
+                "tile {a}: open triangulation in slab {s}"
+            )));
+        };
+        let own = tri.triangles[t as usize];
+        let s2 = sub([0, 0], own[k as usize].off);
+        let other = tri.triangles[t1 as usize];
+        let s1 = sub(b.off, other[k1 as usize].off);
+        let at = |map: &Vec<(u32, [i32; 2])>, layer: u32, tri: u32, shift: [i32; 2]| -> Corner {
+            let (face, u) = map[tri as usize];
+            (layer, face, add(u, shift))
+        };
+        let quad = [
+            at(&layers.bottom[s as usize], s, t1, s1),
+            at(&layers.bottom[s as usize], s, t, s2),
+            at(&layers.top[s as usize], s + 1, t, s2),
+            at(&layers.top[s as usize], s + 1, t1, s1),
+        ];
+        // The face midpoint is named by the edge's smaller directed key, in that key's frame.
+        let key = EdgeKey::of(va, b);
+        let centre = if key < key.twin() {
+            (layer_count + s, 3 * t + u32::from(k), [0, 0])
+        } else {
+            (layer_count + s, 3 * t1 + u32::from(k1), b.off)
+        };
+        let nb = Neighbor::Tile {
+            id: b.site as usize,
+            offset: [b.off[0], b.off[1], 0],
+        };
+        let corners_pos = quad.map(&mut pos);
+        let middle = 0.25 * (corners_pos[0] + corners_pos[1] + corners_pos[2] + corners_pos[3]);
+        let mut pos_or_centre = |c: Corner| if c == centre { middle } else { pos(c) };
+        for tr in quad_triangles(quad, centre) {
+            mesh.emit(tr, nb, &mut pos_or_centre);
+        }
+    }
+    // Top cap.
+    let ring = cap_ring(
+        &slabs[last as usize - 1].tri,
+        &layers.top[last as usize - 1],
+        corners,
+        a,
+        last - 1,
+        last,
+    )?;
+    for k in 1..ring.len().saturating_sub(1) {
+        mesh.emit([ring[0], ring[k], ring[k + 1]], Neighbor::Top, &mut pos);
+    }
+    Ok(mesh.tile)
+}
+
+/// A tile under construction: corners become vertices on first use.
+#[derive(Default)]
+struct TileMesh {
+    index: HashMap<Corner, u32>,
+    tile: Tile,
+}
+
+impl TileMesh {
+    fn emit(&mut self, tri: [Corner; 3], nb: Neighbor, pos: &mut dyn FnMut(Corner) -> DVec3) {
+        let ids = tri.map(|c| {
+            *self.index.entry(c).or_insert_with(|| {
+                self.tile.vertices.push(pos(c));
+                (self.tile.vertices.len() - 1) as u32
+            })
+        });
+        if ids[0] != ids[1] && ids[1] != ids[2] && ids[0] != ids[2] {
+            self.tile.triangles.push(ids);
+            self.tile.neighbors.push(nb);
+        }
+    }
+}
+
+/// The Voronoi polygon of site `a` at the bottom or top layer of a slab: the diagram faces of
+/// the triangles around `a`, counter-clockwise, consecutive repeats removed.
+fn cap_ring(
+    tri: &PeriodicTriangulation,
+    map: &[(u32, [i32; 2])],
+    corners: &[Vec<(u32, u32, u8)>],
+    a: u32,
+    slab: u32,
+    layer: u32,
+) -> Result<Vec<Corner>> {
+    let &(_, t0, k0) = corners[a as usize]
+        .iter()
+        .find(|c| c.0 == slab)
+        .ok_or_else(|| Error::Geometry(format!("site {a} has no triangle in slab {slab}")))?;
+    let mut ring: Vec<Corner> = Vec::new();
+    let (mut t, mut k) = (t0, k0);
+    for _ in 0..=tri.triangles.len() * 3 {
+        let own = tri.triangles[t as usize];
+        let shift = sub([0, 0], own[k as usize].off);
+        let (face, u) = map[t as usize];
+        let c = (layer, face, add(u, shift));
+        if ring.last() != Some(&c) {
+            ring.push(c);
+        }
+        // Next triangle counter-clockwise around a: the one holding a -> c, where c is the
+        // vertex before a in this triangle.
+        let here = tri.at_corner(t, k);
+        let prev = here[(k as usize + 2) % 3];
+        let (t2, k2) = tri
+            .edge(EdgeKey::of(here[k as usize], prev))
+            .ok_or_else(|| Error::Geometry(format!("site {a}: open fan")))?;
+        (t, k) = (t2, k2);
+        if (t, k) == (t0, k0) {
+            while ring.len() > 1 && ring.first() == ring.last() {
+                ring.pop();
+            }
+            return Ok(ring);
+        }
+    }
+    Err(Error::Geometry(format!(
+        "site {a}: the fan around it does not close"
+    )))
+}

@@ -1,1 +1,719 @@
-//! TODO
+//! Periodic 2D Delaunay triangulations and Delaunay diagrams of one layer (thesis 3.2.3).
+//!
+//! Sites live on the torus `W x H`. A vertex of the periodic triangulation is a [`VRef`]: a
+//! site and the lattice cell of the image used, so a triangle is an orbit of triangles under
+//! the lattice, stored in a canonical frame. The first triangulation of a layer comes from
+//! `spade` on image points; later ones from edge flips ([`PeriodicTriangulation::flip`]), which
+//! is how the loft engine follows the structure between layers. The *diagram* merges
+//! triangles with one circumcircle into one polygon: its Voronoi vertex has valence >= 4.
+
+use std::collections::HashMap;
+
+use glam::DVec2;
+use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
+
+use crate::error::{Error, Result};
+
+/// A vertex of the periodic triangulation: site `site` seen in lattice cell `off`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct VRef {
+    /// Site index.
+    pub site: u32,
+    /// Lattice cell of the image, in periods `(W, H)`.
+    pub off: [i32; 2],
+}
+
+impl VRef {
+    fn shifted(self, d: [i32; 2]) -> VRef {
+        VRef {
+            site: self.site,
+            off: add(self.off, d),
+        }
+    }
+}
+
+/// Lattice offsets add componentwise.
+pub fn add(a: [i32; 2], b: [i32; 2]) -> [i32; 2] {
+    [a[0] + b[0], a[1] + b[1]]
+}
+
+/// Lattice offsets subtract componentwise.
+pub fn sub(a: [i32; 2], b: [i32; 2]) -> [i32; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+/// A cycle of vertices in canonical form: rotated so that the smallest `(site, relative
+/// offsets)` sequence comes first and translated so that its first vertex is in cell `(0, 0)`.
+/// Returns the canonical cycle and the translation `t` with `cycle = canonical + t`.
+pub fn canonical_cycle(cycle: &[VRef]) -> (Vec<VRef>, [i32; 2]) {
+    let n = cycle.len();
+    let mut best: Option<(Vec<VRef>, [i32; 2])> = None;
+    for r in 0..n {
+        let t = cycle[r].off;
+        let cand: Vec<VRef> = (0..n)
+            .map(|k| cycle[(r + k) % n].shifted(sub([0, 0], t)))
+            .collect();
+        if best.as_ref().is_none_or(|(b, _)| cand < *b) {
+            best = Some((cand, t));
+        }
+    }
+    best.unwrap_or_default()
+}
+
+/// A directed edge `a -> b` in the frame where `a` sits in cell `(0, 0)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct EdgeKey {
+    /// Origin site.
+    pub a: u32,
+    /// Destination site.
+    pub b: u32,
+    /// Cell of `b` relative to `a`.
+    pub d: [i32; 2],
+}
+
+impl EdgeKey {
+    /// The directed edge `u -> v`.
+    pub fn of(u: VRef, v: VRef) -> EdgeKey {
+        EdgeKey {
+            a: u.site,
+            b: v.site,
+            d: sub(v.off, u.off),
+        }
+    }
+
+    /// The same edge traversed the other way.
+    pub fn twin(self) -> EdgeKey {
+        EdgeKey {
+            a: self.b,
+            b: self.a,
+            d: sub([0, 0], self.d),
+        }
+    }
+}
+
+/// Site positions of one layer and the periods of the torus.
+#[derive(Clone, Copy, Debug)]
+pub struct Layer<'a> {
+    /// Unwrapped site positions.
+    pub sites: &'a [DVec2],
+    /// `(W, H)`.
+    pub period: DVec2,
+}
+
+impl Layer<'_> {
+    /// Position of a vertex.
+    pub fn pos(&self, v: VRef) -> DVec2 {
+        self.sites[v.site as usize]
+            + self.period * DVec2::new(f64::from(v.off[0]), f64::from(v.off[1]))
+    }
+
+    /// Circumcentre of a triangle (computed relative to its first vertex).
+    pub fn circumcentre(&self, t: &[VRef; 3]) -> DVec2 {
+        let a = self.pos(t[0]);
+        circumcentre(a, self.pos(t[1]), self.pos(t[2]))
+    }
+
+    /// Signed length of the Voronoi edge dual to `a -> b`, where `c` is left of `a -> b` and
+    /// `d` right of it: positive when the edge is locally Delaunay, zero when the four sites
+    /// are co-circular, negative when `d` lies inside the circle of `a, b, c`.
+    pub fn voronoi_edge_length(&self, a: VRef, b: VRef, c: VRef, d: VRef) -> f64 {
+        voronoi_edge_length([self.pos(a), self.pos(b), self.pos(c), self.pos(d)])
+    }
+}
+
+/// [`Layer::voronoi_edge_length`] on positions `[a, b, c, d]`.
+pub fn voronoi_edge_length(p: [DVec2; 4]) -> f64 {
+    let (pb, pc, pd) = (p[1] - p[0], p[2] - p[0], p[3] - p[0]);
+    let left = circumcentre(DVec2::ZERO, pb, pc);
+    let right = circumcentre(DVec2::ZERO, pd, pb);
+    let normal = pb.perp();
+    (left - right).dot(normal) / normal.length()
+}
+
+/// Circumcentre of `a, b, c`, computed relative to `a`.
+pub fn circumcentre(a: DVec2, b: DVec2, c: DVec2) -> DVec2 {
+    let (b, c) = (b - a, c - a);
+    let d = 2.0 * b.perp_dot(c);
+    let (bb, cc) = (b.length_squared(), c.length_squared());
+    a + DVec2::new(c.y * bb - b.y * cc, b.x * cc - c.x * bb) / d
+}
+
+/// A periodic triangulation: `2N` triangles (Euler on the torus), each in canonical form,
+/// with a map from every directed edge to the triangle and corner that holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PeriodicTriangulation {
+    /// Counter-clockwise triangles in canonical form (first vertex in cell `(0, 0)`).
+    pub triangles: Vec<[VRef; 3]>,
+    /// Directed edge `t[k] -> t[k+1]` (in `t[k]`'s frame) to `(triangle, k)`.
+    edges: HashMap<EdgeKey, (u32, u8)>,
+}
+
+/// The image point handed to spade.
+#[derive(Clone, Copy, Debug)]
+struct Image {
+    at: Point2<f64>,
+    vref: VRef,
+}
+
+impl HasPosition for Image {
+    type Scalar = f64;
+    fn position(&self) -> Point2<f64> {
+        self.at
+    }
+}
+
+/// Sites closer than this fraction of the mean spacing count as coinciding.
+pub const COINCIDENT_SITES: f64 = 1e-9;
+
+impl PeriodicTriangulation {
+    /// The periodic Delaunay triangulation of one layer, from spade on image points in a band
+    /// around the fundamental rectangle that widens until every triangle touching the
+    /// rectangle has its circumcircle inside the band (so its emptiness is certified).
+    /// Co-circular groups are triangulated in whatever way spade chose; see [`Diagram`].
+    pub fn delaunay(layer: &Layer, z: f64, tolerance: f64) -> Result<Self> {
+        let n = layer.sites.len();
+        if n == 0 {
+            return Err(Error::EmptySites);
+        }
+        let (w, h) = (layer.period.x, layer.period.y);
+        let spacing = (w * h / n as f64).sqrt();
+        // The wrapped position of each site and the cell it was wrapped from.
+        let wrapped: Vec<(DVec2, [i32; 2])> = layer
+            .sites
+            .iter()
+            .map(|p| {
+                let c = (*p / layer.period).floor();
+                (*p - c * layer.period, [-(c.x as i32), -(c.y as i32)])
+            })
+            .collect();
+        let mut pad = (2.5 * spacing).min(w.max(h));
+        for _attempt in 0..6 {
+            let kx = (pad / w).ceil() as i32;
+            let ky = (pad / h).ceil() as i32;
+            let mut images = Vec::with_capacity(n * ((2 * kx + 1) * (2 * ky + 1)) as usize);
+            for (site, (q, back)) in wrapped.iter().enumerate() {
+                for b in -ky..=ky {
+                    for a in -kx..=kx {
+                        let p = *q + layer.period * DVec2::new(f64::from(a), f64::from(b));
+                        if p.x >= -pad && p.x <= w + pad && p.y >= -pad && p.y <= h + pad {
+                            images.push(Image {
+                                at: Point2::new(p.x, p.y),
+                                vref: VRef {
+                                    site: site as u32,
+                                    off: add(*back, [a, b]),
+                                },
+                            });
+                        }
+                    }
+                }
+            }
+            let count = images.len();
+            let dt = DelaunayTriangulation::<Image>::bulk_load(images)
+                .map_err(|e| Error::Geometry(format!("spade rejected layer z = {z}: {e:?}")))?;
+            if dt.num_vertices() < count {
+                return Err(coincident_pair(layer, z).unwrap_or_else(|| {
+                    Error::Geometry(format!("duplicate image points at z = {z}"))
+                }));
+            }
+            // Merge co-circular faces first: spade may split one co-circular polygon
+            // differently in different image copies, the diagram is unique.
+            let mut group = vec![usize::MAX; dt.num_inner_faces() + 1];
+            let mut polygons: HashMap<Vec<VRef>, ()> = HashMap::new();
+            let mut canonical_polygons: Vec<Vec<VRef>> = Vec::new();
+            let mut certified = true;
+            for face in dt.inner_faces() {
+                let vs = face.vertices().map(|v| *v.data());
+                let in_base = vs
+                    .iter()
+                    .any(|v| v.vref.off == wrapped[v.vref.site as usize].1);
+                if !in_base || group[face.fix().index()] != usize::MAX {
+                    continue;
+                }
+                let pts = vs.map(|v| DVec2::new(v.at.x, v.at.y));
+                let cc = circumcentre(pts[0], pts[1], pts[2]);
+                let r = (pts[0] - cc).length();
+                if cc.x - r < -pad || cc.x + r > w + pad || cc.y - r < -pad || cc.y + r > h + pad {
+                    certified = false;
+                    break;
+                }
+                let seed = face.fix().index();
+                group[seed] = seed;
+                let mut stack = vec![face];
+                let mut members: Vec<[VRef; 3]> = Vec::new();
+                while let Some(f) = stack.pop() {
+                    members.push(f.vertices().map(|v| v.data().vref));
+                    for e in f.adjacent_edges() {
+                        let Some(g) = e.rev().face().as_inner() else {
+                            continue;
+                        };
+                        if group[g.fix().index()] != usize::MAX {
+                            continue;
+                        }
+                        let (a, b) = (e.from().data().vref, e.to().data().vref);
+                        let c = f
+                            .vertices()
+                            .map(|v| v.data().vref)
+                            .into_iter()
+                            .find(|v| *v != a && *v != b);
+                        let d = g
+                            .vertices()
+                            .map(|v| v.data().vref)
+                            .into_iter()
+                            .find(|v| *v != a && *v != b);
+                        let (Some(c), Some(d)) = (c, d) else { continue };
+                        if layer.voronoi_edge_length(a, b, c, d).abs() <= tolerance {
+                            group[g.fix().index()] = seed;
+                            stack.push(g);
+                        }
+                    }
+                }
+                let cycle = polygon_boundary(&members)?;
+                let (canon, _) = canonical_cycle(&cycle);
+                if polygons.insert(canon.clone(), ()).is_none() {
+                    canonical_polygons.push(canon);
+                }
+            }
+            let mut triangles = Vec::with_capacity(2 * n);
+            for poly in &canonical_polygons {
+                for k in 1..poly.len() - 1 {
+                    let (canon, _) = canonical_cycle(&[poly[0], poly[k], poly[k + 1]]);
+                    triangles.push([canon[0], canon[1], canon[2]]);
+                }
+            }
+            if certified {
+                if triangles.len() != 2 * n {
+                    return Err(Error::Geometry(format!(
+                        "periodic triangulation at z = {z} has {} triangles, expected {}",
+                        triangles.len(),
+                        2 * n
+                    )));
+                }
+                triangles.sort();
+                let tri = Self::from_triangles(triangles)?;
+                tri.check_site_distances(layer, z, spacing)?;
+                return Ok(tri);
+            }
+            pad *= 2.0;
+        }
+        Err(Error::Geometry(format!(
+            "could not certify the periodic Delaunay triangulation at z = {z} (sites too sparse for the domain?)"
+        )))
+    }
+
+    /// Build the edge map of canonical triangles.
+    pub fn from_triangles(triangles: Vec<[VRef; 3]>) -> Result<Self> {
+        let mut edges = HashMap::with_capacity(3 * triangles.len());
+        for (i, t) in triangles.iter().enumerate() {
+            for k in 0..3 {
+                let key = EdgeKey::of(t[k], t[(k + 1) % 3]);
+                if edges.insert(key, (i as u32, k as u8)).is_some() {
+                    return Err(Error::Geometry(format!(
+                        "edge {key:?} used twice in one direction"
+                    )));
+                }
+            }
+        }
+        if edges.keys().any(|k| !edges.contains_key(&k.twin())) {
+            return Err(Error::Geometry(
+                "periodic triangulation has a border edge".into(),
+            ));
+        }
+        Ok(Self { triangles, edges })
+    }
+
+    /// `(triangle, corner)` holding the directed edge `key`.
+    pub fn edge(&self, key: EdgeKey) -> Option<(u32, u8)> {
+        self.edges.get(&key).copied()
+    }
+
+    /// The triangle `t` translated so that its corner `k` sits in cell `(0, 0)`.
+    pub fn at_corner(&self, t: u32, k: u8) -> [VRef; 3] {
+        let tri = self.triangles[t as usize];
+        let shift = sub([0, 0], tri[k as usize].off);
+        tri.map(|v| v.shifted(shift))
+    }
+
+    /// For the directed edge `t[k] -> t[k+1]`: the quadrilateral `(a, b, c, d)` with `c` the
+    /// third vertex of `t` and `d` the opposite vertex across the edge, all in `a`'s frame,
+    /// and the neighbouring triangle's `(index, corner of b)`.
+    pub fn quad(&self, t: u32, k: u8) -> Option<([VRef; 4], (u32, u8))> {
+        let tri = self.at_corner(t, k);
+        let k = k as usize;
+        let (a, b, c) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+        let (t2, k2) = self.edge(EdgeKey::of(b, a))?;
+        // In the neighbour, the edge is b -> a at corner k2; translate it so b matches.
+        let other = self.triangles[t2 as usize];
+        let shift = sub(b.off, other[k2 as usize].off);
+        let d = other[(k2 as usize + 2) % 3].shifted(shift);
+        Some(([a, b, c, d], (t2, k2)))
+    }
+
+    /// Flip the edge `t[k] -> t[k+1]` if its quadrilateral is strictly convex in `layer`;
+    /// returns whether it flipped.
+    pub fn flip(&mut self, layer: &Layer, t: u32, k: u8) -> bool {
+        let Some(([a, b, c, d], (t2, _))) = self.quad(t, k) else {
+            return false;
+        };
+        if t2 == t {
+            return false;
+        }
+        let (pa, pb, pc, pd) = (layer.pos(a), layer.pos(b), layer.pos(c), layer.pos(d));
+        // New triangles (c, a, d) and (d, b, c) must both be counter-clockwise.
+        if (pa - pc).perp_dot(pd - pc) <= 0.0 || (pb - pd).perp_dot(pc - pd) <= 0.0 {
+            return false;
+        }
+        for &i in &[t, t2] {
+            let tri = self.triangles[i as usize];
+            for j in 0..3 {
+                self.edges.remove(&EdgeKey::of(tri[j], tri[(j + 1) % 3]));
+            }
+        }
+        for (slot, tri) in [(t, [c, a, d]), (t2, [d, b, c])] {
+            let (canon, _) = canonical_cycle(&tri);
+            let canon = [canon[0], canon[1], canon[2]];
+            self.triangles[slot as usize] = canon;
+            for j in 0..3 {
+                self.edges
+                    .insert(EdgeKey::of(canon[j], canon[(j + 1) % 3]), (slot, j as u8));
+            }
+        }
+        true
+    }
+
+    /// Every undirected edge once, as `(triangle, corner)` of its smaller directed key.
+    pub fn undirected_edges(&self) -> Vec<(u32, u8)> {
+        let mut out = Vec::with_capacity(self.triangles.len() * 3 / 2);
+        for (i, t) in self.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let key = EdgeKey::of(t[k], t[(k + 1) % 3]);
+                if key < key.twin() {
+                    out.push((i as u32, k as u8));
+                }
+            }
+        }
+        out
+    }
+
+    /// Signed Voronoi edge length of the edge `t[k] -> t[k+1]` in `layer`.
+    pub fn edge_length(&self, layer: &Layer, t: u32, k: u8) -> f64 {
+        match self.quad(t, k) {
+            Some(([a, b, c, d], _)) => layer.voronoi_edge_length(a, b, c, d),
+            None => f64::INFINITY,
+        }
+    }
+
+    /// Lawson flips until no edge is shorter than `-noise`; returns the number of flips.
+    pub fn make_delaunay(&mut self, layer: &Layer, noise: f64) -> usize {
+        let mut flips = 0;
+        let limit = 64 * self.triangles.len().max(8) * self.triangles.len().max(8);
+        loop {
+            let mut changed = false;
+            for (t, k) in self.undirected_edges() {
+                if self.edge_length(layer, t, k) < -noise && self.flip(layer, t, k) {
+                    flips += 1;
+                    changed = true;
+                }
+            }
+            if !changed || flips > limit {
+                return flips;
+            }
+        }
+    }
+
+    fn check_site_distances(&self, layer: &Layer, z: f64, spacing: f64) -> Result<()> {
+        for t in &self.triangles {
+            for k in 0..3 {
+                let (u, v) = (t[k], t[(k + 1) % 3]);
+                let distance = (layer.pos(u) - layer.pos(v)).length();
+                if distance < COINCIDENT_SITES * spacing {
+                    let (a, b) = (u.site.min(v.site) as usize, u.site.max(v.site) as usize);
+                    return Err(Error::CoincidentSites { a, b, z, distance });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Find two sites at the same wrapped position (the reason spade dropped a point).
+fn coincident_pair(layer: &Layer, z: f64) -> Option<Error> {
+    let n = layer.sites.len();
+    let spacing = (layer.period.x * layer.period.y / n as f64).sqrt();
+    let mut wrapped: Vec<(DVec2, usize)> = layer
+        .sites
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (*p - (*p / layer.period).floor() * layer.period, i))
+        .collect();
+    wrapped.sort_by(|a, b| a.0.x.total_cmp(&b.0.x));
+    for i in 0..n {
+        for j in i + 1..n {
+            if wrapped[j].0.x - wrapped[i].0.x > COINCIDENT_SITES * spacing {
+                break;
+            }
+            let distance = (wrapped[j].0 - wrapped[i].0).length();
+            if distance <= COINCIDENT_SITES * spacing {
+                let (a, b) = (
+                    wrapped[i].1.min(wrapped[j].1),
+                    wrapped[i].1.max(wrapped[j].1),
+                );
+                return Some(Error::CoincidentSites { a, b, z, distance });
+            }
+        }
+    }
+    None
+}
+
+/// One polygon of a Delaunay diagram: co-circular sites in counter-clockwise order, in
+/// canonical form, and its Voronoi vertex (the common circumcentre).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DiagramFace {
+    /// Canonical cycle of the polygon's vertices.
+    pub cycle: Vec<VRef>,
+    /// The Voronoi vertex in the canonical frame.
+    pub centre: DVec2,
+}
+
+/// The Delaunay diagram of a layer: the triangulation's triangles merged wherever their
+/// circumcircles coincide within `tolerance` (a length: the Voronoi edge between them is
+/// shorter than that).
+#[derive(Clone, Debug)]
+pub struct Diagram {
+    /// The faces; index = mesh vertex of this layer.
+    pub faces: Vec<DiagramFace>,
+    /// For each triangle of the triangulation it was built from: `(face, shift)` such that
+    /// the face's canonical cycle moved by `shift` contains the triangle's canonical vertices.
+    pub of_triangle: Vec<(u32, [i32; 2])>,
+}
+
+impl Diagram {
+    /// Merge the triangles of `tri` that share a circumcircle in `layer`.
+    pub fn new(tri: &PeriodicTriangulation, layer: &Layer, tolerance: f64) -> Result<Self> {
+        let nt = tri.triangles.len();
+        let mut group_of: Vec<Option<(u32, [i32; 2])>> = vec![None; nt];
+        let mut faces: Vec<DiagramFace> = Vec::new();
+        let mut members: Vec<(u32, [i32; 2])> = Vec::new();
+        let mut of_triangle = vec![(0u32, [0i32; 2]); nt];
+        for seed in 0..nt {
+            if group_of[seed].is_some() {
+                continue;
+            }
+            // Flood the co-circular region; each member carries the shift of its canonical
+            // frame into the seed's frame.
+            members.clear();
+            members.push((seed as u32, [0, 0]));
+            group_of[seed] = Some((seed as u32, [0, 0]));
+            let mut head = 0;
+            while head < members.len() {
+                let (t, s) = members[head];
+                head += 1;
+                let tr = tri.triangles[t as usize];
+                for k in 0..3u8 {
+                    let Some(([a, b, c, d], (t2, k2))) = tri.quad(t, k) else {
+                        continue;
+                    };
+                    if layer.voronoi_edge_length(a, b, c, d).abs() > tolerance {
+                        continue;
+                    }
+                    // Shift of t2's canonical frame into t's canonical frame.
+                    let other = tri.triangles[t2 as usize];
+                    let to_a = tr[k as usize].off;
+                    let s2 = add(s, add(to_a, sub(b.off, other[k2 as usize].off)));
+                    match group_of[t2 as usize] {
+                        None => {
+                            group_of[t2 as usize] = Some((seed as u32, s2));
+                            members.push((t2, s2));
+                        }
+                        Some((g, prev)) if g == seed as u32 && prev == s2 => {}
+                        Some(_) => {} // tolerance contradiction: leave the triangles apart
+                    }
+                }
+            }
+            let face = faces.len() as u32;
+            let cycle = boundary_cycle(tri, &members)?;
+            let (canon, w) = canonical_cycle(&cycle);
+            let centre = if canon.len() == 3 {
+                layer.circumcentre(&[canon[0], canon[1], canon[2]])
+            } else {
+                let m = canon.len();
+                layer.circumcentre(&[canon[0], canon[m / 3], canon[(2 * m) / 3]])
+            };
+            for &(t, s) in &members {
+                of_triangle[t as usize] = (face, sub(w, s));
+            }
+            faces.push(DiagramFace {
+                cycle: canon,
+                centre,
+            });
+        }
+        Ok(Self { faces, of_triangle })
+    }
+}
+
+/// The counter-clockwise boundary cycle of a group of triangles (each with the shift of its
+/// canonical frame into the group frame).
+fn boundary_cycle(tri: &PeriodicTriangulation, members: &[(u32, [i32; 2])]) -> Result<Vec<VRef>> {
+    let shifted: Vec<[VRef; 3]> = members
+        .iter()
+        .map(|&(t, s)| tri.triangles[t as usize].map(|v| v.shifted(s)))
+        .collect();
+    polygon_boundary(&shifted)
+}
+
+/// The counter-clockwise boundary cycle of a union of triangles that forms a disc.
+fn polygon_boundary(members: &[[VRef; 3]]) -> Result<Vec<VRef>> {
+    if members.len() == 1 {
+        return Ok(members[0].to_vec());
+    }
+    let mut directed: HashMap<(VRef, VRef), ()> = HashMap::new();
+    for tr in members {
+        for k in 0..3 {
+            directed.insert((tr[k], tr[(k + 1) % 3]), ());
+        }
+    }
+    let mut next: HashMap<VRef, VRef> = HashMap::new();
+    for &(u, v) in directed.keys() {
+        if !directed.contains_key(&(v, u)) && next.insert(u, v).is_some() {
+            return Err(Error::Geometry(
+                "co-circular group is not a simple polygon".into(),
+            ));
+        }
+    }
+    let start = *next
+        .keys()
+        .min()
+        .ok_or_else(|| Error::Geometry("empty co-circular group".into()))?;
+    let mut cycle = vec![start];
+    let mut cur = next[&start];
+    while cur != start {
+        cycle.push(cur);
+        cur = *next
+            .get(&cur)
+            .ok_or_else(|| Error::Geometry("open co-circular polygon".into()))?;
+        if cycle.len() > next.len() {
+            return Err(Error::Geometry(
+                "co-circular polygon boundary does not close".into(),
+            ));
+        }
+    }
+    if cycle.len() != next.len() {
+        return Err(Error::Geometry("co-circular group has a hole".into()));
+    }
+    Ok(cycle)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layer(sites: &[DVec2], w: f64, h: f64) -> (Vec<DVec2>, DVec2) {
+        (sites.to_vec(), DVec2::new(w, h))
+    }
+
+    #[test]
+    fn square_lattice_gives_four_valent_diagram() {
+        let mut pts = Vec::new();
+        for j in 0..3 {
+            for i in 0..4 {
+                pts.push(DVec2::new(
+                    0.1 + i as f64 * 0.25,
+                    0.3 + j as f64 / 3.0 * 0.75,
+                ));
+            }
+        }
+        let (sites, period) = layer(&pts, 1.0, 0.75);
+        let l = Layer {
+            sites: &sites,
+            period,
+        };
+        let t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
+        assert_eq!(t.triangles.len(), 24);
+        let d = Diagram::new(&t, &l, 1e-9).expect("diagram");
+        assert_eq!(d.faces.len(), 12);
+        assert!(d.faces.iter().all(|f| f.cycle.len() == 4));
+    }
+
+    #[test]
+    fn hexagonal_lattice_with_rounded_coordinates_is_three_valent() {
+        let a = 1.0;
+        let h = a * 3f64.sqrt() / 2.0;
+        let mut pts = Vec::new();
+        for r in 0..4 {
+            for i in 0..3 {
+                pts.push(DVec2::new(
+                    i as f64 * a + if r % 2 == 1 { 0.5 } else { 0.0 },
+                    r as f64 * h,
+                ));
+            }
+        }
+        let (sites, period) = layer(&pts, 3.0 * a, 4.0 * h);
+        let l = Layer {
+            sites: &sites,
+            period,
+        };
+        let t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
+        let d = Diagram::new(&t, &l, 1e-9).expect("diagram");
+        assert_eq!(d.faces.len(), 24);
+    }
+
+    #[test]
+    fn two_sites_triangulate_on_the_torus() {
+        let pts = [DVec2::new(0.2, 0.3), DVec2::new(0.7, 0.6)];
+        let (sites, period) = layer(&pts, 1.0, 1.0);
+        let l = Layer {
+            sites: &sites,
+            period,
+        };
+        let t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
+        assert_eq!(t.triangles.len(), 4);
+    }
+
+    #[test]
+    fn coincident_sites_are_named() {
+        let pts = [
+            DVec2::new(0.2, 0.3),
+            DVec2::new(0.7, 0.6),
+            DVec2::new(1.2, 0.3),
+        ];
+        let (sites, period) = layer(&pts, 1.0, 1.0);
+        let l = Layer {
+            sites: &sites,
+            period,
+        };
+        match PeriodicTriangulation::delaunay(&l, 0.5, 1e-9) {
+            Err(Error::CoincidentSites { a: 0, b: 2, z, .. }) => assert_eq!(z, 0.5),
+            other => panic!("expected coincident sites 0 and 2, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn flips_restore_delaunay_after_motion() {
+        let pts: Vec<DVec2> = (0..30)
+            .map(|i| {
+                let f = i as f64;
+                DVec2::new((f * 0.618_034).fract(), (f * 0.414_214 + 0.05).fract())
+            })
+            .collect();
+        let (sites, period) = layer(&pts, 1.0, 1.0);
+        let l = Layer {
+            sites: &sites,
+            period,
+        };
+        let mut t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
+        let moved: Vec<DVec2> = pts
+            .iter()
+            .enumerate()
+            .map(|(i, p)| *p + DVec2::new(0.03 * (i % 3) as f64, 0.0))
+            .collect();
+        let l2 = Layer {
+            sites: &moved,
+            period,
+        };
+        t.make_delaunay(&l2, 1e-12);
+        let mut fresh = PeriodicTriangulation::delaunay(&l2, 0.0, 1e-9).expect("triangulates");
+        fresh.triangles.sort();
+        let mut flipped = t.triangles.clone();
+        flipped.sort();
+        assert_eq!(flipped, fresh.triangles);
+    }
+}
