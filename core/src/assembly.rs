@@ -95,11 +95,8 @@ impl Assembly {
         let mut out = Vec::with_capacity(self.grid[0] * self.grid[1] * self.tiles.len());
         for gy in 0..self.grid[1] {
             for gx in 0..self.grid[0] {
-                let translation = DVec3::new(
-                    gx as f64 * self.domain.width(),
-                    gy as f64 * self.domain.height(),
-                    0.0,
-                );
+                let translation =
+                    DVec3::new(gx as f64 * self.domain.width(), gy as f64 * self.domain.height(), 0.0);
                 for tile in 0..self.tiles.len() {
                     out.push(Instance { tile, cell: [gx, gy], translation });
                 }

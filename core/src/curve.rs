@@ -71,11 +71,7 @@ impl ControlCurve {
 
     /// A curve through `points` with the given interpolation.
     pub fn through(points: Vec<DVec3>, interpolation: Interpolation) -> Self {
-        ControlCurve::Points {
-            points,
-            interpolation,
-            tangents: None,
-        }
+        ControlCurve::Points { points, interpolation, tangents: None }
     }
 
     /// Check the curve against the domain; `index` names it in the error.
@@ -83,11 +79,7 @@ impl ControlCurve {
         let t = domain.thickness();
         let bad = |reason: String| Err(Error::Curve { index, reason });
         match self {
-            ControlCurve::Points {
-                points,
-                interpolation,
-                tangents,
-            } => {
+            ControlCurve::Points { points, interpolation, tangents } => {
                 if points.len() < 2 {
                     return bad(format!("needs at least 2 points, has {}", points.len()));
                 }
@@ -120,32 +112,14 @@ impl ControlCurve {
                 }
                 Ok(())
             }
-            ControlCurve::Cosine {
-                centre,
-                amplitude,
-                cycles,
-                phase,
-            } => {
-                if !(centre.is_finite()
-                    && amplitude.is_finite()
-                    && cycles.is_finite()
-                    && phase.is_finite())
-                {
+            ControlCurve::Cosine { centre, amplitude, cycles, phase } => {
+                if !(centre.is_finite() && amplitude.is_finite() && cycles.is_finite() && phase.is_finite()) {
                     return bad("cosine curve parameters must be finite".into());
                 }
                 Ok(())
             }
-            ControlCurve::Circular {
-                centre,
-                radius,
-                turns,
-                phase,
-            } => {
-                if !(centre.is_finite()
-                    && radius.is_finite()
-                    && turns.is_finite()
-                    && phase.is_finite())
-                {
+            ControlCurve::Circular { centre, radius, turns, phase } => {
+                if !(centre.is_finite() && radius.is_finite() && turns.is_finite() && phase.is_finite()) {
                     return bad("circular curve parameters must be finite".into());
                 }
                 if *radius < 0.0 {
@@ -159,11 +133,7 @@ impl ControlCurve {
     /// Position of the curve in layer `z` (`thickness` is the domain's `T`).
     pub fn eval(&self, z: f64, thickness: f64) -> DVec2 {
         match self {
-            ControlCurve::Points {
-                points,
-                interpolation,
-                tangents,
-            } => {
+            ControlCurve::Points { points, interpolation, tangents } => {
                 let k = segment_of(points, z);
                 let (p0, p1) = (points[k], points[k + 1]);
                 let dz = p1.z - p0.z;
@@ -181,21 +151,11 @@ impl ControlCurve {
                     }
                 }
             }
-            ControlCurve::Cosine {
-                centre,
-                amplitude,
-                cycles,
-                phase,
-            } => {
+            ControlCurve::Cosine { centre, amplitude, cycles, phase } => {
                 let a = std::f64::consts::TAU * cycles * z / thickness + phase;
                 *centre + *amplitude * a.cos()
             }
-            ControlCurve::Circular {
-                centre,
-                radius,
-                turns,
-                phase,
-            } => {
+            ControlCurve::Circular { centre, radius, turns, phase } => {
                 let a = phase + std::f64::consts::TAU * turns * z / thickness;
                 *centre + *radius * DVec2::new(a.cos(), a.sin())
             }
@@ -212,13 +172,7 @@ impl ControlCurve {
 
     /// Whether the curve is a straight segment between each pair of its knots.
     pub fn is_piecewise_linear(&self) -> bool {
-        matches!(
-            self,
-            ControlCurve::Points {
-                interpolation: Interpolation::Linear,
-                ..
-            }
-        )
+        matches!(self, ControlCurve::Points { interpolation: Interpolation::Linear, .. })
     }
 }
 
@@ -236,10 +190,7 @@ fn tangent(points: &[DVec3], tangents: Option<&[DVec2]>, k: usize) -> DVec2 {
     if let Some(t) = tangents {
         return t[k];
     }
-    let (a, b) = (
-        points[k.saturating_sub(1)],
-        points[(k + 1).min(points.len() - 1)],
-    );
+    let (a, b) = (points[k.saturating_sub(1)], points[(k + 1).min(points.len() - 1)]);
     (b.truncate() - a.truncate()) / (b.z - a.z)
 }
 
@@ -260,11 +211,7 @@ mod tests {
 
     #[test]
     fn hermite_passes_through_its_points_with_given_tangents() {
-        let pts = vec![
-            DVec3::new(0.0, 0.0, 0.0),
-            DVec3::new(0.3, 0.1, 1.0),
-            DVec3::new(0.0, 0.2, 2.0),
-        ];
+        let pts = vec![DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.3, 0.1, 1.0), DVec3::new(0.0, 0.2, 2.0)];
         let c = ControlCurve::Points {
             points: pts.clone(),
             interpolation: Interpolation::Hermite,
@@ -303,23 +250,13 @@ mod tests {
         assert!(
             matches!(back.validate(0, &d), Err(Error::Curve { ref reason, .. }) if reason.contains("turns back"))
         );
-        let neg = ControlCurve::Circular {
-            centre: DVec2::ZERO,
-            radius: -1.0,
-            turns: 1.0,
-            phase: 0.0,
-        };
+        let neg = ControlCurve::Circular { centre: DVec2::ZERO, radius: -1.0, turns: 1.0, phase: 0.0 };
         assert!(neg.validate(0, &d).is_err());
     }
 
     #[test]
     fn parametric_curves_evaluate() {
-        let c = ControlCurve::Circular {
-            centre: DVec2::new(0.5, 0.5),
-            radius: 0.1,
-            turns: 0.25,
-            phase: 0.0,
-        };
+        let c = ControlCurve::Circular { centre: DVec2::new(0.5, 0.5), radius: 0.1, turns: 0.25, phase: 0.0 };
         assert!((c.eval(2.0, 2.0) - DVec2::new(0.5, 0.6)).length() < 1e-12);
         let c = ControlCurve::Cosine {
             centre: DVec2::ZERO,

@@ -15,6 +15,7 @@
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
@@ -80,8 +81,8 @@ impl Control<'_> {
 const JUST_AFTER: f64 = 1e-6;
 /// Relative (of `T`) precision of the topology event heights.
 const EVENT_PRECISION: f64 = 1e-14;
-/// Relative (of the spacing) length below which a signed Voronoi edge length is noise.
-const NOISE: f64 = 1e-12;
+/// Largest site motion (relative to the mean spacing) between two structure checks.
+const SUBSTEP_MOTION: f64 = 0.05;
 /// Deepest halving of one slab by the refinement.
 const MAX_DEPTH: u32 = 12;
 
@@ -90,7 +91,7 @@ const MAX_DEPTH: u32 = 12;
 struct Slab {
     z0: f64,
     z1: f64,
-    tri: PeriodicTriangulation,
+    tri: Arc<PeriodicTriangulation>,
 }
 
 struct Sites<'a> {
@@ -100,10 +101,7 @@ struct Sites<'a> {
 
 impl Sites<'_> {
     fn at(&self, z: f64) -> Vec<DVec2> {
-        self.curves
-            .iter()
-            .map(|c| c.eval(z, self.domain.thickness()))
-            .collect()
+        self.curves.iter().map(|c| c.eval(z, self.domain.thickness())).collect()
     }
 
     fn pos(&self, v: VRef, z: f64) -> DVec2 {
@@ -111,8 +109,8 @@ impl Sites<'_> {
             + self.domain.lattice(v.off[0], v.off[1])
     }
 
-    fn edge_length(&self, q: [VRef; 4], z: f64) -> f64 {
-        crate::voronoi2d::voronoi_edge_length(q.map(|v| self.pos(v, z)))
+    fn incircle(&self, q: [VRef; 4], z: f64) -> f64 {
+        crate::voronoi2d::incircle(q.map(|v| self.pos(v, z)))
     }
 
     fn period(&self) -> DVec2 {
@@ -134,18 +132,13 @@ pub fn build(
         c.validate(i, &domain)?;
     }
     if !(options.cocircular.is_finite() && options.cocircular >= 0.0) {
-        return Err(Error::Input(format!(
-            "cocircular tolerance {} must be >= 0",
-            options.cocircular
-        )));
+        return Err(Error::Input(format!("cocircular tolerance {} must be >= 0", options.cocircular)));
     }
     let n = curves.len();
     let spacing = (domain.width() * domain.height() / n as f64).sqrt();
     let tolerance = options.tolerance.unwrap_or(1e-3 * spacing);
     if !(tolerance.is_finite() && tolerance > 0.0) {
-        return Err(Error::Input(format!(
-            "tolerance {tolerance} must be finite and > 0"
-        )));
+        return Err(Error::Input(format!("tolerance {tolerance} must be finite and > 0")));
     }
     if options.min_layers == 0 || options.min_layers > options.max_layers {
         return Err(Error::Budget {
@@ -156,19 +149,12 @@ pub fn build(
     }
     let sites = Sites { curves, domain };
     let eps = options.cocircular * spacing;
-    let noise = NOISE * spacing;
     let t = domain.thickness();
 
     // Initial layers: uniform, plus every curve knot.
-    let mut zs: Vec<f64> = (0..=options.min_layers)
-        .map(|k| t * k as f64 / options.min_layers as f64)
-        .collect();
-    zs.extend(
-        curves
-            .iter()
-            .flat_map(ControlCurve::knots)
-            .filter(|z| *z > 0.0 && *z < t),
-    );
+    let mut zs: Vec<f64> =
+        (0..=options.min_layers).map(|k| t * k as f64 / options.min_layers as f64).collect();
+    zs.extend(curves.iter().flat_map(ControlCurve::knots).filter(|z| *z > 0.0 && *z < t));
     zs.sort_by(f64::total_cmp);
     zs.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * t);
     if let Some(last) = zs.last_mut() {
@@ -181,7 +167,7 @@ pub fn build(
         .par_windows(2)
         .map(|w| {
             control.step(0.0)?;
-            sweep(&sites, w[0], w[1], eps, noise)
+            sweep(&sites, w[0], w[1], eps)
         })
         .collect();
     let mut slabs = Vec::new();
@@ -189,6 +175,9 @@ pub fn build(
         slabs.extend(s?);
     }
     control.step(0.3)?;
+    if std::env::var_os("TESSERA_TRACE").is_some() {
+        eprintln!("swept {} slabs", slabs.len());
+    }
 
     // Refine slabs whose Voronoi vertex paths leave their chords.
     let refined: Vec<Vec<Slab>> = slabs
@@ -216,9 +205,15 @@ pub fn build(
         });
     }
     control.step(0.5)?;
+    if std::env::var_os("TESSERA_TRACE").is_some() {
+        eprintln!("refined {} slabs", slabs.len());
+    }
 
     let layers = LayerDiagrams::new(&sites, &slabs, eps)?;
     control.step(0.7)?;
+    if std::env::var_os("TESSERA_TRACE").is_some() {
+        eprintln!("diagrams");
+    }
     let events = layers.events(&slabs);
 
     let corners = corners_by_site(&slabs, n);
@@ -231,63 +226,59 @@ pub fn build(
         .collect();
     let tiles = tiles.into_iter().collect::<Result<Vec<_>>>()?;
     control.step(1.0)?;
-    Ok(Assembly {
-        domain,
-        tiles,
-        grid: [1, 1],
-        events,
-        layers: layers.z.clone(),
-    })
+    Ok(Assembly { domain, tiles, grid: [1, 1], events, layers: layers.z.clone() })
 }
 
 /// Follow the triangulation from `z0` to `z1`, splitting at every topology event.
-fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64, noise: f64) -> Result<Vec<Slab>> {
+fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64) -> Result<Vec<Slab>> {
     let period = sites.period();
     let start = sites.at(z0);
-    let mut tri = PeriodicTriangulation::delaunay(
-        &Layer {
-            sites: &start,
-            period,
-        },
-        z0,
-        eps,
-    )?;
+    let mut tri = PeriodicTriangulation::delaunay(&Layer { sites: &start, period }, z0, eps)?;
     let delta = JUST_AFTER * (z1 - z0);
     let after = sites.at(z0 + delta);
-    tri.make_delaunay(
-        &Layer {
-            sites: &after,
-            period,
-        },
-        noise,
-    );
+    tri.make_delaunay(&Layer { sites: &after, period });
     let precision = EVENT_PRECISION * sites.domain.thickness();
     let mut out = Vec::new();
     let mut zc = z0;
     // Every edge is Delaunay just after `zc`: roots are searched above `lo_start`.
     let mut lo_start = z0 + delta;
-    let top = sites.at(z1);
-    let top_layer = Layer {
-        sites: &top,
-        period,
-    };
-    for _ in 0..100_000 {
+    // Check the structure at sub-steps small against the site spacing, so an edge that
+    // flips and flips back inside one initial slab is still seen.
+    let n = sites.curves.len() as f64;
+    let spacing = (period.x * period.y / n).sqrt();
+    let motion = (1..=8)
+        .map(|k| {
+            let (a, b) = (
+                sites.at(z0 + (z1 - z0) * f64::from(k - 1) / 8.0),
+                sites.at(z0 + (z1 - z0) * f64::from(k) / 8.0),
+            );
+            a.iter().zip(&b).map(|(p, q)| (*p - *q).length()).fold(0.0, f64::max)
+        })
+        .sum::<f64>();
+    let substeps = ((motion / (SUBSTEP_MOTION * spacing)).ceil() as usize).clamp(1, 4096);
+    let mut target_index = 1;
+    for _ in 0..1_000_000 {
+        let target = if target_index >= substeps {
+            z1
+        } else {
+            z0 + (z1 - z0) * target_index as f64 / substeps as f64
+        };
+        let top = sites.at(target);
+        let top_layer = Layer { sites: &top, period };
         let mut first: Option<f64> = None;
         for (t, k) in tri.undirected_edges() {
-            if tri.edge_length(&top_layer, t, k) >= -eps {
+            if !tri.violates(&top_layer, t, k) {
                 continue;
             }
-            let Some((q, _)) = tri.quad(t, k) else {
-                continue;
-            };
-            // Bisection for the co-circular height: length >= 0 at lo, < 0 at hi.
-            let (mut lo, mut hi) = (lo_start, z1);
-            if sites.edge_length(q, lo) < 0.0 {
+            let Some((q, _)) = tri.quad(t, k) else { continue };
+            // Bisection for the co-circular height: Delaunay at lo, not at hi.
+            let (mut lo, mut hi) = (lo_start.min(target), target);
+            if sites.incircle(q, lo) > 0.0 {
                 hi = lo;
             }
             while hi - lo > precision {
                 let mid = 0.5 * (lo + hi);
-                if sites.edge_length(q, mid) >= 0.0 {
+                if sites.incircle(q, mid) <= 0.0 {
                     lo = mid;
                 } else {
                     hi = mid;
@@ -296,34 +287,23 @@ fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64, noise: f64) -> Result<Vec<Sl
             let root = 0.5 * (lo + hi);
             first = Some(first.map_or(root, |f: f64| f.min(root)));
         }
-        let Some(ze) = first else {
-            out.push(Slab { z0: zc, z1, tri });
-            return Ok(out);
+        let event = first.filter(|ze| z1 - ze > precision);
+        let Some(ze) = event else {
+            if target_index >= substeps {
+                out.push(Slab { z0: zc, z1, tri: Arc::new(tri) });
+                return Ok(out);
+            }
+            target_index += 1;
+            continue;
         };
-        if z1 - ze <= precision {
-            out.push(Slab { z0: zc, z1, tri });
-            return Ok(out);
-        }
-        out.push(Slab {
-            z0: zc,
-            z1: ze,
-            tri: tri.clone(),
-        });
-        let step = JUST_AFTER * (z1 - ze);
+        out.push(Slab { z0: zc, z1: ze, tri: Arc::new(tri.clone()) });
+        let step = JUST_AFTER * (z1 - z0) / substeps as f64;
         let just_after = sites.at(ze + step);
-        tri.make_delaunay(
-            &Layer {
-                sites: &just_after,
-                period,
-            },
-            noise,
-        );
+        tri.make_delaunay(&Layer { sites: &just_after, period });
         zc = ze;
         lo_start = ze + step;
     }
-    Err(Error::Geometry(format!(
-        "too many topology events between z = {z0} and z = {z1}"
-    )))
+    Err(Error::Geometry(format!("too many topology events between z = {z0} and z = {z1}")))
 }
 
 /// Halve `slab` until every Voronoi vertex path is within `tolerance` of its chord and no
@@ -333,11 +313,8 @@ fn refine(sites: &Sites, slab: Slab, tolerance: f64, eps: f64, depth: u32, out: 
     let needs_split = depth < MAX_DEPTH && {
         let period = sites.period();
         let (p0, pm, p1) = (sites.at(slab.z0), sites.at(zm), sites.at(slab.z1));
-        let (l0, lm, l1) = (
-            Layer { sites: &p0, period },
-            Layer { sites: &pm, period },
-            Layer { sites: &p1, period },
-        );
+        let (l0, lm, l1) =
+            (Layer { sites: &p0, period }, Layer { sites: &pm, period }, Layer { sites: &p1, period });
         let deviates = slab.tri.triangles.iter().any(|t| {
             let chord = 0.5 * (l0.circumcentre(t) + l1.circumcentre(t));
             (lm.circumcentre(t) - chord).length() > tolerance
@@ -350,16 +327,8 @@ fn refine(sites: &Sites, slab: Slab, tolerance: f64, eps: f64, depth: u32, out: 
             })
     };
     if needs_split {
-        let lower = Slab {
-            z0: slab.z0,
-            z1: zm,
-            tri: slab.tri.clone(),
-        };
-        let upper = Slab {
-            z0: zm,
-            z1: slab.z1,
-            tri: slab.tri,
-        };
+        let lower = Slab { z0: slab.z0, z1: zm, tri: slab.tri.clone() };
+        let upper = Slab { z0: zm, z1: slab.z1, tri: slab.tri };
         refine(sites, lower, tolerance, eps, depth + 1, out);
         refine(sites, upper, tolerance, eps, depth + 1, out);
     } else {
@@ -432,12 +401,7 @@ impl LayerDiagrams {
                 top[k - 1] = own;
             }
         }
-        Ok(Self {
-            z,
-            faces,
-            bottom,
-            top,
-        })
+        Ok(Self { z, faces, bottom, top })
     }
 
     fn position(&self, c: Corner, period: DVec2) -> DVec3 {
@@ -466,11 +430,7 @@ impl LayerDiagrams {
                 if f.cycle.len() >= 4 {
                     let mut s: Vec<usize> = f.cycle.iter().map(|v| v.site as usize).collect();
                     s.sort_unstable();
-                    out.push(TopologyEvent {
-                        z: self.z[k],
-                        valence: f.cycle.len(),
-                        sites: s,
-                    });
+                    out.push(TopologyEvent { z: self.z[k], valence: f.cycle.len(), sites: s });
                 }
             }
         }
@@ -502,12 +462,7 @@ fn quad_triangles(q: [Corner; 4], centre: Corner) -> Vec<[Corner; 3]> {
         (true, true) => Vec::new(),
         (true, false) => vec![[a1, b2, b1]],
         (false, true) => vec![[a1, a2, b2]],
-        (false, false) => vec![
-            [a1, a2, centre],
-            [a2, b2, centre],
-            [b2, b1, centre],
-            [b1, a1, centre],
-        ],
+        (false, false) => vec![[a1, a2, centre], [a2, b2, centre], [b2, b1, centre], [b1, a1, centre]],
     }
 }
 
@@ -534,9 +489,7 @@ fn tile(
         let slab = &slabs[s as usize];
         let tri = &slab.tri;
         let Some(([va, b, _c, _d], (t1, k1))) = tri.quad(t, k) else {
-            return Err(Error::Geometry(format!(
-                "tile {a}: open triangulation in slab {s}"
-            )));
+            return Err(Error::Geometry(format!("tile {a}: open triangulation in slab {s}")));
         };
         let own = tri.triangles[t as usize];
         let s2 = sub([0, 0], own[k as usize].off);
@@ -559,10 +512,7 @@ fn tile(
         } else {
             (layer_count + s, 3 * t1 + u32::from(k1), b.off)
         };
-        let nb = Neighbor::Tile {
-            id: b.site as usize,
-            offset: [b.off[0], b.off[1], 0],
-        };
+        let nb = Neighbor::Tile { id: b.site as usize, offset: [b.off[0], b.off[1], 0] };
         let corners_pos = quad.map(&mut pos);
         let middle = 0.25 * (corners_pos[0] + corners_pos[1] + corners_pos[2] + corners_pos[3]);
         let mut pos_or_centre = |c: Corner| if c == centre { middle } else { pos(c) };
@@ -571,14 +521,8 @@ fn tile(
         }
     }
     // Top cap.
-    let ring = cap_ring(
-        &slabs[last as usize - 1].tri,
-        &layers.top[last as usize - 1],
-        corners,
-        a,
-        last - 1,
-        last,
-    )?;
+    let ring =
+        cap_ring(&slabs[last as usize - 1].tri, &layers.top[last as usize - 1], corners, a, last - 1, last)?;
     for k in 1..ring.len().saturating_sub(1) {
         mesh.emit([ring[0], ring[k], ring[k + 1]], Neighbor::Top, &mut pos);
     }
@@ -646,7 +590,5 @@ fn cap_ring(
             return Ok(ring);
         }
     }
-    Err(Error::Geometry(format!(
-        "site {a}: the fan around it does not close"
-    )))
+    Err(Error::Geometry(format!("site {a}: the fan around it does not close")))
 }

@@ -89,10 +89,11 @@ impl Tile {
 
     /// Axis-aligned bounds `(min, max)`.
     pub fn bounds(&self) -> (DVec3, DVec3) {
-        self.vertices.iter().fold(
-            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-            |(lo, hi), &v| (lo.min(v), hi.max(v)),
-        )
+        self.vertices
+            .iter()
+            .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            })
     }
 
     /// The tile moved by `delta`.
@@ -136,47 +137,33 @@ fn check_mesh(vertex_count: usize, vertices: &[DVec3], triangles: &[[u32; 3]]) -
     }
     let closed = !degenerate
         && !triangles.is_empty()
-        && directed
-            .iter()
-            .all(|(&(a, b), &n)| n == 1 && directed.get(&(b, a)) == Some(&1));
+        && directed.iter().all(|(&(a, b), &n)| n == 1 && directed.get(&(b, a)) == Some(&1));
 
     // Vertex links: around each vertex the triangles must form a single cycle.
     let mut manifold = closed;
     if closed {
         let mut next: HashMap<(u32, u32), u32> = HashMap::new();
-        let mut fan_size: HashMap<u32, usize> = HashMap::new();
+        let mut fan: HashMap<u32, (u32, usize)> = HashMap::new();
         for t in triangles {
             for k in 0..3 {
                 let (v, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
                 next.insert((v, a), b);
-                *fan_size.entry(v).or_default() += 1;
+                fan.entry(v).or_insert((a, 0)).1 += 1;
             }
         }
-        for (&v, &size) in &fan_size {
-            let start = next.keys().find(|k| k.0 == v).map(|k| k.1);
-            let Some(start) = start else { continue };
+        manifold = fan.iter().all(|(&v, &(start, size))| {
             let mut cur = start;
-            let mut steps = 0;
-            loop {
+            for steps in 1..=size {
                 match next.get(&(v, cur)) {
                     Some(&n) => cur = n,
-                    None => {
-                        manifold = false;
-                        break;
-                    }
+                    None => return false,
                 }
-                steps += 1;
-                if cur == start || steps > size {
-                    break;
+                if cur == start {
+                    return steps == size;
                 }
             }
-            if steps != size {
-                manifold = false;
-            }
-            if !manifold {
-                break;
-            }
-        }
+            false
+        });
     }
 
     let components = components(vertex_count, triangles);
@@ -213,7 +200,5 @@ fn components(vertex_count: usize, triangles: &[[u32; 3]]) -> usize {
         let rc = find(&mut parent, c);
         parent[rc] = ra;
     }
-    (0..vertex_count)
-        .filter(|&v| used[v] && find(&mut parent, v) == v)
-        .count()
+    (0..vertex_count).filter(|&v| used[v] && find(&mut parent, v) == v).count()
 }

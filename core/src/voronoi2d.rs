@@ -25,10 +25,7 @@ pub struct VRef {
 
 impl VRef {
     fn shifted(self, d: [i32; 2]) -> VRef {
-        VRef {
-            site: self.site,
-            off: add(self.off, d),
-        }
+        VRef { site: self.site, off: add(self.off, d) }
     }
 }
 
@@ -50,9 +47,7 @@ pub fn canonical_cycle(cycle: &[VRef]) -> (Vec<VRef>, [i32; 2]) {
     let mut best: Option<(Vec<VRef>, [i32; 2])> = None;
     for r in 0..n {
         let t = cycle[r].off;
-        let cand: Vec<VRef> = (0..n)
-            .map(|k| cycle[(r + k) % n].shifted(sub([0, 0], t)))
-            .collect();
+        let cand: Vec<VRef> = (0..n).map(|k| cycle[(r + k) % n].shifted(sub([0, 0], t))).collect();
         if best.as_ref().is_none_or(|(b, _)| cand < *b) {
             best = Some((cand, t));
         }
@@ -74,20 +69,12 @@ pub struct EdgeKey {
 impl EdgeKey {
     /// The directed edge `u -> v`.
     pub fn of(u: VRef, v: VRef) -> EdgeKey {
-        EdgeKey {
-            a: u.site,
-            b: v.site,
-            d: sub(v.off, u.off),
-        }
+        EdgeKey { a: u.site, b: v.site, d: sub(v.off, u.off) }
     }
 
     /// The same edge traversed the other way.
     pub fn twin(self) -> EdgeKey {
-        EdgeKey {
-            a: self.b,
-            b: self.a,
-            d: sub([0, 0], self.d),
-        }
+        EdgeKey { a: self.b, b: self.a, d: sub([0, 0], self.d) }
     }
 }
 
@@ -103,8 +90,7 @@ pub struct Layer<'a> {
 impl Layer<'_> {
     /// Position of a vertex.
     pub fn pos(&self, v: VRef) -> DVec2 {
-        self.sites[v.site as usize]
-            + self.period * DVec2::new(f64::from(v.off[0]), f64::from(v.off[1]))
+        self.sites[v.site as usize] + self.period * DVec2::new(f64::from(v.off[0]), f64::from(v.off[1]))
     }
 
     /// Circumcentre of a triangle (computed relative to its first vertex).
@@ -119,6 +105,14 @@ impl Layer<'_> {
     pub fn voronoi_edge_length(&self, a: VRef, b: VRef, c: VRef, d: VRef) -> f64 {
         voronoi_edge_length([self.pos(a), self.pos(b), self.pos(c), self.pos(d)])
     }
+}
+
+/// Exact sign test: positive when `d` lies strictly inside the circle through the
+/// counter-clockwise `a, b, c` (Shewchuk's adaptive predicate), i.e. the edge `a -> b` with
+/// `c` on its left and `d` on its right is not Delaunay.
+pub fn incircle(p: [DVec2; 4]) -> f64 {
+    let c = |v: DVec2| robust::Coord { x: v.x, y: v.y };
+    robust::incircle(c(p[0]), c(p[1]), c(p[2]), c(p[3]))
 }
 
 /// [`Layer::voronoi_edge_length`] on positions `[a, b, c, d]`.
@@ -198,10 +192,7 @@ impl PeriodicTriangulation {
                         if p.x >= -pad && p.x <= w + pad && p.y >= -pad && p.y <= h + pad {
                             images.push(Image {
                                 at: Point2::new(p.x, p.y),
-                                vref: VRef {
-                                    site: site as u32,
-                                    off: add(*back, [a, b]),
-                                },
+                                vref: VRef { site: site as u32, off: add(*back, [a, b]) },
                             });
                         }
                     }
@@ -211,9 +202,8 @@ impl PeriodicTriangulation {
             let dt = DelaunayTriangulation::<Image>::bulk_load(images)
                 .map_err(|e| Error::Geometry(format!("spade rejected layer z = {z}: {e:?}")))?;
             if dt.num_vertices() < count {
-                return Err(coincident_pair(layer, z).unwrap_or_else(|| {
-                    Error::Geometry(format!("duplicate image points at z = {z}"))
-                }));
+                return Err(coincident_pair(layer, z)
+                    .unwrap_or_else(|| Error::Geometry(format!("duplicate image points at z = {z}"))));
             }
             // Merge co-circular faces first: spade may split one co-circular polygon
             // differently in different image copies, the diagram is unique.
@@ -223,9 +213,7 @@ impl PeriodicTriangulation {
             let mut certified = true;
             for face in dt.inner_faces() {
                 let vs = face.vertices().map(|v| *v.data());
-                let in_base = vs
-                    .iter()
-                    .any(|v| v.vref.off == wrapped[v.vref.site as usize].1);
+                let in_base = vs.iter().any(|v| v.vref.off == wrapped[v.vref.site as usize].1);
                 if !in_base || group[face.fix().index()] != usize::MAX {
                     continue;
                 }
@@ -250,16 +238,8 @@ impl PeriodicTriangulation {
                             continue;
                         }
                         let (a, b) = (e.from().data().vref, e.to().data().vref);
-                        let c = f
-                            .vertices()
-                            .map(|v| v.data().vref)
-                            .into_iter()
-                            .find(|v| *v != a && *v != b);
-                        let d = g
-                            .vertices()
-                            .map(|v| v.data().vref)
-                            .into_iter()
-                            .find(|v| *v != a && *v != b);
+                        let c = f.vertices().map(|v| v.data().vref).into_iter().find(|v| *v != a && *v != b);
+                        let d = g.vertices().map(|v| v.data().vref).into_iter().find(|v| *v != a && *v != b);
                         let (Some(c), Some(d)) = (c, d) else { continue };
                         if layer.voronoi_edge_length(a, b, c, d).abs() <= tolerance {
                             group[g.fix().index()] = seed;
@@ -307,16 +287,12 @@ impl PeriodicTriangulation {
             for k in 0..3 {
                 let key = EdgeKey::of(t[k], t[(k + 1) % 3]);
                 if edges.insert(key, (i as u32, k as u8)).is_some() {
-                    return Err(Error::Geometry(format!(
-                        "edge {key:?} used twice in one direction"
-                    )));
+                    return Err(Error::Geometry(format!("edge {key:?} used twice in one direction")));
                 }
             }
         }
         if edges.keys().any(|k| !edges.contains_key(&k.twin())) {
-            return Err(Error::Geometry(
-                "periodic triangulation has a border edge".into(),
-            ));
+            return Err(Error::Geometry("periodic triangulation has a border edge".into()));
         }
         Ok(Self { triangles, edges })
     }
@@ -373,8 +349,7 @@ impl PeriodicTriangulation {
             let canon = [canon[0], canon[1], canon[2]];
             self.triangles[slot as usize] = canon;
             for j in 0..3 {
-                self.edges
-                    .insert(EdgeKey::of(canon[j], canon[(j + 1) % 3]), (slot, j as u8));
+                self.edges.insert(EdgeKey::of(canon[j], canon[(j + 1) % 3]), (slot, j as u8));
             }
         }
         true
@@ -402,14 +377,25 @@ impl PeriodicTriangulation {
         }
     }
 
-    /// Lawson flips until no edge is shorter than `-noise`; returns the number of flips.
-    pub fn make_delaunay(&mut self, layer: &Layer, noise: f64) -> usize {
+    /// Whether the edge `t[k] -> t[k+1]` fails the exact in-circle test in `layer`.
+    pub fn violates(&self, layer: &Layer, t: u32, k: u8) -> bool {
+        match self.quad(t, k) {
+            Some(([a, b, c, d], _)) => {
+                incircle([layer.pos(a), layer.pos(b), layer.pos(c), layer.pos(d)]) > 0.0
+            }
+            None => false,
+        }
+    }
+
+    /// Lawson flips (exact in-circle test) until the triangulation is Delaunay in `layer`;
+    /// returns the number of flips.
+    pub fn make_delaunay(&mut self, layer: &Layer) -> usize {
         let mut flips = 0;
         let limit = 64 * self.triangles.len().max(8) * self.triangles.len().max(8);
         loop {
             let mut changed = false;
             for (t, k) in self.undirected_edges() {
-                if self.edge_length(layer, t, k) < -noise && self.flip(layer, t, k) {
+                if self.violates(layer, t, k) && self.flip(layer, t, k) {
                     flips += 1;
                     changed = true;
                 }
@@ -453,10 +439,7 @@ fn coincident_pair(layer: &Layer, z: f64) -> Option<Error> {
             }
             let distance = (wrapped[j].0 - wrapped[i].0).length();
             if distance <= COINCIDENT_SITES * spacing {
-                let (a, b) = (
-                    wrapped[i].1.min(wrapped[j].1),
-                    wrapped[i].1.max(wrapped[j].1),
-                );
+                let (a, b) = (wrapped[i].1.min(wrapped[j].1), wrapped[i].1.max(wrapped[j].1));
                 return Some(Error::CoincidentSites { a, b, z, distance });
             }
         }
@@ -541,10 +524,7 @@ impl Diagram {
             for &(t, s) in &members {
                 of_triangle[t as usize] = (face, sub(w, s));
             }
-            faces.push(DiagramFace {
-                cycle: canon,
-                centre,
-            });
+            faces.push(DiagramFace { cycle: canon, centre });
         }
         Ok(Self { faces, of_triangle })
     }
@@ -553,10 +533,8 @@ impl Diagram {
 /// The counter-clockwise boundary cycle of a group of triangles (each with the shift of its
 /// canonical frame into the group frame).
 fn boundary_cycle(tri: &PeriodicTriangulation, members: &[(u32, [i32; 2])]) -> Result<Vec<VRef>> {
-    let shifted: Vec<[VRef; 3]> = members
-        .iter()
-        .map(|&(t, s)| tri.triangles[t as usize].map(|v| v.shifted(s)))
-        .collect();
+    let shifted: Vec<[VRef; 3]> =
+        members.iter().map(|&(t, s)| tri.triangles[t as usize].map(|v| v.shifted(s))).collect();
     polygon_boundary(&shifted)
 }
 
@@ -574,26 +552,17 @@ fn polygon_boundary(members: &[[VRef; 3]]) -> Result<Vec<VRef>> {
     let mut next: HashMap<VRef, VRef> = HashMap::new();
     for &(u, v) in directed.keys() {
         if !directed.contains_key(&(v, u)) && next.insert(u, v).is_some() {
-            return Err(Error::Geometry(
-                "co-circular group is not a simple polygon".into(),
-            ));
+            return Err(Error::Geometry("co-circular group is not a simple polygon".into()));
         }
     }
-    let start = *next
-        .keys()
-        .min()
-        .ok_or_else(|| Error::Geometry("empty co-circular group".into()))?;
+    let start = *next.keys().min().ok_or_else(|| Error::Geometry("empty co-circular group".into()))?;
     let mut cycle = vec![start];
     let mut cur = next[&start];
     while cur != start {
         cycle.push(cur);
-        cur = *next
-            .get(&cur)
-            .ok_or_else(|| Error::Geometry("open co-circular polygon".into()))?;
+        cur = *next.get(&cur).ok_or_else(|| Error::Geometry("open co-circular polygon".into()))?;
         if cycle.len() > next.len() {
-            return Err(Error::Geometry(
-                "co-circular polygon boundary does not close".into(),
-            ));
+            return Err(Error::Geometry("co-circular polygon boundary does not close".into()));
         }
     }
     if cycle.len() != next.len() {
@@ -615,17 +584,11 @@ mod tests {
         let mut pts = Vec::new();
         for j in 0..3 {
             for i in 0..4 {
-                pts.push(DVec2::new(
-                    0.1 + i as f64 * 0.25,
-                    0.3 + j as f64 / 3.0 * 0.75,
-                ));
+                pts.push(DVec2::new(0.1 + i as f64 * 0.25, 0.3 + j as f64 / 3.0 * 0.75));
             }
         }
         let (sites, period) = layer(&pts, 1.0, 0.75);
-        let l = Layer {
-            sites: &sites,
-            period,
-        };
+        let l = Layer { sites: &sites, period };
         let t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
         assert_eq!(t.triangles.len(), 24);
         let d = Diagram::new(&t, &l, 1e-9).expect("diagram");
@@ -640,17 +603,11 @@ mod tests {
         let mut pts = Vec::new();
         for r in 0..4 {
             for i in 0..3 {
-                pts.push(DVec2::new(
-                    i as f64 * a + if r % 2 == 1 { 0.5 } else { 0.0 },
-                    r as f64 * h,
-                ));
+                pts.push(DVec2::new(i as f64 * a + if r % 2 == 1 { 0.5 } else { 0.0 }, r as f64 * h));
             }
         }
         let (sites, period) = layer(&pts, 3.0 * a, 4.0 * h);
-        let l = Layer {
-            sites: &sites,
-            period,
-        };
+        let l = Layer { sites: &sites, period };
         let t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
         let d = Diagram::new(&t, &l, 1e-9).expect("diagram");
         assert_eq!(d.faces.len(), 24);
@@ -660,26 +617,16 @@ mod tests {
     fn two_sites_triangulate_on_the_torus() {
         let pts = [DVec2::new(0.2, 0.3), DVec2::new(0.7, 0.6)];
         let (sites, period) = layer(&pts, 1.0, 1.0);
-        let l = Layer {
-            sites: &sites,
-            period,
-        };
+        let l = Layer { sites: &sites, period };
         let t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
         assert_eq!(t.triangles.len(), 4);
     }
 
     #[test]
     fn coincident_sites_are_named() {
-        let pts = [
-            DVec2::new(0.2, 0.3),
-            DVec2::new(0.7, 0.6),
-            DVec2::new(1.2, 0.3),
-        ];
+        let pts = [DVec2::new(0.2, 0.3), DVec2::new(0.7, 0.6), DVec2::new(1.2, 0.3)];
         let (sites, period) = layer(&pts, 1.0, 1.0);
-        let l = Layer {
-            sites: &sites,
-            period,
-        };
+        let l = Layer { sites: &sites, period };
         match PeriodicTriangulation::delaunay(&l, 0.5, 1e-9) {
             Err(Error::CoincidentSites { a: 0, b: 2, z, .. }) => assert_eq!(z, 0.5),
             other => panic!("expected coincident sites 0 and 2, got {other:?}"),
@@ -695,21 +642,12 @@ mod tests {
             })
             .collect();
         let (sites, period) = layer(&pts, 1.0, 1.0);
-        let l = Layer {
-            sites: &sites,
-            period,
-        };
+        let l = Layer { sites: &sites, period };
         let mut t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
-        let moved: Vec<DVec2> = pts
-            .iter()
-            .enumerate()
-            .map(|(i, p)| *p + DVec2::new(0.03 * (i % 3) as f64, 0.0))
-            .collect();
-        let l2 = Layer {
-            sites: &moved,
-            period,
-        };
-        t.make_delaunay(&l2, 1e-12);
+        let moved: Vec<DVec2> =
+            pts.iter().enumerate().map(|(i, p)| *p + DVec2::new(0.03 * (i % 3) as f64, 0.0)).collect();
+        let l2 = Layer { sites: &moved, period };
+        t.make_delaunay(&l2);
         let mut fresh = PeriodicTriangulation::delaunay(&l2, 0.0, 1e-9).expect("triangulates");
         fresh.triangles.sort();
         let mut flipped = t.triangles.clone();

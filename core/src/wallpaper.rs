@@ -186,10 +186,7 @@ impl Group {
     /// Whether the group has a hexagonal lattice (p3, p3m1, p31m, p6, p6m): its cell
     /// must have the aspect `w : h = 1 : sqrt(3)`.
     pub fn is_hexagonal(self) -> bool {
-        matches!(
-            self,
-            Group::P3 | Group::P3m1 | Group::P31m | Group::P6 | Group::P6m
-        )
+        matches!(self, Group::P3 | Group::P3m1 | Group::P31m | Group::P6 | Group::P6m)
     }
 
     /// Whether the group has a square lattice (p4, p4m, p4g): its cell must have `w == h`.
@@ -237,16 +234,8 @@ impl Group {
         const PMG: &[Op] = &[op(ID, O), op(INV, O), op(MX, HX), op(MY, HX)];
         const PGG: &[Op] = &[op(ID, O), op(INV, O), op(MX, HXY), op(MY, HXY)];
         const P4: &[Op] = &[op(ID, O), op(INV, O), op(R4, O), op(R4I, O)];
-        const P4M: &[Op] = &[
-            op(ID, O),
-            op(INV, O),
-            op(R4, O),
-            op(R4I, O),
-            op(MX, O),
-            op(MY, O),
-            op(DIAG, O),
-            op(ANTI, O),
-        ];
+        const P4M: &[Op] =
+            &[op(ID, O), op(INV, O), op(R4, O), op(R4I, O), op(MX, O), op(MY, O), op(DIAG, O), op(ANTI, O)];
         const P4G: &[Op] = &[
             op(ID, O),
             op(INV, O),
@@ -258,30 +247,9 @@ impl Group {
             op(ANTI, HXY),
         ];
         const P3: &[Op] = &[op(ID, O), op(R3, O), op(R3I, O)];
-        const P3M1: &[Op] = &[
-            op(ID, O),
-            op(R3, O),
-            op(R3I, O),
-            op(ANTI, O),
-            op(MH2, O),
-            op(MH3, O),
-        ];
-        const P31M: &[Op] = &[
-            op(ID, O),
-            op(R3, O),
-            op(R3I, O),
-            op(DIAG, O),
-            op(NH2, O),
-            op(NH3, O),
-        ];
-        const P6: &[Op] = &[
-            op(ID, O),
-            op(R3, O),
-            op(R3I, O),
-            op(INV, O),
-            op(R6I, O),
-            op(R6, O),
-        ];
+        const P3M1: &[Op] = &[op(ID, O), op(R3, O), op(R3I, O), op(ANTI, O), op(MH2, O), op(MH3, O)];
+        const P31M: &[Op] = &[op(ID, O), op(R3, O), op(R3I, O), op(DIAG, O), op(NH2, O), op(NH3, O)];
+        const P6: &[Op] = &[op(ID, O), op(R3, O), op(R3I, O), op(INV, O), op(R6I, O), op(R6, O)];
         const P6M: &[Op] = &[
             op(ID, O),
             op(R3, O),
@@ -329,20 +297,12 @@ impl Group {
     fn images(self, p: DVec2) -> impl Iterator<Item = DVec2> {
         let hexagonal = self.is_hexagonal();
         // Cell fractions (s, t) are (s + t, 2t) in the hexagonal basis a = (w, 0), b = (-w/2, h/2).
-        let q = if hexagonal {
-            DVec2::new(p.x + p.y, 2.0 * p.y)
-        } else {
-            p
-        };
+        let q = if hexagonal { DVec2::new(p.x + p.y, 2.0 * p.y) } else { p };
         self.centring().iter().flat_map(move |&c| {
             let c = DVec2::from(c.map(f64::from)) * 0.5;
             self.ops().iter().map(move |o| {
                 let r = o.apply(q);
-                let r = if hexagonal {
-                    DVec2::new(r.x - 0.5 * r.y, 0.5 * r.y)
-                } else {
-                    r
-                };
+                let r = if hexagonal { DVec2::new(r.x - 0.5 * r.y, 0.5 * r.y) } else { r };
                 r + c
             })
         })
@@ -386,19 +346,11 @@ impl Group {
 /// Errors ([`Error::Input`]): a non-finite or non-positive cell, a non-square cell for
 /// p4, p4m, p4g, a cell of aspect other than `1 : sqrt(3)` for the hexagonal groups, an
 /// empty motif, a non-finite motif point, or a zero in `repeat`.
-pub fn orbit(
-    group: Group,
-    motif: &[DVec2],
-    w: f64,
-    h: f64,
-    repeat: [usize; 2],
-) -> Result<Vec<DVec2>> {
+pub fn orbit(group: Group, motif: &[DVec2], w: f64, h: f64, repeat: [usize; 2]) -> Result<Vec<DVec2>> {
     group.check_cell(w, h)?;
     let name = group.name();
     if motif.is_empty() {
-        return Err(Error::Input(format!(
-            "wallpaper group {name}: the motif is empty"
-        )));
+        return Err(Error::Input(format!("wallpaper group {name}: the motif is empty")));
     }
     if let Some((i, p)) = motif.iter().enumerate().find(|(_, p)| !p.is_finite()) {
         return Err(Error::Input(format!(
@@ -472,13 +424,7 @@ impl CellPoints {
         // Buckets at least twice the tolerance wide: coincident points share a bucket or
         // lie in adjacent ones, whatever the rounding of the bucket index.
         let buckets = [cell.x, cell.y].map(|l| ((l / (2.0 * tolerance)).floor() as i64).max(1));
-        Self {
-            cell,
-            tolerance,
-            buckets,
-            grid: HashMap::new(),
-            points: Vec::new(),
-        }
+        Self { cell, tolerance, buckets, grid: HashMap::new(), points: Vec::new() }
     }
 
     /// Adds `p` (wrapped into the cell) unless a point within the tolerance is there already.
@@ -486,15 +432,12 @@ impl CellPoints {
         let key: [i64; 2] = std::array::from_fn(|k| {
             ((p[k] / self.cell[k] * self.buckets[k] as f64) as i64).clamp(0, self.buckets[k] - 1)
         });
-        let seen = (-1..=1)
-            .flat_map(|di| (-1..=1).map(move |dj| [di, dj]))
-            .any(|d| {
-                let near = [0, 1].map(|k| (key[k] + d[k]).rem_euclid(self.buckets[k]));
-                self.grid.get(&near).is_some_and(|ids| {
-                    ids.iter()
-                        .any(|&i| periodic_distance(self.points[i], p, self.cell) < self.tolerance)
-                })
-            });
+        let seen = (-1..=1).flat_map(|di| (-1..=1).map(move |dj| [di, dj])).any(|d| {
+            let near = [0, 1].map(|k| (key[k] + d[k]).rem_euclid(self.buckets[k]));
+            self.grid.get(&near).is_some_and(|ids| {
+                ids.iter().any(|&i| periodic_distance(self.points[i], p, self.cell) < self.tolerance)
+            })
+        });
         if !seen {
             self.grid.entry(key).or_default().push(self.points.len());
             self.points.push(p);
@@ -545,11 +488,7 @@ mod tests {
         for &p in &points {
             for image in g.images(p / c) {
                 let q = wrap(image * c, domain);
-                assert!(
-                    contains(&points, q, domain),
-                    "{}: {p} maps to {q}, not in the orbit",
-                    g.name()
-                );
+                assert!(contains(&points, q, domain), "{}: {p} maps to {q}, not in the orbit", g.name());
             }
         }
     }
@@ -558,10 +497,7 @@ mod tests {
     fn names_round_trip_case_insensitively() {
         for g in Group::ALL {
             assert_eq!(Group::from_name(g.name()).expect("own name"), g);
-            assert_eq!(
-                Group::from_name(&g.name().to_uppercase()).expect("upper case"),
-                g
-            );
+            assert_eq!(Group::from_name(&g.name().to_uppercase()).expect("upper case"), g);
             assert!(g.describe().starts_with(g.name()));
             let json = serde_json::to_string(&g).expect("serialize");
             assert_eq!(json, format!("\"{}\"", g.name()));
@@ -592,12 +528,7 @@ mod tests {
         for g in Group::ALL {
             let c = cell(g);
             for p in generic(g) {
-                assert_eq!(
-                    orbit(g, &[p], c.x, c.y, [1, 1]).expect("valid").len(),
-                    g.order(),
-                    "{}",
-                    g.name()
-                );
+                assert_eq!(orbit(g, &[p], c.x, c.y, [1, 1]).expect("valid").len(), g.order(), "{}", g.name());
                 let repeated = orbit(g, &[p], c.x, c.y, [2, 3]).expect("valid");
                 assert_eq!(repeated.len(), 6 * g.order(), "{}", g.name());
             }
@@ -642,11 +573,7 @@ mod tests {
             }
             for &p in &points {
                 for &s in &shifts {
-                    assert!(
-                        contains(&points, wrap(p + s, domain), domain),
-                        "{}: {p} + {s}",
-                        g.name()
-                    );
+                    assert!(contains(&points, wrap(p + s, domain), domain), "{}: {p} + {s}", g.name());
                 }
             }
         }
@@ -657,24 +584,16 @@ mod tests {
         for g in Group::ALL {
             let c = cell(g);
             let motif = generic(g);
-            let shifted: Vec<DVec2> = motif
-                .iter()
-                .map(|&p| p + c * DVec2::new(3.0, -2.0))
-                .collect();
+            let shifted: Vec<DVec2> = motif.iter().map(|&p| p + c * DVec2::new(3.0, -2.0)).collect();
             let a = orbit(g, &motif, c.x, c.y, [3, 2]).expect("valid");
             assert_eq!(a, orbit(g, &motif, c.x, c.y, [3, 2]).expect("valid"));
             let b = orbit(g, &shifted, c.x, c.y, [3, 2]).expect("valid");
-            assert!(a
-                .iter()
-                .zip(&b)
-                .all(|(p, q)| periodic_distance(*p, *q, 3.0 * c) < 1e-9));
+            assert!(a.iter().zip(&b).all(|(p, q)| periodic_distance(*p, *q, 3.0 * c) < 1e-9));
             let one = orbit(g, &motif, c.x, c.y, [1, 1]).expect("valid");
             assert_eq!(one[..], a[..one.len()]);
             assert!((one[0] - motif[0]).length() < 1e-12, "identity first");
             let domain = c * DVec2::new(3.0, 2.0);
-            assert!(a
-                .iter()
-                .all(|p| p.x >= 0.0 && p.x < domain.x && p.y >= 0.0 && p.y < domain.y));
+            assert!(a.iter().all(|p| p.x >= 0.0 && p.x < domain.x && p.y >= 0.0 && p.y < domain.y));
         }
     }
 
@@ -683,34 +602,18 @@ mod tests {
         for g in Group::ALL {
             let c = cell(g);
             let single = orbit(g, &generic(g)[..1], c.x, c.y, [1, 1]).expect("valid");
-            assert_eq!(
-                orbit(g, &single, c.x, c.y, [1, 1]).expect("valid"),
-                single,
-                "{}",
-                g.name()
-            );
+            assert_eq!(orbit(g, &single, c.x, c.y, [1, 1]).expect("valid"), single, "{}", g.name());
         }
         // Just inside the cell on one side and just outside it on the other: one point.
-        let near = [
-            DVec2::new(1e-13, 0.3),
-            DVec2::new(-1e-13, 0.3),
-            DVec2::new(1.0 - 1e-13, 0.3),
-        ];
-        assert_eq!(
-            orbit(Group::P1, &near, 1.0, 1.0, [1, 1])
-                .expect("valid")
-                .len(),
-            1
-        );
+        let near = [DVec2::new(1e-13, 0.3), DVec2::new(-1e-13, 0.3), DVec2::new(1.0 - 1e-13, 0.3)];
+        assert_eq!(orbit(Group::P1, &near, 1.0, 1.0, [1, 1]).expect("valid").len(), 1);
     }
 
     #[test]
     fn special_positions_give_fewer_points() {
         let count = |g: Group, f: [f64; 2]| {
             let c = cell(g);
-            orbit(g, &[DVec2::from(f) * c], c.x, c.y, [1, 1])
-                .expect("valid")
-                .len()
+            orbit(g, &[DVec2::from(f) * c], c.x, c.y, [1, 1]).expect("valid").len()
         };
         assert_eq!(count(Group::P4, [0.5, 0.5]), 1, "p4 4-fold centre");
         assert_eq!(count(Group::P4, [0.5, 0.0]), 2, "p4 2-fold centre");
@@ -722,31 +625,15 @@ mod tests {
         assert_eq!(count(Group::Cmm, [0.0, 0.0]), 2);
         assert_eq!(count(Group::P4m, [0.3, 0.3]), 4, "p4m diagonal mirror");
         assert_eq!(count(Group::P4g, [0.3, 0.2]), 4, "p4g mirror x + y = 1/2");
-        assert_eq!(
-            count(Group::P4g, [0.3, 0.3]),
-            8,
-            "p4g diagonal x = y is a glide axis"
-        );
+        assert_eq!(count(Group::P4g, [0.3, 0.3]), 8, "p4g diagonal x = y is a glide axis");
         assert_eq!(count(Group::P6, [0.0, 0.0]), 2, "p6 6-fold centres");
         assert_eq!(count(Group::P6m, [0.0, 0.0]), 2);
         assert_eq!(count(Group::P3, [0.0, 0.0]), 2);
         // p3m1 mirrors are perpendicular to the lattice translation a = (w, 0); p31m mirrors contain it.
         assert_eq!(count(Group::P3m1, [0.0, 0.137]), 6, "p3m1 vertical mirror");
-        assert_eq!(
-            count(Group::P3m1, [0.137, 0.0]),
-            12,
-            "p3m1 has no horizontal mirror"
-        );
-        assert_eq!(
-            count(Group::P31m, [0.137, 0.0]),
-            6,
-            "p31m horizontal mirror"
-        );
-        assert_eq!(
-            count(Group::P31m, [0.0, 0.137]),
-            12,
-            "p31m has no vertical mirror"
-        );
+        assert_eq!(count(Group::P3m1, [0.137, 0.0]), 12, "p3m1 has no horizontal mirror");
+        assert_eq!(count(Group::P31m, [0.137, 0.0]), 6, "p31m horizontal mirror");
+        assert_eq!(count(Group::P31m, [0.0, 0.137]), 12, "p31m has no vertical mirror");
         assert_eq!(count(Group::P6m, [0.137, 0.0]), 12, "p6m has both");
         assert_eq!(count(Group::P6m, [0.0, 0.137]), 12);
     }
@@ -759,15 +646,10 @@ mod tests {
         let points = orbit(Group::P4g, &[DVec2::new(x, 0.5 - x)], 1.0, 1.0, [2, 2]).expect("valid");
         assert_eq!(points.len(), 16);
         for &p in &points {
-            let mut d: Vec<f64> = points
-                .iter()
-                .map(|&q| periodic_distance(p, q, DVec2::splat(2.0)))
-                .collect();
+            let mut d: Vec<f64> =
+                points.iter().map(|&q| periodic_distance(p, q, DVec2::splat(2.0))).collect();
             d.sort_by(f64::total_cmp);
-            assert!(
-                d[1..6].iter().all(|&di| (di - edge).abs() < 1e-12),
-                "{p}: {d:?}"
-            );
+            assert!(d[1..6].iter().all(|&di| (di - edge).abs() < 1e-12), "{p}: {d:?}");
             assert!(d[6] > 1.2 * edge, "five neighbours only");
         }
     }
@@ -776,26 +658,12 @@ mod tests {
     fn bad_cells_are_input_errors() {
         let p = [DVec2::new(0.1, 0.2)];
         let err = orbit(Group::P6m, &p, 1.0, 1.5, [1, 1]).expect_err("wrong aspect");
-        assert!(
-            matches!(&err, Error::Input(m) if m.contains("p6m") && m.contains("1.732")),
-            "{err}"
-        );
+        assert!(matches!(&err, Error::Input(m) if m.contains("p6m") && m.contains("1.732")), "{err}");
         assert!(orbit(Group::P3, &p, 1.0, SQRT3 * (1.0 + 1e-7), [1, 1]).is_ok());
         let err = orbit(Group::P4g, &p, 1.0, 1.1, [1, 1]).expect_err("not square");
-        assert!(
-            matches!(&err, Error::Input(m) if m.contains("p4g") && m.contains("1.1")),
-            "{err}"
-        );
-        for (w, h) in [
-            (f64::NAN, 1.0),
-            (1.0, f64::INFINITY),
-            (0.0, 1.0),
-            (1.0, -2.0),
-        ] {
-            assert!(
-                matches!(orbit(Group::P1, &p, w, h, [1, 1]), Err(Error::Input(_))),
-                "{w} x {h}"
-            );
+        assert!(matches!(&err, Error::Input(m) if m.contains("p4g") && m.contains("1.1")), "{err}");
+        for (w, h) in [(f64::NAN, 1.0), (1.0, f64::INFINITY), (0.0, 1.0), (1.0, -2.0)] {
+            assert!(matches!(orbit(Group::P1, &p, w, h, [1, 1]), Err(Error::Input(_))), "{w} x {h}");
         }
     }
 
@@ -803,20 +671,11 @@ mod tests {
     fn bad_motifs_and_repeats_are_input_errors() {
         let nan = [DVec2::new(0.1, 0.2), DVec2::new(f64::NAN, 0.2)];
         let err = orbit(Group::P2, &nan, 1.0, 1.0, [1, 1]).expect_err("NaN");
-        assert!(
-            matches!(&err, Error::Input(m) if m.contains("motif point 1")),
-            "{err}"
-        );
-        assert!(matches!(
-            orbit(Group::P2, &[], 1.0, 1.0, [1, 1]),
-            Err(Error::Input(_))
-        ));
+        assert!(matches!(&err, Error::Input(m) if m.contains("motif point 1")), "{err}");
+        assert!(matches!(orbit(Group::P2, &[], 1.0, 1.0, [1, 1]), Err(Error::Input(_))));
         let p = [DVec2::new(0.1, 0.2)];
         for repeat in [[0, 1], [1, 0]] {
-            assert!(matches!(
-                orbit(Group::P2, &p, 1.0, 1.0, repeat),
-                Err(Error::Input(_))
-            ));
+            assert!(matches!(orbit(Group::P2, &p, 1.0, 1.0, repeat), Err(Error::Input(_))));
         }
     }
 

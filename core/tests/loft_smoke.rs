@@ -25,12 +25,7 @@ fn hex_quad_hex_smoke() {
     eprintln!("layers {:?}", asm.layers);
     eprintln!("events {:?}", asm.events);
     for (i, tl) in asm.tiles.iter().enumerate() {
-        eprintln!(
-            "tile {i}: {} v {} t {:?}",
-            tl.vertices.len(),
-            tl.triangles.len(),
-            tl.check()
-        );
+        eprintln!("tile {i}: {} v {} t {:?}", tl.vertices.len(), tl.triangles.len(), tl.check());
     }
     common::assert_tiling(&asm);
 }

@@ -1,1 +1,426 @@
-//! Exporters.
+//! Exporters: named tile meshes to OBJ, binary STL, PLY and 3MF (one object per tile, for
+//! printing), always written atomically so that a failed export never leaves a partial file.
+
+mod obj;
+mod ply;
+mod stl;
+mod threemf;
+
+use std::borrow::Cow;
+use std::fs::{File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::{Error, Result};
+use crate::mesh::Tile;
+
+/// A mesh file format, chosen by the extension of the output path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// Wavefront OBJ (text): one `o` object per mesh.
+    Obj,
+    /// Binary STL: every mesh in one triangle soup.
+    Stl,
+    /// Binary little-endian PLY, with the mesh index of every face.
+    Ply,
+    /// 3D Manufacturing Format: one object and one build item per mesh.
+    ThreeMf,
+}
+
+impl Format {
+    /// The format of `path`'s extension (`.obj`, `.stl`, `.ply`, `.3mf`, any case).
+    pub fn from_path(path: &Path) -> Result<Format> {
+        let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        match extension.as_deref() {
+            Some("obj") => Ok(Format::Obj),
+            Some("stl") => Ok(Format::Stl),
+            Some("ply") => Ok(Format::Ply),
+            Some("3mf") => Ok(Format::ThreeMf),
+            _ => Err(Error::Format(path.to_path_buf())),
+        }
+    }
+}
+
+/// Write named meshes to `path` in the format of its extension, atomically.
+///
+/// The meshes are validated first (indices in range, finite coordinates, and the limits of
+/// the format), so a bad mesh is reported as [`Error::Input`] naming it and no file is made.
+pub fn write_meshes(path: &Path, meshes: &[(String, Tile)]) -> Result<()> {
+    let format = Format::from_path(path)?;
+    validate(format, meshes)?;
+    write_atomic(path, |out| match format {
+        Format::Obj => obj::write(out, meshes),
+        Format::Stl => stl::write(out, meshes),
+        Format::Ply => ply::write(out, meshes),
+        Format::ThreeMf => threemf::write(out, meshes),
+    })
+}
+
+/// Write through a temporary file in the same directory, fsync, rename over `path`; on any
+/// error remove the temporary and return [`Error::Write`]: never a partial file.
+///
+/// A file already at `path` stays untouched unless the whole write succeeds.
+pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<()> {
+    let fail = |source: io::Error| Error::Write { path: path.to_path_buf(), source };
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let (temp, file) = create_temp(dir, path).map_err(fail)?;
+    let temp = TempFile(Some(temp));
+    let mut out = BufWriter::new(file);
+    write(&mut out).map_err(fail)?;
+    let file = out.into_inner().map_err(|e| fail(e.into_error()))?;
+    file.sync_all().map_err(fail)?;
+    drop(file);
+    temp.persist(path).map_err(fail)?;
+    sync_dir(dir);
+    Ok(())
+}
+
+/// A temporary file that is removed when dropped, unless it was renamed into place.
+struct TempFile(Option<PathBuf>);
+
+impl TempFile {
+    /// Rename over `path`; on failure the temporary is still removed by `drop`.
+    fn persist(mut self, path: &Path) -> io::Result<()> {
+        if let Some(temp) = &self.0 {
+            std::fs::rename(temp, path)?;
+        }
+        self.0 = None;
+        Ok(())
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        if let Some(temp) = self.0.take() {
+            // Best effort: the write error that got us here is the one worth reporting.
+            let _ = std::fs::remove_file(temp);
+        }
+    }
+}
+
+/// Create `.<name>.<pid>-<n>.tmp` next to `path`, never reusing an existing file.
+fn create_temp(dir: &Path, path: &Path) -> io::Result<(PathBuf, File)> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let name = path
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "the path does not name a file"))?;
+    let name = name.to_string_lossy();
+    let mut last = None;
+    for _ in 0..64 {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let temp = dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()));
+        match OpenOptions::new().write(true).create_new(true).open(&temp) {
+            Ok(file) => return Ok((temp, file)),
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => last = Some(e),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| io::Error::other("no free temporary file name")))
+}
+
+/// Make the rename durable (Unix). Best effort: the file is already complete at its path, so
+/// a failure here must not be reported as "nothing was written".
+fn sync_dir(dir: &Path) {
+    #[cfg(unix)]
+    if let Ok(dir) = File::open(dir) {
+        let _ = dir.sync_all();
+    }
+    #[cfg(not(unix))]
+    let _ = dir;
+}
+
+/// Check every mesh before anything is written: indices in range, finite coordinates, and the
+/// limits of `format` (index widths, f32 range for STL, non-empty distinct triangles for 3MF).
+fn validate(format: Format, meshes: &[(String, Tile)]) -> Result<()> {
+    let bad =
+        |index: usize, name: &str, reason: String| Error::Input(format!("mesh {index} '{name}': {reason}"));
+    for (index, (name, tile)) in meshes.iter().enumerate() {
+        let n = tile.vertices.len();
+        if let Some(v) = tile.vertices.iter().position(|v| !v.is_finite()) {
+            return Err(bad(index, name, format!("vertex {v} is not finite")));
+        }
+        for (t, triangle) in tile.triangles.iter().enumerate() {
+            if let Some(&i) = triangle.iter().find(|&&i| i as usize >= n) {
+                return Err(bad(
+                    index,
+                    name,
+                    format!("triangle {t} uses vertex {i} but the mesh has {n} vertices"),
+                ));
+            }
+        }
+        match format {
+            Format::Stl => {
+                let limit = f64::from(f32::MAX);
+                if let Some(v) = tile.vertices.iter().position(|v| v.abs().max_element() > limit) {
+                    return Err(bad(index, name, format!("vertex {v} is beyond the f32 range of STL")));
+                }
+            }
+            Format::ThreeMf => {
+                if n < 3 || tile.triangles.is_empty() {
+                    return Err(bad(
+                        index,
+                        name,
+                        "3MF needs at least 3 vertices and 1 triangle per object".into(),
+                    ));
+                }
+                if let Some(t) = tile.triangles.iter().position(|[a, b, c]| a == b || b == c || a == c) {
+                    return Err(bad(index, name, format!("triangle {t} repeats a vertex (3MF forbids it)")));
+                }
+                if n > i32::MAX as usize {
+                    return Err(bad(index, name, format!("{n} vertices exceed the 3MF index range")));
+                }
+            }
+            Format::Obj | Format::Ply => {}
+        }
+    }
+    let too_many = |what: &str, count: usize, limit: u64| Error::Budget {
+        what: what.into(),
+        requested: count as u64,
+        limit,
+    };
+    match format {
+        Format::Stl => {
+            let triangles: usize = meshes.iter().map(|(_, t)| t.triangles.len()).sum();
+            if triangles as u64 > u64::from(u32::MAX) {
+                return Err(too_many("STL triangles", triangles, u32::MAX.into()));
+            }
+        }
+        Format::Ply => {
+            let vertices: usize = meshes.iter().map(|(_, t)| t.vertices.len()).sum();
+            if vertices as u64 > u64::from(u32::MAX) {
+                return Err(too_many("PLY vertices", vertices, u32::MAX.into()));
+            }
+            if meshes.len() > i32::MAX as usize {
+                return Err(too_many("PLY meshes", meshes.len(), i32::MAX as u64));
+            }
+        }
+        Format::ThreeMf => {
+            if meshes.len() >= i32::MAX as usize {
+                return Err(too_many("3MF objects", meshes.len(), i32::MAX as u64 - 1));
+            }
+        }
+        Format::Obj => {}
+    }
+    Ok(())
+}
+
+/// The name written for mesh `index`: control characters (which would break a line-based
+/// header or are not representable in XML 1.0) become `_`, and an empty name becomes `mesh<i>`.
+fn clean_name(name: &str, index: usize) -> Cow<'_, str> {
+    if name.is_empty() {
+        Cow::Owned(format!("mesh{index}"))
+    } else if name.chars().any(char::is_control) {
+        Cow::Owned(name.chars().map(|c| if c.is_control() { '_' } else { c }).collect())
+    } else {
+        Cow::Borrowed(name)
+    }
+}
+
+/// Meshes shared by the exporter and clearance tests.
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use glam::DVec3;
+
+    use crate::mesh::{Neighbor, Tile};
+
+    /// The axis-aligned box `[min, max]` as 12 outward triangles; neighbour tags say which
+    /// side each face is on (`Bottom`/`Top` for -z/+z, tile `k` for the k-th other side).
+    pub(crate) fn box_tile(min: DVec3, max: DVec3) -> Tile {
+        let vertices = (0..8)
+            .map(|i| {
+                DVec3::new(
+                    if i & 1 == 0 { min.x } else { max.x },
+                    if i & 2 == 0 { min.y } else { max.y },
+                    if i & 4 == 0 { min.z } else { max.z },
+                )
+            })
+            .collect();
+        let quads: [([u32; 4], Neighbor); 6] = [
+            ([0, 4, 6, 2], Neighbor::Tile { id: 1, offset: [-1, 0, 0] }),
+            ([1, 3, 7, 5], Neighbor::Tile { id: 2, offset: [1, 0, 0] }),
+            ([0, 1, 5, 4], Neighbor::Tile { id: 3, offset: [0, -1, 0] }),
+            ([2, 6, 7, 3], Neighbor::Tile { id: 4, offset: [0, 1, 0] }),
+            ([0, 2, 3, 1], Neighbor::Bottom),
+            ([4, 5, 7, 6], Neighbor::Top),
+        ];
+        let mut tile = Tile { vertices, ..Tile::default() };
+        for ([a, b, c, d], neighbor) in quads {
+            tile.triangles.extend([[a, b, c], [a, c, d]]);
+            tile.neighbors.extend([neighbor, neighbor]);
+        }
+        tile
+    }
+
+    /// The unit cube `[0, 1]^3`.
+    pub(crate) fn unit_cube() -> Tile {
+        box_tile(DVec3::ZERO, DVec3::ONE)
+    }
+
+    /// A unit cube and a 2x1x1 box beside it, with distinct names.
+    pub(crate) fn cube_and_box() -> Vec<(String, Tile)> {
+        vec![
+            ("cube".to_string(), unit_cube()),
+            ("box".to_string(), box_tile(DVec3::new(1.0, 0.0, 0.0), DVec3::new(3.0, 1.0, 1.0))),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::fixtures::{cube_and_box, unit_cube};
+    use super::*;
+
+    fn entries(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .expect("test directory is readable")
+            .map(|e| e.expect("directory entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    #[test]
+    fn fixtures_are_closed_and_outward() {
+        for (name, tile) in cube_and_box() {
+            let check = tile.check();
+            assert!(check.closed && check.manifold && check.outward, "{name}: {check:?}");
+        }
+        assert!((unit_cube().volume() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn format_follows_extension_in_any_case() {
+        let cases = [
+            ("a.obj", Format::Obj),
+            ("dir/B.OBJ", Format::Obj),
+            ("c.Stl", Format::Stl),
+            ("d.ply", Format::Ply),
+            ("e.PLY", Format::Ply),
+            ("f.3mf", Format::ThreeMf),
+            ("g.3MF", Format::ThreeMf),
+            ("h.tar.stl", Format::Stl),
+        ];
+        for (path, format) in cases {
+            assert_eq!(Format::from_path(Path::new(path)).ok(), Some(format), "{path}");
+        }
+    }
+
+    #[test]
+    fn unknown_extension_is_a_format_error_and_writes_nothing() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        for name in ["a.txt", "noext", "obj", "a.obj.bak", ".stl"] {
+            let path = dir.path().join(name);
+            match Format::from_path(&path) {
+                Err(Error::Format(p)) => assert_eq!(p, path),
+                other => panic!("{name}: expected Error::Format, got {other:?}"),
+            }
+            assert!(matches!(write_meshes(&path, &cube_and_box()), Err(Error::Format(_))));
+        }
+        assert!(entries(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn every_format_writes_a_file_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let names = ["t.obj", "t.stl", "t.ply", "t.3mf"];
+        for name in names {
+            let path = dir.path().join(name);
+            write_meshes(&path, &cube_and_box()).expect("export succeeds");
+            assert!(std::fs::metadata(&path).expect("file exists").len() > 0, "{name}");
+        }
+        assert_eq!(entries(dir.path()), ["t.3mf", "t.obj", "t.ply", "t.stl"]);
+    }
+
+    #[test]
+    fn write_into_missing_directory_is_a_write_error() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("missing").join("out.obj");
+        match write_meshes(&path, &cube_and_box()) {
+            Err(Error::Write { path: p, .. }) => assert_eq!(p, path),
+            other => panic!("expected Error::Write, got {other:?}"),
+        }
+        assert!(!path.exists());
+        assert!(entries(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn failing_writer_leaves_no_file_and_no_temporary() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("out.stl");
+        let result = write_atomic(&path, |out| {
+            out.write_all(&[7u8; 100_000])?;
+            Err(io::Error::other("disk on fire"))
+        });
+        match result {
+            Err(Error::Write { path: p, source }) => {
+                assert_eq!(p, path);
+                assert_eq!(source.to_string(), "disk on fire");
+            }
+            other => panic!("expected Error::Write, got {other:?}"),
+        }
+        assert!(!path.exists());
+        assert!(entries(dir.path()).is_empty(), "{:?}", entries(dir.path()));
+    }
+
+    #[test]
+    fn failing_writer_keeps_the_existing_file() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("keep.ply");
+        std::fs::write(&path, b"precious").expect("seed file");
+        let result = write_atomic(&path, |out| {
+            out.write_all(b"half a fi")?;
+            Err(io::Error::new(io::ErrorKind::WriteZero, "short write"))
+        });
+        assert!(matches!(result, Err(Error::Write { .. })));
+        assert_eq!(std::fs::read(&path).expect("still readable"), b"precious");
+        assert_eq!(entries(dir.path()), ["keep.ply"]);
+    }
+
+    #[test]
+    fn successful_write_replaces_the_existing_file() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("new.obj");
+        std::fs::write(&path, b"old").expect("seed file");
+        write_atomic(&path, |out| out.write_all(b"new contents")).expect("write succeeds");
+        assert_eq!(std::fs::read(&path).expect("readable"), b"new contents");
+        assert_eq!(entries(dir.path()), ["new.obj"]);
+    }
+
+    #[test]
+    fn bad_meshes_are_input_errors_naming_the_mesh_and_write_nothing() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let mut out_of_range = unit_cube();
+        out_of_range.triangles[3][1] = 8;
+        let mut not_finite = unit_cube();
+        not_finite.vertices[5].y = f64::NAN;
+        let cases = [("t.obj", out_of_range), ("t.ply", not_finite), ("t.3mf", Tile::default())];
+        for (file, tile) in cases {
+            let path = dir.path().join(file);
+            let meshes = vec![("fine".to_string(), unit_cube()), ("broken".to_string(), tile)];
+            match write_meshes(&path, &meshes) {
+                Err(Error::Input(message)) => {
+                    assert!(message.contains("mesh 1 'broken'"), "{file}: {message}");
+                }
+                other => panic!("{file}: expected Error::Input, got {other:?}"),
+            }
+        }
+        let mut huge = unit_cube();
+        huge.vertices[0] = DVec3::new(1e300, 0.0, 0.0);
+        let path = dir.path().join("t.stl");
+        assert!(matches!(write_meshes(&path, &[("huge".into(), huge)]), Err(Error::Input(_))));
+        assert!(entries(dir.path()).is_empty());
+    }
+
+    #[test]
+    fn names_are_made_safe_for_line_based_headers() {
+        assert_eq!(clean_name("tile_3", 3), "tile_3");
+        assert_eq!(clean_name("a\nb\rc\td", 0), "a_b_c_d");
+        assert_eq!(clean_name("", 4), "mesh4");
+    }
+}

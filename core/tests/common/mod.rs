@@ -13,21 +13,13 @@ pub fn assert_tiling(a: &Assembly) -> f64 {
         let c = t.check();
         assert!(c.closed, "tile {i} is not closed");
         assert!(c.manifold, "tile {i} is not 2-manifold");
-        assert!(
-            c.outward && c.volume > 0.0,
-            "tile {i} has volume {}",
-            c.volume
-        );
+        assert!(c.outward && c.volume > 0.0, "tile {i} has volume {}", c.volume);
         assert_eq!(c.components, 1, "tile {i} is not one connected solid");
         assert_eq!(t.neighbors.len(), t.triangles.len());
     }
     let sum: f64 = a.tiles.iter().map(Tile::volume).sum();
     let rel = (sum - a.domain.volume()).abs() / a.domain.volume();
-    assert!(
-        rel <= VOLUME_REL,
-        "volume sum {sum} vs {} (relative error {rel:e})",
-        a.domain.volume()
-    );
+    assert!(rel <= VOLUME_REL, "volume sum {sum} vs {} (relative error {rel:e})", a.domain.volume());
     assert_interfaces_mirror(a);
     rel
 }
@@ -49,21 +41,14 @@ pub fn assert_interfaces_mirror(a: &Assembly) {
             );
             let p = tri.map(|v| t.vertices[v as usize] - shift);
             let other = &a.tiles[j];
-            let back = Neighbor::Tile {
-                id: i,
-                offset: [-offset[0], -offset[1], -offset[2]],
-            };
+            let back = Neighbor::Tile { id: i, offset: [-offset[0], -offset[1], -offset[2]] };
             let found = other.triangles.iter().zip(&other.neighbors).any(|(u, nb)| {
                 *nb == back && {
                     let q = u.map(|v| other.vertices[v as usize]);
-                    (0..3)
-                        .any(|r| (0..3).all(|k| (q[(r + k) % 3] - p[(3 - k) % 3]).length() <= tol))
+                    (0..3).any(|r| (0..3).all(|k| (q[(r + k) % 3] - p[(3 - k) % 3]).length() <= tol))
                 }
             });
-            assert!(
-                found,
-                "triangle {f} of tile {i} (facing tile {j} {offset:?}) has no mirror"
-            );
+            assert!(found, "triangle {f} of tile {i} (facing tile {j} {offset:?}) has no mirror");
         }
     }
 }
