@@ -216,12 +216,13 @@ pub fn build(
     }
     let events = layers.events(&slabs);
 
+    let keep = decimate(&slabs, &layers, tolerance);
     let corners = corners_by_site(&slabs, n);
     let tiles: Vec<Result<Tile>> = (0..n)
         .into_par_iter()
         .map(|a| {
             control.step(0.7)?;
-            tile(&sites, &slabs, &layers, &corners, a as u32)
+            tile(&sites, &slabs, &layers, &keep, &corners, a as u32)
         })
         .collect();
     let tiles = tiles.into_iter().collect::<Result<Vec<_>>>()?;
@@ -236,12 +237,12 @@ fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64) -> Result<Vec<Slab>> {
     let mut tri = PeriodicTriangulation::delaunay(&Layer { sites: &start, period }, z0, eps)?;
     let delta = JUST_AFTER * (z1 - z0);
     let after = sites.at(z0 + delta);
-    tri.make_delaunay(&Layer { sites: &after, period });
+    tri.resolve_cocircular(&Layer { sites: &after, period }, Some((&Layer { sites: &start, period }, eps)));
     let precision = EVENT_PRECISION * sites.domain.thickness();
     let mut out = Vec::new();
     let mut zc = z0;
     // Every edge is Delaunay just after `zc`: roots are searched above `lo_start`.
-    let mut lo_start = z0 + delta;
+    let mut lo_start = z0;
     // Check the structure at sub-steps small against the site spacing, so an edge that
     // flips and flips back inside one initial slab is still seen.
     let n = sites.curves.len() as f64;
@@ -256,6 +257,7 @@ fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64) -> Result<Vec<Slab>> {
         })
         .sum::<f64>();
     let substeps = ((motion / (SUBSTEP_MOTION * spacing)).ceil() as usize).clamp(1, 4096);
+    let delta_step = JUST_AFTER * (z1 - z0) / substeps as f64;
     let mut target_index = 1;
     for _ in 0..1_000_000 {
         let target = if target_index >= substeps {
@@ -274,7 +276,11 @@ fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64) -> Result<Vec<Slab>> {
             // Bisection for the co-circular height: Delaunay at lo, not at hi.
             let (mut lo, mut hi) = (lo_start.min(target), target);
             if sites.incircle(q, lo) > 0.0 {
-                hi = lo;
+                // Just resolved at lo (rounding says "inside" at the event itself).
+                lo = (lo + delta_step).min(target);
+                if sites.incircle(q, lo) > 0.0 {
+                    hi = lo;
+                }
             }
             while hi - lo > precision {
                 let mid = 0.5 * (lo + hi);
@@ -297,11 +303,14 @@ fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64) -> Result<Vec<Slab>> {
             continue;
         };
         out.push(Slab { z0: zc, z1: ze, tri: Arc::new(tri.clone()) });
-        let step = JUST_AFTER * (z1 - z0) / substeps as f64;
-        let just_after = sites.at(ze + step);
-        tri.make_delaunay(&Layer { sites: &just_after, period });
+        let just_after = sites.at(ze + delta_step);
+        let at = sites.at(ze);
+        tri.resolve_cocircular(
+            &Layer { sites: &just_after, period },
+            Some((&Layer { sites: &at, period }, eps)),
+        );
         zc = ze;
-        lo_start = ze + step;
+        lo_start = ze;
     }
     Err(Error::Geometry(format!("too many topology events between z = {z0} and z = {z1}")))
 }
@@ -348,6 +357,8 @@ struct LayerDiagrams {
     bottom: Vec<Vec<(u32, [i32; 2])>>,
     /// Per slab: per triangle, `(face, shift)` at the top layer.
     top: Vec<Vec<(u32, [i32; 2])>>,
+    /// `(W, H)`.
+    period: DVec2,
 }
 
 impl LayerDiagrams {
@@ -401,7 +412,7 @@ impl LayerDiagrams {
                 top[k - 1] = own;
             }
         }
-        Ok(Self { z, faces, bottom, top })
+        Ok(Self { z, faces, bottom, top, period })
     }
 
     fn position(&self, c: Corner, period: DVec2) -> DVec3 {
@@ -438,6 +449,87 @@ impl LayerDiagrams {
     }
 }
 
+/// Which path vertices the mesh keeps: `keep[s][t]` says whether triangle `t` of slab `s`
+/// keeps its Voronoi vertex at the top of the slab. A vertex inside a path may go when the
+/// triangle is not co-circular with another there, its three neighbours are the same below
+/// and above (no face starts or ends there), and the path stays within `tolerance` of the
+/// chord that replaces it. The decision is per path, so every tile sees the same vertices.
+fn decimate(slabs: &[Slab], layers: &LayerDiagrams, tolerance: f64) -> Vec<Vec<bool>> {
+    let mut keep: Vec<Vec<bool>> = slabs.iter().map(|s| vec![true; s.tri.triangles.len()]).collect();
+    // The same triangle in the next slab, if it continues there.
+    let next_of = |s: usize, t: u32| -> Option<u32> {
+        let next = slabs.get(s + 1)?;
+        let tri = slabs[s].tri.triangles[t as usize];
+        let (t2, _) = next.tri.edge(EdgeKey::of(tri[0], tri[1]))?;
+        (next.tri.triangles[t2 as usize] == tri).then_some(t2)
+    };
+    let removable = |s: usize, t: u32, t2: u32| -> bool {
+        let layer = s + 1;
+        let (fa, _) = layers.top[s][t as usize];
+        let (fb, _) = layers.bottom[s + 1][t2 as usize];
+        layers.faces[layer][fa as usize].cycle.len() == 3
+            && fa == fb
+            && (0..3u8)
+                .all(|k| slabs[s].tri.quad(t, k).map(|q| q.0) == slabs[s + 1].tri.quad(t2, k).map(|q| q.0))
+    };
+    let mut started = vec![Vec::new(); slabs.len()];
+    for (s, slab) in slabs.iter().enumerate() {
+        started[s] = vec![false; slab.tri.triangles.len()];
+    }
+    for s0 in 0..slabs.len() {
+        for t0 in 0..slabs[s0].tri.triangles.len() as u32 {
+            if started[s0][t0 as usize] {
+                continue;
+            }
+            // Walk the path of this triangle: positions at its layers in its own frame.
+            let mut path: Vec<(usize, u32)> = vec![(s0, t0)];
+            while let Some(&(s, t)) = path.last() {
+                match next_of(s, t) {
+                    Some(t2) => path.push((s + 1, t2)),
+                    None => break,
+                }
+            }
+            for &(s, t) in &path {
+                started[s][t as usize] = true;
+            }
+            let pos = |i: usize| -> DVec3 {
+                // Vertex at the top of path element i, in the triangle's canonical frame.
+                let (s, t) = path[i];
+                let (face, u) = layers.top[s][t as usize];
+                layers.position((s as u32 + 1, face, u), layers.period)
+            };
+            let bottom = {
+                let (s, t) = path[0];
+                let (face, u) = layers.bottom[s][t as usize];
+                layers.position((s as u32, face, u), layers.period)
+            };
+            let mut anchor = bottom;
+            let mut pending: Vec<DVec3> = Vec::new();
+            for i in 0..path.len().saturating_sub(1) {
+                let (s, t) = path[i];
+                let (_, t2) = path[i + 1];
+                let here = pos(i);
+                let chord_end = pos(i + 1);
+                let fits = removable(s, t, t2) && {
+                    let d = chord_end - anchor;
+                    pending.iter().chain(std::iter::once(&here)).all(|p| {
+                        let w = (*p - anchor).dot(d) / d.length_squared().max(f64::MIN_POSITIVE);
+                        (*p - (anchor + d * w.clamp(0.0, 1.0))).length() <= tolerance
+                    })
+                };
+                if fits {
+                    keep[s][t as usize] = false;
+                    pending.push(here);
+                } else {
+                    anchor = here;
+                    pending.clear();
+                }
+            }
+        }
+    }
+    keep
+}
+
 /// For each site, the `(slab, triangle, corner)` triples where it is a triangle corner.
 fn corners_by_site(slabs: &[Slab], n: usize) -> Vec<Vec<(u32, u32, u8)>> {
     let mut out = vec![Vec::new(); n];
@@ -471,6 +563,7 @@ fn tile(
     sites: &Sites,
     slabs: &[Slab],
     layers: &LayerDiagrams,
+    keep: &[Vec<bool>],
     corners: &[Vec<(u32, u32, u8)>],
     a: u32,
 ) -> Result<Tile> {
@@ -484,40 +577,91 @@ fn tile(
     for k in 1..ring.len().saturating_sub(1) {
         mesh.emit([ring[0], ring[k + 1], ring[k]], Neighbor::Bottom, &mut pos);
     }
-    // Side faces, slab by slab.
+    // Side faces: each half-edge a -> b is followed through consecutive slabs while its two
+    // triangles stay the same (a run); the run's face is zipped between the two Voronoi
+    // vertex paths, using only the path vertices that `keep` retains.
+    let mut open: HashMap<EdgeKey, Run> = HashMap::new();
+    let mut runs: Vec<Run> = Vec::new();
     for &(s, t, k) in &corners[a as usize] {
-        let slab = &slabs[s as usize];
-        let tri = &slab.tri;
+        let tri = &slabs[s as usize].tri;
         let Some(([va, b, _c, _d], (t1, k1))) = tri.quad(t, k) else {
             return Err(Error::Geometry(format!("tile {a}: open triangulation in slab {s}")));
         };
-        let own = tri.triangles[t as usize];
-        let s2 = sub([0, 0], own[k as usize].off);
-        let other = tri.triangles[t1 as usize];
-        let s1 = sub(b.off, other[k1 as usize].off);
+        let s2 = sub([0, 0], tri.triangles[t as usize][k as usize].off);
+        let s1 = sub(b.off, tri.triangles[t1 as usize][k1 as usize].off);
+        let f2 = tri.triangles[t as usize].map(|v| VRef { site: v.site, off: add(v.off, s2) });
+        let f1 = tri.triangles[t1 as usize].map(|v| VRef { site: v.site, off: add(v.off, s1) });
+        let key = EdgeKey::of(va, b);
+        let primary = key < key.twin();
+        let element = Element { slab: s, t, k, t1, k1, s1, s2 };
+        match open.get_mut(&key) {
+            Some(run) if run.f1 == f1 && run.f2 == f2 && run.last_slab + 1 == s => {
+                run.elements.push(element);
+                run.last_slab = s;
+            }
+            _ => {
+                if let Some(done) = open.remove(&key) {
+                    runs.push(done);
+                }
+                open.insert(key, Run { b, f1, f2, primary, last_slab: s, elements: vec![element] });
+            }
+        }
+    }
+    let mut rest: Vec<(EdgeKey, Run)> = open.into_iter().collect();
+    rest.sort_by_key(|(k, r)| (r.elements[0].slab, *k));
+    runs.extend(rest.into_iter().map(|(_, r)| r));
+    for run in &runs {
+        let nb = Neighbor::Tile { id: run.b.site as usize, offset: [run.b.off[0], run.b.off[1], 0] };
+        let first = &run.elements[0];
         let at = |map: &Vec<(u32, [i32; 2])>, layer: u32, tri: u32, shift: [i32; 2]| -> Corner {
             let (face, u) = map[tri as usize];
             (layer, face, add(u, shift))
         };
-        let quad = [
-            at(&layers.bottom[s as usize], s, t1, s1),
-            at(&layers.bottom[s as usize], s, t, s2),
-            at(&layers.top[s as usize], s + 1, t, s2),
-            at(&layers.top[s as usize], s + 1, t1, s1),
-        ];
-        // The face midpoint is named by the edge's smaller directed key, in that key's frame.
-        let key = EdgeKey::of(va, b);
-        let centre = if key < key.twin() {
-            (layer_count + s, 3 * t + u32::from(k), [0, 0])
-        } else {
-            (layer_count + s, 3 * t1 + u32::from(k1), b.off)
+        // The two chains, bottom to top: f1 (left, as seen from outside) and f2 (right).
+        let mut left = vec![at(&layers.bottom[first.slab as usize], first.slab, first.t1, first.s1)];
+        let mut right = vec![at(&layers.bottom[first.slab as usize], first.slab, first.t, first.s2)];
+        let last_index = run.elements.len() - 1;
+        for (i, e) in run.elements.iter().enumerate() {
+            let top = &layers.top[e.slab as usize];
+            if i == last_index || keep[e.slab as usize][e.t1 as usize] {
+                left.push(at(top, e.slab + 1, e.t1, e.s1));
+            }
+            if i == last_index || keep[e.slab as usize][e.t as usize] {
+                right.push(at(top, e.slab + 1, e.t, e.s2));
+            }
+        }
+        // The midpoint corner of an element where both chains advance together is named by
+        // the edge's smaller directed key in the slab where the element starts.
+        let centre_of = |layer: u32| -> Corner {
+            let e = run.elements.iter().find(|e| e.slab == layer).unwrap_or(first);
+            if run.primary {
+                (layer_count + e.slab, 3 * e.t + u32::from(e.k), [0, 0])
+            } else {
+                (layer_count + e.slab, 3 * e.t1 + u32::from(e.k1), run.b.off)
+            }
         };
-        let nb = Neighbor::Tile { id: b.site as usize, offset: [b.off[0], b.off[1], 0] };
-        let corners_pos = quad.map(&mut pos);
-        let middle = 0.25 * (corners_pos[0] + corners_pos[1] + corners_pos[2] + corners_pos[3]);
-        let mut pos_or_centre = |c: Corner| if c == centre { middle } else { pos(c) };
-        for tr in quad_triangles(quad, centre) {
-            mesh.emit(tr, nb, &mut pos_or_centre);
+        let (mut i, mut j) = (0, 0);
+        while i + 1 < left.len() || j + 1 < right.len() {
+            let nl = left.get(i + 1).map_or(u32::MAX, |c| c.0);
+            let nr = right.get(j + 1).map_or(u32::MAX, |c| c.0);
+            if nl == nr {
+                let quad = [left[i], right[j], right[j + 1], left[i + 1]];
+                let centre = centre_of(left[i].0.max(right[j].0));
+                let p = quad.map(&mut pos);
+                let middle = 0.25 * (p[0] + p[1] + p[2] + p[3]);
+                let mut with_centre = |c: Corner| if c == centre { middle } else { pos(c) };
+                for tr in quad_triangles(quad, centre) {
+                    mesh.emit(tr, nb, &mut with_centre);
+                }
+                i += 1;
+                j += 1;
+            } else if nr < nl {
+                mesh.emit([left[i], right[j], right[j + 1]], nb, &mut pos);
+                j += 1;
+            } else {
+                mesh.emit([left[i], right[j], left[i + 1]], nb, &mut pos);
+                i += 1;
+            }
         }
     }
     // Top cap.
@@ -527,6 +671,28 @@ fn tile(
         mesh.emit([ring[0], ring[k], ring[k + 1]], Neighbor::Top, &mut pos);
     }
     Ok(mesh.tile)
+}
+
+/// One slab's piece of a run: the half-edge at `(t, k)`, its twin at `(t1, k1)`, and the
+/// shifts of both triangles into the tile's frame.
+struct Element {
+    slab: u32,
+    t: u32,
+    k: u8,
+    t1: u32,
+    k1: u8,
+    s1: [i32; 2],
+    s2: [i32; 2],
+}
+
+/// A Voronoi edge of one tile followed through the slabs where its triangles stay the same.
+struct Run {
+    b: VRef,
+    f1: [VRef; 3],
+    f2: [VRef; 3],
+    primary: bool,
+    last_slab: u32,
+    elements: Vec<Element>,
 }
 
 /// A tile under construction: corners become vertices on first use.

@@ -390,12 +390,24 @@ impl PeriodicTriangulation {
     /// Lawson flips (exact in-circle test) until the triangulation is Delaunay in `layer`;
     /// returns the number of flips.
     pub fn make_delaunay(&mut self, layer: &Layer) -> usize {
+        self.resolve_cocircular(layer, None)
+    }
+
+    /// Lawson flips that make the triangulation Delaunay in `after`, restricted (when
+    /// `at` is given) to edges whose four sites are co-circular within `tolerance` in the
+    /// layer `at`: this re-triangulates the co-circular polygons of `at` the way they are
+    /// "just after" it, and leaves every other change to its own topology event.
+    pub fn resolve_cocircular(&mut self, after: &Layer, at: Option<(&Layer, f64)>) -> usize {
+        let layer = after;
         let mut flips = 0;
         let limit = 64 * self.triangles.len().max(8) * self.triangles.len().max(8);
         loop {
             let mut changed = false;
             for (t, k) in self.undirected_edges() {
-                if self.violates(layer, t, k) && self.flip(layer, t, k) {
+                if self.violates(layer, t, k)
+                    && at.is_none_or(|(l, tol)| self.edge_length(l, t, k).abs() <= tol)
+                    && self.flip(layer, t, k)
+                {
                     flips += 1;
                     changed = true;
                 }

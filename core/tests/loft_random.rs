@@ -60,3 +60,70 @@ proptest! {
         common::assert_tiling(&asm);
     }
 }
+
+/// Same input, same output, whatever the thread count: bit-identical tiles and events.
+#[test]
+fn output_is_identical_for_one_and_two_threads() {
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    for _ in 0..6 {
+        let (domain, curves) = curves_strategy().new_tree(&mut runner).expect("strategy").current();
+        let options = LoftOptions { min_layers: 3, ..LoftOptions::default() };
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool")
+                .install(|| build(domain, &curves, &options, Control::default()).expect("builds"))
+        };
+        assert_eq!(run(1), run(2), "{} curves", curves.len());
+    }
+}
+
+/// Bad input gets an error that names the offending item.
+#[test]
+fn bad_curves_are_named() {
+    use tessera_core::Error;
+    let domain = Domain::new(1.0, 1.0, 1.0).expect("domain");
+    let options = LoftOptions::default();
+    let line = |x: f64| ControlCurve::line(DVec2::new(x, 0.5), DVec2::new(x + 0.1, 0.5), 1.0);
+    assert!(matches!(build(domain, &[], &options, Control::default()), Err(Error::EmptySites)));
+    let nan = vec![line(0.1), line(f64::NAN)];
+    assert!(matches!(build(domain, &nan, &options, Control::default()), Err(Error::Curve { index: 1, .. })));
+    let short = vec![line(0.1), ControlCurve::line(DVec2::ZERO, DVec2::ONE, 0.5)];
+    let e = build(domain, &short, &options, Control::default()).expect_err("short curve");
+    assert!(e.to_string().contains("curve 1") && e.to_string().contains("span"), "{e}");
+    let same = vec![line(0.1), line(0.6), line(0.1)];
+    match build(domain, &same, &options, Control::default()) {
+        Err(Error::CoincidentSites { a: 0, b: 2, .. }) => {}
+        other => panic!("expected sites 0 and 2 to coincide, got {other:?}"),
+    }
+    let big = LoftOptions { min_layers: 1_000_000, ..LoftOptions::default() };
+    assert!(matches!(
+        build(domain, &[line(0.1), line(0.6)], &big, Control::default()),
+        Err(Error::Budget { .. })
+    ));
+    let bad_tol = LoftOptions { tolerance: Some(-1.0), ..LoftOptions::default() };
+    assert!(build(domain, &[line(0.1), line(0.6)], &bad_tol, Control::default()).is_err());
+}
+
+/// A cancelled job stops with `Error::Cancelled`, and progress is reported up to 1.
+#[test]
+fn cancellation_and_progress() {
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    let domain = Domain::new(1.0, 1.0, 1.0).expect("domain");
+    let curves: Vec<ControlCurve> = (0..20)
+        .map(|i| {
+            let p = DVec2::new((i as f64 * 0.618).fract(), (i as f64 * 0.414 + 0.1).fract());
+            ControlCurve::line(p, p + DVec2::new(0.2, 0.1), 1.0)
+        })
+        .collect();
+    let cancel = AtomicBool::new(true);
+    let r =
+        build(domain, &curves, &LoftOptions::default(), Control { cancel: Some(&cancel), progress: None });
+    assert!(matches!(r, Err(tessera_core::Error::Cancelled)));
+    let last = AtomicU64::new(0);
+    let progress = |f: f64| last.store(f.to_bits(), Ordering::Relaxed);
+    build(domain, &curves, &LoftOptions::default(), Control { cancel: None, progress: Some(&progress) })
+        .expect("builds");
+    assert_eq!(f64::from_bits(last.load(Ordering::Relaxed)), 1.0);
+}
