@@ -3,6 +3,7 @@ mod common;
 
 use glam::{DVec2, DVec3};
 use proptest::prelude::*;
+use proptest::strategy::ValueTree;
 use tessera_core::curve::{ControlCurve, Interpolation};
 use tessera_core::loft::{build, Control, LoftOptions};
 use tessera_core::Domain;
