@@ -13,7 +13,7 @@
 //!    slab sweeps one side face, used by both neighbouring tiles with opposite orientation:
 //!    the tiles are conforming and fill the domain exactly.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -83,6 +83,11 @@ const JUST_AFTER: f64 = 1e-6;
 const EVENT_PRECISION: f64 = 1e-14;
 /// Largest site motion (relative to the mean spacing) between two structure checks.
 const SUBSTEP_MOTION: f64 = 0.05;
+/// Most consecutive path vertices one chord may replace (bounds the decimation's work).
+const MAX_CHORD_SKIP: usize = 48;
+/// Finer sub-steps a failed sub-step is split into, and how often that may nest.
+const RESTEP: u32 = 8;
+const MAX_RESTEP_DEPTH: u32 = 5;
 /// Deepest halving of one slab by the refinement.
 const MAX_DEPTH: u32 = 12;
 
@@ -175,9 +180,6 @@ pub fn build(
         slabs.extend(s?);
     }
     control.step(0.3)?;
-    if std::env::var_os("TESSERA_TRACE").is_some() {
-        eprintln!("swept {} slabs", slabs.len());
-    }
 
     // Refine slabs whose Voronoi vertex paths leave their chords.
     let refined: Vec<Vec<Slab>> = slabs
@@ -205,15 +207,9 @@ pub fn build(
         });
     }
     control.step(0.5)?;
-    if std::env::var_os("TESSERA_TRACE").is_some() {
-        eprintln!("refined {} slabs", slabs.len());
-    }
 
     let layers = LayerDiagrams::new(&sites, &slabs, eps)?;
     control.step(0.7)?;
-    if std::env::var_os("TESSERA_TRACE").is_some() {
-        eprintln!("diagrams");
-    }
     let events = layers.events(&slabs);
 
     let keep = decimate(&slabs, &layers, tolerance);
@@ -232,6 +228,29 @@ pub fn build(
 
 /// Follow the triangulation from `z0` to `z1`, splitting at every topology event.
 fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64) -> Result<Vec<Slab>> {
+    // An edge that flips and flips back between two checks leaves the end of the sweep
+    // non-Delaunay: then the slab is swept again with finer sub-steps.
+    let mut last = None;
+    for fineness in [1, 8, 64, 512] {
+        let slabs = sweep_with(sites, z0, z1, eps, fineness)?;
+        let end = sites.at(z1);
+        let layer = Layer { sites: &end, period: sites.period() };
+        let tri = &slabs.last().expect("a sweep yields at least one slab").tri;
+        let delaunay = tri.is_counter_clockwise(&layer)
+            && tri
+                .undirected_edges()
+                .into_iter()
+                .all(|(t, k)| !tri.violates(&layer, t, k) || tri.edge_length(&layer, t, k) >= -eps);
+        if delaunay {
+            return Ok(slabs);
+        }
+        last = Some(slabs);
+    }
+    last.ok_or_else(|| Error::Geometry(format!("cannot follow the Delaunay structure from z = {z0} to {z1}")))
+}
+
+/// [`sweep`] with `fineness` times more structure checks than the site motion asks for.
+fn sweep_with(sites: &Sites, z0: f64, z1: f64, eps: f64, fineness: usize) -> Result<Vec<Slab>> {
     let period = sites.period();
     let start = sites.at(z0);
     let mut tri = PeriodicTriangulation::delaunay(&Layer { sites: &start, period }, z0, eps)?;
@@ -256,30 +275,47 @@ fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64) -> Result<Vec<Slab>> {
             a.iter().zip(&b).map(|(p, q)| (*p - *q).length()).fold(0.0, f64::max)
         })
         .sum::<f64>();
-    let substeps = ((motion / (SUBSTEP_MOTION * spacing)).ceil() as usize).clamp(1, 4096);
+    let substeps = ((motion / (SUBSTEP_MOTION * spacing)).ceil() as usize).clamp(1, 4096) * fineness;
     let delta_step = JUST_AFTER * (z1 - z0) / substeps as f64;
-    let mut target_index = 1;
-    for _ in 0..1_000_000 {
-        let target = if target_index >= substeps {
-            z1
-        } else {
-            z0 + (z1 - z0) * target_index as f64 / substeps as f64
+    // Targets still to reach, the nearest last; a sub-step whose events leave the
+    // triangulation non-Delaunay just after (an edge that flipped and flipped back between
+    // two checks) is re-run from its start in finer sub-steps.
+    let mut targets: Vec<(f64, u32)> =
+        (1..=substeps).rev().map(|k| (z0 + (z1 - z0) * k as f64 / substeps as f64, 0)).collect();
+    if let Some(first) = targets.first_mut() {
+        first.0 = z1;
+    }
+    let mut checkpoint = (tri.clone(), zc, lo_start, out.len());
+    let budget = (64 * sites.curves.len() + 4096) * substeps.min(64);
+    for _ in 0..budget {
+        let Some(&(target, depth)) = targets.last() else {
+            out.push(Slab { z0: zc, z1, tri: Arc::new(tri) });
+            return Ok(out);
         };
         let top = sites.at(target);
         let top_layer = Layer { sites: &top, period };
         let mut first: Option<f64> = None;
+        let mut immediate = false;
         for (t, k) in tri.undirected_edges() {
+            // Sites that stay co-circular (within the tolerance) are no event: the diagram
+            // merges them at every layer, whatever diagonal the triangulation holds.
             if !tri.violates(&top_layer, t, k) {
                 continue;
             }
             let Some((q, _)) = tri.quad(t, k) else { continue };
+            if tri.edge_length(&top_layer, t, k) >= -eps
+                && crate::voronoi2d::voronoi_edge_length(q.map(|v| sites.pos(v, lo_start))).abs() <= eps
+            {
+                continue;
+            }
             // Bisection for the co-circular height: Delaunay at lo, not at hi.
             let (mut lo, mut hi) = (lo_start.min(target), target);
             if sites.incircle(q, lo) > 0.0 {
                 // Just resolved at lo (rounding says "inside" at the event itself).
                 lo = (lo + delta_step).min(target);
                 if sites.incircle(q, lo) > 0.0 {
-                    hi = lo;
+                    immediate = true;
+                    break;
                 }
             }
             while hi - lo > precision {
@@ -293,13 +329,25 @@ fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64) -> Result<Vec<Slab>> {
             let root = 0.5 * (lo + hi);
             first = Some(first.map_or(root, |f: f64| f.min(root)));
         }
-        let event = first.filter(|ze| z1 - ze > precision);
-        let Some(ze) = event else {
-            if target_index >= substeps {
-                out.push(Slab { z0: zc, z1, tri: Arc::new(tri) });
-                return Ok(out);
+        if immediate {
+            // An edge is already wrong where the sub-step began: redo it finer.
+            if depth >= MAX_RESTEP_DEPTH {
+                return Err(Error::Geometry(format!(
+                    "cannot follow the Delaunay structure near z = {lo_start} (sites nearly coincide?)"
+                )));
             }
-            target_index += 1;
+            let start = checkpoint.1.max(checkpoint.2);
+            (tri, zc, lo_start) = (checkpoint.0.clone(), checkpoint.1, checkpoint.2);
+            out.truncate(checkpoint.3);
+            targets.pop();
+            for k in (1..=RESTEP).rev() {
+                targets.push((start + (target - start) * f64::from(k) / f64::from(RESTEP), depth + 1));
+            }
+            continue;
+        }
+        let Some(ze) = first.filter(|ze| z1 - ze > precision) else {
+            targets.pop();
+            checkpoint = (tri.clone(), zc, lo_start, out.len());
             continue;
         };
         out.push(Slab { z0: zc, z1: ze, tri: Arc::new(tri.clone()) });
@@ -345,6 +393,10 @@ fn refine(sites: &Sites, slab: Slab, tolerance: f64, eps: f64, depth: u32, out: 
     }
 }
 
+/// A layer's diagram faces, the map of the slab below onto them (inner layers), and the map
+/// of the slab above (or, for the top layer, below).
+type LayerMaps = (Vec<crate::voronoi2d::DiagramFace>, Option<Vec<(u32, [i32; 2])>>, Vec<(u32, [i32; 2])>);
+
 /// A mesh vertex as a tile sees it: layer, diagram face, lattice shift into the tile's frame.
 type Corner = (u32, u32, [i32; 2]);
 
@@ -368,32 +420,44 @@ impl LayerDiagrams {
         let period = sites.period();
         // Layer k: the diagram of the slab above (the last layer: below), and the map of the
         // other slab's triangles onto it by canonical polygon.
-        let per_layer: Vec<Result<(Vec<crate::voronoi2d::DiagramFace>, Option<Vec<(u32, [i32; 2])>>, Vec<(u32, [i32; 2])>)>> = (0..z.len())
+        let per_layer: Vec<Result<LayerMaps>> = (0..z.len())
             .into_par_iter()
             .map(|k| {
                 let pts = sites.at(z[k]);
                 let layer = Layer { sites: &pts, period };
                 let primary = if k < slabs.len() { &slabs[k].tri } else { &slabs[k - 1].tri };
-                let d = Diagram::new(primary, &layer, eps)?;
-                let other = if k > 0 && k < slabs.len() {
-                    let below = Diagram::new(&slabs[k - 1].tri, &layer, eps)?;
+                if !(k > 0 && k < slabs.len()) || slabs[k - 1].tri.triangles == slabs[k].tri.triangles {
+                    let d = Diagram::new(primary, &layer, eps)?;
+                    let other = (k > 0 && k < slabs.len()).then(|| d.of_triangle.clone());
+                    return Ok((d.faces, other, d.of_triangle));
+                }
+                // Below and above must agree on the co-circular polygons; a polygon right at
+                // the tolerance may not, so tighter and looser tolerances are tried in turn.
+                let mut attempt = None;
+                for factor in [1.0, 1e-3, 1e3, 1e-6] {
+                    let d = Diagram::new(primary, &layer, eps * factor)?;
+                    let below = Diagram::new(&slabs[k - 1].tri, &layer, eps * factor)?;
                     let index: HashMap<&[VRef], u32> =
                         d.faces.iter().enumerate().map(|(i, f)| (f.cycle.as_slice(), i as u32)).collect();
-                    let mut map = Vec::with_capacity(below.of_triangle.len());
-                    for &(face, shift) in &below.of_triangle {
-                        let cycle = &below.faces[face as usize].cycle;
-                        let i = index.get(cycle.as_slice()).ok_or_else(|| {
-                            Error::Geometry(format!(
-                                "Delaunay diagrams below and above z = {} disagree (co-circularity tolerance too tight or too loose?)",
-                                z[k]
-                            ))
-                        })?;
-                        map.push((*i, shift));
+                    let map: Option<Vec<(u32, [i32; 2])>> = below
+                        .of_triangle
+                        .iter()
+                        .map(|&(face, shift)| {
+                            index.get(below.faces[face as usize].cycle.as_slice()).map(|&i| (i, shift))
+                        })
+                        .collect();
+                    if let Some(map) = map {
+                        attempt = Some((d, map));
+                        break;
                     }
-                    Some(map)
-                } else {
-                    None
-                };
+                }
+                let (d, map) = attempt.ok_or_else(|| {
+                    Error::Geometry(format!(
+                        "Delaunay diagrams below and above z = {} disagree at every co-circularity tolerance",
+                        z[k]
+                    ))
+                })?;
+                let other = Some(map);
                 Ok((d.faces, other, d.of_triangle))
             })
             .collect();
@@ -472,15 +536,22 @@ fn decimate(slabs: &[Slab], layers: &LayerDiagrams, tolerance: f64) -> Vec<Vec<b
             && (0..3u8)
                 .all(|k| slabs[s].tri.quad(t, k).map(|q| q.0) == slabs[s + 1].tri.quad(t2, k).map(|q| q.0))
     };
-    let mut started = vec![Vec::new(); slabs.len()];
-    for (s, slab) in slabs.iter().enumerate() {
-        started[s] = vec![false; slab.tri.triangles.len()];
-    }
-    for s0 in 0..slabs.len() {
-        for t0 in 0..slabs[s0].tri.triangles.len() as u32 {
-            if started[s0][t0 as usize] {
-                continue;
+    // Paths start where a triangle does not continue from the slab below.
+    let starts: Vec<(usize, u32)> = (0..slabs.len())
+        .flat_map(|s| (0..slabs[s].tri.triangles.len() as u32).map(move |t| (s, t)))
+        .filter(|&(s, t)| {
+            s == 0 || {
+                let tri = slabs[s].tri.triangles[t as usize];
+                let below = &slabs[s - 1].tri;
+                below
+                    .edge(EdgeKey::of(tri[0], tri[1]))
+                    .is_none_or(|(t0, _)| below.triangles[t0 as usize] != tri)
             }
+        })
+        .collect();
+    let dropped: Vec<Vec<(usize, u32)>> = starts
+        .par_iter()
+        .map(|&(s0, t0)| {
             // Walk the path of this triangle: positions at its layers in its own frame.
             let mut path: Vec<(usize, u32)> = vec![(s0, t0)];
             while let Some(&(s, t)) = path.last() {
@@ -489,43 +560,42 @@ fn decimate(slabs: &[Slab], layers: &LayerDiagrams, tolerance: f64) -> Vec<Vec<b
                     None => break,
                 }
             }
-            for &(s, t) in &path {
-                started[s][t as usize] = true;
-            }
             let pos = |i: usize| -> DVec3 {
                 // Vertex at the top of path element i, in the triangle's canonical frame.
                 let (s, t) = path[i];
                 let (face, u) = layers.top[s][t as usize];
                 layers.position((s as u32 + 1, face, u), layers.period)
             };
-            let bottom = {
-                let (s, t) = path[0];
-                let (face, u) = layers.bottom[s][t as usize];
-                layers.position((s as u32, face, u), layers.period)
+            let mut anchor = {
+                let (face, u) = layers.bottom[s0][t0 as usize];
+                layers.position((s0 as u32, face, u), layers.period)
             };
-            let mut anchor = bottom;
             let mut pending: Vec<DVec3> = Vec::new();
+            let mut out = Vec::new();
             for i in 0..path.len().saturating_sub(1) {
                 let (s, t) = path[i];
                 let (_, t2) = path[i + 1];
                 let here = pos(i);
-                let chord_end = pos(i + 1);
                 let fits = removable(s, t, t2) && {
-                    let d = chord_end - anchor;
+                    let d = pos(i + 1) - anchor;
                     pending.iter().chain(std::iter::once(&here)).all(|p| {
                         let w = (*p - anchor).dot(d) / d.length_squared().max(f64::MIN_POSITIVE);
                         (*p - (anchor + d * w.clamp(0.0, 1.0))).length() <= tolerance
                     })
                 };
-                if fits {
-                    keep[s][t as usize] = false;
+                if fits && pending.len() < MAX_CHORD_SKIP {
+                    out.push((s, t));
                     pending.push(here);
                 } else {
                     anchor = here;
                     pending.clear();
                 }
             }
-        }
+            out
+        })
+        .collect();
+    for (s, t) in dropped.into_iter().flatten() {
+        keep[s][t as usize] = false;
     }
     keep
 }
@@ -580,7 +650,7 @@ fn tile(
     // Side faces: each half-edge a -> b is followed through consecutive slabs while its two
     // triangles stay the same (a run); the run's face is zipped between the two Voronoi
     // vertex paths, using only the path vertices that `keep` retains.
-    let mut open: HashMap<EdgeKey, Run> = HashMap::new();
+    let mut open: HashMap<EdgeKey, Run> = HashMap::default();
     let mut runs: Vec<Run> = Vec::new();
     for &(s, t, k) in &corners[a as usize] {
         let tri = &slabs[s as usize].tri;
@@ -633,7 +703,7 @@ fn tile(
         // The midpoint corner of an element where both chains advance together is named by
         // the edge's smaller directed key in the slab where the element starts.
         let centre_of = |layer: u32| -> Corner {
-            let e = run.elements.iter().find(|e| e.slab == layer).unwrap_or(first);
+            let e = run.elements.get(layer.saturating_sub(first.slab) as usize).unwrap_or(first);
             if run.primary {
                 (layer_count + e.slab, 3 * e.t + u32::from(e.k), [0, 0])
             } else {

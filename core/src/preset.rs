@@ -1,1 +1,1008 @@
-//! TODO
+//! Named presets reproducing the Delaunay Lofts of the thesis (chapter 3, and the
+//! metamaterials of 5.3.3), from the verified definitions of `PRESETS.md`.
+//!
+//! A preset is a name and a set of real parameters with defaults and ranges
+//! ([`presets`]); [`resolve`] checks a user's parameters and fills in the defaults, giving a
+//! [`Recipe`] that reproduces the result exactly; [`generate`] builds it. Every preset has
+//! `tolerance` (largest distance, in domain units, between a Voronoi vertex path and its
+//! chord) and `layers` (initial uniform layers) besides its own parameters.
+//!
+//! | preset | thesis | tiles |
+//! |---|---|---|
+//! | `hex-quad-hex` | 3.5.2 | hexagons at `0` and `T`, rectangles at `T/2` |
+//! | `pent-quad-pent` | 3.4.1, 3.5.3 | Cairo pentagons at `0` and `T`, squares at `T/2` |
+//! | `scutoid` | 3.5.1, fig. 3.2 | hexagons at `0`; one T1 transition: pentagons and heptagons at `T` |
+//! | `p4` | 3.5.3 | p4 orbits at `0`, `T/2`, `T` (top = bottom: repeats in z) |
+//! | `p4g` | 3.4.2, fig. 3.11 | p4g orbits: snub square vertices at `0`, square grid at `T/2`, mirrored (or, folded, the same) snub square vertices at `T` |
+//! | `hermite` | 3.5.4, fig. 3.14 | Hermite curves through 3 or more control layers |
+//! | `graded` | 5.3.3, fig. 5.2 | hex-quad-hex with a row shift graded across the rows |
+//! | `grouped` | 3.7.4 | hex-quad-hex with pairs of neighbours in a row merged ([`merge_tiles`]) |
+//! | `metamaterial` | 5.3.3, fig. 5.1 | walls around empty cells ([`wall_piece`]); not a tiling |
+
+use std::collections::{BTreeMap, HashMap};
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::assembly::{Assembly, TopologyEvent};
+use crate::clearance;
+use crate::curve::{ControlCurve, Interpolation};
+use crate::domain::Domain;
+use crate::error::{Error, Result};
+use crate::layer::{self, ControlLayer, LayerStack, Matching};
+use crate::loft::{self, Control, LoftOptions};
+use crate::mesh::{Neighbor, Tile};
+use crate::sites::SiteInput;
+use crate::wallpaper::Group;
+
+/// Relative distance (of the domain diagonal) within which [`merge_tiles`] welds the vertices
+/// of two tiles' shared interface: far above the rounding of a lattice translation (~1e-16),
+/// far below the smallest feature the loft engine emits (~1e-9 of the site spacing).
+const WELD: f64 = 1e-11;
+
+/// One parameter of a preset.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ParamSpec {
+    /// Name, as used in [`Params`].
+    pub key: &'static str,
+    /// Value when not given.
+    pub default: f64,
+    /// Smallest allowed value.
+    pub min: f64,
+    /// Largest allowed value.
+    pub max: f64,
+    /// Whether the value must be a whole number.
+    pub integer: bool,
+    /// What the parameter does, one line.
+    pub doc: &'static str,
+}
+
+/// A preset: its name, what it makes, and its parameters.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PresetSpec {
+    /// Name, as given to [`generate`].
+    pub name: &'static str,
+    /// What it reproduces (thesis section), one paragraph.
+    pub description: &'static str,
+    /// Whether the result is a tiling (space filling, interfaces mirrored); `false` for the
+    /// metamaterial, whose walls leave holes.
+    pub tiling: bool,
+    /// Parameters, the preset's own first, then `tolerance` and `layers`.
+    pub params: Vec<ParamSpec>,
+}
+
+/// Parameter values by key.
+pub type Params = BTreeMap<String, f64>;
+
+/// A preset with every parameter resolved (defaults filled in): reproduces its assembly.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct Recipe {
+    /// Preset name.
+    pub preset: String,
+    /// Every parameter of the preset.
+    pub params: Params,
+}
+
+const fn real(key: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> ParamSpec {
+    ParamSpec { key, default, min, max, integer: false, doc }
+}
+
+const fn int(key: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> ParamSpec {
+    ParamSpec { key, default, min, max, integer: true, doc }
+}
+
+/// Largest count of sites per row, rows or cells: keeps presets within seconds and memory.
+const MAX_COUNT: f64 = 64.0;
+/// Range of lengths (spacings, cell sizes, thicknesses) in domain units.
+const MIN_LENGTH: f64 = 1e-3;
+const MAX_LENGTH: f64 = 1e3;
+
+const TOLERANCE: ParamSpec = real(
+    "tolerance",
+    1e-3,
+    1e-6,
+    1.0,
+    "largest distance (domain units) between a Voronoi vertex path and the chord the mesh uses for it",
+);
+const LAYERS: ParamSpec =
+    int("layers", 4.0, 1.0, 1000.0, "initial uniform layers (topology events and refinement add more)");
+const THICKNESS: ParamSpec = real("thickness", 1.0, MIN_LENGTH, MAX_LENGTH, "thickness T of the shell");
+const N: ParamSpec = int("n", 4.0, 2.0, MAX_COUNT, "sites per row");
+const ROWS: ParamSpec =
+    int("rows", 4.0, 2.0, MAX_COUNT, "rows of sites (even: alternate rows move in opposite directions)");
+const SPACING: ParamSpec =
+    real("a", 1.0, MIN_LENGTH, MAX_LENGTH, "site spacing a along a row (rows are a sqrt(3)/2 apart)");
+const NX: ParamSpec = int("nx", 1.0, 1.0, MAX_COUNT, "unit cells in x");
+const NY: ParamSpec = int("ny", 1.0, 1.0, MAX_COUNT, "unit cells in y");
+const CELL: ParamSpec =
+    real("cell", 1.0, MIN_LENGTH, MAX_LENGTH, "side of the square unit cell (four sites)");
+
+/// The presets, in a stable order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    HexQuadHex,
+    PentQuadPent,
+    Scutoid,
+    P4,
+    P4g,
+    Hermite,
+    Graded,
+    Grouped,
+    Metamaterial,
+}
+
+const KINDS: [Kind; 9] = [
+    Kind::HexQuadHex,
+    Kind::PentQuadPent,
+    Kind::Scutoid,
+    Kind::P4,
+    Kind::P4g,
+    Kind::Hermite,
+    Kind::Graded,
+    Kind::Grouped,
+    Kind::Metamaterial,
+];
+
+impl Kind {
+    fn name(self) -> &'static str {
+        match self {
+            Kind::HexQuadHex => "hex-quad-hex",
+            Kind::PentQuadPent => "pent-quad-pent",
+            Kind::Scutoid => "scutoid",
+            Kind::P4 => "p4",
+            Kind::P4g => "p4g",
+            Kind::Hermite => "hermite",
+            Kind::Graded => "graded",
+            Kind::Grouped => "grouped",
+            Kind::Metamaterial => "metamaterial",
+        }
+    }
+
+    fn description(self) -> &'static str {
+        match self {
+            Kind::HexQuadHex => {
+                "Hexagonal Delaunay Loft (thesis 3.5.2): a hexagonal lattice whose rows move half a spacing \
+                 on straight lines, alternate rows in opposite directions; hexagons at the bottom and top, \
+                 rectangles (4-valent Voronoi vertices) at mid-height, planar interfaces within a row."
+            }
+            Kind::PentQuadPent => {
+                "Pentagonal (Cairo) Delaunay Loft (thesis 3.4.1, 3.5.3): snub square tiling vertices at the \
+                 bottom, each on a straight line through its nearest point of a square grid at mid-height; \
+                 Cairo pentagons at the bottom and (mirrored) top, squares at mid-height, doubly curved \
+                 interfaces."
+            }
+            Kind::Scutoid => {
+                "Scutoid (thesis 3.5.1, fig. 3.2): a hexagonal lattice at the bottom; two neighbours i, j of a \
+                 row are pulled apart and the two sites l, m sharing their Voronoi edge pushed together until \
+                 the Delaunay edge (i, j) flips to (l, m) before the top: i and j end as pentagons, l and m as \
+                 heptagons, each with a triangular face at the event. Not repeating within the domain."
+            }
+            Kind::P4 => {
+                "p4 Delaunay Loft (thesis 3.5.3): a square of side size divided into cells x cells p4 cells, \
+                 sites with 4-fold rotational symmetry; the orbit of (x, y) at the bottom and top and of (x2, y2) at \
+                 mid-height, so the domain also repeats in z."
+            }
+            Kind::P4g => {
+                "p4g Delaunay Loft (thesis 3.4.2, fig. 3.11): the vertices of the snub square tiling 3.3.4.3.4 \
+                 (a p4g orbit of a point on a mirror; Cairo pentagon cells) at the bottom, the square grid \
+                 (the p4g orbit of (1/4, 1/4)) at mid-height, and the mirrored snub square layer (fold 0, \
+                 the Cairo loft again, built from wallpaper orbits) or the bottom layer (fold 1) at the top, \
+                 joined by a layer stack with nearest matching."
+            }
+            Kind::Hermite => {
+                "Hermite Delaunay Loft (thesis 3.5.4, fig. 3.14): a hexagonal lattice whose rows snake sideways \
+                 through `control` control layers (offsets 0, +amplitude, -amplitude, ..., 0, alternate rows \
+                 opposite) on Hermite (Catmull-Rom) curves; rows move rigidly, so curves never meet."
+            }
+            Kind::Graded => {
+                "Functionally graded hexagonal Loft (thesis 5.3.3, fig. 5.2): hex-quad-hex whose row shift \
+                 (the lines' angle) varies linearly across the rows of the domain from shift_min to shift_max \
+                 (fractions of a; 0 is a prism, 0.5 the canonical loft). Repeating the domain in y restarts \
+                 the gradient; use one domain with many rows for one graded block."
+            }
+            Kind::Grouped => {
+                "Grouped hexagonal Lofts (thesis 3.7.4): hex-quad-hex with each pair of neighbours i, i + 1 \
+                 (i even) of a row merged into one tile, which still fills space."
+            }
+            Kind::Metamaterial => {
+                "Thickened-wall metamaterial (thesis 5.3.3, fig. 5.1): every tile minus its hole, the tile's \
+                 sides offset inward by wall / 2 in each layer, open at the top and bottom. base 0: \
+                 hex-quad-hex (nx sites per row, ny rows, spacing size); base 1: pent-quad-pent (nx x ny \
+                 cells of side size). Not a tiling: the holes are empty."
+            }
+        }
+    }
+
+    fn params(self) -> Vec<ParamSpec> {
+        let own: Vec<ParamSpec> = match self {
+            Kind::HexQuadHex => vec![N, ROWS, SPACING, THICKNESS],
+            Kind::PentQuadPent => vec![NX, NY, CELL, THICKNESS],
+            Kind::Scutoid => vec![
+                int("n", 4.0, 3.0, MAX_COUNT, "sites per row"),
+                int("rows", 4.0, 4.0, MAX_COUNT, "rows of sites (even)"),
+                SPACING,
+                real(
+                    "pull",
+                    0.3,
+                    0.2,
+                    0.4,
+                    "how far (in a) each of i, j and l, m has moved at the top; the flip happens where the \
+                     motion reaches (sqrt(3) - 1) a / 4, at z = 0.183 T / pull",
+                ),
+                THICKNESS,
+            ],
+            Kind::P4 => vec![
+                real("x", 0.2, 0.0, 1.0, "bottom (and top) motif point x, as a fraction of the p4 cell"),
+                real("y", 0.1, 0.0, 1.0, "bottom (and top) motif point y, as a fraction of the p4 cell"),
+                real("x2", 0.3, 0.0, 1.0, "mid-height motif point x, as a fraction of the p4 cell"),
+                real("y2", 0.25, 0.0, 1.0, "mid-height motif point y, as a fraction of the p4 cell"),
+                int(
+                    "cells",
+                    1.0,
+                    1.0,
+                    16.0,
+                    "p4 cells per side of the square domain (2: the thesis's unit square of four cells; \
+                     the tiles are the same, repeated)",
+                ),
+                real("size", 1.0, MIN_LENGTH, MAX_LENGTH, "side of the square domain"),
+                THICKNESS,
+            ],
+            Kind::P4g => vec![
+                NX,
+                NY,
+                CELL,
+                int(
+                    "fold",
+                    0.0,
+                    0.0,
+                    1.0,
+                    "0: the top is the mirrored snub square layer (the curves cross the square layer); \
+                     1: the top is the bottom layer again (the curves fold back at the square layer, the \
+                     domain repeats in z)",
+                ),
+                THICKNESS,
+            ],
+            Kind::Hermite => vec![
+                N,
+                ROWS,
+                SPACING,
+                real(
+                    "amplitude",
+                    0.35,
+                    0.0,
+                    1.0,
+                    "sideways offset of the rows at the control layers, in a (0.25 touches the quad layer)",
+                ),
+                int("control", 3.0, 3.0, 9.0, "control layers, evenly spaced from 0 to T"),
+                THICKNESS,
+            ],
+            Kind::Graded => vec![
+                N,
+                int("rows", 6.0, 2.0, MAX_COUNT, "rows of sites (even), the direction of the gradient"),
+                SPACING,
+                real("shift_min", 0.1, 0.0, 1.0, "shift of row 0 over the thickness, in a (0: prism)"),
+                real("shift_max", 0.5, 0.0, 1.0, "shift of the last row, in a (0.5: hex-quad-hex)"),
+                THICKNESS,
+            ],
+            Kind::Grouped => vec![
+                int("n", 4.0, 2.0, MAX_COUNT, "sites per row (even: tiles are merged in pairs)"),
+                ROWS,
+                SPACING,
+                THICKNESS,
+            ],
+            Kind::Metamaterial => vec![
+                int("base", 0.0, 0.0, 1.0, "0: hex-quad-hex, 1: pent-quad-pent"),
+                real(
+                    "wall",
+                    0.1,
+                    1e-4,
+                    MAX_LENGTH,
+                    "wall thickness between neighbouring holes (domain units)",
+                ),
+                int("nx", 2.0, 1.0, MAX_COUNT, "base 0: sites per row (>= 2); base 1: cells in x"),
+                int("ny", 2.0, 1.0, MAX_COUNT, "base 0: rows (even); base 1: cells in y"),
+                real("size", 1.0, MIN_LENGTH, MAX_LENGTH, "base 0: site spacing a; base 1: cell side"),
+                THICKNESS,
+            ],
+        };
+        own.into_iter().chain([TOLERANCE, LAYERS]).collect()
+    }
+
+    fn spec(self) -> PresetSpec {
+        PresetSpec {
+            name: self.name(),
+            description: self.description(),
+            tiling: self != Kind::Metamaterial,
+            params: self.params(),
+        }
+    }
+
+    fn from_name(name: &str) -> Result<Kind> {
+        KINDS.into_iter().find(|k| k.name() == name).ok_or_else(|| Error::UnknownPreset {
+            name: name.to_string(),
+            known: KINDS.map(Kind::name).join(", "),
+        })
+    }
+}
+
+/// Every preset, in a stable order.
+pub fn presets() -> Vec<PresetSpec> {
+    KINDS.into_iter().map(Kind::spec).collect()
+}
+
+/// Check `given` against preset `name` and fill in the defaults.
+///
+/// Errors: [`Error::UnknownPreset`] listing the known names; [`Error::Parameter`] for a key
+/// the preset does not have, a value that is not finite, out of range, not a whole number for
+/// an integer parameter, or breaks a preset rule (an odd number of rows where rows alternate).
+pub fn resolve(name: &str, given: &Params) -> Result<Recipe> {
+    let kind = Kind::from_name(name)?;
+    let specs = kind.params();
+    let bad = |key: &str, reason: String| Error::Parameter { preset: name.into(), key: key.into(), reason };
+    for (key, &value) in given {
+        let Some(spec) = specs.iter().find(|s| s.key == key) else {
+            let keys: Vec<&str> = specs.iter().map(|s| s.key).collect();
+            return Err(bad(key, format!("unknown parameter (expected one of {})", keys.join(", "))));
+        };
+        if !value.is_finite() {
+            return Err(bad(key, format!("{value} is not a finite number")));
+        }
+        if spec.integer && value.fract() != 0.0 {
+            return Err(bad(key, format!("{value} is not a whole number")));
+        }
+        if value < spec.min || value > spec.max {
+            return Err(bad(key, format!("{value} is out of range [{}, {}]", spec.min, spec.max)));
+        }
+    }
+    let params: Params =
+        specs.iter().map(|s| (s.key.to_string(), given.get(s.key).copied().unwrap_or(s.default))).collect();
+    let get = |key: &str| params.get(key).copied().unwrap_or(f64::NAN);
+    let even = |key: &str| -> Result<()> {
+        if get(key) % 2.0 != 0.0 {
+            return Err(bad(key, format!("{} is odd; it must be even ({})", get(key), even_reason(kind))));
+        }
+        Ok(())
+    };
+    match kind {
+        Kind::HexQuadHex | Kind::Scutoid | Kind::Hermite | Kind::Graded => even("rows")?,
+        Kind::Grouped => {
+            even("rows")?;
+            even("n")?;
+        }
+        Kind::Metamaterial if get("base") == 0.0 => {
+            even("ny")?;
+            if get("nx") < 2.0 {
+                return Err(bad(
+                    "nx",
+                    format!("{} is too small: base 0 needs at least 2 sites per row", get("nx")),
+                ));
+            }
+        }
+        _ => {}
+    }
+    Ok(Recipe { preset: name.to_string(), params })
+}
+
+fn even_reason(kind: Kind) -> &'static str {
+    match kind {
+        Kind::Grouped => "rows alternate direction, and tiles are merged in pairs along a row",
+        _ => "alternate rows move in opposite directions, so the domain repeats",
+    }
+}
+
+/// Build preset `name` with parameters `given` (defaults for the rest). Returns the assembly
+/// and the recipe that reproduces it.
+///
+/// Errors: those of [`resolve`], of the loft engine ([`loft::build`]), and of the grouping
+/// and wall construction.
+pub fn generate(name: &str, given: &Params, control: Control) -> Result<(Assembly, Recipe)> {
+    let recipe = resolve(name, given)?;
+    let kind = Kind::from_name(&recipe.preset)?;
+    let input = site_input(&recipe)?;
+    let assembly = loft::build(input.domain, &input.curves, &input.options, control)?;
+    let p = Values(&recipe);
+    let assembly = match kind {
+        Kind::Grouped => {
+            let (n, rows) = (p.count("n"), p.count("rows"));
+            let groups: Vec<Vec<usize>> = (0..rows)
+                .flat_map(|r| (0..n).step_by(2).map(move |i| vec![r * n + i, r * n + i + 1]))
+                .collect();
+            merge_tiles(&assembly, &groups)?
+        }
+        Kind::Metamaterial => walls(&assembly, p.get("wall")).map_err(|e| match e {
+            Error::Input(reason) => {
+                Error::Parameter { preset: recipe.preset.clone(), key: "wall".into(), reason }
+            }
+            other => other,
+        })?,
+        _ => assembly,
+    };
+    Ok((assembly, recipe))
+}
+
+/// The loft input of a recipe: domain, control curves and options (before the grouping of
+/// `grouped` and the walls of `metamaterial`). The recipe is checked again ([`resolve`]), so
+/// one read from a file is as safe as one just resolved.
+pub fn site_input(recipe: &Recipe) -> Result<SiteInput> {
+    let recipe = resolve(&recipe.preset, &recipe.params)?;
+    let kind = Kind::from_name(&recipe.preset)?;
+    let p = Values(&recipe);
+    let t = p.get("thickness");
+    let (domain, curves) = match kind {
+        Kind::HexQuadHex | Kind::Grouped => hex_rows(p.count("n"), p.count("rows"), p.get("a"), t, |_| 0.5)?,
+        Kind::PentQuadPent => pent_quad_pent(p.count("nx"), p.count("ny"), p.get("cell"), t)?,
+        Kind::Scutoid => scutoid(p.count("n"), p.count("rows"), p.get("a"), p.get("pull"), t)?,
+        Kind::P4 => p4(&p, t)?,
+        Kind::P4g => p4g(p.count("nx"), p.count("ny"), p.get("cell"), p.get("fold") == 1.0, t)?,
+        Kind::Hermite => {
+            hermite(p.count("n"), p.count("rows"), p.get("a"), p.get("amplitude"), p.count("control"), t)?
+        }
+        Kind::Graded => {
+            let (rows, lo, hi) = (p.count("rows"), p.get("shift_min"), p.get("shift_max"));
+            let last = (rows - 1).max(1) as f64;
+            hex_rows(p.count("n"), rows, p.get("a"), t, |r| lo + (hi - lo) * r as f64 / last)?
+        }
+        Kind::Metamaterial => {
+            let (nx, ny, size) = (p.count("nx"), p.count("ny"), p.get("size"));
+            if p.get("base") == 0.0 {
+                hex_rows(nx, ny, size, t, |_| 0.5)?
+            } else {
+                pent_quad_pent(nx, ny, size, t)?
+            }
+        }
+    };
+    let options = LoftOptions {
+        tolerance: Some(p.get("tolerance")),
+        min_layers: p.count("layers"),
+        ..LoftOptions::default()
+    };
+    Ok(SiteInput { domain, curves, options })
+}
+
+/// Typed access to a resolved recipe (every key is present).
+struct Values<'a>(&'a Recipe);
+
+impl Values<'_> {
+    fn get(&self, key: &str) -> f64 {
+        self.0.params.get(key).copied().unwrap_or(f64::NAN)
+    }
+
+    fn count(&self, key: &str) -> usize {
+        self.get(key) as usize
+    }
+}
+
+/// Row spacing of a hexagonal lattice of spacing `a`.
+fn row_spacing(a: f64) -> f64 {
+    a * 3f64.sqrt() / 2.0
+}
+
+/// `n` sites per row, `rows` rows of a hexagonal lattice of spacing `a` (PRESETS.md,
+/// hex-quad-hex): site `i` of row `r` is site `r n + i`, on the straight line
+/// `x(z) = i a + s_r a z / T` (even `r`) or `x(z) = i a + a/2 - s_r a z / T` (odd `r`),
+/// `y = r a sqrt(3)/2`, where `s_r = shift(r)` (`0.5`: hex-quad-hex).
+fn hex_rows(
+    n: usize,
+    rows: usize,
+    a: f64,
+    t: f64,
+    shift: impl Fn(usize) -> f64,
+) -> Result<(Domain, Vec<ControlCurve>)> {
+    let h = row_spacing(a);
+    let domain = Domain::new(n as f64 * a, rows as f64 * h, t)?;
+    let mut curves = Vec::with_capacity(n * rows);
+    for r in 0..rows {
+        let s = shift(r) * a;
+        let y = r as f64 * h;
+        for i in 0..n {
+            let x = i as f64 * a;
+            let (bottom, top) = if r % 2 == 0 { (x, x + s) } else { (x + 0.5 * a, x + 0.5 * a - s) };
+            curves.push(ControlCurve::line(DVec2::new(bottom, y), DVec2::new(top, y), t));
+        }
+    }
+    Ok((domain, curves))
+}
+
+/// The four snub square tiling vertices of the unit cell (PRESETS.md, pent-quad-pent): the
+/// corners of a square of circumradius `(sqrt(3) - 1) / 2` about the origin at 60, 150, 240
+/// and 330 degrees, wrapped into the cell.
+fn snub_square_vertices() -> [DVec2; 4] {
+    let rho = (3f64.sqrt() - 1.0) / 2.0;
+    [60.0f64, 150.0, 240.0, 330.0].map(|deg| {
+        let p = rho * DVec2::new(deg.to_radians().cos(), deg.to_radians().sin());
+        p - p.floor()
+    })
+}
+
+/// The 2x2 grid of the unit cell, the mid-height quad layer of the Cairo lofts.
+const GRID: [DVec2; 4] =
+    [DVec2::new(0.25, 0.25), DVec2::new(0.75, 0.25), DVec2::new(0.75, 0.75), DVec2::new(0.25, 0.75)];
+
+/// Cairo pent-quad-pent (PRESETS.md): per unit cell of side `cell`, each snub square vertex
+/// matched to its nearest grid point `g` (offset `d`) moves on `p(z) = g + d (1 - 2 z / T)`.
+/// Cells `nx x ny`, row by row, four sites each.
+fn pent_quad_pent(nx: usize, ny: usize, cell: f64, t: f64) -> Result<(Domain, Vec<ControlCurve>)> {
+    let domain = Domain::new(nx as f64 * cell, ny as f64 * cell, t)?;
+    let unit = DVec2::ONE;
+    let lines: Vec<(DVec2, DVec2)> = snub_square_vertices()
+        .into_iter()
+        .map(|s| {
+            let (g, d) = GRID
+                .iter()
+                .map(|&g| (g, layer::nearest_image(s - g, unit)))
+                .min_by(|a, b| a.1.length().total_cmp(&b.1.length()))
+                .expect("the grid has four points");
+            (g + d, g - d)
+        })
+        .collect();
+    let mut curves = Vec::with_capacity(4 * nx * ny);
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let origin = DVec2::new(ix as f64, iy as f64);
+            for &(bottom, top) in &lines {
+                curves.push(ControlCurve::line((origin + bottom) * cell, (origin + top) * cell, t));
+            }
+        }
+    }
+    Ok((domain, curves))
+}
+
+/// The sites `(i, j, l, m)` of the scutoid's T1 transition in a hex lattice of `n x rows`:
+/// `i, j` neighbours in an even row, `l, m` the sites of the rows above and below between them.
+fn scutoid_sites(n: usize, rows: usize) -> [usize; 4] {
+    let r0 = rows / 2 - (rows / 2) % 2;
+    let k = (n - 1) / 2;
+    [r0 * n + k, r0 * n + k + 1, (r0 + 1) * n + k, (r0 - 1) * n + k]
+}
+
+/// A static hexagonal lattice (PRESETS.md, scutoid) except for one T1 transition: `i` and `j`
+/// move `pull a` apart along their row and `l`, `m` `pull a` towards each other, linearly in z.
+fn scutoid(n: usize, rows: usize, a: f64, pull: f64, t: f64) -> Result<(Domain, Vec<ControlCurve>)> {
+    let (domain, mut curves) = hex_rows(n, rows, a, t, |_| 0.0)?;
+    let [i, j, l, m] = scutoid_sites(n, rows);
+    let moves = [(i, DVec2::new(-pull * a, 0.0)), (j, DVec2::new(pull * a, 0.0))]
+        .into_iter()
+        .chain([(l, DVec2::new(0.0, -pull * a)), (m, DVec2::new(0.0, pull * a))]);
+    for (site, delta) in moves {
+        let p = curves[site].eval(0.0, t);
+        curves[site] = ControlCurve::line(p, p + delta, t);
+    }
+    Ok((domain, curves))
+}
+
+/// p4 orbits of `(x, y)` at `0` and `T` and `(x2, y2)` at `T / 2` (fractions of the p4 cell),
+/// matched in order (one operation per curve, so every layer keeps the symmetry).
+fn p4(p: &Values, t: f64) -> Result<(Domain, Vec<ControlCurve>)> {
+    let (cells, size) = (p.count("cells"), p.get("size"));
+    let domain = Domain::new(size, size, t)?;
+    let cell = size / cells as f64;
+    let orbit = |z: f64, x: f64, y: f64| {
+        layer::group_layer(z, Group::P4, &[DVec2::new(x, y) * cell], &domain, [cells, cells])
+    };
+    let stack = LayerStack {
+        layers: vec![
+            orbit(0.0, p.get("x"), p.get("y"))?,
+            orbit(0.5 * t, p.get("x2"), p.get("y2"))?,
+            orbit(t, p.get("x"), p.get("y"))?,
+        ],
+        matching: Matching::InOrder,
+        interpolation: Interpolation::Linear,
+    };
+    let curves = stack.curves(&domain)?;
+    Ok((domain, curves))
+}
+
+/// The snub square vertices as the p4g orbit of `(x0, 1/2 - x0)`, `x0 = (sqrt(3) - 1) / 4` (on
+/// the mirror `x + y = 1/2`) at `0`, the square grid (the orbit of `(1/4, 1/4)`) at `T / 2`,
+/// and at `T` the mirrored snub square vertices (the orbit of `(1/2 - x0, x0)`) or, folded,
+/// the bottom ones again; nearest matching.
+fn p4g(nx: usize, ny: usize, cell: f64, fold: bool, t: f64) -> Result<(Domain, Vec<ControlCurve>)> {
+    let domain = Domain::new(nx as f64 * cell, ny as f64 * cell, t)?;
+    let x0 = (3f64.sqrt() - 1.0) / 4.0;
+    let snub = [DVec2::new(x0, 0.5 - x0) * cell];
+    let mirrored = [DVec2::new(0.5 - x0, x0) * cell];
+    let grid = [DVec2::splat(0.25) * cell];
+    let layer = |z: f64, motif: &[DVec2]| layer::group_layer(z, Group::P4g, motif, &domain, [nx, ny]);
+    let top = if fold { &snub } else { &mirrored };
+    let stack = LayerStack {
+        layers: vec![layer(0.0, &snub)?, layer(0.5 * t, &grid)?, layer(t, top)?],
+        matching: Matching::Nearest,
+        interpolation: Interpolation::Linear,
+    };
+    let curves = stack.curves(&domain)?;
+    Ok((domain, curves))
+}
+
+/// A hexagonal lattice (as [`hex_rows`] at rest) whose rows move sideways through `control`
+/// evenly spaced control layers with offsets `0, +A, -A, +A, ..., 0` (`A = amplitude a`; odd
+/// rows the opposite way), joined by Hermite curves with finite-difference tangents.
+fn hermite(
+    n: usize,
+    rows: usize,
+    a: f64,
+    amplitude: f64,
+    control: usize,
+    t: f64,
+) -> Result<(Domain, Vec<ControlCurve>)> {
+    let (domain, rest) = hex_rows(n, rows, a, t, |_| 0.0)?;
+    let base: Vec<DVec2> = rest.iter().map(|c| c.eval(0.0, t)).collect();
+    let last = control - 1;
+    let layers: Vec<ControlLayer> = (0..control)
+        .map(|k| {
+            let offset = if k == 0 || k == last {
+                0.0
+            } else if k % 2 == 1 {
+                amplitude * a
+            } else {
+                -amplitude * a
+            };
+            let points = base
+                .iter()
+                .enumerate()
+                .map(|(s, &p)| p + DVec2::new(if (s / n) % 2 == 0 { offset } else { -offset }, 0.0))
+                .collect();
+            ControlLayer { z: t * k as f64 / last as f64, points }
+        })
+        .collect();
+    let stack = LayerStack { layers, matching: Matching::InOrder, interpolation: Interpolation::Hermite };
+    let curves = stack.curves(&domain)?;
+    Ok((domain, curves))
+}
+
+/// Merge the tiles of `assembly` into one tile per group (thesis 3.7.4, grouping of lofts).
+///
+/// `groups` must partition the tiles; the tiles of a group must be connected through their
+/// interfaces. The first tile of a group stays in place and the others join it through the
+/// lattice translations of their interfaces; interface triangles between members of a group
+/// (exact mirrors) are removed, their vertices welded (within `1e-11` of the domain diagonal),
+/// and the other faces' neighbour tags remapped to group ids and offsets between groups.
+/// Topology events name groups instead of sites. Tile `g` of the result is group `g`.
+///
+/// Errors: [`Error::Input`] for groups that do not partition the tiles or are not connected;
+/// [`Error::Geometry`] if a merged tile is not a closed 2-manifold in one piece (tiles that
+/// touch along more than one patch, or only at a vertex).
+pub fn merge_tiles(assembly: &Assembly, groups: &[Vec<usize>]) -> Result<Assembly> {
+    let n = assembly.tiles.len();
+    let mut group_of = vec![usize::MAX; n];
+    for (g, members) in groups.iter().enumerate() {
+        if members.is_empty() {
+            return Err(Error::Input(format!("group {g} is empty")));
+        }
+        for &m in members {
+            if m >= n {
+                return Err(Error::Input(format!(
+                    "group {g}: tile {m} does not exist (there are {n} tiles)"
+                )));
+            }
+            if group_of[m] != usize::MAX {
+                return Err(Error::Input(format!("tile {m} is in group {} and group {g}", group_of[m])));
+            }
+            group_of[m] = g;
+        }
+    }
+    if let Some(t) = group_of.iter().position(|&g| g == usize::MAX) {
+        return Err(Error::Input(format!("tile {t} is in no group")));
+    }
+    // Lattice cell of each member in its group's frame.
+    let mut place: Vec<Option<[i32; 3]>> = vec![None; n];
+    for (g, members) in groups.iter().enumerate() {
+        place[members[0]] = Some([0, 0, 0]);
+        let mut queue = vec![members[0]];
+        while let Some(m) = queue.pop() {
+            let at = place[m].unwrap_or_default();
+            for nb in &assembly.tiles[m].neighbors {
+                if let Neighbor::Tile { id, offset } = *nb {
+                    if group_of[id] == g && place[id].is_none() {
+                        place[id] = Some(add3(at, offset));
+                        queue.push(id);
+                    }
+                }
+            }
+        }
+        if let Some(&m) = members.iter().find(|&&m| place[m].is_none()) {
+            return Err(Error::Input(format!(
+                "group {g}: tile {m} does not touch the other tiles of its group"
+            )));
+        }
+    }
+    let place: Vec<[i32; 3]> = place.into_iter().map(Option::unwrap_or_default).collect();
+    let tiles = groups
+        .par_iter()
+        .enumerate()
+        .map(|(g, members)| merge_group(assembly, g, members, &group_of, &place))
+        .collect::<Result<Vec<Tile>>>()?;
+    let events = assembly
+        .events
+        .iter()
+        .map(|e| {
+            let mut sites: Vec<usize> =
+                e.sites.iter().map(|&s| group_of.get(s).copied().unwrap_or(s)).collect();
+            sites.sort_unstable();
+            sites.dedup();
+            TopologyEvent { sites, ..e.clone() }
+        })
+        .collect();
+    let mut merged = assembly.clone();
+    merged.tiles = tiles;
+    merged.events = events;
+    Ok(merged)
+}
+
+fn add3(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn sub3(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// The tile of group `g`: its members' meshes in the group frame, shared interfaces removed.
+fn merge_group(
+    assembly: &Assembly,
+    g: usize,
+    members: &[usize],
+    group_of: &[usize],
+    place: &[[i32; 3]],
+) -> Result<Tile> {
+    let size = assembly.domain.size;
+    let frame =
+        |cell: [i32; 3]| DVec3::new(f64::from(cell[0]), f64::from(cell[1]), f64::from(cell[2])) * size;
+    let mut vertices: Vec<DVec3> = Vec::new();
+    let mut owner: Vec<usize> = Vec::new();
+    let mut kept: Vec<([u32; 3], Neighbor)> = Vec::new();
+    let mut seam: Vec<u32> = Vec::new();
+    for (k, &m) in members.iter().enumerate() {
+        let tile = &assembly.tiles[m];
+        let base = vertices.len() as u32;
+        let shift = frame(place[m]);
+        vertices.extend(tile.vertices.iter().map(|&v| v + shift));
+        owner.extend(std::iter::repeat_n(k, tile.vertices.len()));
+        for (t, nb) in tile.triangles.iter().zip(&tile.neighbors) {
+            let tri = t.map(|v| v + base);
+            match *nb {
+                Neighbor::Tile { id, offset } if group_of[id] == g && place[id] == add3(place[m], offset) => {
+                    seam.extend(tri);
+                }
+                Neighbor::Tile { id, offset } => {
+                    let offset = sub3(add3(offset, place[m]), place[id]);
+                    kept.push((tri, Neighbor::Tile { id: group_of[id], offset }));
+                }
+                other => kept.push((tri, other)),
+            }
+        }
+    }
+    // Weld the seam vertices of different members that coincide.
+    let tolerance = WELD * size.length();
+    let mut parent: Vec<u32> = (0..vertices.len() as u32).collect();
+    fn root(parent: &mut [u32], mut v: u32) -> u32 {
+        while parent[v as usize] != v {
+            parent[v as usize] = parent[parent[v as usize] as usize];
+            v = parent[v as usize];
+        }
+        v
+    }
+    seam.sort_unstable();
+    seam.dedup();
+    let cell_of = |p: DVec3| (p / tolerance).floor().as_i64vec3().to_array();
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    for &v in &seam {
+        grid.entry(cell_of(vertices[v as usize])).or_default().push(v);
+    }
+    for &v in &seam {
+        let c = cell_of(vertices[v as usize]);
+        for d in 0..27i64 {
+            let key = [c[0] + d % 3 - 1, c[1] + (d / 3) % 3 - 1, c[2] + d / 9 - 1];
+            for &w in grid.get(&key).into_iter().flatten() {
+                if w > v
+                    && owner[w as usize] != owner[v as usize]
+                    && vertices[v as usize].distance(vertices[w as usize]) <= tolerance
+                {
+                    let (a, b) = (root(&mut parent, v), root(&mut parent, w));
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+            }
+        }
+    }
+    // Compact: the kept triangles' vertices, welded, in order of first use.
+    let mut index: HashMap<u32, u32> = HashMap::new();
+    let mut tile = Tile::default();
+    for (tri, nb) in kept {
+        let ids = tri.map(|v| {
+            let r = root(&mut parent, v);
+            *index.entry(r).or_insert_with(|| {
+                tile.vertices.push(vertices[r as usize]);
+                (tile.vertices.len() - 1) as u32
+            })
+        });
+        tile.triangles.push(ids);
+        tile.neighbors.push(nb);
+    }
+    let check = tile.check();
+    if !(check.closed && check.manifold && check.components == 1 && check.volume > 0.0) {
+        return Err(Error::Geometry(format!(
+            "group {g} (tiles {members:?}): the merged tile is not one closed 2-manifold solid \
+             (closed {}, manifold {}, {} components): do its tiles touch along one interface patch?",
+            check.closed, check.manifold, check.components
+        )));
+    }
+    Ok(tile)
+}
+
+/// The thickened-wall metamaterial of `assembly` (thesis 5.3.3): every tile replaced by its
+/// [`wall_piece`].
+pub fn walls(assembly: &Assembly, wall: f64) -> Result<Assembly> {
+    let tiles = assembly
+        .tiles
+        .par_iter()
+        .enumerate()
+        .map(|(i, tile)| wall_piece(tile, i, wall).map_err(|e| annotate(e, i)))
+        .collect::<Result<Vec<Tile>>>()?;
+    let mut out = assembly.clone();
+    out.tiles = tiles;
+    Ok(out)
+}
+
+fn annotate(e: Error, tile: usize) -> Error {
+    match e {
+        Error::Input(m) => Error::Input(format!("tile {tile}: {m}")),
+        Error::Geometry(m) => Error::Geometry(format!("tile {tile}: {m}")),
+        other => other,
+    }
+}
+
+/// The wall piece of loft tile `tile` (index `id` in its assembly) for walls of thickness
+/// `wall` (thesis 5.3.3, fig. 5.1): the tile minus its hole, the hole being the tile's side
+/// faces offset inward by `wall / 2` in each layer ([`clearance::shrink_sides`]), open at the
+/// top and bottom. A closed genus-1 tube: the tile's side faces, the hole's side faces turned
+/// inside out, and annular caps joining the tile's cap rings to the hole's.
+///
+/// Neighbour tags: the outer faces keep theirs (the wall pieces of neighbouring tiles share
+/// them); the annuli are [`Neighbor::Bottom`] and [`Neighbor::Top`]; the hole's faces are
+/// tagged as facing the tile itself with zero offset (`Tile { id, offset: [0, 0, 0] }`), which
+/// no interface ever is. Its volume is the tile's minus the hole's.
+///
+/// Errors: those of [`clearance::shrink_sides`] (a wall too thick for the tile);
+/// [`Error::Geometry`] if a cap of the tile is not one polygon or the piece is not closed.
+pub fn wall_piece(tile: &Tile, id: usize, wall: f64) -> Result<Tile> {
+    let hole = clearance::shrink_sides(tile, wall)?;
+    let n0 = tile.vertices.len() as u32;
+    let mut out = Tile { vertices: tile.vertices.clone(), ..Tile::default() };
+    out.vertices.extend(&hole.vertices);
+    let inner = Neighbor::Tile { id, offset: [0, 0, 0] };
+    for (t, nb) in tile.triangles.iter().zip(&tile.neighbors) {
+        if matches!(nb, Neighbor::Tile { .. }) {
+            out.triangles.push(*t);
+            out.neighbors.push(*nb);
+            out.triangles.push([t[0] + n0, t[2] + n0, t[1] + n0]);
+            out.neighbors.push(inner);
+        }
+    }
+    for cap in [Neighbor::Bottom, Neighbor::Top] {
+        let ring = cap_ring(tile, cap)?;
+        let m = ring.len();
+        for k in 0..m {
+            let (o0, o1) = (ring[k], ring[(k + 1) % m]);
+            let (i0, i1) = (o0 + n0, o1 + n0);
+            let pair = if cap == Neighbor::Top {
+                [[o0, o1, i1], [o0, i1, i0]]
+            } else {
+                [[o0, i1, o1], [o0, i0, i1]]
+            };
+            for tri in pair {
+                out.triangles.push(tri);
+                out.neighbors.push(cap);
+            }
+        }
+    }
+    let check = out.check();
+    if !(check.closed && check.manifold && check.volume > 0.0) {
+        return Err(Error::Geometry(format!(
+            "the wall piece is not a closed outward 2-manifold (closed {}, manifold {}, volume {})",
+            check.closed, check.manifold, check.volume
+        )));
+    }
+    Ok(out)
+}
+
+/// The boundary of the tile's `cap` triangles, counter-clockwise seen from `+z`.
+fn cap_ring(tile: &Tile, cap: Neighbor) -> Result<Vec<u32>> {
+    let mut edges: HashMap<u32, u32> = HashMap::new();
+    let faces: Vec<&[u32; 3]> =
+        tile.triangles.iter().zip(&tile.neighbors).filter(|(_, nb)| **nb == cap).map(|(t, _)| t).collect();
+    let directed: std::collections::HashSet<(u32, u32)> =
+        faces.iter().flat_map(|t| (0..3).map(move |k| (t[k], t[(k + 1) % 3]))).collect();
+    for &(a, b) in &directed {
+        if !directed.contains(&(b, a)) && edges.insert(a, b).is_some() {
+            return Err(Error::Geometry(format!("the {cap:?} cap touches itself at vertex {a}")));
+        }
+    }
+    let Some(&start) = edges.keys().min() else {
+        return Err(Error::Geometry(format!("the tile has no {cap:?} cap")));
+    };
+    let mut ring = vec![start];
+    let mut v = start;
+    while let Some(&w) = edges.get(&v) {
+        if w == start {
+            break;
+        }
+        if ring.len() > edges.len() {
+            return Err(Error::Geometry(format!("the {cap:?} cap boundary does not close")));
+        }
+        ring.push(w);
+        v = w;
+    }
+    if ring.len() != edges.len() || edges.get(&v) != Some(&start) {
+        return Err(Error::Geometry(format!("the {cap:?} cap is not one polygon")));
+    }
+    // Top caps face +z, so their boundary runs counter-clockwise; bottom caps the other way.
+    if cap == Neighbor::Bottom {
+        ring.reverse();
+    }
+    Ok(ring)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_have_unique_names_and_valid_defaults() {
+        let specs = presets();
+        assert_eq!(specs.len(), KINDS.len());
+        let mut names: Vec<&str> = specs.iter().map(|s| s.name).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), specs.len());
+        for spec in &specs {
+            assert!(spec.params.iter().any(|p| p.key == "tolerance"), "{}", spec.name);
+            assert!(spec.params.iter().any(|p| p.key == "layers"), "{}", spec.name);
+            for p in &spec.params {
+                assert!(p.min <= p.default && p.default <= p.max, "{} {}", spec.name, p.key);
+                assert!(!p.integer || p.default.fract() == 0.0, "{} {}", spec.name, p.key);
+                assert!(!p.doc.is_empty());
+            }
+            let recipe = resolve(spec.name, &Params::new()).expect("defaults resolve");
+            assert_eq!(recipe.params.len(), spec.params.len());
+        }
+    }
+
+    #[test]
+    fn pent_quad_pent_offsets_match_the_definition() {
+        let (_, curves) = pent_quad_pent(1, 1, 1.0, 1.0).expect("valid");
+        for c in &curves {
+            let d = c.eval(0.0, 1.0) - c.eval(0.5, 1.0);
+            assert!((d.abs() - DVec2::splat(0.0670)).abs().max_element() < 1e-4, "{d}");
+            assert!((c.eval(1.0, 1.0) - c.eval(0.5, 1.0) + d).length() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn p4g_curves_are_the_cairo_lines() {
+        let (_, cairo) = pent_quad_pent(2, 1, 1.5, 1.0).expect("valid");
+        for fold in [false, true] {
+            let (_, curves) = p4g(2, 1, 1.5, fold, 1.0).expect("valid");
+            assert_eq!(curves.len(), 8);
+            for c in &curves {
+                let (b, m, t) = (c.eval(0.0, 1.0), c.eval(0.5, 1.0), c.eval(1.0, 1.0));
+                let twin =
+                    cairo.iter().find(|k| (k.eval(0.0, 1.0) - b).length() < 1e-12).expect("a Cairo line");
+                assert!((twin.eval(0.5, 1.0) - m).length() < 1e-12, "through its grid point");
+                let top = if fold { b } else { twin.eval(1.0, 1.0) };
+                assert!((top - t).length() < 1e-12, "fold {fold}: top {t} vs {top}");
+            }
+        }
+    }
+
+    #[test]
+    fn scutoid_sites_are_neighbours() {
+        for (n, rows) in [(3, 4), (4, 4), (5, 6), (8, 8)] {
+            let [i, j, l, m] = scutoid_sites(n, rows);
+            assert_eq!(i / n, j / n);
+            assert_eq!(j, i + 1);
+            assert_eq!(l / n, i / n + 1);
+            assert_eq!(m / n + 1, i / n);
+            assert_eq!((i / n) % 2, 0);
+        }
+    }
+}

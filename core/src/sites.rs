@@ -1,1 +1,682 @@
-//! TODO
+//! Sites files: the JSON a user writes to describe the control curves of a Delaunay Loft,
+//! either curve by curve or as a [`LayerStack`] of control layers (thesis 3.2.1.2, 3.4.2).
+//!
+//! # Schema
+//!
+//! ```text
+//! {
+//!   "domain": {"size": [W, H, T]},          required: periodic W x H, thickness T
+//!
+//!   exactly one of "curves" and "layers":
+//!   "curves": [                             one control curve per site, unwrapped coordinates
+//!     {"points": [[x, y, z], ...],          z strictly increasing from 0 to T
+//!      "interpolation": "linear",           optional: "linear" (default) or "hermite"
+//!      "tangents": [[dx, dy], ...]},        optional, hermite only: dx/dz, dy/dz per point
+//!     {"cosine": {"centre": [x, y], "amplitude": [ax, ay], "cycles": c, "phase": p}},
+//!     {"circular": {"centre": [x, y], "radius": r, "turns": n, "phase": p}}
+//!   ],
+//!   "layers": [                             control layers, z strictly increasing from 0 to T
+//!     {"z": z, "group": "p6", "motif": [[x, y], ...], "repeat": [nx, ny]},
+//!     {"z": z, "points": [[x, y], ...]}
+//!   ],
+//!   "matching": "in_order",                 layers only, optional: "in_order" (default) or "nearest"
+//!   "interpolation": "linear",              layers only, optional: "linear" (default) or "hermite"
+//!
+//!   "tolerance": t,                         optional: largest Voronoi vertex path deviation
+//!                                           from its chord, domain units (default 1e-3 x spacing)
+//!   "min_layers": n                         optional: initial uniform layers (default 4)
+//! }
+//! ```
+//!
+//! - Curves: `cosine` is `centre + amplitude * cos(2 pi cycles z / T + phase)` per axis;
+//!   `circular` is the helix `centre + radius (cos a, sin a)`, `a = phase + 2 pi turns z / T`;
+//!   `phase` (radians) may be left out (`0`). Curves may leave the fundamental rectangle: the
+//!   domain is a torus in x and y.
+//! - Layers: a group layer is the orbit of `motif` under the wallpaper `group` (any of the 17,
+//!   case-insensitive: p1 p2 pm pg cm pmm pmg pgg cmm p4 p4m p4g p3 p3m1 p31m p6 p6m) acting on
+//!   the cell `W / nx x H / ny`, repeated `repeat = [nx, ny]` times (default `[1, 1]`); motif
+//!   points are in domain units. Square groups need a square cell, hexagonal groups a cell of
+//!   aspect `1 : sqrt(3)`. Every layer needs the same number of points: groups of different
+//!   orders meet at the least common multiple (three p4 motif points and one p6 motif point
+//!   both give 12). `"in_order"` joins point `k` of every layer into curve `k`; `"nearest"`
+//!   joins each point to its partner in the next layer under the assignment with the least
+//!   total squared displacement on the torus.
+//! - Unknown fields are errors. Numbers must be finite (JSON has no NaN; `1e999` is out of
+//!   range).
+//!
+//! Example, the hexagon-quad-hexagon loft of two sites per row (thesis 3.5.2):
+//!
+//! ```json
+//! {"domain": {"size": [2.0, 1.7320508075688772, 1.0]},
+//!  "curves": [{"points": [[0.0, 0.0, 0.0], [0.5, 0.0, 1.0]]},
+//!             {"points": [[1.0, 0.0, 0.0], [1.5, 0.0, 1.0]]},
+//!             {"points": [[0.5, 0.8660254037844386, 0.0], [0.0, 0.8660254037844386, 1.0]]},
+//!             {"points": [[1.5, 0.8660254037844386, 0.0], [1.0, 0.8660254037844386, 1.0]]}]}
+//! ```
+//!
+//! # Errors
+//!
+//! Schema violations (malformed JSON, unknown or missing fields, wrong types, numbers out of
+//! range) are [`Error::Input`] with the JSON path of the offending value
+//! (`curves[2].points[1][0]: number out of range at line 4 column 31`). Then the content is
+//! checked: [`Error::Domain`], [`Error::Curve`] naming the curve (not spanning `0..T`, turning
+//! back in z), [`Error::Layer`] naming the layer, [`Error::UnknownGroup`] inside a layer
+//! error, [`Error::CoincidentSites`] naming both curves that meet, [`Error::Input`] for the
+//! rest (both or neither of `curves` and `layers`, empty lists, bad `tolerance`).
+
+use std::path::Path;
+
+use glam::{DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::curve::{ControlCurve, Interpolation};
+use crate::domain::Domain;
+use crate::error::{Error, Result};
+use crate::layer::{self, ControlLayer, LayerStack, Matching};
+use crate::loft::LoftOptions;
+use crate::wallpaper::Group;
+
+/// Two curves closer than this (relative to the mean site spacing `sqrt(W H / n)`) at some
+/// height coincide: the cell between them would be empty.
+const COINCIDENT: f64 = 1e-9;
+/// Chords per knot interval used to follow curves that are not piecewise linear.
+const CURVED_CHORDS: usize = 32;
+/// Most buckets per axis of the grid that finds close pairs (bounds its memory).
+const MAX_BUCKETS: usize = 1024;
+
+/// A sites file as written (see the module docs for the schema).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SitesFile {
+    /// The fundamental domain.
+    pub domain: DomainSpec,
+    /// The control curves (or give `layers`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curves: Option<Vec<CurveSpec>>,
+    /// The control layers (or give `curves`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layers: Option<Vec<LayerSpec>>,
+    /// How the points of consecutive layers are matched (layers only; default in order).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matching: Option<Matching>,
+    /// How curves through the layers interpolate (layers only; default linear).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interpolation: Option<Interpolation>,
+    /// Voronoi vertex path tolerance in domain units ([`LoftOptions::tolerance`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tolerance: Option<f64>,
+    /// Initial uniform layers ([`LoftOptions::min_layers`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_layers: Option<usize>,
+}
+
+/// `{"size": [W, H, T]}`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    /// `[W, H, T]`.
+    pub size: [f64; 3],
+}
+
+/// One entry of `curves`: exactly one of `points`, `cosine` and `circular`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurveSpec {
+    /// Control points `[x, y, z]`, `z` strictly increasing from `0` to `T`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<[f64; 3]>>,
+    /// How the points are joined (default linear).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interpolation: Option<Interpolation>,
+    /// Hermite tangents `dx/dz, dy/dz`, one per point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tangents: Option<Vec<[f64; 2]>>,
+    /// A cosine curve.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cosine: Option<CosineSpec>,
+    /// A circular helix.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub circular: Option<CircularSpec>,
+}
+
+/// `centre + amplitude * cos(2 pi cycles z / T + phase)`, per axis ([`ControlCurve::Cosine`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CosineSpec {
+    /// Centre line `[x, y]`.
+    pub centre: [f64; 2],
+    /// Amplitude per axis.
+    pub amplitude: [f64; 2],
+    /// Periods over the thickness.
+    pub cycles: f64,
+    /// Phase in radians (default 0).
+    #[serde(default)]
+    pub phase: f64,
+}
+
+/// `centre + radius (cos a, sin a)`, `a = phase + 2 pi turns z / T` ([`ControlCurve::Circular`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CircularSpec {
+    /// Axis `[x, y]`.
+    pub centre: [f64; 2],
+    /// Radius (>= 0).
+    pub radius: f64,
+    /// Turns over the thickness (negative: clockwise).
+    pub turns: f64,
+    /// Start angle in radians (default 0).
+    #[serde(default)]
+    pub phase: f64,
+}
+
+/// One entry of `layers`: `z` and either `group` + `motif` (+ `repeat`) or `points`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayerSpec {
+    /// Height of the layer.
+    pub z: f64,
+    /// Wallpaper group name (`"p4g"`, case-insensitive).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<String>,
+    /// Motif points of the group, domain units.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motif: Option<Vec<[f64; 2]>>,
+    /// Cells of the group in x and y (default `[1, 1]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub repeat: Option<[usize; 2]>,
+    /// Explicit sites `[x, y]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<[f64; 2]>>,
+}
+
+/// A checked sites file: what [`crate::loft::build`] takes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SiteInput {
+    /// The fundamental domain.
+    pub domain: Domain,
+    /// The control curves, validated and pairwise apart.
+    pub curves: Vec<ControlCurve>,
+    /// Loft options with the file's `tolerance` and `min_layers`.
+    pub options: LoftOptions,
+}
+
+/// Parse and check a sites file (schema in the module docs).
+pub fn parse(json: &str) -> Result<SiteInput> {
+    let file: SitesFile = serde_json::from_str(json).map_err(|e| schema_error(json, &e))?;
+    file.input()
+}
+
+/// Read, parse and check a sites file.
+pub fn load(path: &Path) -> Result<SiteInput> {
+    let json = std::fs::read_to_string(path)
+        .map_err(|e| Error::Input(format!("cannot read {}: {e}", path.display())))?;
+    parse(&json)
+}
+
+impl SitesFile {
+    /// Check the file's content and build its control curves.
+    pub fn input(&self) -> Result<SiteInput> {
+        let [w, h, t] = self.domain.size;
+        let domain = Domain::new(w, h, t)?;
+        let curves = match (&self.curves, &self.layers) {
+            (Some(_), Some(_)) => {
+                return Err(Error::Input("give either \"curves\" or \"layers\", not both".into()));
+            }
+            (None, None) => return Err(Error::Input("give \"curves\" or \"layers\"".into())),
+            (Some(curves), None) => {
+                for key in
+                    [("matching", self.matching.is_some()), ("interpolation", self.interpolation.is_some())]
+                {
+                    if key.1 {
+                        return Err(Error::Input(format!(
+                            "\"{}\" belongs to \"layers\"; with \"curves\", give each curve its own interpolation",
+                            key.0
+                        )));
+                    }
+                }
+                let curves =
+                    curves.iter().enumerate().map(|(k, c)| c.curve(k)).collect::<Result<Vec<_>>>()?;
+                if curves.is_empty() {
+                    return Err(Error::Input("\"curves\" is empty: give at least one control curve".into()));
+                }
+                check_separation(&curves, &domain)?;
+                curves
+            }
+            (None, Some(layers)) => self.layer_curves(layers, &domain)?,
+        };
+        let mut options = LoftOptions::default();
+        if let Some(tolerance) = self.tolerance {
+            if !(tolerance.is_finite() && tolerance > 0.0) {
+                return Err(Error::Input(format!("\"tolerance\" = {tolerance} must be finite and > 0")));
+            }
+            options.tolerance = Some(tolerance);
+        }
+        if let Some(min_layers) = self.min_layers {
+            if min_layers == 0 || min_layers > options.max_layers {
+                return Err(Error::Input(format!(
+                    "\"min_layers\" = {min_layers} must be between 1 and {}",
+                    options.max_layers
+                )));
+            }
+            options.min_layers = min_layers;
+        }
+        Ok(SiteInput { domain, curves, options })
+    }
+
+    fn layer_curves(&self, specs: &[LayerSpec], domain: &Domain) -> Result<Vec<ControlCurve>> {
+        if specs.is_empty() {
+            return Err(Error::Input(
+                "\"layers\" is empty: give at least the layers at z = 0 and z = T".into(),
+            ));
+        }
+        let mut layers = Vec::with_capacity(specs.len());
+        let mut origins: Vec<Option<(Group, usize)>> = Vec::with_capacity(specs.len());
+        for (index, spec) in specs.iter().enumerate() {
+            let (layer, origin) = spec.layer(index, domain)?;
+            layers.push(layer);
+            origins.push(origin);
+        }
+        // The stack checks counts too; here the groups are known, so the advice is specific.
+        let first = layers[0].points.len();
+        if let Some(index) = layers.iter().position(|l| l.points.len() != first) {
+            let describe = |o: Option<(Group, usize)>| o.map(|(g, m)| (g.name(), m));
+            return Err(layer::count_mismatch(
+                index,
+                layers[index].points.len(),
+                first,
+                describe(origins[index]),
+                describe(origins[0]),
+            ));
+        }
+        let stack = LayerStack {
+            layers,
+            matching: self.matching.unwrap_or_default(),
+            interpolation: self.interpolation.unwrap_or_default(),
+        };
+        stack.curves(domain)
+    }
+}
+
+impl CurveSpec {
+    /// The curve of entry `index`, checked on its own.
+    fn curve(&self, index: usize) -> Result<ControlCurve> {
+        let name = |field: &str| format!("curves[{index}].{field}");
+        let kinds = [self.points.is_some(), self.cosine.is_some(), self.circular.is_some()];
+        if kinds.iter().filter(|&&k| k).count() != 1 {
+            return Err(Error::Input(format!(
+                "curves[{index}]: give exactly one of \"points\", \"cosine\" and \"circular\""
+            )));
+        }
+        if self.points.is_none() {
+            if let Some(field) =
+                [("interpolation", self.interpolation.is_some()), ("tangents", self.tangents.is_some())]
+                    .iter()
+                    .find(|f| f.1)
+            {
+                return Err(Error::Input(format!("{}: only \"points\" curves have it", name(field.0))));
+            }
+        }
+        if let Some(points) = &self.points {
+            return Ok(ControlCurve::Points {
+                points: points.iter().map(|&p| DVec3::from(p)).collect(),
+                interpolation: self.interpolation.unwrap_or_default(),
+                tangents: self.tangents.as_ref().map(|t| t.iter().map(|&v| DVec2::from(v)).collect()),
+            });
+        }
+        if let Some(c) = &self.cosine {
+            return Ok(ControlCurve::Cosine {
+                centre: c.centre.into(),
+                amplitude: c.amplitude.into(),
+                cycles: c.cycles,
+                phase: c.phase,
+            });
+        }
+        match &self.circular {
+            Some(c) => Ok(ControlCurve::Circular {
+                centre: c.centre.into(),
+                radius: c.radius,
+                turns: c.turns,
+                phase: c.phase,
+            }),
+            None => Err(Error::Input(format!("curves[{index}]: no curve"))),
+        }
+    }
+}
+
+impl LayerSpec {
+    /// The control layer of entry `index` and, for a group layer, its group and motif size.
+    fn layer(&self, index: usize, domain: &Domain) -> Result<(ControlLayer, Option<(Group, usize)>)> {
+        let bad = |reason: String| Error::Layer { index, reason };
+        match (&self.points, &self.group, &self.motif) {
+            (Some(points), None, None) => {
+                if self.repeat.is_some() {
+                    return Err(bad("\"repeat\" belongs to group layers (\"group\" and \"motif\")".into()));
+                }
+                Ok((
+                    ControlLayer { z: self.z, points: points.iter().map(|&p| DVec2::from(p)).collect() },
+                    None,
+                ))
+            }
+            (None, Some(name), Some(motif)) => {
+                let group = Group::from_name(name).map_err(|e| bad(e.to_string()))?;
+                let motif: Vec<DVec2> = motif.iter().map(|&p| DVec2::from(p)).collect();
+                let layer = layer::group_layer(self.z, group, &motif, domain, self.repeat.unwrap_or([1, 1]))
+                    .map_err(|e| match e {
+                        Error::Input(m) => bad(m),
+                        other => other,
+                    })?;
+                Ok((layer, Some((group, motif.len()))))
+            }
+            (None, Some(_), None) => Err(bad("a group layer needs a \"motif\"".into())),
+            (None, None, Some(_)) => Err(bad("a \"motif\" needs a \"group\"".into())),
+            (None, None, None) => Err(bad("give \"points\", or \"group\" and \"motif\"".into())),
+            (Some(_), _, _) => Err(bad("give \"points\" or \"group\" and \"motif\", not both".into())),
+        }
+    }
+}
+
+/// Checks that no two curves meet: every curve is validated ([`ControlCurve::validate`]), then
+/// every pair of curves is followed between consecutive knots (piecewise linear curves exactly,
+/// others along 32 chords per knot interval) on the torus.
+///
+/// Errors: [`Error::Curve`] for an invalid curve; [`Error::CoincidentSites`] naming the two
+/// curves and the height where they come closer than `1e-9` times the mean site spacing.
+pub fn check_separation(curves: &[ControlCurve], domain: &Domain) -> Result<()> {
+    for (i, c) in curves.iter().enumerate() {
+        c.validate(i, domain)?;
+    }
+    let n = curves.len();
+    if n < 2 {
+        return Ok(());
+    }
+    let t = domain.thickness();
+    let period = domain.size.truncate();
+    let eps = COINCIDENT * (period.x * period.y / n as f64).sqrt();
+    let mut knots: Vec<f64> = vec![0.0, t];
+    knots.extend(curves.iter().flat_map(ControlCurve::knots).filter(|&z| z > 0.0 && z < t));
+    knots.sort_by(f64::total_cmp);
+    knots.dedup();
+    let zs: Vec<f64> = if curves.iter().all(ControlCurve::is_piecewise_linear) {
+        knots
+    } else {
+        let mut zs: Vec<f64> = knots
+            .windows(2)
+            .flat_map(|w| {
+                (0..CURVED_CHORDS).map(move |k| w[0] + (w[1] - w[0]) * k as f64 / CURVED_CHORDS as f64)
+            })
+            .collect();
+        zs.push(t);
+        zs
+    };
+    let at = |z: f64| -> Vec<DVec2> { curves.iter().map(|c| c.eval(z, t)).collect() };
+    let mut p0 = at(zs[0]);
+    for w in zs.windows(2) {
+        let p1 = at(w[1]);
+        if let Some((a, b, s, distance)) = closest_pair(&p0, &p1, period, eps) {
+            return Err(Error::CoincidentSites { a, b, z: w[0] + s * (w[1] - w[0]), distance });
+        }
+        p0 = p1;
+    }
+    Ok(())
+}
+
+/// The first pair `(a, b, s, distance)`, `a < b`, of sites moving linearly from `p0` to `p1`
+/// that comes within `eps` of each other on the torus, at the fraction `s` of the way.
+fn closest_pair(p0: &[DVec2], p1: &[DVec2], period: DVec2, eps: f64) -> Option<(usize, usize, f64, f64)> {
+    let motion = p0.iter().zip(p1).map(|(a, b)| (*b - *a).length()).fold(0.0, f64::max);
+    // Pairs that can meet are within `2 * motion + eps` at the start: adjacent buckets.
+    let reach = 2.0 * motion + eps;
+    let buckets = [period.x, period.y].map(|l| ((l / reach).floor() as usize).clamp(1, MAX_BUCKETS));
+    let key = |p: DVec2| -> [usize; 2] {
+        let f = p / period;
+        std::array::from_fn(|k| {
+            let x = f[k] - f[k].floor();
+            ((x * buckets[k] as f64) as usize).min(buckets[k] - 1)
+        })
+    };
+    let mut grid: std::collections::HashMap<[usize; 2], Vec<usize>> = std::collections::HashMap::new();
+    for (i, &p) in p0.iter().enumerate() {
+        grid.entry(key(p)).or_default().push(i);
+    }
+    let around = |k: usize, n: usize| -> Vec<usize> {
+        let mut v = vec![(k + n - 1) % n, k, (k + 1) % n];
+        v.sort_unstable();
+        v.dedup();
+        v
+    };
+    let mut best: Option<(usize, usize, f64, f64)> = None;
+    for (a, &pa) in p0.iter().enumerate() {
+        let [kx, ky] = key(pa);
+        for bx in around(kx, buckets[0]) {
+            for by in around(ky, buckets[1]) {
+                for &b in grid.get(&[bx, by]).into_iter().flatten() {
+                    if b <= a {
+                        continue;
+                    }
+                    let (s, d) = closest_approach(p0[b] - pa, (p1[b] - p1[a]) - (p0[b] - pa), period);
+                    if d <= eps && best.is_none_or(|(ba, bb, _, _)| (a, b) < (ba, bb)) {
+                        best = Some((a, b, s, d));
+                    }
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Smallest distance on the torus of `d0 + s f`, `0 <= s <= 1`, and its `s`.
+fn closest_approach(d0: DVec2, f: DVec2, period: DVec2) -> (f64, f64) {
+    let e0 = layer::nearest_image(d0, period);
+    let range = |l: f64| (f.length() / l).ceil() as i32 + 1;
+    let (rx, ry) = (range(period.x), range(period.y));
+    let ff = f.length_squared();
+    let mut best = (0.0, f64::INFINITY);
+    for ix in -rx..=rx {
+        for iy in -ry..=ry {
+            let e = e0 + period * DVec2::new(f64::from(ix), f64::from(iy));
+            let s = if ff > 0.0 { (-e.dot(f) / ff).clamp(0.0, 1.0) } else { 0.0 };
+            let d = (e + s * f).length();
+            if d < best.1 {
+                best = (s, d);
+            }
+        }
+    }
+    best
+}
+
+/// An [`Error::Input`] for a serde error, prefixed with the JSON path of the value it is about.
+fn schema_error(json: &str, e: &serde_json::Error) -> Error {
+    let path = json_path(json, e.line(), e.column());
+    if path.is_empty() {
+        Error::Input(e.to_string())
+    } else {
+        Error::Input(format!("{path}: {e}"))
+    }
+}
+
+/// The path (`curves[2].points[1][0]`) of the value being read at `line`, `column` (1-based,
+/// as serde_json reports them) of `json`.
+fn json_path(json: &str, line: usize, column: usize) -> String {
+    enum Frame {
+        Object(Option<String>),
+        Array(usize),
+    }
+    let mut stack: Vec<Frame> = Vec::new();
+    let mut expect_key = false;
+    let (mut l, mut c) = (1usize, 0usize);
+    let mut chars = json.chars();
+    let mut advance = |ch: char| {
+        if ch == '\n' {
+            l += 1;
+            c = 0;
+        } else {
+            c += 1;
+        }
+        l > line || (l == line && c > column)
+    };
+    'scan: while let Some(ch) = chars.next() {
+        if advance(ch) {
+            break;
+        }
+        match ch {
+            '{' => {
+                stack.push(Frame::Object(None));
+                expect_key = true;
+            }
+            '[' => {
+                stack.push(Frame::Array(0));
+                expect_key = false;
+            }
+            '}' | ']' => {
+                stack.pop();
+                expect_key = false;
+            }
+            ',' => match stack.last_mut() {
+                Some(Frame::Array(i)) => *i += 1,
+                Some(Frame::Object(key)) => {
+                    *key = None;
+                    expect_key = true;
+                }
+                None => {}
+            },
+            '"' => {
+                let mut text = String::new();
+                let mut escaped = false;
+                let mut done = false;
+                for ch in chars.by_ref() {
+                    let stop = advance(ch);
+                    if escaped {
+                        escaped = false;
+                        text.push(ch);
+                    } else if ch == '\\' {
+                        escaped = true;
+                    } else if ch == '"' {
+                        done = true;
+                    } else {
+                        text.push(ch);
+                    }
+                    if done || stop {
+                        if expect_key {
+                            if let Some(Frame::Object(key)) = stack.last_mut() {
+                                *key = Some(text.clone());
+                            }
+                            expect_key = false;
+                        }
+                        if stop {
+                            break 'scan;
+                        }
+                        break;
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut path = String::new();
+    for frame in &stack {
+        match frame {
+            Frame::Object(Some(key)) => {
+                if !path.is_empty() {
+                    path.push('.');
+                }
+                path.push_str(key);
+            }
+            Frame::Object(None) => {}
+            Frame::Array(i) => path.push_str(&format!("[{i}]")),
+        }
+    }
+    path
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input_error(json: &str) -> String {
+        match parse(json) {
+            Err(Error::Input(m)) => m,
+            other => panic!("expected an input error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn json_paths_name_the_value() {
+        let json = "{\"curves\": [{\"points\": [[0, 0, 0]]}, {\"points\": [[1, 2, 3], [4, 5, 6]]}]}";
+        let col = json.find('5').expect("a 5") + 1;
+        assert_eq!(json_path(json, 1, col), "curves[1].points[1][1]");
+        let json = "{\"a\": {\"b\\\"c\": [1,\n 2]}}";
+        assert_eq!(json_path(json, 2, 2), "a.b\"c[1]");
+        assert_eq!(json_path("{}", 1, 1), "");
+    }
+
+    #[test]
+    fn schema_errors_name_the_path() {
+        let m = input_error(r#"{"domain": {"size": [1, 1, 1]}, "curves": [{"pointz": []}]}"#);
+        assert!(m.starts_with("curves[0].pointz: unknown field `pointz`"), "{m}");
+        let m = input_error(r#"{"domain": {"size": [1, 1]}, "curves": []}"#);
+        assert!(m.starts_with("domain.size: invalid length 2"), "{m}");
+        let m = input_error(r#"{"curves": [{"points": [[0, 0, 0], [0, 0, 1]]}]}"#);
+        assert!(m.starts_with("missing field `domain`"), "{m}");
+        let m =
+            input_error(r#"{"domain": {"size": [1, 1, 1]}, "layers": [{"z": 0, "points": [[0, 1e999]]}]}"#);
+        assert!(m.starts_with("layers[0].points[0][1]: number out of range"), "{m}");
+    }
+
+    #[test]
+    fn curve_entries_need_exactly_one_kind() {
+        let m = input_error(
+            r#"{"domain": {"size": [1, 1, 1]}, "curves": [{"points": [[0, 0, 0], [0, 0, 1]], "circular": {"centre": [0, 0], "radius": 0.1, "turns": 1}}]}"#,
+        );
+        assert!(m.contains("curves[0]") && m.contains("exactly one"), "{m}");
+        let m = input_error(
+            r#"{"domain": {"size": [1, 1, 1]}, "curves": [{"cosine": {"centre": [0, 0], "amplitude": [0, 0], "cycles": 1}, "interpolation": "hermite"}]}"#,
+        );
+        assert!(m.contains("curves[0].interpolation"), "{m}");
+    }
+
+    #[test]
+    fn parametric_curves_parse() {
+        let input = parse(
+            r#"{"domain": {"size": [2, 1, 1]},
+                "curves": [{"cosine": {"centre": [0.5, 0.5], "amplitude": [0.1, 0.0], "cycles": 1}},
+                           {"circular": {"centre": [1.5, 0.5], "radius": 0.1, "turns": 0.5, "phase": 1.0}}],
+                "tolerance": 0.01, "min_layers": 3}"#,
+        )
+        .expect("valid file");
+        assert_eq!(input.curves.len(), 2);
+        assert!(matches!(input.curves[0], ControlCurve::Cosine { phase, .. } if phase == 0.0));
+        assert!(matches!(input.curves[1], ControlCurve::Circular { turns, .. } if turns == 0.5));
+        assert_eq!(input.options.tolerance, Some(0.01));
+        assert_eq!(input.options.min_layers, 3);
+    }
+
+    #[test]
+    fn closest_approach_sees_other_images() {
+        let period = DVec2::new(1.0, 1.0);
+        let (s, d) = closest_approach(DVec2::new(0.4, 0.0), DVec2::new(-1.2, 0.0), period);
+        assert!(d < 1e-12 && (s - 1.0 / 3.0).abs() < 1e-12, "{s} {d}");
+        // Moving away from one image towards the next: closest to the other image, at the end.
+        let (s, d) = closest_approach(DVec2::new(0.45, 0.0), DVec2::new(0.5, 0.1), period);
+        assert!((d - 0.0125f64.sqrt()).abs() < 1e-12 && s == 1.0, "{s} {d}");
+        let (_, d) = closest_approach(DVec2::new(0.4, 0.0), DVec2::new(0.05, 0.0), period);
+        assert!((d - 0.4).abs() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn crossing_hermite_curves_are_found() {
+        let d = Domain::new(1.0, 1.0, 1.0).expect("valid domain");
+        let c = |x0: f64, x1: f64| {
+            ControlCurve::through(
+                vec![
+                    DVec3::new(x0, 0.5, 0.0),
+                    DVec3::new(0.5 * (x0 + x1), 0.5, 0.5),
+                    DVec3::new(x1, 0.5, 1.0),
+                ],
+                Interpolation::Hermite,
+            )
+        };
+        let err = check_separation(&[c(0.2, 0.8), c(0.8, 0.2)], &d).expect_err("they cross");
+        assert!(matches!(err, Error::CoincidentSites { a: 0, b: 1, .. }), "{err:?}");
+        check_separation(&[c(0.2, 0.3), c(0.8, 0.7)], &d).expect("apart");
+    }
+}

@@ -7,7 +7,7 @@
 //! is how the loft engine follows the structure between layers. The *diagram* merges
 //! triangles with one circumcircle into one polygon: its Voronoi vertex has valence >= 4.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use glam::DVec2;
 use spade::{DelaunayTriangulation, HasPosition, Point2, Triangulation};
@@ -208,7 +208,7 @@ impl PeriodicTriangulation {
             // Merge co-circular faces first: spade may split one co-circular polygon
             // differently in different image copies, the diagram is unique.
             let mut group = vec![usize::MAX; dt.num_inner_faces() + 1];
-            let mut polygons: HashMap<Vec<VRef>, ()> = HashMap::new();
+            let mut polygons: HashMap<Vec<VRef>, ()> = HashMap::default();
             let mut canonical_polygons: Vec<Vec<VRef>> = Vec::new();
             let mut certified = true;
             for face in dt.inner_faces() {
@@ -282,7 +282,7 @@ impl PeriodicTriangulation {
 
     /// Build the edge map of canonical triangles.
     pub fn from_triangles(triangles: Vec<[VRef; 3]>) -> Result<Self> {
-        let mut edges = HashMap::with_capacity(3 * triangles.len());
+        let mut edges = HashMap::with_capacity_and_hasher(3 * triangles.len(), Default::default());
         for (i, t) in triangles.iter().enumerate() {
             for k in 0..3 {
                 let key = EdgeKey::of(t[k], t[(k + 1) % 3]);
@@ -375,6 +375,15 @@ impl PeriodicTriangulation {
             Some(([a, b, c, d], _)) => layer.voronoi_edge_length(a, b, c, d),
             None => f64::INFINITY,
         }
+    }
+
+    /// Whether every triangle is counter-clockwise in `layer` (exact orientation test).
+    pub fn is_counter_clockwise(&self, layer: &Layer) -> bool {
+        let c = |v: DVec2| robust::Coord { x: v.x, y: v.y };
+        self.triangles.iter().all(|t| {
+            let [a, b, d] = t.map(|v| c(layer.pos(v)));
+            robust::orient2d(a, b, d) > 0.0
+        })
     }
 
     /// Whether the edge `t[k] -> t[k+1]` fails the exact in-circle test in `layer`.
@@ -524,19 +533,27 @@ impl Diagram {
                     }
                 }
             }
-            let face = faces.len() as u32;
-            let cycle = boundary_cycle(tri, &members)?;
-            let (canon, w) = canonical_cycle(&cycle);
-            let centre = if canon.len() == 3 {
-                layer.circumcentre(&[canon[0], canon[1], canon[2]])
-            } else {
-                let m = canon.len();
-                layer.circumcentre(&[canon[0], canon[m / 3], canon[(2 * m) / 3]])
+            // A group the tolerance glued into something other than a disc is no
+            // co-circular polygon: its triangles stay faces of their own.
+            let groups: Vec<Vec<(u32, [i32; 2])>> = match boundary_cycle(tri, &members) {
+                Ok(_) => vec![members.clone()],
+                Err(_) => members.iter().map(|&(t, _)| vec![(t, [0, 0])]).collect(),
             };
-            for &(t, s) in &members {
-                of_triangle[t as usize] = (face, sub(w, s));
+            for group in groups {
+                let face = faces.len() as u32;
+                let cycle = boundary_cycle(tri, &group)?;
+                let (canon, w) = canonical_cycle(&cycle);
+                let centre = if canon.len() == 3 {
+                    layer.circumcentre(&[canon[0], canon[1], canon[2]])
+                } else {
+                    let m = canon.len();
+                    layer.circumcentre(&[canon[0], canon[m / 3], canon[(2 * m) / 3]])
+                };
+                for &(t, s) in &group {
+                    of_triangle[t as usize] = (face, sub(w, s));
+                }
+                faces.push(DiagramFace { cycle: canon, centre });
             }
-            faces.push(DiagramFace { cycle: canon, centre });
         }
         Ok(Self { faces, of_triangle })
     }
@@ -555,13 +572,13 @@ fn polygon_boundary(members: &[[VRef; 3]]) -> Result<Vec<VRef>> {
     if members.len() == 1 {
         return Ok(members[0].to_vec());
     }
-    let mut directed: HashMap<(VRef, VRef), ()> = HashMap::new();
+    let mut directed: HashMap<(VRef, VRef), ()> = HashMap::default();
     for tr in members {
         for k in 0..3 {
             directed.insert((tr[k], tr[(k + 1) % 3]), ());
         }
     }
-    let mut next: HashMap<VRef, VRef> = HashMap::new();
+    let mut next: HashMap<VRef, VRef> = HashMap::default();
     for &(u, v) in directed.keys() {
         if !directed.contains_key(&(v, u)) && next.insert(u, v).is_some() {
             return Err(Error::Geometry("co-circular group is not a simple polygon".into()));

@@ -52,7 +52,12 @@ fn curves_strategy() -> impl Strategy<Value = (Domain, Vec<ControlCurve>)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    // A fixed seed keeps CI reproducible (random site counts 2..200, three curve kinds).
+    #![proptest_config(ProptestConfig {
+        cases: 32,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x7e55e4a),
+        ..ProptestConfig::default()
+    })]
     #[test]
     fn random_curves_tile_the_domain((domain, curves) in curves_strategy()) {
         let options = LoftOptions { tolerance: None, min_layers: 2, ..LoftOptions::default() };

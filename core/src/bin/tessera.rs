@@ -1,1 +1,405 @@
-fn main() {}
+//! `tessera`: presets or site files in, tile meshes and a validation report out.
+//!
+//! ```text
+//! tessera presets [--params]
+//! tessera generate PRESET [--set key=value]... [--grid NXxNY] -o OUT [--report R.json]
+//!                  [--clearance GAP] [--threads N]
+//! tessera generate --sites SITES.json [--grid NXxNY] -o OUT [--report R.json] ...
+//! tessera demo [-o DIR]
+//! ```
+//!
+//! Errors print `error: <message>` to stderr and exit with 1 (usage errors: 2); a failed
+//! command leaves none of its output files behind.
+
+use std::io::{self, Write};
+use std::num::NonZeroUsize;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use rayon::prelude::*;
+use tessera_core::export::{self, Format};
+use tessera_core::loft::{self, Control};
+use tessera_core::mesh::Tile;
+use tessera_core::preset::{self, Params};
+use tessera_core::report::{self, Report};
+use tessera_core::{clearance, sites, Assembly, Error, Result};
+
+/// The preset and grid of `tessera demo`.
+const DEMO_PRESET: &str = "hex-quad-hex";
+const DEMO_GRID: Grid = Grid { nx: 3, ny: 3 };
+/// The formats `tessera demo` writes, by extension.
+const DEMO_FORMATS: [&str; 4] = ["obj", "stl", "ply", "3mf"];
+
+#[derive(Parser)]
+#[command(name = "tessera", version, about = "Space-filling, interlocking tiles (Delaunay Lofts) as meshes")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the presets, one line each: `name<TAB>description`.
+    Presets {
+        /// Also list each preset's parameters with defaults, ranges and meaning.
+        #[arg(long)]
+        params: bool,
+    },
+    /// Build an assembly from a preset or a sites file and export it.
+    Generate(GenerateArgs),
+    /// Write the demo assembly (hex-quad-hex, 3x3 grid) as OBJ, STL, PLY and 3MF with its report.
+    Demo {
+        /// Directory to write into (created if missing).
+        #[arg(short, long, value_name = "DIR", default_value = "out/demo")]
+        output: PathBuf,
+    },
+}
+
+#[derive(Args)]
+struct GenerateArgs {
+    /// Preset name (see `tessera presets`).
+    #[arg(required_unless_present = "sites", conflicts_with = "sites")]
+    preset: Option<String>,
+    /// JSON file of control curves or a layer stack, instead of a preset.
+    #[arg(long, value_name = "SITES.json")]
+    sites: Option<PathBuf>,
+    /// Set a preset parameter (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_setting, conflicts_with = "sites")]
+    set: Vec<(String, String)>,
+    /// Repeat the domain NX times in x and NY times in y.
+    #[arg(long, value_name = "NXxNY", value_parser = parse_grid, default_value = "1x1")]
+    grid: Grid,
+    /// Output mesh; the format follows the extension: .obj, .stl, .ply or .3mf.
+    #[arg(short, long, value_name = "OUT")]
+    output: PathBuf,
+    /// Also write the validation report as JSON.
+    #[arg(long, value_name = "R.json")]
+    report: Option<PathBuf>,
+    /// Shrink every exported tile by this gap between neighbours (printing clearance).
+    #[arg(long, value_name = "GAP", default_value_t = 0.0, allow_negative_numbers = true)]
+    clearance: f64,
+    /// Worker threads for the job (default: one per core); the output does not depend on it.
+    #[arg(long, value_name = "N")]
+    threads: Option<NonZeroUsize>,
+}
+
+/// Repetitions of the domain, as given on the command line (checked by `Assembly::set_grid`).
+#[derive(Clone, Copy, Debug)]
+struct Grid {
+    nx: usize,
+    ny: usize,
+}
+
+fn parse_grid(text: &str) -> std::result::Result<Grid, String> {
+    let (nx, ny) = text.split_once(['x', 'X']).ok_or_else(|| format!("'{text}' is not of the form NXxNY"))?;
+    let count = |s: &str| s.trim().parse::<usize>().map_err(|e| format!("'{s}' in '{text}': {e}"));
+    Ok(Grid { nx: count(nx)?, ny: count(ny)? })
+}
+
+fn parse_setting(text: &str) -> std::result::Result<(String, String), String> {
+    let (key, value) =
+        text.split_once('=').ok_or_else(|| format!("'{text}' is not of the form key=value"))?;
+    Ok((key.trim().to_string(), value.trim().to_string()))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let outcome = match cli.command {
+        Command::Presets { params } => list_presets(params),
+        Command::Generate(args) => generate(&args),
+        Command::Demo { output } => demo(&output),
+    };
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// `tessera presets`: one `name<TAB>description` line per preset, parameters indented below
+/// with `--params`.
+fn list_presets(params: bool) -> Result<()> {
+    let mut text = String::new();
+    for spec in preset::presets() {
+        text.push_str(&format!("{}\t{}\n", spec.name, one_line(spec.description)));
+        if params {
+            for p in &spec.params {
+                let kind = if p.integer { "integer" } else { "real" };
+                text.push_str(&format!(
+                    "    {} = {}  ({kind} in [{}, {}])  {}\n",
+                    p.key,
+                    p.default,
+                    p.min,
+                    p.max,
+                    one_line(p.doc)
+                ));
+            }
+        }
+    }
+    print(&text)
+}
+
+/// Text with tabs and line breaks turned into spaces, so each entry stays one line.
+fn one_line(text: &str) -> String {
+    text.chars().map(|c| if c.is_control() { ' ' } else { c }).collect()
+}
+
+/// Write to stdout; a closed pipe (`tessera presets | head`) is not an error.
+fn print(text: &str) -> Result<()> {
+    match io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != io::ErrorKind::BrokenPipe => {
+            Err(Error::Write { path: PathBuf::from("<stdout>"), source: e })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Where the tiles come from.
+enum Source<'a> {
+    Preset { name: &'a str, params: Params },
+    Sites(&'a Path),
+}
+
+/// `tessera generate`.
+fn generate(args: &GenerateArgs) -> Result<()> {
+    // Cheap checks first, so a long job does not end in a rejected path or option.
+    Format::from_path(&args.output)?;
+    check_destination(&args.output)?;
+    if let Some(report) = &args.report {
+        check_destination(report)?;
+        if same_file(report, &args.output) {
+            return Err(Error::Input(format!("the report and the mesh are both {}", report.display())));
+        }
+    }
+    check_clearance(args.clearance)?;
+    let source = match (&args.preset, &args.sites) {
+        (_, Some(path)) => Source::Sites(path),
+        (Some(name), None) => Source::Preset { name, params: parse_params(name, &args.set)? },
+        (None, None) => return Err(Error::Input("give a preset name or --sites".into())),
+    };
+
+    with_threads(args.threads, || {
+        let (report, meshes) = produce(&source, args.grid, args.clearance)?;
+        let mut staged = vec![Staged::meshes(&args.output, &meshes)?];
+        if let Some(path) = &args.report {
+            staged.push(Staged::bytes(path, report.to_json().as_bytes())?);
+        }
+        commit(staged)?;
+        let mut text = format!("wrote {} ({} objects)\n", args.output.display(), meshes.len());
+        if let Some(path) = &args.report {
+            text.push_str(&format!("wrote {}\n", path.display()));
+        }
+        text.push_str(&report.summary());
+        text.push('\n');
+        print(&text)
+    })
+}
+
+/// `tessera demo`: the demo assembly in every mesh format plus its report, in `dir`.
+fn demo(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|source| Error::Write { path: dir.to_path_buf(), source })?;
+    let source = Source::Preset { name: DEMO_PRESET, params: Params::new() };
+    let (report, meshes) = produce(&source, DEMO_GRID, 0.0)?;
+    let mut staged = Vec::new();
+    for extension in DEMO_FORMATS {
+        staged.push(Staged::meshes(&dir.join(format!("{DEMO_PRESET}.{extension}")), &meshes)?);
+    }
+    staged.push(Staged::bytes(&dir.join("report.json"), report.to_json().as_bytes())?);
+    let written: Vec<PathBuf> = staged.iter().map(|s| s.dest.clone()).collect();
+    commit(staged)?;
+
+    let mut text = format!(
+        "demo: preset {DEMO_PRESET}, grid {}x{}, {} objects per file\n",
+        DEMO_GRID.nx,
+        DEMO_GRID.ny,
+        meshes.len()
+    );
+    for path in &written {
+        let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+        text.push_str(&format!("wrote {} ({bytes} bytes)\n", path.display()));
+    }
+    text.push_str(&report.summary());
+    text.push('\n');
+    print(&text)?;
+    if report.valid {
+        Ok(())
+    } else {
+        Err(Error::Geometry(format!(
+            "the demo assembly failed validation; see {}",
+            dir.join("report.json").display()
+        )))
+    }
+}
+
+/// Build the assembly, repeat it, check it, and place (and shrink) its tiles for export.
+fn produce(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Vec<(String, Tile)>)> {
+    let (mut assembly, recipe, tiling) = match source {
+        Source::Preset { name, params } => {
+            let (assembly, recipe) = preset::generate(name, params, Control::default())?;
+            let tiling = preset::presets().iter().find(|p| p.name == recipe.preset).is_none_or(|p| p.tiling);
+            (assembly, Some(recipe), tiling)
+        }
+        Source::Sites(path) => {
+            let input = sites::load(path).map_err(|e| naming_file(path, e))?;
+            let assembly = loft::build(input.domain, &input.curves, &input.options, Control::default())?;
+            (assembly, None, true)
+        }
+    };
+    assembly.set_grid(grid.nx, grid.ny)?;
+    let shapes = assembly.shape_classes();
+    let mut report = report::report(&assembly, &shapes, recipe.as_ref(), tiling);
+    report.clearance = gap;
+    let meshes = if gap > 0.0 { shrunk(&assembly, gap)?.placed_tiles() } else { assembly.placed_tiles() };
+    Ok((report, meshes))
+}
+
+/// The assembly with every tile shrunk by the clearance `gap`.
+fn shrunk(assembly: &Assembly, gap: f64) -> Result<Assembly> {
+    let tiles = assembly
+        .tiles
+        .par_iter()
+        .enumerate()
+        .map(|(i, tile)| {
+            clearance::shrink(tile, gap).map_err(|e| match e {
+                Error::Input(reason) => Error::Input(format!("clearance of tile {i}: {reason}")),
+                other => other,
+            })
+        })
+        .collect::<Result<Vec<Tile>>>()?;
+    Ok(Assembly { tiles, ..assembly.clone() })
+}
+
+/// A schema error of a sites file, with the file's name in front.
+fn naming_file(path: &Path, error: Error) -> Error {
+    let name = path.display().to_string();
+    match error {
+        Error::Input(reason) if !reason.contains(&name) => Error::Input(format!("{name}: {reason}")),
+        other => other,
+    }
+}
+
+fn check_clearance(gap: f64) -> Result<()> {
+    if gap.is_finite() && gap >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Input(format!("--clearance {gap} must be a finite gap >= 0")))
+    }
+}
+
+/// The `--set` pairs as parameters: finite numbers, each key once (the preset checks the
+/// keys and ranges).
+fn parse_params(preset: &str, settings: &[(String, String)]) -> Result<Params> {
+    let bad = |key: &str, reason: String| Error::Parameter { preset: preset.into(), key: key.into(), reason };
+    let mut params = Params::new();
+    for (key, text) in settings {
+        let value: f64 = text.parse().map_err(|_| bad(key, format!("value '{text}' is not a number")))?;
+        if !value.is_finite() {
+            return Err(bad(key, format!("value '{text}' is not a finite number")));
+        }
+        if params.insert(key.clone(), value).is_some() {
+            return Err(bad(key, "set more than once".into()));
+        }
+    }
+    Ok(params)
+}
+
+/// Run `job` on a pool of `threads` workers, or on the global pool.
+fn with_threads<T: Send>(threads: Option<NonZeroUsize>, job: impl FnOnce() -> Result<T> + Send) -> Result<T> {
+    match threads {
+        None => job(),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.get())
+            .build()
+            .map_err(|e| Error::Input(format!("cannot start {n} worker threads: {e}")))?
+            .install(job),
+    }
+}
+
+/// Fail early when `path`'s directory does not exist.
+fn check_destination(path: &Path) -> Result<()> {
+    let dir = directory_of(path);
+    if dir.is_dir() {
+        Ok(())
+    } else {
+        let reason = format!("directory {} does not exist", dir.display());
+        Err(Error::Write {
+            path: path.to_path_buf(),
+            source: io::Error::new(io::ErrorKind::NotFound, reason),
+        })
+    }
+}
+
+fn directory_of(path: &Path) -> &Path {
+    path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::path::absolute(a), std::path::absolute(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
+}
+
+/// An output already written in full under a temporary name beside its destination; moved
+/// into place by [`commit`], removed when dropped uncommitted. Staging every output of a
+/// command first means a failure leaves none of them behind.
+struct Staged {
+    temp: PathBuf,
+    dest: PathBuf,
+    committed: bool,
+}
+
+impl Staged {
+    /// The temporary path for `dest`: hidden, in the same directory (so the final rename is
+    /// atomic), with the same extension (which picks the mesh format).
+    fn new(dest: &Path) -> Staged {
+        let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let extension = dest.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
+        let temp = dest.with_file_name(format!(".{name}.tessera-{}.{extension}", std::process::id()));
+        Staged { temp, dest: dest.to_path_buf(), committed: false }
+    }
+
+    fn meshes(dest: &Path, meshes: &[(String, Tile)]) -> Result<Staged> {
+        let staged = Staged::new(dest);
+        export::write_meshes(&staged.temp, meshes).map_err(|e| staged.rename_error(e))?;
+        Ok(staged)
+    }
+
+    fn bytes(dest: &Path, bytes: &[u8]) -> Result<Staged> {
+        let staged = Staged::new(dest);
+        export::write_atomic(&staged.temp, |out| out.write_all(bytes)).map_err(|e| staged.rename_error(e))?;
+        Ok(staged)
+    }
+
+    /// Errors name the destination, not the temporary file.
+    fn rename_error(&self, error: Error) -> Error {
+        match error {
+            Error::Write { path, source } if path == self.temp => {
+                Error::Write { path: self.dest.clone(), source }
+            }
+            other => other,
+        }
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if !self.committed {
+            // Best effort: the temporary is hidden, and nothing else refers to it.
+            let _ = std::fs::remove_file(&self.temp);
+        }
+    }
+}
+
+/// Move every staged output into place.
+fn commit(staged: Vec<Staged>) -> Result<()> {
+    for mut output in staged {
+        std::fs::rename(&output.temp, &output.dest)
+            .map_err(|source| Error::Write { path: output.dest.clone(), source })?;
+        output.committed = true;
+    }
+    Ok(())
+}

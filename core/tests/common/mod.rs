@@ -29,22 +29,38 @@ pub fn assert_tiling(a: &Assembly) -> f64 {
 pub fn assert_interfaces_mirror(a: &Assembly) {
     let size = a.domain.size;
     let tol = 1e-12 * size.length();
+    // Each tile's triangles sorted by centroid x, for a range search.
+    let sorted: Vec<Vec<(f64, usize)>> = a
+        .tiles
+        .iter()
+        .map(|t| {
+            let mut v: Vec<(f64, usize)> = t
+                .triangles
+                .iter()
+                .enumerate()
+                .map(|(f, tri)| (tri.iter().map(|&i| t.vertices[i as usize].x).sum::<f64>() / 3.0, f))
+                .collect();
+            v.sort_by(|x, y| x.0.total_cmp(&y.0));
+            v
+        })
+        .collect();
     for (i, t) in a.tiles.iter().enumerate() {
         for (f, tri) in t.triangles.iter().enumerate() {
-            let Neighbor::Tile { id: j, offset } = t.neighbors[f] else {
-                continue;
-            };
+            let Neighbor::Tile { id: j, offset } = t.neighbors[f] else { continue };
             let shift = glam::DVec3::new(
                 offset[0] as f64 * size.x,
                 offset[1] as f64 * size.y,
                 offset[2] as f64 * size.z,
             );
             let p = tri.map(|v| t.vertices[v as usize] - shift);
+            let cx = (p[0].x + p[1].x + p[2].x) / 3.0;
             let other = &a.tiles[j];
             let back = Neighbor::Tile { id: i, offset: [-offset[0], -offset[1], -offset[2]] };
-            let found = other.triangles.iter().zip(&other.neighbors).any(|(u, nb)| {
-                *nb == back && {
-                    let q = u.map(|v| other.vertices[v as usize]);
+            let list = &sorted[j];
+            let from = list.partition_point(|e| e.0 < cx - 2.0 * tol);
+            let found = list[from..].iter().take_while(|e| e.0 <= cx + 2.0 * tol).any(|&(_, g)| {
+                other.neighbors[g] == back && {
+                    let q = other.triangles[g].map(|v| other.vertices[v as usize]);
                     (0..3).any(|r| (0..3).all(|k| (q[(r + k) % 3] - p[(3 - k) % 3]).length() <= tol))
                 }
             });

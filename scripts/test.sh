@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Run every Tessera test: `scripts/test.sh` (all sections) or `scripts/test.sh rust benches`.
+#
+# Each section installs what it needs and is safe to re-run. To add one (Blender, FreeCAD,
+# USD, C++ host...): write a `section_<name>` function below and append <name> to SECTIONS.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+SECTIONS=(rust benches fuzz)
+
+say() { printf '\n==> %s\n' "$*"; }
+
+need_cargo() {
+    if ! command -v cargo >/dev/null 2>&1; then
+        echo "cargo not found: install Rust from https://rustup.rs (rust-version in Cargo.toml)" >&2
+        exit 1
+    fi
+}
+
+# Unit, property, integration and CLI tests of every workspace crate.
+section_rust() {
+    need_cargo
+    say "cargo test --release --workspace"
+    cargo test --release --workspace
+}
+
+# Benchmarks are compiled, not run (numbers come from `cargo bench`, never from tests).
+section_benches() {
+    need_cargo
+    say "cargo bench --workspace --no-run"
+    cargo bench --workspace --no-run
+}
+
+# The fuzz targets (a workspace of their own) must keep compiling; running them is manual:
+# `cargo +nightly fuzz run loft_invariants` in fuzz/.
+section_fuzz() {
+    need_cargo
+    if [[ ! -f fuzz/Cargo.toml ]]; then
+        say "fuzz: no fuzz/Cargo.toml, skipped"
+        return
+    fi
+    say "cargo build --release --manifest-path fuzz/Cargo.toml"
+    cargo build --release --manifest-path fuzz/Cargo.toml
+}
+
+main() {
+    local selected=("$@")
+    if [[ ${#selected[@]} -eq 0 ]]; then
+        selected=("${SECTIONS[@]}")
+    fi
+    for name in "${selected[@]}"; do
+        if ! declare -F "section_${name}" >/dev/null; then
+            echo "unknown section '${name}' (known: ${SECTIONS[*]})" >&2
+            exit 2
+        fi
+    done
+    for name in "${selected[@]}"; do
+        "section_${name}"
+    done
+    say "all tests passed (${selected[*]})"
+}
+
+main "$@"
