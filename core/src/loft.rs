@@ -87,7 +87,7 @@ const SUBSTEP_MOTION: f64 = 0.05;
 const MAX_CHORD_SKIP: usize = 48;
 /// Finer sub-steps a failed sub-step is split into, and how often that may nest.
 const RESTEP: u32 = 8;
-const MAX_RESTEP_DEPTH: u32 = 5;
+const MAX_RESTEP_DEPTH: u32 = 3;
 /// Deepest halving of one slab by the refinement.
 const MAX_DEPTH: u32 = 12;
 
@@ -210,7 +210,7 @@ pub fn build(
 
     let layers = LayerDiagrams::new(&sites, &slabs, eps)?;
     control.step(0.7)?;
-    let events = layers.events(&slabs);
+    let events = layers.events(&sites, &slabs, eps)?;
 
     let keep = decimate(&slabs, &layers, tolerance);
     let corners = corners_by_site(&slabs, n);
@@ -332,9 +332,16 @@ fn sweep_with(sites: &Sites, z0: f64, z1: f64, eps: f64, fineness: usize) -> Res
         if immediate {
             // An edge is already wrong where the sub-step began: redo it finer.
             if depth >= MAX_RESTEP_DEPTH {
-                return Err(Error::Geometry(format!(
-                    "cannot follow the Delaunay structure near z = {lo_start} (sites nearly coincide?)"
-                )));
+                // Two events closer than the bisection can part: resolve them together here.
+                if lo_start > zc {
+                    out.push(Slab { z0: zc, z1: lo_start, tri: Arc::new(tri.clone()) });
+                    zc = lo_start;
+                }
+                let just_after = sites.at(lo_start + delta_step);
+                tri.make_delaunay(&Layer { sites: &just_after, period });
+                lo_start += delta_step;
+                checkpoint = (tri.clone(), zc, lo_start, out.len());
+                continue;
             }
             let start = checkpoint.1.max(checkpoint.2);
             (tri, zc, lo_start) = (checkpoint.0.clone(), checkpoint.1, checkpoint.2);
@@ -487,29 +494,32 @@ impl LayerDiagrams {
     }
 
     /// Layers whose triangulations below and above differ, with their co-circular polygons.
-    fn events(&self, slabs: &[Slab]) -> Vec<TopologyEvent> {
+    /// A polygon of layer `k` is an event when it is a face of neither the diagram just
+    /// below nor the one just above (both taken inside their slabs): sites that stay
+    /// co-circular through a layer (rotation centres of p4, Cairo) are no event.
+    fn events(&self, sites: &Sites, slabs: &[Slab], eps: f64) -> Result<Vec<TopologyEvent>> {
+        let period = sites.period();
+        let interior = |s: &Slab| -> Result<std::collections::HashSet<Vec<VRef>>> {
+            let pts = sites.at(0.5 * (s.z0 + s.z1));
+            let d = Diagram::new(&s.tri, &Layer { sites: &pts, period }, eps)?;
+            Ok(d.faces.into_iter().map(|f| f.cycle).collect())
+        };
         let mut out = Vec::new();
         for k in 1..slabs.len() {
             let (below, above) = (&slabs[k - 1].tri, &slabs[k].tri);
-            if below.triangles == above.triangles {
+            if below.triangles == above.triangles || !self.faces[k].iter().any(|f| f.cycle.len() >= 4) {
                 continue;
             }
-            let mut a = above.triangles.clone();
-            let mut b = below.triangles.clone();
-            a.sort();
-            b.sort();
-            if a == b {
-                continue;
-            }
+            let (under, over) = (interior(&slabs[k - 1])?, interior(&slabs[k])?);
             for f in &self.faces[k] {
-                if f.cycle.len() >= 4 {
+                if f.cycle.len() >= 4 && !under.contains(&f.cycle) && !over.contains(&f.cycle) {
                     let mut s: Vec<usize> = f.cycle.iter().map(|v| v.site as usize).collect();
                     s.sort_unstable();
                     out.push(TopologyEvent { z: self.z[k], valence: f.cycle.len(), sites: s });
                 }
             }
         }
-        out
+        Ok(out)
     }
 }
 

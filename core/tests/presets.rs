@@ -174,7 +174,6 @@ fn pent_quad_pent_has_pentagon_caps_and_a_square_layer() {
 /// PRESETS.md: the Cairo lofts change topology at `T/2` only. The Voronoi vertices at the
 /// 4-fold rotation centres stay 4-valent at every height: they are no event.
 #[test]
-#[ignore = "loft::build reports the persistent co-circular quads at 4-fold centres as events at the initial layers"]
 fn cairo_lofts_change_topology_at_mid_height_only() {
     for (name, pairs) in
         [("pent-quad-pent", &[][..]), ("pent-quad-pent", &[("nx", 2.0)][..]), ("p4g", &[][..])]
