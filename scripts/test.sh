@@ -21,7 +21,12 @@ need_cargo() {
 section_rust() {
     need_cargo
     say "cargo test --release --workspace"
-    cargo test --release --workspace
+    local log
+    log=$(mktemp)
+    cargo test --release --workspace 2>&1 | tee "$log"
+    # One closing line over every test binary (cargo's last line is the empty doc-test run).
+    awk '/^test result:/ { p += $4; f += $6; i += $8 } END { printf "rust: %d passed, %d failed, %d skipped\n", p, f, i }' "$log"
+    rm -f "$log"
 }
 
 # Benchmarks are compiled, not run (numbers come from `cargo bench`, never from tests).
