@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Run every Tessera test: `scripts/test.sh` (all sections) or `scripts/test.sh rust benches`.
 #
-# Each section installs what it needs and is safe to re-run. To add one (Blender, FreeCAD,
-# USD, C++ host...): write a `section_<name>` function below and append <name> to SECTIONS.
+# Each section installs what it needs and is safe to re-run. The core sections are below;
+# every front end (Python, Blender, FreeCAD, USD, C++...) adds its own in a file
+# `scripts/sections/NN-<name>.sh` that defines `section_<name>` and runs `SECTIONS+=(<name>)`;
+# files are sourced in name order, so NN orders the sections.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -47,6 +49,12 @@ section_fuzz() {
     say "cargo build --release --manifest-path fuzz/Cargo.toml"
     cargo build --release --manifest-path fuzz/Cargo.toml
 }
+
+for file in scripts/sections/*.sh; do
+    [[ -e "$file" ]] || continue
+    # shellcheck source=/dev/null
+    source "$file"
+done
 
 main() {
     local selected=("$@")
