@@ -1,0 +1,378 @@
+"""Tessera: space-filling, topologically interlocking tiles (Delaunay Lofts) from Python.
+
+The `tessera` module binds the Rust kernel `tessera-core`. Long calls (`generate`,
+`from_curves`, `from_sites`, and `Assembly.report`, `export`, `shape_classes`) release the
+GIL while the kernel runs and stop on Ctrl-C (the `KeyboardInterrupt` is re-raised). The
+first three also take `progress`, called from the calling thread with the GIL held, at most
+every ~50 ms, with a non-decreasing fraction in 0..1, and `cancel`: when the `CancelToken`
+is cancelled they raise `CancelledError`. An exception raised by `progress` cancels the job
+and is re-raised from the call.
+
+Arrays are numpy, C-contiguous, read-only (copy them to modify), and cached per tile.
+
+Coordinates: x, y in the periodic W x H rectangle (tiles are in unwrapped coordinates and
+may extend past it), z from 0 to T. Tile `i` of a domain grows from site (curve) `i`.
+"""
+
+import os
+from collections.abc import Callable, Sequence
+from typing import Any, Final, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: Final[str]
+
+#: `Tile.neighbors[:, 0]` of a face on the bottom cap (z = 0).
+BOTTOM: Final[int]  # == -1
+#: `Tile.neighbors[:, 0]` of a face on the top cap (z = T).
+TOP: Final[int]  # == -2
+
+Progress = Callable[[float], object]
+"""Called with the fraction done, 0..1 (non-decreasing); the return value is ignored."""
+
+# ----------------------------------------------------------------------------- errors
+
+class TesseraError(Exception):
+    """Base of every error of the kernel; `str(e)` is the kernel's message."""
+
+class InputError(TesseraError, ValueError):
+    """Malformed input: domain, sites file (JSON path in the message), grid, clearance,
+    options (`Error::Input`, `Error::Domain`, `Error::EmptySites`, `Error::Layer`,
+    `Error::UnknownGroup`)."""
+
+class CurveError(InputError):
+    """A malformed control curve (NaN, does not span 0..T, turns back in z)."""
+
+    #: Index of the offending curve.
+    index: int
+
+class CoincidentSitesError(InputError):
+    """Two curves (sites) meet at some height."""
+
+    #: The two curves.
+    a: int
+    b: int
+    #: Height where they meet.
+    z: float
+    #: Their distance there.
+    distance: float
+
+class FormatError(InputError):
+    """An export path whose extension is not .obj, .stl, .ply or .3mf."""
+
+class ParameterError(TesseraError, ValueError):
+    """A preset parameter that does not exist, is not finite, out of range, not whole for an
+    integer parameter, or breaks a preset rule."""
+
+    #: Preset name.
+    preset: str
+    #: Parameter key.
+    key: str
+
+class UnknownPresetError(TesseraError, ValueError):
+    """A preset name that is not in `presets()`; the message lists the known names."""
+
+    #: The name asked for.
+    name: str
+
+class BudgetError(TesseraError, ValueError):
+    """A request past the memory budget (layers, triangles, placed tiles)."""
+
+    #: What is too large.
+    what: str
+    requested: int
+    limit: int
+
+class GeometryError(TesseraError, RuntimeError):
+    """The kernel could not keep one of its invariants (a bug or a degenerate input)."""
+
+class CancelledError(TesseraError):
+    """The job was cancelled through its `CancelToken`."""
+
+class WriteError(TesseraError, OSError):
+    """An output file could not be written; nothing is left at the path.
+    `filename` is the destination, `errno` the OS error number (or None)."""
+
+class InternalError(TesseraError, RuntimeError):
+    """A panic inside the kernel, caught at the boundary (a bug: please report it)."""
+
+# ----------------------------------------------------------------------------- presets
+
+class ParamSpec:
+    """One parameter of a preset."""
+
+    @property
+    def key(self) -> str: ...
+    @property
+    def default(self) -> float: ...
+    @property
+    def min(self) -> float: ...
+    @property
+    def max(self) -> float: ...
+    @property
+    def integer(self) -> bool:
+        """Whether the value must be a whole number."""
+    @property
+    def doc(self) -> str:
+        """What the parameter does, one line."""
+    def to_dict(self) -> dict[str, Any]: ...
+
+class PresetSpec:
+    """A preset of the kernel's registry: name, description and parameters."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def description(self) -> str: ...
+    @property
+    def tiling(self) -> bool:
+        """Whether the result fills space (False e.g. for `metamaterial`)."""
+    @property
+    def params(self) -> list[ParamSpec]:
+        """The preset's own parameters first, then `tolerance` and `layers`."""
+    def param(self, key: str) -> ParamSpec:
+        """The parameter `key`; `ParameterError` if the preset has none of that name."""
+    def defaults(self) -> dict[str, float]:
+        """Every parameter's default value."""
+    def to_dict(self) -> dict[str, Any]:
+        """`{"name", "description", "tiling", "params": [{"key", "default", "min", "max",
+        "integer", "doc"}, ...]}`."""
+
+def presets() -> list[PresetSpec]:
+    """Every preset of the kernel, in its stable order (never hard-code the names)."""
+
+def preset(name: str) -> PresetSpec:
+    """The preset `name`; `UnknownPresetError` listing the known names otherwise."""
+
+# ----------------------------------------------------------------------------- jobs
+
+class CancelToken:
+    """A cancellation flag shared with running jobs; thread-safe. One token may serve many
+    jobs; once cancelled it stays cancelled."""
+
+    def __init__(self) -> None: ...
+    def cancel(self) -> None:
+        """Ask every job using this token to stop (they raise `CancelledError`)."""
+    @property
+    def cancelled(self) -> bool: ...
+
+def generate(
+    preset: str,
+    grid: tuple[int, int] = (1, 1),
+    *,
+    progress: Progress | None = None,
+    cancel: CancelToken | None = None,
+    threads: int | None = None,
+    **params: float,
+) -> Assembly:
+    """Build preset `preset` with parameters `params` (the rest at their defaults; every
+    preset has `tolerance` and `layers`) and repeat it `grid = (nx, ny)` times.
+
+    `threads`: worker threads for this job (default: one per core); the result does not
+    depend on it. Raises `UnknownPresetError`, `ParameterError`, `BudgetError`,
+    `GeometryError`, `CancelledError`."""
+
+def from_curves(
+    curves: Sequence[npt.ArrayLike],
+    domain: tuple[float, float, float],
+    *,
+    grid: tuple[int, int] = (1, 1),
+    tolerance: float | None = None,
+    layers: int = 4,
+    interpolation: Literal["linear", "hermite"] = "linear",
+    progress: Progress | None = None,
+    cancel: CancelToken | None = None,
+    threads: int | None = None,
+) -> Assembly:
+    """A Delaunay Loft of control curves: `curves[i]` is a (k x 3) array-like of points
+    (x, y, z), z strictly increasing from 0 to T, k >= 2, joined by `interpolation`
+    ("hermite": Catmull-Rom in z); `domain = (W, H, T)`, periodic in x and y. Curves may
+    leave the W x H rectangle (it is a torus).
+
+    `tolerance`: largest distance (domain units) between a Voronoi vertex path and its chord
+    (default 1e-3 times the mean site spacing); `layers`: initial uniform layers.
+    Raises `CurveError` (naming the curve), `CoincidentSitesError` (naming both curves and
+    the height), `InputError`, `BudgetError`, `GeometryError`, `CancelledError`."""
+
+def from_sites(
+    sites: str | os.PathLike[str],
+    *,
+    grid: tuple[int, int] = (1, 1),
+    progress: Progress | None = None,
+    cancel: CancelToken | None = None,
+    threads: int | None = None,
+) -> Assembly:
+    """A Delaunay Loft from the kernel's sites JSON (schema: README, "Sites files"): a str
+    whose first non-blank character is `{` is the JSON text itself, any other str or a
+    PathLike is a file path. Schema errors are `InputError` with the JSON path of the value."""
+
+# ----------------------------------------------------------------------------- results
+
+class MeshCheck:
+    """The invariants of one tile mesh."""
+
+    @property
+    def closed(self) -> bool:
+        """Every edge used by exactly two triangles, once in each direction."""
+    @property
+    def manifold(self) -> bool:
+        """Closed, and the triangles around every vertex form one disc."""
+    @property
+    def outward(self) -> bool:
+        """Positive signed volume: faces point outward."""
+    @property
+    def volume(self) -> float: ...
+    @property
+    def area(self) -> float: ...
+    @property
+    def components(self) -> int: ...
+    @property
+    def valid(self) -> bool:
+        """closed and manifold and outward and one component."""
+    def to_dict(self) -> dict[str, Any]: ...
+
+class Tile:
+    """One tile: a closed, outward-oriented triangle mesh in unwrapped coordinates."""
+
+    @property
+    def index(self) -> int:
+        """Index of the tile in its domain (= its site)."""
+    @property
+    def vertices(self) -> npt.NDArray[np.float64]:
+        """(n, 3) float64 vertex positions."""
+    @property
+    def triangles(self) -> npt.NDArray[np.uint32]:
+        """(m, 3) uint32 vertex indices, counter-clockwise seen from outside."""
+    @property
+    def neighbors(self) -> npt.NDArray[np.int64]:
+        """(m, 4) int64, per triangle `[id, dx, dy, dz]`: the tile `id` behind the face,
+        seen through the lattice translation (dx, dy, dz) in domain periods (the face
+        mirrors a face of tile `id` moved by (dx W, dy H, dz T)); `id == BOTTOM (-1)` for the
+        bottom cap, `TOP (-2)` for the top cap, with offsets 0."""
+    @property
+    def volume(self) -> float: ...
+    @property
+    def area(self) -> float: ...
+    @property
+    def centroid(self) -> tuple[float, float, float]: ...
+    @property
+    def bounds(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """Axis-aligned (min, max)."""
+    def check(self) -> MeshCheck: ...
+
+class Instance:
+    """One placed tile of an assembly's grid."""
+
+    @property
+    def tile(self) -> int:
+        """Index into `Assembly.tiles`."""
+    @property
+    def cell(self) -> tuple[int, int]:
+        """Grid cell (gx, gy)."""
+    @property
+    def translation(self) -> tuple[float, float, float]:
+        """(gx W, gy H, 0)."""
+    @property
+    def name(self) -> str:
+        """The export name: `tile_<i>` for one domain, `tile_<i>_<gx>_<gy>` in a grid."""
+
+class ShapeMember:
+    """A member of a congruence class: `p_member = rotation @ p_prototype + translation`."""
+
+    @property
+    def tile(self) -> int: ...
+    @property
+    def rotation(self) -> npt.NDArray[np.float64]:
+        """(3, 3) orthogonal matrix, row-major (`rotation[i, j]`: row i, column j)."""
+    @property
+    def translation(self) -> npt.NDArray[np.float64]:
+        """(3,) translation applied after the rotation."""
+    @property
+    def mirror(self) -> bool:
+        """Whether the map reverses orientation (determinant -1)."""
+    @property
+    def matrix(self) -> npt.NDArray[np.float64]:
+        """(4, 4) homogeneous matrix, row-major, acting on column vectors (what
+        `mathutils.Matrix(member.matrix.tolist())` expects)."""
+
+class ShapeClass:
+    """Tiles congruent to one prototype (mirror images included)."""
+
+    @property
+    def prototype(self) -> int:
+        """Index of the tile whose mesh is the prototype."""
+    @property
+    def members(self) -> list[ShapeMember]:
+        """Every member, the prototype first (with the identity)."""
+
+class TopologyEvent:
+    """A height where the Delaunay structure changes (thesis 3.2.3.2)."""
+
+    @property
+    def z(self) -> float: ...
+    @property
+    def valence(self) -> int:
+        """Valence of the Voronoi vertex there (number of co-circular sites)."""
+    @property
+    def sites(self) -> list[int]: ...
+
+class Assembly:
+    """The tiles of one fundamental domain, repeated `grid = (nx, ny)` times."""
+
+    @property
+    def domain(self) -> tuple[float, float, float]:
+        """(W, H, T)."""
+    @property
+    def grid(self) -> tuple[int, int]: ...
+    @property
+    def tiles(self) -> list[Tile]:
+        """The tiles of one domain (the same objects on every access)."""
+    @property
+    def events(self) -> list[TopologyEvent]:
+        """Topology events, by increasing height."""
+    @property
+    def layers(self) -> list[float]:
+        """Heights of the layers the tiles were built from, events included."""
+    @property
+    def volume(self) -> float:
+        """Total volume of all placed tiles (nx * ny * the domain's)."""
+    @property
+    def triangle_count(self) -> int:
+        """Triangles of the tiles of one domain."""
+    @property
+    def tiling(self) -> bool:
+        """Whether the tiles fill the domain (the preset's flag; True for curves/sites)."""
+    @property
+    def recipe(self) -> dict[str, Any] | None:
+        """`{"preset": name, "params": {key: value}}` with every parameter resolved, for an
+        assembly made by `generate`; None otherwise."""
+    def __len__(self) -> int:
+        """Number of tiles of one domain."""
+    def set_grid(self, nx: int, ny: int) -> None:
+        """Repeat the domain nx x ny times; `BudgetError`/`InputError` leave it unchanged."""
+    def instances(self) -> list[Instance]:
+        """Every placed tile, cell by cell (x fastest), tile by tile within a cell."""
+    def instance_names(self) -> list[str]:
+        """`Instance.name` of every instance, in `instances()` order."""
+    def placed_tiles(self) -> list[tuple[str, Tile]]:
+        """Every placed tile as (name, translated tile), in `instances()` order."""
+    def shape_classes(self) -> list[ShapeClass]:
+        """Congruence classes of the domain's tiles (computed once, then cached)."""
+    def shape_of(self) -> list[int]:
+        """For each tile, the index of its class in `shape_classes()`."""
+    def report(self) -> dict[str, Any]:
+        """The validation report, the same fields as the CLI's `--report` JSON: `valid`,
+        `domain`, `grid`, `tiling`, `tile_count`, `instances`, `triangles`, `volume_sum`,
+        `domain_volume`, `volume_error`, `unique_shapes`, `layers`, `topology_events`,
+        `clearance`, `recipe`, `tiles`."""
+    def export(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        clearance: float | None = None,
+    ) -> None:
+        """Write every placed tile (one object each, named as `instance_names()`) to `path`,
+        format by extension (.obj, .stl, .ply, .3mf), atomically: on any error nothing is
+        left at `path` (an existing file stays untouched). `clearance`: shrink every tile
+        by this gap between neighbours (printing clearance, domain units, >= 0)."""
