@@ -1,0 +1,451 @@
+"""A Tessera assembly in the scene: the recipe on an empty, its tiles as linked duplicates.
+
+Layout of one assembly (all of it in one collection named after the assembly):
+
+- the *assembly* object, an empty holding `Object.tessera` (the recipe, report, error);
+  moving it moves the whole assembly;
+- one mesh datablock per unique shape (congruence class of the kernel), and one more for
+  the mirror image of a class when some of its members are mirrored;
+- one object per placed tile (`tile_<i>` or `tile_<i>_<gx>_<gy>`, the kernel's export
+  names), parented to the assembly, sharing its class's mesh, placed by the class member's
+  rigid motion plus the grid translation.
+
+Mirrored members get the mirrored mesh and a proper rotation (determinant +1) instead of a
+negative-scale object: rigid body physics (Bullet), modifiers and many exporters mishandle
+negative scale, and every object matrix then is a rigid motion.
+
+Rebuilding runs in two steps: `build_plan` computes everything in memory (kernel call,
+report, shape classes, arrays); only when it succeeded does `apply_plan` touch the scene,
+refilling the existing mesh datablocks and reusing the existing tile objects in place. A
+failed build changes nothing but the assembly's `error` text.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import json
+import os
+import tempfile
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import bpy
+import numpy as np
+import numpy.typing as npt
+from mathutils import Matrix
+
+from . import transfer
+
+# The material every tile mesh uses: base colour from the object's colour (Object Info).
+MATERIAL_NAME = "Tessera Tile"
+# Golden-ratio hue steps give neighbouring tile indices well separated colours.
+_GOLDEN = 0.618033988749895
+
+Progress = Callable[[float], object]
+
+
+@dataclass
+class Placement:
+    """One tile object of the plan."""
+
+    name: str
+    tile: int
+    cell: tuple[int, int]
+    shape: int
+    mesh: tuple[int, bool]
+    matrix: Matrix
+
+
+@dataclass
+class Plan:
+    """A build done in memory, ready to be put into the scene."""
+
+    assembly: Any
+    report: dict[str, Any]
+    # (prototype tile, mirrored) -> (vertices, triangles)
+    meshes: dict[tuple[int, bool], tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]]
+    placements: list[Placement] = field(default_factory=list)
+    shape_of: list[int] = field(default_factory=list)
+    seconds: float = 0.0
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------- kernel
+
+
+def kernel_call(props: Any, progress: Progress | None = None) -> Any:
+    """The `tessera.Assembly` of a recipe (`Object.tessera`), grid included."""
+    import tessera
+
+    grid = (int(props.grid[0]), int(props.grid[1]))
+    if props.source == "CURVES":
+        if not props.sites_json:
+            raise tessera.InputError("this assembly has no sampled curves: use Update from Curves")
+        data = json.loads(props.sites_json)
+        curves = [np.asarray(c, dtype=np.float64) for c in data["curves"]]
+        return tessera.from_curves(
+            curves,
+            tuple(data["domain"]),
+            grid=grid,
+            tolerance=props.tolerance if props.tolerance > 0.0 else None,
+            layers=int(props.layers),
+            interpolation="hermite" if props.hermite else "linear",
+            progress=progress,
+        )
+    return tessera.generate(props.preset, grid, progress=progress, **props.param_values())
+
+
+def _shrunk_tiles(assembly: Any, gap: float) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]]:
+    """The domain's tiles shrunk by the kernel's clearance offset.
+
+    The module exposes the offset through `Assembly.export(clearance=)` only, so the tiles of
+    one domain are written to a temporary OBJ (exact: shortest round-trip floats) and read
+    back; the geometry is the kernel's."""
+    grid = assembly.grid
+    fd, path = tempfile.mkstemp(suffix=".obj", prefix="tessera-clearance-")
+    os.close(fd)
+    try:
+        assembly.set_grid(1, 1)
+        try:
+            assembly.export(path, clearance=gap)
+        finally:
+            assembly.set_grid(*grid)
+        return _read_obj(path, len(assembly))
+    finally:
+        if os.path.exists(path):
+            os.remove(path)
+
+
+def _read_obj(path: str, count: int) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]]:
+    """The `o` objects of an OBJ written by the kernel (`v` and `f a b c` lines only)."""
+    objects: list[tuple[list[str], list[str]]] = []
+    with open(path, encoding="ascii") as f:
+        for line in f:
+            if line.startswith("v "):
+                objects[-1][0].append(line[2:])
+            elif line.startswith("f "):
+                objects[-1][1].append(line[2:])
+            elif line.startswith("o "):
+                objects.append(([], []))
+    if len(objects) != count:
+        raise RuntimeError(f"clearance: expected {count} tiles from the kernel, got {len(objects)}")
+    out = []
+    base = 1
+    for v_lines, f_lines in objects:
+        vertices = np.array([s.split() for s in v_lines], dtype=np.float64).reshape(-1, 3)
+        faces = np.array([s.split() for s in f_lines], dtype=np.int64).reshape(-1, 3) - base
+        out.append((vertices, faces.astype(np.uint32)))
+        base += len(vertices)
+    return out
+
+
+def build_plan(props: Any, progress: Progress | None = None) -> Plan:
+    """Everything the scene needs, computed in memory; raises `tessera.TesseraError` (or an
+    `InputError` of the add-on's own checks) without touching the scene."""
+    start = time.perf_counter()
+    assembly = kernel_call(props, progress)
+    kernel_done = time.perf_counter()
+    report = assembly.report()
+    classes = assembly.shape_classes()
+    shape_of = assembly.shape_of()
+    tiles = assembly.tiles
+    if props.clearance > 0.0:
+        arrays = _shrunk_tiles(assembly, float(props.clearance))
+        report["clearance"] = float(props.clearance)
+    else:
+        arrays = [(t.vertices, t.triangles) for t in tiles]
+
+    # Per tile of the domain: its mesh (class prototype, mirrored?) and local matrix.
+    local: dict[int, tuple[tuple[int, bool], Matrix, int]] = {}
+    meshes: dict[tuple[int, bool], tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]] = {}
+    for shape, cls in enumerate(classes):
+        for member in cls.members:
+            m = np.array(member.matrix, dtype=np.float64)
+            if member.mirror:
+                # rotation @ diag(-1, 1, 1): a proper rotation of the mirrored prototype.
+                m[:3, 0] *= -1.0
+            key = (cls.prototype, bool(member.mirror))
+            meshes[key] = arrays[cls.prototype]
+            local[member.tile] = (key, Matrix(m.tolist()), shape)
+
+    placements = []
+    for instance, name in zip(assembly.instances(), assembly.instance_names(), strict=True):
+        key, matrix, shape = local[instance.tile]
+        placed = Matrix.Translation(instance.translation) @ matrix
+        placements.append(Placement(name, instance.tile, tuple(instance.cell), shape, key, placed))
+    end = time.perf_counter()
+    return Plan(
+        assembly=assembly,
+        report=report,
+        meshes=meshes,
+        placements=placements,
+        shape_of=list(shape_of),
+        seconds=end - start,
+        timings={"kernel": kernel_done - start, "analysis": end - kernel_done},
+    )
+
+
+# ----------------------------------------------------------------------------- scene
+
+
+def tile_objects(root: bpy.types.Object) -> list[bpy.types.Object]:
+    """The tile objects of an assembly, in the kernel's instance order."""
+    tiles = [c for c in root.children if c.tessera.role == "TILE"]
+    tiles.sort(key=lambda o: (o.tessera.cell[1], o.tessera.cell[0], o.tessera.tile))
+    return tiles
+
+
+def assembly_of(ob: bpy.types.Object | None) -> bpy.types.Object | None:
+    """The assembly object of `ob` (itself, or the parent of a tile), or None."""
+    if ob is None:
+        return None
+    if ob.tessera.role == "ASSEMBLY":
+        return ob
+    if ob.tessera.role == "TILE" and ob.parent is not None and ob.parent.tessera.role == "ASSEMBLY":
+        return ob.parent
+    return None
+
+
+def tile_material() -> bpy.types.Material:
+    """The shared tile material: Principled BSDF coloured by each object's colour."""
+    mat = bpy.data.materials.get(MATERIAL_NAME)
+    if mat is not None and mat.get("tessera"):
+        return mat
+    mat = bpy.data.materials.new(MATERIAL_NAME)
+    mat["tessera"] = True
+    mat.use_nodes = True
+    tree = mat.node_tree
+    bsdf = next(n for n in tree.nodes if n.type == "BSDF_PRINCIPLED")
+    bsdf.inputs["Roughness"].default_value = 0.45
+    info = tree.nodes.new("ShaderNodeObjectInfo")
+    info.location = (bsdf.location.x - 250, bsdf.location.y)
+    tree.links.new(info.outputs["Color"], bsdf.inputs["Base Color"])
+    mat.diffuse_color = (0.8, 0.8, 0.8, 1.0)
+    return mat
+
+
+def tile_colour(index: int) -> tuple[float, float, float, float]:
+    """A distinct, saturated colour for tile or class `index`."""
+    hue = (0.08 + index * _GOLDEN) % 1.0
+    r, g, b = colorsys.hsv_to_rgb(hue, 0.55, 0.9)
+    return (r, g, b, 1.0)
+
+
+def _mesh_name(root: bpy.types.Object, shape: int, mirror: bool) -> str:
+    return f"{root.name}.shape_{shape}" + (".mirror" if mirror else "")
+
+
+def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
+    """Put `plan` into the scene under the assembly `root`, reusing its meshes and tiles."""
+    props = root.tessera
+    collection = root.users_collection[0] if root.users_collection else bpy.context.scene.collection
+    old_tiles = tile_objects(root)
+    old_meshes: list[bpy.types.Mesh] = []
+    for ob in old_tiles:
+        if ob.data is not None and ob.data not in old_meshes:
+            old_meshes.append(ob.data)
+    for me in old_meshes:
+        me.name = f"{me.name}~"  # free the final names for the renaming below
+
+    material = tile_material()
+    shape_index = {}
+    for p in plan.placements:
+        shape_index.setdefault(p.mesh, p.shape)
+    mesh_of: dict[tuple[int, bool], bpy.types.Mesh] = {}
+    spare = list(old_meshes)
+    for key in sorted(plan.meshes):
+        vertices, triangles = plan.meshes[key]
+        name = _mesh_name(root, shape_index.get(key, key[0]), key[1])
+        me = spare.pop(0) if spare else bpy.data.meshes.new(name)
+        me.name = name
+        transfer.fill_mesh(me, vertices, triangles, mirror=key[1])
+        if me.materials.get(material.name) is None:
+            me.materials.clear()
+            me.materials.append(material)
+        mesh_of[key] = me
+
+    by_key = {(o.tessera.tile, o.tessera.cell[0], o.tessera.cell[1]): o for o in old_tiles}
+    for p in plan.placements:
+        ob = by_key.pop((p.tile, p.cell[0], p.cell[1]), None)
+        me = mesh_of[p.mesh]
+        if ob is None:
+            ob = bpy.data.objects.new(f"{root.name}.{p.name}", me)
+            collection.objects.link(ob)
+            ob.parent = root
+            ob.tessera.role = "TILE"
+        elif ob.data != me:
+            ob.data = me
+        ob.matrix_basis = p.matrix
+        tp = ob.tessera
+        tp.tile = p.tile
+        tp.cell = p.cell
+        tp.shape = p.shape
+        tp.mirrored = p.mesh[1]
+    for ob in by_key.values():
+        bpy.data.objects.remove(ob)
+    for me in spare:
+        if me.users == 0:
+            bpy.data.meshes.remove(me)
+
+    props.report.fill(plan.report, plan.seconds)
+    props.error = ""
+    recolour(root)
+    _remember(root, plan)
+
+
+def recolour(root: bpy.types.Object) -> None:
+    """Object colours of the tiles by tile index or by shape class."""
+    by_shape = root.tessera.colour_by == "SHAPE"
+    for ob in tile_objects(root):
+        ob.color = tile_colour(ob.tessera.shape if by_shape else ob.tessera.tile)
+
+
+# The last plan of each assembly (by the object's session id), for export without a rebuild.
+_plans: dict[int, tuple[str, Plan]] = {}
+
+
+def recipe_key(props: Any) -> str:
+    """A string that changes whenever the recipe of `props` does."""
+    return json.dumps(
+        [
+            props.source,
+            props.preset,
+            props.param_values() if props.source == "PRESET" else props.sites_json,
+            list(props.grid),
+            props.clearance,
+            props.tolerance,
+            props.layers,
+            props.hermite,
+        ],
+        sort_keys=True,
+    )
+
+
+def _remember(root: bpy.types.Object, plan: Plan) -> None:
+    _plans[root.session_uid] = (recipe_key(root.tessera), plan)
+
+
+def current_plan(root: bpy.types.Object, progress: Progress | None = None) -> Plan:
+    """The plan of the assembly as its recipe stands (cached from the last build)."""
+    cached = _plans.get(root.session_uid)
+    if cached is not None and cached[0] == recipe_key(root.tessera):
+        return cached[1]
+    plan = build_plan(root.tessera, progress)
+    _remember(root, plan)
+    return plan
+
+
+# ----------------------------------------------------------------------------- rebuilding
+
+
+class _Progress:
+    """The window manager's progress indicator, driven by the kernel's progress callback."""
+
+    def __init__(self, wm: bpy.types.WindowManager | None) -> None:
+        self.wm = wm
+
+    def __enter__(self) -> _Progress:
+        if self.wm is not None:
+            self.wm.progress_begin(0, 1000)
+        return self
+
+    def __call__(self, fraction: float) -> None:
+        if self.wm is not None:
+            self.wm.progress_update(int(1000 * min(max(fraction, 0.0), 1.0)))
+
+    def __exit__(self, *exc: object) -> None:
+        if self.wm is not None:
+            self.wm.progress_end()
+
+
+def window_manager() -> bpy.types.WindowManager | None:
+    """The window manager, if there is one."""
+    wms = bpy.data.window_managers
+    return wms[0] if len(wms) else None
+
+
+def error_text(error: BaseException) -> str:
+    """What the panel shows for a failed build."""
+    import tessera
+
+    if isinstance(error, tessera.TesseraError):
+        return str(error)
+    return f"{type(error).__name__}: {error}"
+
+
+def rebuild(root: bpy.types.Object) -> BaseException | None:
+    """Regenerate the assembly `root` from its recipe. On failure the scene stays as it was,
+    the message goes to `root.tessera.error` and the error is returned; None on success."""
+    import tessera
+
+    try:
+        with _Progress(window_manager()) as progress:
+            plan = build_plan(root.tessera, progress)
+    except tessera.TesseraError as e:
+        root.tessera.error = error_text(e)
+        return e
+    except Exception as e:  # a bug of the add-on: report it, never break the scene
+        traceback.print_exc()
+        root.tessera.error = error_text(e)
+        return e
+    apply_plan(root, plan)
+    return None
+
+
+_rebuilding = False
+
+
+def regenerate_from_property(ob: bpy.types.Object) -> None:
+    """Update callback of the recipe properties: rebuild the assembly now (no operator
+    calls; the scene is changed only after a successful build)."""
+    global _rebuilding
+    if _rebuilding or ob.tessera.role != "ASSEMBLY":
+        return
+    _rebuilding = True
+    try:
+        rebuild(ob)
+    finally:
+        _rebuilding = False
+
+
+def create(
+    context: bpy.types.Context,
+    name: str,
+    setup: Callable[[Any], None],
+) -> bpy.types.Object:
+    """A new assembly at the 3D cursor: `setup(props)` fills the recipe on a scratch
+    property group first, the build runs in memory, and only a successful build creates the
+    collection, the assembly object and its tiles. Raises the build's error otherwise."""
+    global _rebuilding
+    # The recipe is filled on a detached object (not linked to any scene) so that the update
+    # callbacks cannot fire a build for every property set.
+    _rebuilding = True
+    root = bpy.data.objects.new(name, None)
+    try:
+        setup(root.tessera)
+        with _Progress(window_manager()) as progress:
+            plan = build_plan(root.tessera, progress)
+    except BaseException:
+        bpy.data.objects.remove(root)
+        raise
+    finally:
+        _rebuilding = False
+
+    collection = bpy.data.collections.new(name)
+    context.scene.collection.children.link(collection)
+    collection.objects.link(root)
+    root.name = collection.name
+    root.location = context.scene.cursor.location
+    w, h, _ = plan.assembly.domain
+    root.empty_display_type = "PLAIN_AXES"
+    root.empty_display_size = 0.25 * min(w, h)
+    root.tessera.role = "ASSEMBLY"
+    apply_plan(root, plan)
+    for ob in context.view_layer.objects:
+        ob.select_set(False)
+    root.select_set(True)
+    context.view_layer.objects.active = root
+    return root

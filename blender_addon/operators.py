@@ -1,0 +1,284 @@
+"""Operators: add a preset or curve assembly, update from curves, rebuild, export."""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+import bpy
+from bpy.props import EnumProperty, FloatProperty, StringProperty
+from bpy.types import Operator
+from bpy_extras.io_utils import ExportHelper
+
+from . import assembly, curves
+
+# The kernel's export formats (`tessera.Assembly.export` picks the format by extension).
+EXPORT_FORMATS = [
+    ("3MF", "3MF (.3mf)", "3D Manufacturing Format: one object per placed tile, for printing", ".3mf"),
+    ("STL", "STL (.stl)", "Binary STL of every placed tile", ".stl"),
+    ("OBJ", "OBJ (.obj)", "Wavefront OBJ, one object per placed tile", ".obj"),
+    ("PLY", "PLY (.ply)", "Binary PLY of every placed tile", ".ply"),
+]
+_EXTENSION = {ident: ext for ident, _, _, ext in EXPORT_FORMATS}
+
+
+def _fail(op: Operator, context: bpy.types.Context, message: str) -> set[str]:
+    """Report `message` as an error of `op`, keep it for the panel, create nothing."""
+    context.window_manager.tessera_error = message
+    op.report({"ERROR"}, message)
+    return {"CANCELLED"}
+
+
+def _curve_error_text(error: BaseException, names: list[str]) -> str:
+    """The kernel's message with curve indices translated to the user's object names."""
+    import tessera
+
+    text = assembly.error_text(error)
+    if isinstance(error, tessera.CoincidentSitesError) and max(error.a, error.b) < len(names):
+        text += f" (objects '{names[error.a]}' and '{names[error.b]}')"
+    elif isinstance(error, tessera.CurveError) and error.index < len(names):
+        text += f" (object '{names[error.index]}')"
+    return text
+
+
+class TESSERA_OT_add_preset(Operator):
+    """Add a parametric Tessera assembly built by a preset of the kernel"""
+
+    bl_idname = "object.tessera_add_preset"
+    bl_label = "Add Tessera Preset"
+    bl_options = {"REGISTER", "UNDO"}
+
+    preset: StringProperty(name="Preset", description="Name of the kernel's preset")  # type: ignore[valid-type]
+
+    @classmethod
+    def description(cls, context: bpy.types.Context, properties: Any) -> str:
+        import tessera
+
+        try:
+            return tessera.preset(properties.preset).description
+        except tessera.TesseraError:
+            return cls.__doc__ or ""
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        import tessera
+
+        try:
+            spec = tessera.preset(self.preset)
+        except tessera.TesseraError as e:
+            return _fail(self, context, str(e))
+
+        def setup(props: Any) -> None:
+            props.source = "PRESET"
+            props.preset = spec.name
+
+        try:
+            root = assembly.create(context, spec.name, setup)
+        except tessera.TesseraError as e:
+            return _fail(self, context, assembly.error_text(e))
+        context.window_manager.tessera_error = ""
+        report = root.tessera.report
+        self.report({"INFO"}, f"{root.name}: {report.instances} tiles, {report.unique_shapes} unique shapes")
+        return {"FINISHED"}
+
+
+class TESSERA_OT_add_from_curves(Operator):
+    """Add a Tessera assembly whose tiles grow from the selected curve objects (control \
+curves); the domain is the active empty or mesh (its bounds)"""
+
+    bl_idname = "object.tessera_add_from_curves"
+    bl_label = "Tessera from Selected Curves"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        import tessera
+
+        try:
+            objects, domain = curves.selection(context)
+            text, _size, origin = curves.sites_json(objects, domain, context.evaluated_depsgraph_get())
+        except curves.CurveInputError as e:
+            return _fail(self, context, str(e))
+        names = [o.name for o in objects]
+
+        def setup(props: Any) -> None:
+            props.source = "CURVES"
+            props.sites_json = text
+            props.domain_object = domain
+            for ob in objects:
+                props.curve_objects.add().curve = ob
+
+        try:
+            root = assembly.create(context, "Tessera curves", setup)
+        except tessera.TesseraError as e:
+            return _fail(self, context, _curve_error_text(e, names))
+        root.location = origin
+        context.window_manager.tessera_error = ""
+        self.report({"INFO"}, f"{root.name}: {root.tessera.report.instances} tiles from {len(objects)} curves")
+        return {"FINISHED"}
+
+
+def _active_assembly(context: bpy.types.Context) -> bpy.types.Object | None:
+    return assembly.assembly_of(context.active_object)
+
+
+class TESSERA_OT_update_from_curves(Operator):
+    """Sample the assembly's curve objects again and rebuild its tiles (on error the tiles \
+stay as they were)"""
+
+    bl_idname = "object.tessera_update_from_curves"
+    bl_label = "Update from Curves"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and root.tessera.source == "CURVES"
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        props = root.tessera
+        objects = [ref.curve for ref in props.curve_objects if ref.curve is not None]
+        domain = props.domain_object
+        try:
+            if len(objects) != len(props.curve_objects):
+                raise curves.CurveInputError("a curve object of this assembly was deleted")
+            if domain is None:
+                raise curves.CurveInputError("the domain object of this assembly was deleted")
+            text, _size, origin = curves.sites_json(objects, domain, context.evaluated_depsgraph_get())
+        except curves.CurveInputError as e:
+            props.error = str(e)
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        old = props.sites_json
+        props.sites_json = text
+        error = assembly.rebuild(root)
+        if error is not None:
+            props.sites_json = old
+            props.error = _curve_error_text(error, [o.name for o in objects])
+            self.report({"ERROR"}, props.error)
+            return {"CANCELLED"}
+        root.location = origin
+        return {"FINISHED"}
+
+
+class TESSERA_OT_rebuild(Operator):
+    """Build the active Tessera assembly again from its recipe"""
+
+    bl_idname = "object.tessera_rebuild"
+    bl_label = "Rebuild"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return _active_assembly(context) is not None
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        if assembly.rebuild(root) is not None:
+            self.report({"ERROR"}, root.tessera.error)
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class TESSERA_OT_export(Operator, ExportHelper):
+    """Export every placed tile of the active Tessera assembly with the kernel's exporter \
+(one object per tile; written atomically)"""
+
+    bl_idname = "export_mesh.tessera"
+    bl_label = "Export Tessera Tiles"
+    bl_options = {"REGISTER"}
+
+    filename_ext = ".3mf"
+    filter_glob: StringProperty(default="*.3mf;*.stl;*.obj;*.ply", options={"HIDDEN"})  # type: ignore[valid-type]
+    file_format: EnumProperty(  # type: ignore[valid-type]
+        name="Format",
+        items=[(ident, label, doc) for ident, label, doc, _ in EXPORT_FORMATS],
+        default="3MF",
+        update=lambda self, context: self._sync_extension(),
+    )
+    clearance: FloatProperty(  # type: ignore[valid-type]
+        name="Clearance",
+        description="Shrink every tile so neighbours end this far apart (-1: the assembly's own setting)",
+        default=-1.0,
+        min=-1.0,
+        soft_max=0.1,
+        precision=4,
+    )
+
+    def _sync_extension(self) -> None:
+        self.filename_ext = _EXTENSION[self.file_format]
+        if self.filepath:
+            self.filepath = os.path.splitext(self.filepath)[0] + self.filename_ext
+
+    def check(self, context: bpy.types.Context) -> bool:
+        self.filename_ext = _EXTENSION[self.file_format]
+        return super().check(context)
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return _active_assembly(context) is not None
+
+    def invoke(self, context: bpy.types.Context, event: Any) -> set[str]:
+        self.filename_ext = _EXTENSION[self.file_format]
+        root = _active_assembly(context)
+        if root is not None and not self.filepath:
+            self.filepath = bpy.path.clean_name(root.name) + self.filename_ext
+        return super().invoke(context, event)
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        import tessera
+
+        root = _active_assembly(context)
+        assert root is not None
+        path = bpy.path.abspath(self.filepath)
+        if os.path.splitext(path)[1].lower() != _EXTENSION[self.file_format]:
+            path += _EXTENSION[self.file_format]
+        gap = root.tessera.clearance if self.clearance < 0.0 else self.clearance
+        wm = context.window_manager
+        try:
+            with assembly._Progress(wm) as progress:
+                plan = assembly.current_plan(root, progress)
+                progress(0.5)
+                plan.assembly.export(path, clearance=gap if gap > 0.0 else None)
+        except tessera.TesseraError as e:
+            self.report({"ERROR"}, assembly.error_text(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"wrote {len(plan.placements)} tiles to {path}")
+        return {"FINISHED"}
+
+
+class TESSERA_OT_copy_report(Operator):
+    """Copy the kernel's full validation report (JSON) of the active assembly to the clipboard"""
+
+    bl_idname = "object.tessera_copy_report"
+    bl_label = "Copy Report"
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return _active_assembly(context) is not None
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        import tessera
+
+        root = _active_assembly(context)
+        assert root is not None
+        try:
+            plan = assembly.current_plan(root)
+        except tessera.TesseraError as e:
+            self.report({"ERROR"}, assembly.error_text(e))
+            return {"CANCELLED"}
+        context.window_manager.clipboard = json.dumps(plan.report, indent=2)
+        self.report({"INFO"}, "report copied")
+        return {"FINISHED"}
+
+
+classes = (
+    TESSERA_OT_add_preset,
+    TESSERA_OT_add_from_curves,
+    TESSERA_OT_update_from_curves,
+    TESSERA_OT_rebuild,
+    TESSERA_OT_export,
+    TESSERA_OT_copy_report,
+)

@@ -1,0 +1,371 @@
+"""Properties Tessera keeps on Blender objects.
+
+Every object gets `Object.tessera` (`TesseraObject`). The *assembly* object (an empty, the
+parent of the tiles) holds the recipe: the source (a preset or sampled control curves), the
+preset parameters, the grid and the clearance, plus the last report and error. Tile objects
+only record which tile and grid cell they show.
+
+Preset parameters differ between presets, so one `PropertyGroup` class is registered per
+preset of `tessera.presets()` at register time, each with real `IntProperty` /
+`FloatProperty` fields carrying the kernel's default, min, max and description: the N-panel
+shows native sliders with the right ranges and tooltips, and Python reaches them as
+`ob.tessera.params.<preset_id>.<key>` (preset_id: the name with `-` as `_`). Every preset
+keeps its own values, so switching the preset back and forth loses nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import bpy
+from bpy.props import (
+    BoolProperty,
+    CollectionProperty,
+    EnumProperty,
+    FloatProperty,
+    FloatVectorProperty,
+    IntProperty,
+    IntVectorProperty,
+    PointerProperty,
+    StringProperty,
+)
+from bpy.types import PropertyGroup
+
+# Largest magnitude Blender's float properties hold (single precision).
+FLOAT_LIMIT = 3.0e38
+# Largest magnitude of Blender's int properties.
+INT_LIMIT = 2**31 - 1
+
+
+def preset_id(name: str) -> str:
+    """The Python identifier of preset `name` (`hex-quad-hex` -> `hex_quad_hex`)."""
+    return name.replace("-", "_").replace(" ", "_")
+
+
+def _on_recipe_change(self: PropertyGroup, context: bpy.types.Context) -> None:
+    """Update callback of every recipe property: regenerate the owning assembly in place."""
+    from . import assembly
+
+    owner = self.id_data
+    if isinstance(owner, bpy.types.Object):
+        assembly.regenerate_from_property(owner)
+
+
+def _on_colour_change(self: PropertyGroup, context: bpy.types.Context) -> None:
+    from . import assembly
+
+    owner = self.id_data
+    if isinstance(owner, bpy.types.Object):
+        assembly.recolour(owner)
+
+
+# ----------------------------------------------------------------------------- report
+
+
+class TesseraEvent(PropertyGroup):
+    """A topology event of the last build: height, valence, sites."""
+
+    z: FloatProperty(name="z")  # type: ignore[valid-type]
+    valence: IntProperty(name="Valence")  # type: ignore[valid-type]
+    sites: StringProperty(name="Sites")  # type: ignore[valid-type]
+
+
+class TesseraReport(PropertyGroup):
+    """The kernel's validation report of the last successful build (summary fields)."""
+
+    valid: BoolProperty(name="Valid")  # type: ignore[valid-type]
+    tiling: BoolProperty(name="Tiling")  # type: ignore[valid-type]
+    tile_count: IntProperty(name="Tiles per domain")  # type: ignore[valid-type]
+    instances: IntProperty(name="Placed tiles")  # type: ignore[valid-type]
+    triangles: IntProperty(name="Triangles per domain")  # type: ignore[valid-type]
+    unique_shapes: IntProperty(name="Unique shapes")  # type: ignore[valid-type]
+    layers: IntProperty(name="Layers")  # type: ignore[valid-type]
+    volume_sum: FloatProperty(name="Tile volumes", precision=6)  # type: ignore[valid-type]
+    domain_volume: FloatProperty(name="W x H x T", precision=6)  # type: ignore[valid-type]
+    volume_error: FloatProperty(name="Volume error", precision=12)  # type: ignore[valid-type]
+    domain: FloatVectorProperty(name="Domain", size=3)  # type: ignore[valid-type]
+    events: CollectionProperty(type=TesseraEvent)  # type: ignore[valid-type]
+    seconds: FloatProperty(name="Build time", unit="TIME_ABSOLUTE")  # type: ignore[valid-type]
+
+    def fill(self, report: dict[str, Any], seconds: float) -> None:
+        """Copy the summary fields of a kernel report (`Assembly.report()`)."""
+        self.valid = bool(report["valid"])
+        self.tiling = bool(report["tiling"])
+        self.tile_count = int(report["tile_count"])
+        self.instances = min(int(report["instances"]), INT_LIMIT)
+        self.triangles = min(int(report["triangles"]), INT_LIMIT)
+        self.unique_shapes = int(report["unique_shapes"])
+        self.layers = int(report["layers"])
+        self.volume_sum = float(report["volume_sum"])
+        self.domain_volume = float(report["domain_volume"])
+        self.volume_error = float(report["volume_error"])
+        self.domain = tuple(float(v) for v in report["domain"]["size"])
+        self.events.clear()
+        for event in report["topology_events"]:
+            item = self.events.add()
+            item.z = float(event["z"])
+            item.valence = int(event["valence"])
+            item.sites = " ".join(str(s) for s in event["sites"])
+        self.seconds = seconds
+
+
+# ----------------------------------------------------------------------------- curves
+
+
+class TesseraCurveRef(PropertyGroup):
+    """A curve object a curve assembly was sampled from (for "Update from Curves")."""
+
+    curve: PointerProperty(type=bpy.types.Object, name="Curve")  # type: ignore[valid-type]
+
+
+# ----------------------------------------------------------------------------- presets
+
+_param_classes: list[type[PropertyGroup]] = []
+_params_class: type[PropertyGroup] | None = None
+# Enum items of the preset selector: (identifier, label, description, icon, number); kept
+# alive here for as long as the enum is registered (Blender holds no reference).
+_preset_items: list[tuple[str, str, str, str, int]] = []
+
+
+def _param_property(spec: Any) -> Any:
+    """A Blender property for one `tessera.ParamSpec`, with its range and doc."""
+    doc = f"{spec.doc} (default {spec.default:g})"
+    if spec.integer:
+        lo = int(max(spec.min, -INT_LIMIT)) if math.isfinite(spec.min) else -INT_LIMIT
+        hi = int(min(spec.max, INT_LIMIT)) if math.isfinite(spec.max) else INT_LIMIT
+        return IntProperty(
+            name=spec.key,
+            description=doc,
+            default=int(spec.default),
+            min=lo,
+            max=hi,
+            soft_max=min(hi, max(int(spec.default) * 4, lo + 1, 16)),
+            update=_on_recipe_change,
+        )
+    lo = max(spec.min, -FLOAT_LIMIT) if math.isfinite(spec.min) else -FLOAT_LIMIT
+    hi = min(spec.max, FLOAT_LIMIT) if math.isfinite(spec.max) else FLOAT_LIMIT
+    log_scale = spec.key == "tolerance"
+    return FloatProperty(
+        name=spec.key,
+        description=doc,
+        default=float(spec.default),
+        min=lo,
+        max=hi,
+        soft_min=lo,
+        soft_max=hi if hi < 1e6 else max(10.0 * abs(spec.default), 1.0),
+        precision=6 if log_scale else 3,
+        step=0.01 if log_scale else 10,
+        update=_on_recipe_change,
+    )
+
+
+def _register_preset_groups() -> None:
+    """One PropertyGroup per preset of the kernel, and the container holding them all."""
+    global _params_class
+    import tessera
+
+    _preset_items.clear()
+    container: dict[str, Any] = {}
+    for number, spec in enumerate(tessera.presets()):
+        ident = preset_id(spec.name)
+        annotations = {p.key: _param_property(p) for p in spec.params}
+        cls = type(
+            f"TESSERA_PG_{ident}",
+            (PropertyGroup,),
+            {"__annotations__": annotations, "__doc__": spec.description, "preset": spec.name},
+        )
+        bpy.utils.register_class(cls)
+        _param_classes.append(cls)
+        container[ident] = PointerProperty(type=cls, name=spec.name)
+        label = spec.name.replace("-", " ").title()
+        _preset_items.append((spec.name, label, spec.description, "NONE", number))
+    _params_class = type(
+        "TESSERA_PG_params",
+        (PropertyGroup,),
+        {"__annotations__": container, "__doc__": "Parameters of every preset"},
+    )
+    bpy.utils.register_class(_params_class)
+
+
+def _unregister_preset_groups() -> None:
+    global _params_class
+    if _params_class is not None:
+        bpy.utils.unregister_class(_params_class)
+        _params_class = None
+    for cls in reversed(_param_classes):
+        bpy.utils.unregister_class(cls)
+    _param_classes.clear()
+    _preset_items.clear()
+
+
+def preset_names() -> list[str]:
+    """The registered presets, in the kernel's order."""
+    return [item[0] for item in _preset_items]
+
+
+def _get_preset_enum(self: TesseraObject) -> int:
+    for item in _preset_items:
+        if item[0] == self.preset:
+            return item[4]
+    return 0
+
+
+def _set_preset_enum(self: TesseraObject, value: int) -> None:
+    for item in _preset_items:
+        if item[4] == value:
+            self.preset = item[0]
+            return
+
+
+def _preset_enum_items(self: Any, context: Any) -> list[tuple[str, str, str, str, int]]:
+    return _preset_items
+
+
+# ----------------------------------------------------------------------------- object
+
+
+class TesseraObject(PropertyGroup):
+    """`Object.tessera`: the recipe of an assembly, or the identity of one of its tiles."""
+
+    role: EnumProperty(  # type: ignore[valid-type]
+        name="Role",
+        items=[
+            ("NONE", "None", "Not a Tessera object"),
+            ("ASSEMBLY", "Assembly", "The parametric assembly: parent of the tiles, holds the recipe"),
+            ("TILE", "Tile", "One placed tile of an assembly"),
+        ],
+        default="NONE",
+    )
+    source: EnumProperty(  # type: ignore[valid-type]
+        name="Source",
+        items=[
+            ("PRESET", "Preset", "A preset of the kernel"),
+            ("CURVES", "Curves", "Control curves sampled from curve objects"),
+        ],
+        default="PRESET",
+        update=_on_recipe_change,
+    )
+    # The preset's name is the stored truth (a registry that grows or reorders must not
+    # change what a saved file shows); `preset_enum` is its selector in the UI.
+    preset: StringProperty(name="Preset name", default="hex-quad-hex")  # type: ignore[valid-type]
+    preset_enum: EnumProperty(  # type: ignore[valid-type]
+        name="Preset",
+        description="Which generator of the kernel builds the tiles",
+        items=_preset_enum_items,
+        get=_get_preset_enum,
+        set=_set_preset_enum,
+        update=_on_recipe_change,
+    )
+
+    grid: IntVectorProperty(  # type: ignore[valid-type]
+        name="Grid",
+        description="Repeat the fundamental domain nx x ny times",
+        size=2,
+        default=(1, 1),
+        min=1,
+        soft_max=16,
+        max=1000,
+        update=_on_recipe_change,
+    )
+    clearance: FloatProperty(  # type: ignore[valid-type]
+        name="Clearance",
+        description="Shrink every tile so neighbours end this far apart (printing clearance, "
+        "scene units); 0 keeps the exact, conforming tiles",
+        default=0.0,
+        min=0.0,
+        soft_max=0.1,
+        precision=4,
+        step=0.1,
+        subtype="DISTANCE",
+        update=_on_recipe_change,
+    )
+    colour_by: EnumProperty(  # type: ignore[valid-type]
+        name="Colour",
+        description="What the per-tile colour (Object Color, used by the Tessera material) shows",
+        items=[
+            ("TILE", "Tile", "One colour per tile of the domain"),
+            ("SHAPE", "Shape", "One colour per congruence class (unique shape)"),
+        ],
+        default="TILE",
+        update=_on_colour_change,
+    )
+
+    # Curves source: the sampled control curves (JSON: {"domain": [W, H, T], "curves":
+    # [[[x, y, z], ...], ...]}), the objects they came from, and the loft options.
+    sites_json: StringProperty(name="Sampled curves", options={"HIDDEN"})  # type: ignore[valid-type]
+    curve_objects: CollectionProperty(type=TesseraCurveRef)  # type: ignore[valid-type]
+    domain_object: PointerProperty(type=bpy.types.Object, name="Domain")  # type: ignore[valid-type]
+    tolerance: FloatProperty(  # type: ignore[valid-type]
+        name="tolerance",
+        description="Largest distance between a Voronoi vertex path and its chord, scene units "
+        "(0: 1e-3 times the mean site spacing)",
+        default=0.0,
+        min=0.0,
+        soft_max=0.1,
+        precision=6,
+        step=0.01,
+        update=_on_recipe_change,
+    )
+    layers: IntProperty(  # type: ignore[valid-type]
+        name="layers",
+        description="Initial uniform layers",
+        default=4,
+        min=2,
+        max=4096,
+        soft_max=64,
+        update=_on_recipe_change,
+    )
+    hermite: BoolProperty(  # type: ignore[valid-type]
+        name="Smooth curves",
+        description="Join the sampled points by Hermite (Catmull-Rom) curves instead of straight lines",
+        default=False,
+        update=_on_recipe_change,
+    )
+
+    # The last build: its report, or why it failed (the tiles then stay as they were).
+    error: StringProperty(name="Error")  # type: ignore[valid-type]
+    report: PointerProperty(type=TesseraReport)  # type: ignore[valid-type]
+
+    # Tile objects: which tile of the domain, which grid cell, which shape class.
+    tile: IntProperty(name="Tile", default=-1)  # type: ignore[valid-type]
+    cell: IntVectorProperty(name="Cell", size=2)  # type: ignore[valid-type]
+    shape: IntProperty(name="Shape", default=-1)  # type: ignore[valid-type]
+    mirrored: BoolProperty(name="Mirrored")  # type: ignore[valid-type]
+
+    def preset_params(self) -> PropertyGroup | None:
+        """The parameter group of the selected preset (None if it is not registered)."""
+        return getattr(self.params, preset_id(self.preset), None)
+
+    def param_values(self) -> dict[str, float]:
+        """The selected preset's parameters as the kernel takes them."""
+        group = self.preset_params()
+        if group is None:
+            return {}
+        keys = [p.identifier for p in group.bl_rna.properties if p.identifier != "rna_type"]
+        return {key: float(getattr(group, key)) for key in keys}
+
+
+_classes = (TesseraEvent, TesseraReport, TesseraCurveRef)
+
+
+def register() -> None:
+    for cls in _classes:
+        bpy.utils.register_class(cls)
+    _register_preset_groups()
+    TesseraObject.__annotations__["params"] = PointerProperty(type=_params_class, name="Parameters")
+    bpy.utils.register_class(TesseraObject)
+    bpy.types.Object.tessera = PointerProperty(type=TesseraObject, name="Tessera")
+    bpy.types.WindowManager.tessera_error = StringProperty(
+        name="Tessera error", description="Why the last Tessera operator created nothing"
+    )
+
+
+def unregister() -> None:
+    del bpy.types.WindowManager.tessera_error
+    del bpy.types.Object.tessera
+    bpy.utils.unregister_class(TesseraObject)
+    TesseraObject.__annotations__.pop("params", None)
+    _unregister_preset_groups()
+    for cls in reversed(_classes):
+        bpy.utils.unregister_class(cls)

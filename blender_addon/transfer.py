@@ -1,0 +1,56 @@
+"""Tile arrays (numpy) into Blender mesh datablocks, in bulk.
+
+Vertices, corners and faces go in through `foreach_set` on whole arrays; no Python loop runs
+per vertex or per face. The mesh datablock is refilled in place (`clear_geometry`), so every
+object using it, its materials and its name stay.
+"""
+
+from __future__ import annotations
+
+import math
+
+import bpy
+import numpy as np
+import numpy.typing as npt
+
+# Edges between faces meeting at more than this angle are sharp; the faces are shaded
+# smooth otherwise, so the curved (hyperbolic paraboloid) interfaces look curved and the
+# tile's creases stay crisp.
+SHARP_ANGLE = math.radians(30.0)
+
+
+def fill_mesh(
+    mesh: bpy.types.Mesh,
+    vertices: npt.NDArray[np.float64],
+    triangles: npt.NDArray[np.uint32],
+    *,
+    mirror: bool = False,
+) -> None:
+    """Replace the geometry of `mesh` by the triangle mesh (`vertices` (n, 3), `triangles`
+    (m, 3), counter-clockwise seen from outside). `mirror`: store the mirror image in x
+    (x -> -x, winding reversed so the faces still point outward)."""
+    co = np.array(vertices, dtype=np.float32, order="C")
+    corners = np.array(triangles, dtype=np.int32, order="C")
+    if mirror:
+        co[:, 0] *= -1.0
+        corners = corners[:, ::-1].copy()
+    n_tri = len(corners)
+
+    mesh.clear_geometry()
+    mesh.vertices.add(len(co))
+    mesh.vertices.foreach_set("co", co.ravel())
+    mesh.loops.add(3 * n_tri)
+    mesh.loops.foreach_set("vertex_index", corners.ravel())
+    mesh.polygons.add(n_tri)
+    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * n_tri, 3, dtype=np.int32))
+    mesh.update(calc_edges=True)
+    mesh.set_sharp_from_angle(angle=SHARP_ANGLE)
+
+
+def mesh_arrays(mesh: bpy.types.Mesh) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int32]]:
+    """The vertex positions (n, 3) and corner vertex indices (flat) of `mesh`."""
+    co = np.empty(3 * len(mesh.vertices), dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    corners = np.empty(len(mesh.loops), dtype=np.int32)
+    mesh.loops.foreach_get("vertex_index", corners)
+    return co.reshape(-1, 3), corners

@@ -1,0 +1,224 @@
+"""Menus (Add > Mesh > Tessera) and the sidebar panel (View3D > Sidebar > Tessera)."""
+
+from __future__ import annotations
+
+import textwrap
+
+import bpy
+from bpy.types import Menu, Panel, UILayout
+
+from . import assembly, properties
+from .operators import EXPORT_FORMATS
+
+
+def _wrapped(layout: UILayout, context: bpy.types.Context, text: str, icon: str = "NONE") -> None:
+    """`text` as labels wrapped to the region's width."""
+    width = max(20, int((context.region.width if context.region else 300) / 7))
+    for i, line in enumerate(textwrap.wrap(text, width) or [""]):
+        layout.label(text=line, icon=icon if i == 0 else "BLANK1")
+
+
+class TESSERA_MT_add(Menu):
+    """Tessera presets and curve lofts"""
+
+    bl_idname = "TESSERA_MT_add"
+    bl_label = "Tessera"
+
+    def draw(self, context: bpy.types.Context) -> None:
+        import tessera
+
+        layout = self.layout
+        layout.operator_context = "EXEC_REGION_WIN"
+        for spec in tessera.presets():
+            label = spec.name.replace("-", " ").title()
+            op = layout.operator("object.tessera_add_preset", text=label, icon="MESH_ICOSPHERE")
+            op.preset = spec.name
+        layout.separator()
+        layout.operator("object.tessera_add_from_curves", text="From Selected Curves", icon="CURVE_BEZCURVE")
+
+
+def draw_add_menu(self: Menu, context: bpy.types.Context) -> None:
+    self.layout.menu(TESSERA_MT_add.bl_idname, icon="MOD_REMESH")
+
+
+def draw_export_menu(self: Menu, context: bpy.types.Context) -> None:
+    self.layout.operator("export_mesh.tessera", text="Tessera Tiles (.3mf/.stl/.obj/.ply)")
+
+
+class _SidebarPanel:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Tessera"
+
+
+class VIEW3D_PT_tessera(_SidebarPanel, Panel):
+    """The recipe of the active assembly: source, preset parameters, grid, clearance"""
+
+    bl_label = "Tessera"
+
+    def draw(self, context: bpy.types.Context) -> None:
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        root = assembly.assembly_of(context.active_object)
+        if root is None:
+            col = layout.column()
+            col.label(text="No Tessera assembly is active.")
+            col.menu(TESSERA_MT_add.bl_idname, text="Add Assembly", icon="ADD")
+            col.operator("object.tessera_add_from_curves", icon="CURVE_BEZCURVE")
+            message = context.window_manager.tessera_error
+            if message:
+                box = layout.box()
+                box.alert = True
+                _wrapped(box, context, message, icon="ERROR")
+            return
+
+        props = root.tessera
+        layout.label(text=root.name, icon="OUTLINER_COLLECTION")
+        layout.prop(props, "source")
+        if props.source == "PRESET":
+            layout.prop(props, "preset_enum")
+            group = props.preset_params()
+            if group is None:
+                layout.label(text=f"preset '{props.preset}' is not in this kernel", icon="ERROR")
+            else:
+                col = layout.column(align=True)
+                for prop in group.bl_rna.properties:
+                    if prop.identifier != "rna_type":
+                        col.prop(group, prop.identifier)
+        else:
+            col = layout.column(align=True)
+            col.label(text=f"{len(props.curve_objects)} control curves", icon="CURVE_BEZCURVE")
+            col.prop(props, "domain_object")
+            col.prop(props, "tolerance")
+            col.prop(props, "layers")
+            col.prop(props, "hermite")
+            layout.operator("object.tessera_update_from_curves", icon="FILE_REFRESH")
+        col = layout.column(align=True)
+        col.prop(props, "grid")
+        col.prop(props, "clearance")
+        layout.prop(props, "colour_by")
+        if props.error:
+            box = layout.box()
+            box.alert = True
+            _wrapped(box, context, props.error, icon="ERROR")
+            box.label(text="The tiles shown are from the last valid build.", icon="INFO")
+        layout.operator("object.tessera_rebuild", icon="FILE_REFRESH")
+
+
+class VIEW3D_PT_tessera_report(_SidebarPanel, Panel):
+    """The kernel's validation report of the last build"""
+
+    bl_label = "Report"
+    bl_parent_id = "VIEW3D_PT_tessera"
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return assembly.assembly_of(context.active_object) is not None
+
+    def draw(self, context: bpy.types.Context) -> None:
+        root = assembly.assembly_of(context.active_object)
+        assert root is not None
+        report = root.tessera.report
+        layout = self.layout
+        if report.tile_count == 0:
+            layout.label(text="Not built yet.")
+            return
+        ok = report.valid
+        layout.label(
+            text="Valid: closed, manifold, outward" + (", space filling" if report.tiling else ""),
+            icon="CHECKMARK" if ok else "ERROR",
+        )
+        grid = layout.grid_flow(columns=2, even_columns=True)
+        rows = [
+            ("Tiles per domain", f"{report.tile_count}"),
+            ("Placed tiles", f"{report.instances}"),
+            ("Unique shapes", f"{report.unique_shapes}"),
+            ("Triangles / domain", f"{report.triangles}"),
+            ("Layers", f"{report.layers}"),
+            ("Build time", f"{report.seconds * 1000:.0f} ms"),
+        ]
+        for label, value in rows:
+            grid.label(text=label)
+            grid.label(text=value)
+        box = layout.box()
+        box.label(text="Volume check", icon="CHECKMARK" if report.volume_error <= 1e-9 or not report.tiling else "ERROR")
+        w, h, t = report.domain
+        col = box.column(align=True)
+        col.label(text=f"Sum of tiles  {report.volume_sum:.9g}")
+        col.label(text=f"W x H x T  {w:.4g} x {h:.4g} x {t:.4g} = {report.domain_volume:.9g}")
+        col.label(text=f"Relative error  {report.volume_error:.2e}")
+        box = layout.box()
+        box.label(text=f"Topology events ({len(report.events)})", icon="MOD_TRIANGULATE")
+        col = box.column(align=True)
+        for event in report.events[:24]:
+            col.label(text=f"z = {event.z:.4f}   valence {event.valence}   sites {event.sites}")
+        if len(report.events) > 24:
+            col.label(text=f"... {len(report.events) - 24} more (Copy Report)")
+        layout.operator("object.tessera_copy_report", icon="COPYDOWN")
+
+
+class VIEW3D_PT_tessera_export(_SidebarPanel, Panel):
+    """Export the placed tiles with the kernel's exporters"""
+
+    bl_label = "Export"
+    bl_parent_id = "VIEW3D_PT_tessera"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return assembly.assembly_of(context.active_object) is not None
+
+    def draw(self, context: bpy.types.Context) -> None:
+        row = self.layout.row(align=True)
+        for ident, label, _doc, _ext in EXPORT_FORMATS:
+            op = row.operator("export_mesh.tessera", text=label.split(" ")[0])
+            op.file_format = ident
+
+
+class OBJECT_PT_tessera_tile(Panel):
+    """Which tile of which assembly the active object is (Object properties)"""
+
+    bl_label = "Tessera Tile"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "object"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        ob = context.active_object
+        return ob is not None and ob.tessera.role == "TILE"
+
+    def draw(self, context: bpy.types.Context) -> None:
+        tp = context.active_object.tessera
+        col = self.layout.column()
+        col.label(text=f"Tile {tp.tile} in cell ({tp.cell[0]}, {tp.cell[1]})")
+        col.label(text=f"Shape class {tp.shape}" + (" (mirror image)" if tp.mirrored else ""))
+        col.label(text="Edit the recipe on the assembly (Sidebar > Tessera).", icon="INFO")
+
+
+classes = (
+    TESSERA_MT_add,
+    VIEW3D_PT_tessera,
+    VIEW3D_PT_tessera_report,
+    VIEW3D_PT_tessera_export,
+    OBJECT_PT_tessera_tile,
+)
+
+
+def register() -> None:
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.VIEW3D_MT_mesh_add.append(draw_add_menu)
+    bpy.types.TOPBAR_MT_file_export.append(draw_export_menu)
+
+
+def unregister() -> None:
+    bpy.types.TOPBAR_MT_file_export.remove(draw_export_menu)
+    bpy.types.VIEW3D_MT_mesh_add.remove(draw_add_menu)
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)
+
+
+__all__ = ["properties", "register", "unregister"]
