@@ -304,7 +304,7 @@ class ShapeClass:
         """Index of the tile whose mesh is the prototype."""
     @property
     def members(self) -> list[ShapeMember]:
-        """Every member, the prototype first (with the identity)."""
+        """Every member, the prototype included (with the identity map)."""
 
 class TopologyEvent:
     """A height where the Delaunay structure changes (thesis 3.2.3.2)."""

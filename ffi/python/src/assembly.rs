@@ -1,0 +1,613 @@
+//! `tessera.Assembly` and what it holds: tiles as numpy arrays, instances, congruence
+//! classes, topology events, the validation report and the exporters.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
+
+use glam::DVec3;
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::prelude::*;
+use pyo3::sync::GILOnceCell;
+use pyo3::types::{PyDict, PyList};
+use rayon::prelude::*;
+use tessera_core::mesh::{MeshCheck as CoreCheck, Neighbor, Tile as CoreTile};
+use tessera_core::preset::Recipe;
+use tessera_core::{clearance, export, report, Assembly as CoreAssembly, Error, ShapeClasses};
+
+use crate::error;
+use crate::job::{self, Options};
+
+/// `Tile.neighbors[:, 0]` of a bottom cap face.
+pub const BOTTOM: i64 = -1;
+/// `Tile.neighbors[:, 0]` of a top cap face.
+pub const TOP: i64 = -2;
+
+/// The kernel's assembly behind a Python `Assembly`: shared with its `Tile`s, replaced (copy
+/// on write) by `set_grid`.
+struct State {
+    core: Arc<CoreAssembly>,
+}
+
+/// The tiles of one fundamental domain, repeated `grid = (nx, ny)` times.
+#[pyclass(name = "Assembly", module = "tessera", frozen)]
+pub struct Assembly {
+    state: Mutex<State>,
+    recipe: Option<Recipe>,
+    tiling: bool,
+    tiles: Vec<Py<Tile>>,
+    shapes: OnceLock<ShapeClasses>,
+}
+
+impl Assembly {
+    /// Wrap a kernel assembly; `recipe` and `tiling` as the preset made it.
+    pub fn new(py: Python<'_>, core: CoreAssembly, recipe: Option<Recipe>, tiling: bool) -> PyResult<Self> {
+        let core = Arc::new(core);
+        let tiles = (0..core.tiles.len())
+            .map(|index| Py::new(py, Tile::new(core.clone(), index, DVec3::ZERO)))
+            .collect::<PyResult<Vec<_>>>()?;
+        Ok(Assembly { state: Mutex::new(State { core }), recipe, tiling, tiles, shapes: OnceLock::new() })
+    }
+
+    fn lock(&self) -> MutexGuard<'_, State> {
+        // A panic while the lock was held cannot leave `State` half-written (one Arc store).
+        self.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// The current kernel assembly.
+    fn core(&self) -> Arc<CoreAssembly> {
+        self.lock().core.clone()
+    }
+
+    fn classes(&self, py: Python<'_>) -> PyResult<&ShapeClasses> {
+        if let Some(shapes) = self.shapes.get() {
+            return Ok(shapes);
+        }
+        let core = self.core();
+        let shapes = job::run(py, &Options::default(), move |_| Ok(core.shape_classes()))?;
+        Ok(self.shapes.get_or_init(|| shapes))
+    }
+}
+
+#[pymethods]
+impl Assembly {
+    /// `(W, H, T)`.
+    #[getter]
+    fn domain(&self) -> (f64, f64, f64) {
+        self.core().domain.size.into()
+    }
+
+    /// `(nx, ny)`.
+    #[getter]
+    fn grid(&self) -> (usize, usize) {
+        let [nx, ny] = self.core().grid;
+        (nx, ny)
+    }
+
+    /// The tiles of one domain (the same objects on every access).
+    #[getter]
+    fn tiles(&self, py: Python<'_>) -> Vec<Py<Tile>> {
+        self.tiles.iter().map(|t| t.clone_ref(py)).collect()
+    }
+
+    /// Topology events, by increasing height.
+    #[getter]
+    fn events(&self) -> Vec<TopologyEvent> {
+        self.core()
+            .events
+            .iter()
+            .map(|e| TopologyEvent { z: e.z, valence: e.valence, sites: e.sites.clone() })
+            .collect()
+    }
+
+    /// Heights of the layers the tiles were built from.
+    #[getter]
+    fn layers(&self) -> Vec<f64> {
+        self.core().layers.clone()
+    }
+
+    /// Total volume of all placed tiles.
+    #[getter]
+    fn volume(&self) -> f64 {
+        self.core().volume()
+    }
+
+    /// Triangles of the tiles of one domain.
+    #[getter]
+    fn triangle_count(&self) -> u64 {
+        self.core().triangle_count()
+    }
+
+    /// Whether the tiles fill the domain.
+    #[getter]
+    fn tiling(&self) -> bool {
+        self.tiling
+    }
+
+    /// `{"preset", "params"}` of an assembly made by `generate`, else None.
+    #[getter]
+    fn recipe<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(recipe) = &self.recipe else { return Ok(None) };
+        let d = PyDict::new(py);
+        d.set_item("preset", &recipe.preset)?;
+        let params = PyDict::new(py);
+        for (k, v) in &recipe.params {
+            params.set_item(k, *v)?;
+        }
+        d.set_item("params", params)?;
+        Ok(Some(d))
+    }
+
+    fn __len__(&self) -> usize {
+        self.tiles.len()
+    }
+
+    fn __repr__(&self) -> String {
+        let core = self.core();
+        let [w, h, t] = core.domain.size.to_array();
+        let source = self.recipe.as_ref().map_or_else(String::new, |r| format!("{:?}, ", r.preset));
+        format!(
+            "Assembly({source}{} tiles, domain=({w}, {h}, {t}), grid=({}, {}))",
+            core.tiles.len(),
+            core.grid[0],
+            core.grid[1]
+        )
+    }
+
+    /// Repeat the domain `nx x ny` times; unchanged on error.
+    fn set_grid(&self, py: Python<'_>, nx: i64, ny: i64) -> PyResult<()> {
+        let (nx, ny) = grid_counts(py, (nx, ny))?;
+        let mut state = self.lock();
+        let mut next = (*state.core).clone();
+        job::guard(py, || next.set_grid(nx, ny))?;
+        state.core = Arc::new(next);
+        Ok(())
+    }
+
+    /// Every placed tile, cell by cell (x fastest), tile by tile within a cell.
+    fn instances(&self) -> Vec<Instance> {
+        let core = self.core();
+        core.instances()
+            .iter()
+            .map(|i| Instance {
+                tile: i.tile,
+                cell: (i.cell[0], i.cell[1]),
+                translation: i.translation.into(),
+                name: core.instance_name(i),
+            })
+            .collect()
+    }
+
+    /// The export name of every instance.
+    fn instance_names(&self) -> Vec<String> {
+        let core = self.core();
+        core.instances().iter().map(|i| core.instance_name(i)).collect()
+    }
+
+    /// Every placed tile as `(name, translated tile)`.
+    fn placed_tiles(&self, py: Python<'_>) -> PyResult<Vec<(String, Py<Tile>)>> {
+        let core = self.core();
+        core.instances()
+            .iter()
+            .map(|i| {
+                Ok((core.instance_name(i), Py::new(py, Tile::new(core.clone(), i.tile, i.translation))?))
+            })
+            .collect()
+    }
+
+    /// Congruence classes of the domain's tiles (cached).
+    fn shape_classes(&self, py: Python<'_>) -> PyResult<Vec<ShapeClass>> {
+        let shapes = self.classes(py)?;
+        Ok(shapes
+            .classes
+            .iter()
+            .map(|c| ShapeClass {
+                prototype: c.prototype,
+                members: c
+                    .members
+                    .iter()
+                    .map(|(tile, map)| ShapeMember {
+                        tile: *tile,
+                        rotation: map.rotation.transpose().to_cols_array_2d(),
+                        translation: map.translation.to_array(),
+                        mirror: map.is_mirror(),
+                    })
+                    .collect(),
+            })
+            .collect())
+    }
+
+    /// For each tile, the index of its class in `shape_classes()`.
+    fn shape_of(&self, py: Python<'_>) -> PyResult<Vec<usize>> {
+        Ok(self.classes(py)?.class_of.clone())
+    }
+
+    /// The validation report (the CLI's `--report` JSON) as a dict.
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        self.classes(py)?;
+        let core = self.core();
+        let shapes = self.shapes.get();
+        let (recipe, tiling) = (self.recipe.as_ref(), self.tiling);
+        let json = job::run(py, &Options::default(), move |_| {
+            let shapes = shapes.ok_or_else(|| Error::Geometry("shape classes missing".into()))?;
+            Ok(report::report(&core, shapes, recipe, tiling).to_json())
+        })?;
+        py.import("json")?.call_method1("loads", (json,))
+    }
+
+    /// Write every placed tile to `path` (format by extension), atomically.
+    #[pyo3(signature = (path, *, clearance = None))]
+    fn export(&self, py: Python<'_>, path: PathBuf, clearance: Option<f64>) -> PyResult<()> {
+        let gap = clearance.unwrap_or(0.0);
+        if !(gap.is_finite() && gap >= 0.0) {
+            return Err(error::input(py, format!("clearance {gap} must be a finite gap >= 0")));
+        }
+        let core = self.core();
+        job::run(py, &Options::default(), move |_| {
+            export::Format::from_path(&path)?;
+            let meshes = if gap > 0.0 { shrunk(&core, gap)?.placed_tiles() } else { core.placed_tiles() };
+            export::write_meshes(&path, &meshes)
+        })
+    }
+}
+
+/// The assembly with every tile shrunk by the clearance `gap` (as the CLI's `--clearance`).
+fn shrunk(assembly: &CoreAssembly, gap: f64) -> tessera_core::Result<CoreAssembly> {
+    let tiles = assembly
+        .tiles
+        .par_iter()
+        .enumerate()
+        .map(|(i, tile)| {
+            clearance::shrink(tile, gap).map_err(|e| match e {
+                Error::Input(reason) => Error::Input(format!("clearance of tile {i}: {reason}")),
+                other => other,
+            })
+        })
+        .collect::<tessera_core::Result<Vec<CoreTile>>>()?;
+    Ok(CoreAssembly { tiles, ..assembly.clone() })
+}
+
+/// Grid counts from Python integers: both at least 1 (the kernel checks the budget).
+pub fn grid_counts(py: Python<'_>, (nx, ny): (i64, i64)) -> PyResult<(usize, usize)> {
+    if nx < 1 || ny < 1 {
+        return Err(error::input(py, format!("grid ({nx}, {ny}): both counts must be at least 1")));
+    }
+    Ok((nx as usize, ny as usize))
+}
+
+/// One tile: a closed, outward-oriented triangle mesh in unwrapped coordinates.
+#[pyclass(name = "Tile", module = "tessera", frozen)]
+pub struct Tile {
+    assembly: Arc<CoreAssembly>,
+    index: usize,
+    translation: DVec3,
+    vertices: GILOnceCell<Py<PyArray2<f64>>>,
+    triangles: GILOnceCell<Py<PyArray2<u32>>>,
+    neighbors: GILOnceCell<Py<PyArray2<i64>>>,
+}
+
+impl Tile {
+    fn new(assembly: Arc<CoreAssembly>, index: usize, translation: DVec3) -> Self {
+        Tile {
+            assembly,
+            index,
+            translation,
+            vertices: GILOnceCell::new(),
+            triangles: GILOnceCell::new(),
+            neighbors: GILOnceCell::new(),
+        }
+    }
+
+    fn core(&self) -> &CoreTile {
+        &self.assembly.tiles[self.index]
+    }
+}
+
+/// A read-only (n, k) numpy array owning `flat`.
+fn frozen_array<T: numpy::Element>(
+    py: Python<'_>,
+    rows: usize,
+    cols: usize,
+    flat: Vec<T>,
+) -> PyResult<Py<PyArray2<T>>> {
+    let array = Array2::from_shape_vec((rows, cols), flat)
+        .map_err(|e| error::input(py, format!("array shape: {e}")))?
+        .into_pyarray(py);
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("write", false)?;
+    array.call_method("setflags", (), Some(&kwargs))?;
+    Ok(array.unbind())
+}
+
+#[pymethods]
+impl Tile {
+    /// Index of the tile in its domain.
+    #[getter]
+    fn index(&self) -> usize {
+        self.index
+    }
+
+    /// (n, 3) float64 vertex positions.
+    #[getter]
+    fn vertices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let array = self.vertices.get_or_try_init(py, || {
+            let v = &self.core().vertices;
+            let flat: Vec<f64> = v.iter().flat_map(|&p| (p + self.translation).to_array()).collect();
+            frozen_array(py, v.len(), 3, flat)
+        })?;
+        Ok(array.bind(py).clone())
+    }
+
+    /// (m, 3) uint32 vertex indices, counter-clockwise seen from outside.
+    #[getter]
+    fn triangles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<u32>>> {
+        let array = self.triangles.get_or_try_init(py, || {
+            let t = &self.core().triangles;
+            frozen_array(py, t.len(), 3, t.iter().flatten().copied().collect())
+        })?;
+        Ok(array.bind(py).clone())
+    }
+
+    /// (m, 4) int64 `[id, dx, dy, dz]` per triangle; id BOTTOM (-1) / TOP (-2) for the caps.
+    #[getter]
+    fn neighbors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        let array = self.neighbors.get_or_try_init(py, || {
+            let n = &self.core().neighbors;
+            let flat: Vec<i64> = n
+                .iter()
+                .flat_map(|nb| match *nb {
+                    Neighbor::Tile { id, offset: [dx, dy, dz] } => {
+                        [id as i64, i64::from(dx), i64::from(dy), i64::from(dz)]
+                    }
+                    Neighbor::Bottom => [BOTTOM, 0, 0, 0],
+                    Neighbor::Top => [TOP, 0, 0, 0],
+                })
+                .collect();
+            frozen_array(py, n.len(), 4, flat)
+        })?;
+        Ok(array.bind(py).clone())
+    }
+
+    /// Signed volume.
+    #[getter]
+    fn volume(&self) -> f64 {
+        self.core().volume()
+    }
+
+    /// Surface area.
+    #[getter]
+    fn area(&self) -> f64 {
+        self.core().area()
+    }
+
+    /// Centroid of the solid.
+    #[getter]
+    fn centroid(&self) -> (f64, f64, f64) {
+        (self.core().centroid() + self.translation).into()
+    }
+
+    /// Axis-aligned `(min, max)`.
+    #[getter]
+    fn bounds(&self) -> ((f64, f64, f64), (f64, f64, f64)) {
+        let (lo, hi) = self.core().bounds();
+        ((lo + self.translation).into(), (hi + self.translation).into())
+    }
+
+    /// Closedness, manifoldness, orientation and volume of the mesh.
+    fn check(&self, py: Python<'_>) -> PyResult<MeshCheck> {
+        let tile = self.core();
+        job::guard(py, || Ok(MeshCheck(py.allow_threads(|| tile.check()))))
+    }
+
+    fn __repr__(&self) -> String {
+        let t = self.core();
+        format!("Tile({}, {} vertices, {} triangles)", self.index, t.vertices.len(), t.triangles.len())
+    }
+}
+
+/// The invariants of one tile mesh.
+#[pyclass(name = "MeshCheck", module = "tessera", frozen)]
+pub struct MeshCheck(CoreCheck);
+
+#[pymethods]
+impl MeshCheck {
+    /// Every edge used by exactly two triangles, once in each direction.
+    #[getter]
+    fn closed(&self) -> bool {
+        self.0.closed
+    }
+
+    /// Closed, and the triangles around every vertex form one disc.
+    #[getter]
+    fn manifold(&self) -> bool {
+        self.0.manifold
+    }
+
+    /// Positive signed volume.
+    #[getter]
+    fn outward(&self) -> bool {
+        self.0.outward
+    }
+
+    /// Signed volume.
+    #[getter]
+    fn volume(&self) -> f64 {
+        self.0.volume
+    }
+
+    /// Surface area.
+    #[getter]
+    fn area(&self) -> f64 {
+        self.0.area
+    }
+
+    /// Connected components.
+    #[getter]
+    fn components(&self) -> usize {
+        self.0.components
+    }
+
+    /// Closed, manifold, outward, one component.
+    #[getter]
+    fn valid(&self) -> bool {
+        self.0.closed && self.0.manifold && self.0.outward && self.0.components == 1
+    }
+
+    /// The fields as a dict.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("closed", self.0.closed)?;
+        d.set_item("manifold", self.0.manifold)?;
+        d.set_item("outward", self.0.outward)?;
+        d.set_item("volume", self.0.volume)?;
+        d.set_item("area", self.0.area)?;
+        d.set_item("components", self.0.components)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let c = &self.0;
+        format!(
+            "MeshCheck(closed={}, manifold={}, outward={}, volume={}, components={})",
+            py_bool(c.closed),
+            py_bool(c.manifold),
+            py_bool(c.outward),
+            c.volume,
+            c.components
+        )
+    }
+}
+
+fn py_bool(b: bool) -> &'static str {
+    if b {
+        "True"
+    } else {
+        "False"
+    }
+}
+
+/// One placed tile of the grid.
+#[pyclass(name = "Instance", module = "tessera", frozen, get_all)]
+pub struct Instance {
+    /// Index into `Assembly.tiles`.
+    tile: usize,
+    /// Grid cell `(gx, gy)`.
+    cell: (usize, usize),
+    /// `(gx W, gy H, 0)`.
+    translation: (f64, f64, f64),
+    /// The export name.
+    name: String,
+}
+
+#[pymethods]
+impl Instance {
+    fn __repr__(&self) -> String {
+        format!("Instance({:?}, tile={}, cell={:?})", self.name, self.tile, self.cell)
+    }
+}
+
+/// A member of a congruence class: `p = rotation @ p_prototype + translation`.
+#[pyclass(name = "ShapeMember", module = "tessera", frozen)]
+pub struct ShapeMember {
+    tile: usize,
+    /// Row-major rows.
+    rotation: [[f64; 3]; 3],
+    translation: [f64; 3],
+    mirror: bool,
+}
+
+#[pymethods]
+impl ShapeMember {
+    /// The member tile.
+    #[getter]
+    fn tile(&self) -> usize {
+        self.tile
+    }
+
+    /// (3, 3) orthogonal matrix, row-major.
+    #[getter]
+    fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        Ok(PyArray2::from_vec2(py, &self.rotation.map(|r| r.to_vec()).to_vec())
+            .map_err(|e| error::input(py, e.to_string()))?)
+    }
+
+    /// (3,) translation applied after the rotation.
+    #[getter]
+    fn translation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from_vec(self.translation.to_vec()).into_pyarray(py)
+    }
+
+    /// Whether the map reverses orientation.
+    #[getter]
+    fn mirror(&self) -> bool {
+        self.mirror
+    }
+
+    /// (4, 4) homogeneous matrix, row-major, acting on column vectors.
+    #[getter]
+    fn matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let mut rows: Vec<Vec<f64>> = (0..3)
+            .map(|i| {
+                let mut row = self.rotation[i].to_vec();
+                row.push(self.translation[i]);
+                row
+            })
+            .collect();
+        rows.push(vec![0.0, 0.0, 0.0, 1.0]);
+        PyArray2::from_vec2(py, &rows).map_err(|e| error::input(py, e.to_string()))
+    }
+
+    fn __repr__(&self) -> String {
+        format!("ShapeMember(tile={}, mirror={})", self.tile, py_bool(self.mirror))
+    }
+}
+
+/// Tiles congruent to one prototype (mirror images included).
+#[pyclass(name = "ShapeClass", module = "tessera", frozen)]
+pub struct ShapeClass {
+    prototype: usize,
+    members: Vec<ShapeMember>,
+}
+
+#[pymethods]
+impl ShapeClass {
+    /// Index of the prototype tile.
+    #[getter]
+    fn prototype(&self) -> usize {
+        self.prototype
+    }
+
+    /// Every member, the prototype first.
+    #[getter]
+    fn members<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let members = self.members.iter().map(|m| ShapeMember {
+            tile: m.tile,
+            rotation: m.rotation,
+            translation: m.translation,
+            mirror: m.mirror,
+        });
+        PyList::new(py, members)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("ShapeClass(prototype={}, {} members)", self.prototype, self.members.len())
+    }
+}
+
+/// A height where the Delaunay structure changes.
+#[pyclass(name = "TopologyEvent", module = "tessera", frozen, get_all)]
+pub struct TopologyEvent {
+    /// Height of the event layer.
+    z: f64,
+    /// Valence of the Voronoi vertex there.
+    valence: usize,
+    /// The co-circular sites.
+    sites: Vec<usize>,
+}
+
+#[pymethods]
+impl TopologyEvent {
+    fn __repr__(&self) -> String {
+        format!("TopologyEvent(z={}, valence={}, sites={:?})", self.z, self.valence, self.sites)
+    }
+}
