@@ -216,7 +216,8 @@ def tile_material() -> bpy.types.Material:
         return mat
     mat = bpy.data.materials.new(MATERIAL_NAME)
     mat["tessera"] = True
-    mat.use_nodes = True
+    if mat.node_tree is None:  # Blender < 5.0 makes node trees only on request
+        mat.use_nodes = True
     tree = mat.node_tree
     bsdf = next(n for n in tree.nodes if n.type == "BSDF_PRINCIPLED")
     bsdf.inputs["Roughness"].default_value = 0.45
@@ -276,8 +277,11 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
             collection.objects.link(ob)
             ob.parent = root
             ob.tessera.role = "TILE"
-        elif ob.data != me:
-            ob.data = me
+        else:
+            if ob.data != me:
+                ob.data = me
+            if not ob.name.startswith(f"{root.name}.{p.name}"):
+                ob.name = f"{root.name}.{p.name}"
         ob.matrix_basis = p.matrix
         tp = ob.tessera
         tp.tile = p.tile

@@ -99,7 +99,9 @@ def selection(context: bpy.types.Context) -> tuple[list[bpy.types.Object], bpy.t
     """The selected curve objects and the domain object (the active object when it is not a
     curve, otherwise the one selected empty)."""
     selected = list(context.selected_objects)
-    curves = [o for o in selected if o.type == "CURVE"]
+    # Tile i grows from curve i: sorted by name, so the numbering does not depend on the
+    # order of selection.
+    curves = sorted((o for o in selected if o.type == "CURVE"), key=lambda o: o.name)
     active = context.view_layer.objects.active
     if not curves:
         raise CurveInputError("select the curve objects to use as control curves (none is selected)")

@@ -182,6 +182,12 @@ class TESSERA_OT_rebuild(Operator):
         return {"FINISHED"}
 
 
+def _sync_extension(op: Any) -> None:
+    """Give the file path the extension of the chosen format."""
+    if op.filepath:
+        op.filepath = os.path.splitext(op.filepath)[0] + _EXTENSION[op.file_format]
+
+
 class TESSERA_OT_export(Operator, ExportHelper):
     """Export every placed tile of the active Tessera assembly with the kernel's exporter \
 (one object per tile; written atomically)"""
@@ -196,7 +202,7 @@ class TESSERA_OT_export(Operator, ExportHelper):
         name="Format",
         items=[(ident, label, doc) for ident, label, doc, _ in EXPORT_FORMATS],
         default="3MF",
-        update=lambda self, context: self._sync_extension(),
+        update=lambda self, context: _sync_extension(self),
     )
     clearance: FloatProperty(  # type: ignore[valid-type]
         name="Clearance",
@@ -206,11 +212,6 @@ class TESSERA_OT_export(Operator, ExportHelper):
         soft_max=0.1,
         precision=4,
     )
-
-    def _sync_extension(self) -> None:
-        self.filename_ext = _EXTENSION[self.file_format]
-        if self.filepath:
-            self.filepath = os.path.splitext(self.filepath)[0] + self.filename_ext
 
     def check(self, context: bpy.types.Context) -> bool:
         self.filename_ext = _EXTENSION[self.file_format]

@@ -126,6 +126,8 @@ _params_class: type[PropertyGroup] | None = None
 # Enum items of the preset selector: (identifier, label, description, icon, number); kept
 # alive here for as long as the enum is registered (Blender holds no reference).
 _preset_items: list[tuple[str, str, str, str, int]] = []
+# Parameter keys of every preset, in the kernel's order (preset name -> keys).
+_param_keys: dict[str, list[str]] = {}
 
 
 def _param_property(spec: Any) -> Any:
@@ -170,6 +172,7 @@ def _register_preset_groups() -> None:
     for number, spec in enumerate(tessera.presets()):
         ident = preset_id(spec.name)
         annotations = {p.key: _param_property(p) for p in spec.params}
+        _param_keys[spec.name] = [p.key for p in spec.params]
         cls = type(
             f"TESSERA_PG_{ident}",
             (PropertyGroup,),
@@ -197,6 +200,12 @@ def _unregister_preset_groups() -> None:
         bpy.utils.unregister_class(cls)
     _param_classes.clear()
     _preset_items.clear()
+    _param_keys.clear()
+
+
+def param_keys(preset: str) -> list[str]:
+    """The parameter keys of `preset`, in the kernel's order (empty if it is unknown)."""
+    return _param_keys.get(preset, [])
 
 
 def preset_names() -> list[str]:
@@ -342,8 +351,7 @@ class TesseraObject(PropertyGroup):
         group = self.preset_params()
         if group is None:
             return {}
-        keys = [p.identifier for p in group.bl_rna.properties if p.identifier != "rna_type"]
-        return {key: float(getattr(group, key)) for key in keys}
+        return {key: float(getattr(group, key)) for key in param_keys(self.preset)}
 
 
 _classes = (TesseraEvent, TesseraReport, TesseraCurveRef)

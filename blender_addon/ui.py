@@ -83,9 +83,8 @@ class VIEW3D_PT_tessera(_SidebarPanel, Panel):
                 layout.label(text=f"preset '{props.preset}' is not in this kernel", icon="ERROR")
             else:
                 col = layout.column(align=True)
-                for prop in group.bl_rna.properties:
-                    if prop.identifier != "rna_type":
-                        col.prop(group, prop.identifier)
+                for key in properties.param_keys(props.preset):
+                    col.prop(group, key)
         else:
             col = layout.column(align=True)
             col.label(text=f"{len(props.curve_objects)} control curves", icon="CURVE_BEZCURVE")

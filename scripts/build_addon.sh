@@ -3,9 +3,10 @@
 # blender_addon/ with the `tessera` wheel bundled under wheels/). Prints the zip's path on
 # its last line. Install it with Edit > Preferences > Get Extensions > Install from Disk.
 #
-# The wheel comes from the Python module's own build path (scripts/build_wheel.sh); the
-# package is checked and zipped by Blender's extension builder (`blender_ext.py build`,
-# what `blender --command extension build` runs), from the venv's bpy.
+# The wheel comes from the Python module's own build path (ffi/python/build_wheel.sh), or
+# from $TESSERA_WHEEL (an already built wheel). The package is checked and zipped by
+# Blender's extension builder (`blender_ext.py build`, what `blender --command extension
+# build` runs), taken from the venv's bpy.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -16,7 +17,7 @@ PY="$VENV/bin/python"
 if [[ -n "${TESSERA_WHEEL:-}" ]]; then
     wheel="$TESSERA_WHEEL"
 else
-    wheel=$(scripts/build_wheel.sh | tail -n 1)
+    wheel=$(ffi/python/build_wheel.sh | tail -n 1)
 fi
 [[ -f "$wheel" ]] || { echo "build_addon.sh: no wheel at '$wheel'" >&2; exit 1; }
 

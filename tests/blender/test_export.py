@@ -1,0 +1,50 @@
+"""Export from the sidebar: the kernel's exporters write every placed tile, atomically."""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import bpy
+import pytest
+from scene_checks import add_preset
+
+FORMATS = {"3MF": ".3mf", "STL": ".stl", "OBJ": ".obj", "PLY": ".ply"}
+
+
+@pytest.mark.parametrize("fmt", sorted(FORMATS))
+def test_export_writes_every_placed_tile(scene, tmp_path: Path, fmt: str) -> None:
+    root = add_preset("pent-quad-pent")
+    root.tessera.grid = (2, 2)
+    path = tmp_path / f"cairo{FORMATS[fmt]}"
+    assert bpy.ops.export_mesh.tessera(filepath=str(path), file_format=fmt) == {"FINISHED"}
+    data = path.read_bytes()
+    placed = root.tessera.report.instances
+    assert placed == 16
+    if fmt == "STL":
+        (count,) = struct.unpack_from("<I", data, 80)
+        assert count == 4 * root.tessera.report.triangles  # 2 x 2 domains
+        assert len(data) == 84 + 50 * count
+    elif fmt == "OBJ":
+        names = [line.split()[1] for line in data.decode().splitlines() if line.startswith("o ")]
+        assert len(names) == placed and "tile_0_1_1" in names
+    elif fmt == "PLY":
+        assert data.startswith(b"ply\n")
+    else:
+        assert data.startswith(b"PK")
+
+
+def test_export_with_clearance_writes_smaller_tiles(scene, tmp_path: Path) -> None:
+    root = add_preset("hex-quad-hex")
+    exact, shrunk = tmp_path / "exact.stl", tmp_path / "shrunk.stl"
+    bpy.ops.export_mesh.tessera(filepath=str(exact), file_format="STL")
+    bpy.ops.export_mesh.tessera(filepath=str(shrunk), file_format="STL", clearance=0.01)
+    assert exact.read_bytes() != shrunk.read_bytes()
+
+
+def test_export_to_a_missing_folder_is_an_error_and_writes_nothing(scene, tmp_path: Path) -> None:
+    add_preset("hex-quad-hex")
+    path = tmp_path / "missing" / "tiles.3mf"
+    with pytest.raises(RuntimeError):
+        bpy.ops.export_mesh.tessera(filepath=str(path), file_format="3MF")
+    assert not path.exists() and not path.parent.exists()
