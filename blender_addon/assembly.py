@@ -23,6 +23,7 @@ failed build changes nothing but the assembly's `error` text.
 from __future__ import annotations
 
 import colorsys
+import functools
 import json
 import os
 import tempfile
@@ -192,10 +193,8 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
 
 
 def tile_objects(root: bpy.types.Object) -> list[bpy.types.Object]:
-    """The tile objects of an assembly, in the kernel's instance order."""
-    tiles = [c for c in root.children if c.tessera.role == "TILE"]
-    tiles.sort(key=lambda o: (o.tessera.cell[1], o.tessera.cell[0], o.tessera.tile))
-    return tiles
+    """The tile objects of an assembly."""
+    return [c for c in root.children if c.tessera.role == "TILE"]
 
 
 def assembly_of(ob: bpy.types.Object | None) -> bpy.types.Object | None:
@@ -228,10 +227,13 @@ def tile_material() -> bpy.types.Material:
     return mat
 
 
+@functools.lru_cache(maxsize=4096)
 def tile_colour(index: int) -> tuple[float, float, float, float]:
-    """A distinct, saturated colour for tile or class `index`."""
+    """A distinct, saturated colour for tile or class `index` (float32 values, as Blender
+    stores them, so a colour read back compares equal)."""
     hue = (0.08 + index * _GOLDEN) % 1.0
-    r, g, b = colorsys.hsv_to_rgb(hue, 0.55, 0.9)
+    rgb = colorsys.hsv_to_rgb(hue, 0.55, 0.9)
+    r, g, b = (float(np.float32(c)) for c in rgb)
     return (r, g, b, 1.0)
 
 
@@ -239,8 +241,14 @@ def _mesh_name(root: bpy.types.Object, shape: int, mirror: bool) -> str:
     return f"{root.name}.shape_{shape}" + (".mirror" if mirror else "")
 
 
+# Seconds spent by the last build in each step: kernel (the kernel's call), analysis (report
+# and shape classes), transfer (arrays into meshes), objects (tile objects, report, colours).
+last_timings: dict[str, float] = {}
+
+
 def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
     """Put `plan` into the scene under the assembly `root`, reusing its meshes and tiles."""
+    start = time.perf_counter()
     props = root.tessera
     collection = root.users_collection[0] if root.users_collection else bpy.context.scene.collection
     old_tiles = tile_objects(root)
@@ -267,27 +275,40 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
             me.materials.clear()
             me.materials.append(material)
         mesh_of[key] = me
+    transferred = time.perf_counter()
 
-    by_key = {(o.tessera.tile, o.tessera.cell[0], o.tessera.cell[1]): o for o in old_tiles}
+    by_key = {}
+    for ob in old_tiles:
+        tp = ob.tessera
+        by_key[(tp.tile, tp.cell[0], tp.cell[1])] = ob
+    by_shape = props.colour_by == "SHAPE"
     for p in plan.placements:
         ob = by_key.pop((p.tile, p.cell[0], p.cell[1]), None)
         me = mesh_of[p.mesh]
+        tp = None
         if ob is None:
             ob = bpy.data.objects.new(f"{root.name}.{p.name}", me)
             collection.objects.link(ob)
             ob.parent = root
-            ob.tessera.role = "TILE"
+            tp = ob.tessera
+            tp.role = "TILE"
+            tp.tile = p.tile
+            tp.cell = p.cell
         else:
             if ob.data != me:
                 ob.data = me
             if not ob.name.startswith(f"{root.name}.{p.name}"):
                 ob.name = f"{root.name}.{p.name}"
-        ob.matrix_basis = p.matrix
-        tp = ob.tessera
-        tp.tile = p.tile
-        tp.cell = p.cell
-        tp.shape = p.shape
-        tp.mirrored = p.mesh[1]
+        # Writes only where something changed: every write tags the object for the depsgraph.
+        if ob.matrix_basis != p.matrix:
+            ob.matrix_basis = p.matrix
+        tp = tp or ob.tessera
+        if tp.shape != p.shape or tp.mirrored != p.mesh[1]:
+            tp.shape = p.shape
+            tp.mirrored = p.mesh[1]
+        colour = tile_colour(p.shape if by_shape else p.tile)
+        if tuple(ob.color) != colour:
+            ob.color = colour
     for ob in by_key.values():
         bpy.data.objects.remove(ob)
     for me in spare:
@@ -296,8 +317,11 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
 
     props.report.fill(plan.report, plan.seconds)
     props.error = ""
-    recolour(root)
     _remember(root, plan)
+    last_timings.clear()
+    last_timings.update(plan.timings)
+    last_timings["transfer"] = transferred - start
+    last_timings["objects"] = time.perf_counter() - transferred
 
 
 def recolour(root: bpy.types.Object) -> None:
