@@ -209,7 +209,7 @@ def assembly_of(ob: bpy.types.Object | None) -> bpy.types.Object | None:
 
 
 def tile_material() -> bpy.types.Material:
-    """The shared tile material: Principled BSDF coloured by each object's colour."""
+    """The shared tile material: Principled BSDF coloured by each tile object's colour."""
     mat = bpy.data.materials.get(MATERIAL_NAME)
     if mat is not None and mat.get("tessera"):
         return mat
@@ -220,9 +220,12 @@ def tile_material() -> bpy.types.Material:
     tree = mat.node_tree
     bsdf = next(n for n in tree.nodes if n.type == "BSDF_PRINCIPLED")
     bsdf.inputs["Roughness"].default_value = 0.45
-    info = tree.nodes.new("ShaderNodeObjectInfo")
-    info.location = (bsdf.location.x - 250, bsdf.location.y)
-    tree.links.new(info.outputs["Color"], bsdf.inputs["Base Color"])
+    # The object's colour; for a collection instance, the instancing tile's colour.
+    colour = tree.nodes.new("ShaderNodeAttribute")
+    colour.attribute_type = "INSTANCER"
+    colour.attribute_name = "color"
+    colour.location = (bsdf.location.x - 250, bsdf.location.y)
+    tree.links.new(colour.outputs["Color"], bsdf.inputs["Base Color"])
     mat.diffuse_color = (0.8, 0.8, 0.8, 1.0)
     return mat
 
@@ -232,7 +235,7 @@ def tile_colour(index: int) -> tuple[float, float, float, float]:
     """A distinct, saturated colour for tile or class `index` (float32 values, as Blender
     stores them, so a colour read back compares equal)."""
     hue = (0.08 + index * _GOLDEN) % 1.0
-    rgb = colorsys.hsv_to_rgb(hue, 0.55, 0.9)
+    rgb = colorsys.hsv_to_rgb(hue, 0.65, 0.8)
     r, g, b = (float(np.float32(c)) for c in rgb)
     return (r, g, b, 1.0)
 
@@ -246,25 +249,47 @@ def _mesh_name(root: bpy.types.Object, shape: int, mirror: bool) -> str:
 last_timings: dict[str, float] = {}
 
 
+def tile_mesh(ob: bpy.types.Object) -> bpy.types.Mesh | None:
+    """The mesh a tile object shows: its own data, or its instanced prototype's."""
+    if ob.type == "MESH":
+        return ob.data
+    coll = ob.instance_collection
+    if coll is not None and len(coll.objects) and coll.objects[0].type == "MESH":
+        return coll.objects[0].data
+    return None
+
+
 def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
     """Put `plan` into the scene under the assembly `root`, reusing its meshes and tiles."""
     start = time.perf_counter()
     props = root.tessera
+    instancing = props.placement == "INSTANCES"
     collection = root.users_collection[0] if root.users_collection else bpy.context.scene.collection
-    old_tiles = tile_objects(root)
+    tiles = tile_objects(root)
+    # An object's type cannot change: switching placement replaces the tile objects.
+    kept = [o for o in tiles if o.type == ("EMPTY" if instancing else "MESH")]
+    dropped = [o for o in tiles if o.type != ("EMPTY" if instancing else "MESH")]
     old_meshes: list[bpy.types.Mesh] = []
-    for ob in old_tiles:
-        if ob.data is not None and ob.data not in old_meshes:
-            old_meshes.append(ob.data)
+    old_prototypes: list[bpy.types.Collection] = []
+    for ob in tiles:
+        me = tile_mesh(ob)
+        if me is not None and me not in old_meshes:
+            old_meshes.append(me)
+        coll = ob.instance_collection if ob.type == "EMPTY" else None
+        if coll is not None and coll not in old_prototypes:
+            old_prototypes.append(coll)
     for me in old_meshes:
         me.name = f"{me.name}~"  # free the final names for the renaming below
+    for coll in old_prototypes:
+        coll.name = f"{coll.name}~"
 
     material = tile_material()
     shape_index = {}
     for p in plan.placements:
         shape_index.setdefault(p.mesh, p.shape)
-    mesh_of: dict[tuple[int, bool], bpy.types.Mesh] = {}
+    target: dict[tuple[int, bool], bpy.types.ID] = {}
     spare = list(old_meshes)
+    spare_prototypes = list(old_prototypes)
     for key in sorted(plan.meshes):
         vertices, triangles = plan.meshes[key]
         name = _mesh_name(root, shape_index.get(key, key[0]), key[1])
@@ -274,20 +299,24 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
         if me.materials.get(material.name) is None:
             me.materials.clear()
             me.materials.append(material)
-        mesh_of[key] = me
+        target[key] = _prototype(root, name, me, spare_prototypes) if instancing else me
     transferred = time.perf_counter()
 
     by_key = {}
-    for ob in old_tiles:
+    for ob in kept:
         tp = ob.tessera
         by_key[(tp.tile, tp.cell[0], tp.cell[1])] = ob
-    by_shape = props.colour_by == "SHAPE"
-    for p in plan.placements:
+    colour_by = props.colour_by
+    for number, p in enumerate(plan.placements):
         ob = by_key.pop((p.tile, p.cell[0], p.cell[1]), None)
-        me = mesh_of[p.mesh]
+        shown = target[p.mesh]
         tp = None
         if ob is None:
-            ob = bpy.data.objects.new(f"{root.name}.{p.name}", me)
+            ob = bpy.data.objects.new(f"{root.name}.{p.name}", None if instancing else shown)
+            if instancing:
+                ob.instance_type = "COLLECTION"
+                ob.instance_collection = shown
+                ob.empty_display_size = 0.1
             collection.objects.link(ob)
             ob.parent = root
             tp = ob.tessera
@@ -295,8 +324,11 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
             tp.tile = p.tile
             tp.cell = p.cell
         else:
-            if ob.data != me:
-                ob.data = me
+            if instancing:
+                if ob.instance_collection != shown:
+                    ob.instance_collection = shown
+            elif ob.data != shown:
+                ob.data = shown
             if not ob.name.startswith(f"{root.name}.{p.name}"):
                 ob.name = f"{root.name}.{p.name}"
         # Writes only where something changed: every write tags the object for the depsgraph.
@@ -306,11 +338,15 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
         if tp.shape != p.shape or tp.mirrored != p.mesh[1]:
             tp.shape = p.shape
             tp.mirrored = p.mesh[1]
-        colour = tile_colour(p.shape if by_shape else p.tile)
+        colour = tile_colour(_colour_index(colour_by, p.tile, p.shape, number))
         if tuple(ob.color) != colour:
             ob.color = colour
-    for ob in by_key.values():
+    for ob in [*by_key.values(), *dropped]:
         bpy.data.objects.remove(ob)
+    for coll in spare_prototypes:
+        for proto in list(coll.objects):
+            bpy.data.objects.remove(proto)
+        bpy.data.collections.remove(coll)
     for me in spare:
         if me.users == 0:
             bpy.data.meshes.remove(me)
@@ -324,11 +360,38 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
     last_timings["objects"] = time.perf_counter() - transferred
 
 
+def _prototype(
+    root: bpy.types.Object, name: str, mesh: bpy.types.Mesh, spare: list[bpy.types.Collection]
+) -> bpy.types.Collection:
+    """The instance collection showing `mesh`: one object at the origin, in a collection
+    that is not linked to the scene (instancers keep it alive and show it)."""
+    coll = spare.pop(0) if spare else bpy.data.collections.new(name)
+    coll.name = name
+    proto = coll.objects[0] if len(coll.objects) else None
+    if proto is None or proto.type != "MESH":
+        proto = bpy.data.objects.new(name, mesh)
+        coll.objects.link(proto)
+        proto.tessera.role = "NONE"
+    if proto.data != mesh:
+        proto.data = mesh
+    proto.name = name
+    coll["tessera_prototype"] = root.name
+    return coll
+
+
+def _colour_index(colour_by: str, tile: int, shape: int, placed: int) -> int:
+    return {"SHAPE": shape, "PLACED": placed}.get(colour_by, tile)
+
+
 def recolour(root: bpy.types.Object) -> None:
-    """Object colours of the tiles by tile index or by shape class."""
-    by_shape = root.tessera.colour_by == "SHAPE"
-    for ob in tile_objects(root):
-        ob.color = tile_colour(ob.tessera.shape if by_shape else ob.tessera.tile)
+    """Object colours of the tiles by tile index, shape class or placed tile."""
+    colour_by = root.tessera.colour_by
+    objects = tile_objects(root)
+    # Placed tiles are numbered in the kernel's instance order: cell by cell, x fastest.
+    objects.sort(key=lambda o: (o.tessera.cell[1], o.tessera.cell[0], o.tessera.tile))
+    for number, ob in enumerate(objects):
+        tp = ob.tessera
+        ob.color = tile_colour(_colour_index(colour_by, tp.tile, tp.shape, number))
 
 
 # The last plan of each assembly (by the object's session id), for export without a rebuild.

@@ -289,12 +289,31 @@ class TesseraObject(PropertyGroup):
         subtype="DISTANCE",
         update=_on_recipe_change,
     )
+    placement: EnumProperty(  # type: ignore[valid-type]
+        name="Placement",
+        description="How the placed tiles share the mesh of their unique shape",
+        items=[
+            (
+                "DUPLICATES",
+                "Linked Duplicates",
+                "One mesh object per placed tile, sharing its shape's mesh (editable, rigid body ready)",
+            ),
+            (
+                "INSTANCES",
+                "Collection Instances",
+                "One empty per placed tile instancing its shape's collection (lighter for large grids)",
+            ),
+        ],
+        default="DUPLICATES",
+        update=_on_recipe_change,
+    )
     colour_by: EnumProperty(  # type: ignore[valid-type]
         name="Colour",
         description="What the per-tile colour (Object Color, used by the Tessera material) shows",
         items=[
             ("TILE", "Tile", "One colour per tile of the domain"),
             ("SHAPE", "Shape", "One colour per congruence class (unique shape)"),
+            ("PLACED", "Placed Tile", "One colour per placed tile of the grid"),
         ],
         default="TILE",
         update=_on_colour_change,

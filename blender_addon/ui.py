@@ -96,6 +96,7 @@ class VIEW3D_PT_tessera(_SidebarPanel, Panel):
         col = layout.column(align=True)
         col.prop(props, "grid")
         col.prop(props, "clearance")
+        layout.prop(props, "placement")
         layout.prop(props, "colour_by")
         if props.error:
             box = layout.box()

@@ -6,9 +6,9 @@ Installs the extension zip (scripts/build_addon.sh, or $TESSERA_ADDON_ZIP) like 
 adds hex-quad-hex, then changes `thickness` back and forth and reports the median of each
 step: kernel (tessera.generate), analysis (report, shape classes), transfer (numpy arrays
 into the mesh datablocks through foreach_set), objects (tile objects, report, colours), and
-depsgraph (Blender evaluating the changed scene: view_layer.update()). Two cases: the 8 x 8
-grid of the default 4 x 4 domain (1024 tile objects) and one 8 x 8 domain (n = 8, rows = 8,
-64 tiles).
+depsgraph (Blender evaluating the changed scene: view_layer.update()). Cases: the 8 x 8
+grid of the default 4 x 4 domain (1024 placed tiles) as linked duplicates and as collection
+instances, and one 8 x 8 domain (n = 8, rows = 8, 64 tiles).
 """
 
 from __future__ import annotations
@@ -56,15 +56,20 @@ def main() -> None:
     bpy = blender_env.install(blender_env.addon_zip())
     import tessera
 
-    cases = [("grid 8x8 of 4x4 (1024 tiles)", {}, (8, 8)), ("domain 8x8 (64 tiles)", {"n": 8, "rows": 8}, (1, 1))]
+    cases = [
+        ("grid 8x8 of 4x4, duplicates", {}, (8, 8), "DUPLICATES"),
+        ("grid 8x8 of 4x4, instances", {}, (8, 8), "INSTANCES"),
+        ("domain 8x8, duplicates", {"n": 8, "rows": 8}, (1, 1), "DUPLICATES"),
+    ]
     print(f"tessera {tessera.__version__}, Blender {bpy.app.version_string}, median of {args.repeat} (ms)")
     print(f"{'case':32s}" + "".join(f"{k:>10s}" for k in [*STEPS, "total"]))
-    for label, params, grid in cases:
+    for label, params, grid, placement in cases:
         bpy.ops.wm.read_homefile(use_empty=True)
         bpy.ops.object.tessera_add_preset(preset="hex-quad-hex")
         root = bpy.context.active_object
         for key, value in params.items():
             setattr(root.tessera.preset_params(), key, value)
+        root.tessera.placement = placement
         root.tessera.grid = grid
         bpy.context.view_layer.update()
         result = measure(bpy, root, args.repeat)

@@ -48,10 +48,22 @@ def check_closed_manifold(mesh) -> float:
         bm.free()
 
 
+def shown_mesh(ob):
+    """The mesh a tile object shows: its own, or the one of the collection it instances
+    (whose single object sits at the origin)."""
+    if ob.type == "MESH":
+        return ob.data
+    assert ob.instance_type == "COLLECTION" and ob.instance_collection is not None, ob.name
+    (proto,) = ob.instance_collection.objects
+    assert proto.matrix_world == proto.matrix_world.Identity(4)
+    return proto.data
+
+
 def world_vertices(ob) -> np.ndarray:
     """The vertices of `ob` relative to its assembly (parent) as float64 (n, 3)."""
-    co = np.empty(3 * len(ob.data.vertices), dtype=np.float64)
-    ob.data.vertices.foreach_get("co", co)
+    mesh = shown_mesh(ob)
+    co = np.empty(3 * len(mesh.vertices), dtype=np.float64)
+    mesh.vertices.foreach_get("co", co)
     m = np.array(ob.matrix_basis, dtype=np.float64)
     return co.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3]
 
@@ -68,7 +80,7 @@ def geometry(root) -> dict[tuple, tuple[bytes, bytes, bytes]]:
     """Every tile's mesh arrays and placement, keyed by (tile, cell): what the user sees."""
     out = {}
     for t in tiles(root):
-        co, corners = mesh_arrays(t.data)
+        co, corners = mesh_arrays(shown_mesh(t))
         m = np.array(t.matrix_basis, dtype=np.float64)
         out[(t.tessera.tile, *t.tessera.cell)] = (co.tobytes(), corners.tobytes(), m.tobytes())
     return out

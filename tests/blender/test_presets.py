@@ -7,7 +7,7 @@ import bpy
 import numpy as np
 import pytest
 import tessera
-from scene_checks import add_preset, check_closed_manifold, domain_tiles, tiles, world_vertices
+from scene_checks import add_preset, check_closed_manifold, domain_tiles, shown_mesh, snapshot, tiles, world_vertices
 
 # The volume sum of a domain's tiles against W * H * T (Blender stores float32 vertices).
 VOLUME_RTOL = 1e-6
@@ -42,6 +42,21 @@ def test_preset_tiles_closed_manifold(scene, preset: str) -> None:
         assert check_closed_manifold(ob.data) > 0.0, f"{ob.name} is not outward"
 
 
+def test_instances_volume_and_switching_back(scene) -> None:
+    root = add_preset("pent-quad-pent")
+    root.tessera.grid = (2, 2)
+    duplicates = snapshot()
+    root.tessera.placement = "INSTANCES"
+    assert root.tessera.error == ""
+    w, h, t = root.tessera.report.domain
+    total = sum(check_closed_manifold(shown_mesh(ob)) for ob in domain_tiles(root))
+    assert total == pytest.approx(w * h * t, rel=VOLUME_RTOL)
+    assert len(tiles(root)) == 16
+    root.tessera.placement = "DUPLICATES"
+    assert {ob.type for ob in tiles(root)} == {"MESH"}
+    assert snapshot() == duplicates  # no prototype collection, object or mesh left behind
+
+
 def test_preset_volume_fills_domain(scene, preset: str) -> None:
     root = add_preset(preset)
     w, h, t = root.tessera.report.domain
@@ -52,9 +67,11 @@ def test_preset_volume_fills_domain(scene, preset: str) -> None:
         assert 0.0 < total < w * h * t
 
 
+@pytest.mark.parametrize("placement", ["DUPLICATES", "INSTANCES"])
 @pytest.mark.parametrize("name", ["hex-quad-hex", "pent-quad-pent", "scutoid"])
-def test_grid_is_linked_duplicates_placed_like_the_kernel(scene, name: str) -> None:
+def test_grid_shares_one_mesh_per_shape_placed_like_the_kernel(scene, name: str, placement: str) -> None:
     root = add_preset(name)
+    root.tessera.placement = placement
     root.tessera.grid = (2, 3)
     assert root.tessera.error == ""
     kernel = tessera.generate(name, (2, 3))
@@ -63,7 +80,8 @@ def test_grid_is_linked_duplicates_placed_like_the_kernel(scene, name: str) -> N
     assert len(objects) == len(placed)
     # One mesh per unique shape (and its mirror image), shared by its members.
     classes = kernel.shape_classes()
-    meshes = {ob.data.name for ob in objects}
+    assert {ob.type for ob in objects} == {"MESH" if placement == "DUPLICATES" else "EMPTY"}
+    meshes = {shown_mesh(ob).name for ob in objects}
     kinds = {(c.prototype, m.mirror) for c in classes for m in c.members}
     assert len(meshes) == len(kinds)
     assert root.tessera.report.unique_shapes == len(classes)
@@ -84,7 +102,7 @@ def test_grid_is_linked_duplicates_placed_like_the_kernel(scene, name: str) -> N
 def test_clearance_shrinks_tiles_in_place(scene) -> None:
     root = add_preset("hex-quad-hex")
     before = {ob.name: check_closed_manifold(ob.data) for ob in domain_tiles(root)}
-    root.tessera.clearance = 0.02
+    root.tessera.clearance = 0.01
     assert root.tessera.error == ""
     after = {ob.name: check_closed_manifold(ob.data) for ob in domain_tiles(root)}
     assert after.keys() == before.keys()
