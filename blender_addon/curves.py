@@ -34,8 +34,8 @@ def domain_of(ob: bpy.types.Object) -> tuple[Vector, tuple[float, float, float]]
     else:
         local = [Vector(c) for c in ob.bound_box]
     world = [ob.matrix_world @ c for c in local]
-    lo = Vector((min(c[i] for c in world) for i in range(3)))
-    hi = Vector((max(c[i] for c in world) for i in range(3)))
+    lo = Vector(min(c[i] for c in world) for i in range(3))
+    hi = Vector(max(c[i] for c in world) for i in range(3))
     size = tuple(float(hi[i] - lo[i]) for i in range(3))
     if min(size) <= 0.0:
         raise CurveInputError(f"domain object '{ob.name}' has an empty box {size}: it needs W, H, T > 0")

@@ -113,7 +113,8 @@ curves); the domain is the active empty or mesh (its bounds)"""
             return _fail(self, context, _curve_error_text(e, names))
         root.location = origin
         context.window_manager.tessera_error = ""
-        self.report({"INFO"}, f"{root.name}: {root.tessera.report.instances} tiles from {len(objects)} curves")
+        placed = root.tessera.report.instances
+        self.report({"INFO"}, f"{root.name}: {placed} tiles from {len(objects)} curves")
         return {"FINISHED"}
 
 

@@ -142,7 +142,8 @@ class VIEW3D_PT_tessera_report(_SidebarPanel, Panel):
             grid.label(text=label)
             grid.label(text=value)
         box = layout.box()
-        box.label(text="Volume check", icon="CHECKMARK" if report.volume_error <= 1e-9 or not report.tiling else "ERROR")
+        volume_ok = report.volume_error <= 1e-9 or not report.tiling
+        box.label(text="Volume check", icon="CHECKMARK" if volume_ok else "ERROR")
         w, h, t = report.domain
         col = box.column(align=True)
         col.label(text=f"Sum of tiles  {report.volume_sum:.9g}")

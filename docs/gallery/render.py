@@ -24,7 +24,7 @@ sys.path.insert(0, str(HERE.parents[1] / "tests" / "blender"))
 import blender_env  # noqa: E402
 
 # How far each tile moves away from the assembly's centre, relative to its own offset.
-EXPLODE = 0.5
+EXPLODE = 0.4
 MIN_TILES = 12
 
 
@@ -55,6 +55,7 @@ def explode(bpy, root) -> None:
     """Pull the tiles apart in x and y around the assembly's centre."""
     from mathutils import Vector
 
+    bpy.context.view_layer.update()  # world matrices of the tiles the grid just added
     tiles = [c for c in root.children if c.tessera.role == "TILE"]
     centres = {}
     for ob in tiles:
@@ -73,13 +74,10 @@ def frame(bpy, root) -> None:
 
     bpy.context.view_layer.update()
     points = [
-        ob.matrix_world @ Vector(c)
-        for ob in root.children
-        if ob.tessera.role == "TILE"
-        for c in ob.bound_box
+        ob.matrix_world @ Vector(c) for ob in root.children if ob.tessera.role == "TILE" for c in ob.bound_box
     ]
-    lo = Vector((min(p[i] for p in points) for i in range(3)))
-    hi = Vector((max(p[i] for p in points) for i in range(3)))
+    lo = Vector(min(p[i] for p in points) for i in range(3))
+    hi = Vector(max(p[i] for p in points) for i in range(3))
     centre = (lo + hi) / 2.0
     radius = (hi - lo).length / 2.0
     scene = bpy.context.scene
@@ -151,7 +149,8 @@ def main() -> None:
         path = HERE / f"{spec.name}.png"
         bpy.context.scene.render.filepath = str(path)
         bpy.ops.render.render(write_still=True)
-        print(f"{spec.name}: {root.tessera.report.instances} tiles -> {path} ({time.perf_counter() - start:.1f} s)")
+        seconds = time.perf_counter() - start
+        print(f"{spec.name}: {root.tessera.report.instances} tiles -> {path} ({seconds:.1f} s)")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,10 @@ section_blender() {
     ensure_venv
     say "scripts/build_addon.sh"
     local zip
-    zip=$(TESSERA_VENV="$VENV" scripts/build_addon.sh | tail -n 1)
+    if ! zip=$(TESSERA_VENV="$VENV" scripts/build_addon.sh | tail -n 1); then
+        echo "blender: 0 passed, 1 failed (scripts/build_addon.sh)"
+        return 1
+    fi
     say "pytest tests/blender ($zip)"
     local log status=0
     log=$(mktemp)

@@ -74,7 +74,8 @@ def main() -> None:
         bpy.context.view_layer.update()
         result = measure(bpy, root, args.repeat)
         objects = len(root.children)
-        print(f"{label:32s}" + "".join(f"{result[k]:10.1f}" for k in [*STEPS, "total"]) + f"   ({objects} objects)")
+        row = "".join(f"{result[k]:10.1f}" for k in [*STEPS, "total"])
+        print(f"{label:32s}{row}   ({objects} objects)")
 
 
 if __name__ == "__main__":

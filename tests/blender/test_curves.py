@@ -104,7 +104,8 @@ def test_bezier_curves_with_a_mesh_as_domain(scene) -> None:
     for i, (a, b) in enumerate(sites):
         mid = ((a[0] + b[0]) / 2 + 0.15 * (-1) ** (i // 2), a[1], T / 2)
         curves.append(bezier_curve(f"Bezier{i}", [a, mid, b]))
-    bpy.ops.mesh.primitive_cube_add(size=1.0, location=CORNER + Vector((W / 2, H / 2, T / 2)), scale=(W, H, T))
+    centre = CORNER + Vector((W / 2, H / 2, T / 2))
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=centre, scale=(W, H, T))
     box = bpy.context.active_object
     select(curves + [box], box)
     assert bpy.ops.object.tessera_add_from_curves() == {"FINISHED"}

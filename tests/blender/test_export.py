@@ -6,6 +6,7 @@ import struct
 from pathlib import Path
 
 import bpy
+import numpy as np
 import pytest
 from scene_checks import add_preset
 
@@ -34,12 +35,25 @@ def test_export_writes_every_placed_tile(scene, tmp_path: Path, fmt: str) -> Non
         assert data.startswith(b"PK")
 
 
+def stl_volume(path: Path) -> float:
+    """The enclosed volume of a binary STL (sum of the triangles' signed tetrahedra)."""
+    data = path.read_bytes()
+    (count,) = struct.unpack_from("<I", data, 80)
+    rows = np.frombuffer(
+        data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]), count=count, offset=84
+    )
+    v = rows["v"].astype(np.float64)
+    return float(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6.0)
+
+
 def test_export_with_clearance_writes_smaller_tiles(scene, tmp_path: Path) -> None:
     root = add_preset("hex-quad-hex")
     exact, shrunk = tmp_path / "exact.stl", tmp_path / "shrunk.stl"
     bpy.ops.export_mesh.tessera(filepath=str(exact), file_format="STL")
     bpy.ops.export_mesh.tessera(filepath=str(shrunk), file_format="STL", clearance=0.01)
-    assert exact.read_bytes() != shrunk.read_bytes()
+    w, h, t = root.tessera.report.domain
+    assert stl_volume(exact) == pytest.approx(w * h * t, rel=1e-5)
+    assert 0.5 * w * h * t < stl_volume(shrunk) < stl_volume(exact)
 
 
 def test_export_to_a_missing_folder_is_an_error_and_writes_nothing(scene, tmp_path: Path) -> None:

@@ -7,7 +7,15 @@ import bpy
 import numpy as np
 import pytest
 import tessera
-from scene_checks import add_preset, check_closed_manifold, domain_tiles, shown_mesh, snapshot, tiles, world_vertices
+from scene_checks import (
+    add_preset,
+    check_closed_manifold,
+    domain_tiles,
+    shown_mesh,
+    snapshot,
+    tiles,
+    world_vertices,
+)
 
 # The volume sum of a domain's tiles against W * H * T (Blender stores float32 vertices).
 VOLUME_RTOL = 1e-6
