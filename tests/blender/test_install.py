@@ -1,0 +1,55 @@
+"""The extension as installed from its zip: enabled from the user repository, bundled wheel
+importable, register/unregister symmetric, recipes survive saving and reopening a file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import addon_utils
+import blender_env
+import bpy
+import pytest
+import tessera
+from scene_checks import add_preset, geometry, tiles
+
+
+def test_installed_from_the_zip_with_its_wheel(scene) -> None:
+    assert blender_env.MODULE in bpy.context.preferences.addons
+    repo = next(r for r in bpy.context.preferences.extensions.repos if r.module == "user_default")
+    package = Path(repo.directory) / "tessera"
+    assert (package / "blender_manifest.toml").is_file()
+    assert not (Path(tessera.__file__).is_relative_to(blender_env.ROOT))  # the wheel, not the tree
+    assert tessera.presets()
+
+
+def test_disable_and_enable_again(scene) -> None:
+    bpy.ops.preferences.addon_disable(module=blender_env.MODULE)
+    try:
+        assert not hasattr(bpy.types.Object, "tessera")
+        assert not hasattr(bpy.types, "TESSERA_MT_add")
+        assert "OBJECT_OT_tessera_add_preset" not in dir(bpy.types)
+    finally:
+        bpy.ops.preferences.addon_enable(module=blender_env.MODULE)
+    assert addon_utils.check(blender_env.MODULE)[1]
+    root = add_preset("hex-quad-hex")
+    assert len(tiles(root)) == 16
+
+
+def test_recipe_survives_save_and_reopen(scene, tmp_path: Path) -> None:
+    root = add_preset("scutoid", pull=0.35)
+    root.tessera.grid = (2, 1)
+    name = root.name
+    shown = geometry(root)
+    path = tmp_path / "tiles.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert name not in bpy.data.objects
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    root = bpy.data.objects[name]
+    assert root.tessera.preset == "scutoid"
+    assert root.tessera.preset_params().pull == pytest.approx(0.35, rel=1e-6)
+    assert tuple(root.tessera.grid) == (2, 1)
+    assert geometry(root) == shown
+    root.tessera.preset_params().pull = 0.3  # still parametric after reopening
+    assert root.tessera.error == ""
+    assert geometry(root) != shown
