@@ -124,11 +124,11 @@ class VIEW3D_PT_tessera_report(_SidebarPanel, Panel):
         if report.tile_count == 0:
             layout.label(text="Not built yet.")
             return
-        ok = report.valid
-        layout.label(
-            text="Valid: closed, manifold, outward" + (", space filling" if report.tiling else ""),
-            icon="CHECKMARK" if ok else "ERROR",
-        )
+        if report.valid:
+            text = "Valid: closed, manifold, outward" + (", space filling" if report.tiling else "")
+            layout.label(text=text, icon="CHECKMARK")
+        else:
+            layout.label(text="Invalid tiles: see the per-tile checks (Copy Report)", icon="ERROR")
         grid = layout.grid_flow(columns=2, even_columns=True)
         rows = [
             ("Tiles per domain", f"{report.tile_count}"),

@@ -111,7 +111,13 @@ def test_bezier_curves_with_a_mesh_as_domain(scene) -> None:
     assert bpy.ops.object.tessera_add_from_curves() == {"FINISHED"}
     root = bpy.context.active_object
     check_tiles(root, 4)
-    assert root.tessera.report.layers > 3  # curved paths need refinement layers
+    layers = root.tessera.report.layers
+    assert layers > 3  # curved paths need refinement layers
+    root.tessera.hermite = True  # smooth interpolation of the sampled points
+    check_tiles(root, 4)
+    root.tessera.tolerance = 1e-4
+    check_tiles(root, 4)
+    assert root.tessera.report.layers > layers
 
 
 def test_update_from_curves_follows_an_edited_curve(scene) -> None:

@@ -91,3 +91,16 @@ def test_oversized_grid_is_an_error_not_a_crash(scene) -> None:
     assert root.tessera.error != ""
     assert geometry(root) == old
     assert snapshot() == before
+
+
+def test_adding_is_one_undo_step(scene) -> None:
+    """The Add operator as the menu runs it: with an undo push (the `undo=True` argument of
+    bpy.ops; a plain script call pushes none), so Ctrl+Z removes everything it created."""
+    bpy.ops.ed.undo_push(message="empty scene")
+    before = snapshot()
+    assert bpy.ops.object.tessera_add_preset("EXEC_DEFAULT", True, preset="pent-quad-pent") == {"FINISHED"}
+    assert len(tiles(bpy.context.active_object)) == 4
+    assert bpy.ops.ed.undo() == {"FINISHED"}
+    assert snapshot() == before
+    assert bpy.ops.ed.redo() == {"FINISHED"}
+    assert len(bpy.data.objects) == 5
