@@ -420,9 +420,11 @@ def _remember(root: bpy.types.Object, plan: Plan) -> None:
 
 
 def current_plan(root: bpy.types.Object, progress: Progress | None = None) -> Plan:
-    """The plan of the assembly as its recipe stands (cached from the last build)."""
+    """The plan of the tiles the assembly shows: the cached last build when it matches the
+    recipe, or when the recipe's last build failed (the scene still shows the old tiles);
+    otherwise a new build."""
     cached = _plans.get(root.session_uid)
-    if cached is not None and cached[0] == recipe_key(root.tessera):
+    if cached is not None and (cached[0] == recipe_key(root.tessera) or root.tessera.error):
         return cached[1]
     plan = build_plan(root.tessera, progress)
     _remember(root, plan)

@@ -49,7 +49,9 @@ class TESSERA_OT_add_preset(Operator):
     bl_label = "Add Tessera Preset"
     bl_options = {"REGISTER", "UNDO"}
 
-    preset: StringProperty(name="Preset", description="Name of the kernel's preset")  # type: ignore[valid-type]
+    preset: StringProperty(  # type: ignore[valid-type]
+        name="Preset", description="Name of the kernel's preset", options={"HIDDEN", "SKIP_SAVE"}
+    )
 
     @classmethod
     def description(cls, context: bpy.types.Context, properties: Any) -> str:
@@ -247,6 +249,8 @@ class TESSERA_OT_export(Operator, ExportHelper):
         except tessera.TesseraError as e:
             self.report({"ERROR"}, assembly.error_text(e))
             return {"CANCELLED"}
+        if root.tessera.error:
+            self.report({"WARNING"}, f"exported the tiles of the last valid build: {root.tessera.error}")
         self.report({"INFO"}, f"wrote {len(plan.placements)} tiles to {path}")
         return {"FINISHED"}
 

@@ -62,3 +62,13 @@ def test_export_to_a_missing_folder_is_an_error_and_writes_nothing(scene, tmp_pa
     with pytest.raises(RuntimeError):
         bpy.ops.export_mesh.tessera(filepath=str(path), file_format="3MF")
     assert not path.exists() and not path.parent.exists()
+
+
+def test_export_after_a_rejected_change_writes_the_tiles_shown(scene, tmp_path: Path) -> None:
+    root = add_preset("hex-quad-hex")
+    root.tessera.preset_params().rows = 5  # rejected: the scene keeps the 16 tiles
+    assert root.tessera.error
+    path = tmp_path / "shown.obj"
+    assert bpy.ops.export_mesh.tessera(filepath=str(path), file_format="OBJ") == {"FINISHED"}
+    names = [line.split()[1] for line in path.read_text().splitlines() if line.startswith("o ")]
+    assert len(names) == 16
