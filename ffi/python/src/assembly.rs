@@ -526,9 +526,8 @@ impl ShapeMember {
 
     /// (3, 3) orthogonal matrix, row-major.
     #[getter]
-    fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        Ok(PyArray2::from_vec2(py, &self.rotation.map(|r| r.to_vec()).to_vec())
-            .map_err(|e| error::input(py, e.to_string()))?)
+    fn rotation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        Array2::from_shape_fn((3, 3), |(i, j)| self.rotation[i][j]).into_pyarray(py)
     }
 
     /// (3,) translation applied after the rotation.
@@ -545,16 +544,14 @@ impl ShapeMember {
 
     /// (4, 4) homogeneous matrix, row-major, acting on column vectors.
     #[getter]
-    fn matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let mut rows: Vec<Vec<f64>> = (0..3)
-            .map(|i| {
-                let mut row = self.rotation[i].to_vec();
-                row.push(self.translation[i]);
-                row
-            })
-            .collect();
-        rows.push(vec![0.0, 0.0, 0.0, 1.0]);
-        PyArray2::from_vec2(py, &rows).map_err(|e| error::input(py, e.to_string()))
+    fn matrix<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        Array2::from_shape_fn((4, 4), |(i, j)| match (i, j) {
+            (3, 3) => 1.0,
+            (3, _) => 0.0,
+            (_, 3) => self.translation[i],
+            _ => self.rotation[i][j],
+        })
+        .into_pyarray(py)
     }
 
     fn __repr__(&self) -> String {
