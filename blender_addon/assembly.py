@@ -245,7 +245,8 @@ def _mesh_name(root: bpy.types.Object, shape: int, mirror: bool) -> str:
 
 
 # Seconds spent by the last build in each step: kernel (the kernel's call), analysis (report
-# and shape classes), transfer (arrays into meshes), objects (tile objects, report, colours).
+# and shape classes), transfer (arrays into meshes), objects (finding the existing tiles,
+# placing the tile objects, report, colours).
 last_timings: dict[str, float] = {}
 
 
@@ -265,25 +266,41 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
     props = root.tessera
     instancing = props.placement == "INSTANCES"
     collection = root.users_collection[0] if root.users_collection else bpy.context.scene.collection
-    tiles = tile_objects(root)
+    # One pass over the existing tiles (every RNA read costs): what they show, their keys.
     # An object's type cannot change: switching placement replaces the tile objects.
-    kept = [o for o in tiles if o.type == ("EMPTY" if instancing else "MESH")]
-    dropped = [o for o in tiles if o.type != ("EMPTY" if instancing else "MESH")]
+    want_type = "EMPTY" if instancing else "MESH"
+    by_key: dict[tuple[int, int, int], bpy.types.Object] = {}
+    dropped: list[bpy.types.Object] = []
     old_meshes: list[bpy.types.Mesh] = []
     old_prototypes: list[bpy.types.Collection] = []
-    for ob in tiles:
-        me = tile_mesh(ob)
-        if me is not None and me not in old_meshes:
-            old_meshes.append(me)
-        coll = ob.instance_collection if ob.type == "EMPTY" else None
-        if coll is not None and coll not in old_prototypes:
-            old_prototypes.append(coll)
+    for ob in root.children:
+        tp = ob.tessera
+        if tp.role != "TILE":
+            continue
+        kind = ob.type
+        if kind == "EMPTY":
+            coll = ob.instance_collection
+            if coll is not None and coll not in old_prototypes:
+                old_prototypes.append(coll)
+                me = tile_mesh(ob)
+                if me is not None and me not in old_meshes:
+                    old_meshes.append(me)
+        elif kind == "MESH":
+            me = ob.data
+            if me not in old_meshes:
+                old_meshes.append(me)
+        if kind == want_type:
+            cell = tp.cell
+            by_key[(tp.tile, cell[0], cell[1])] = ob
+        else:
+            dropped.append(ob)
     for me in old_meshes:
         me.name = f"{me.name}~"  # free the final names for the renaming below
     for coll in old_prototypes:
         coll.name = f"{coll.name}~"
 
     material = tile_material()
+    scanned = time.perf_counter()
     shape_index = {}
     for p in plan.placements:
         shape_index.setdefault(p.mesh, p.shape)
@@ -302,11 +319,8 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
         target[key] = _prototype(root, name, me, spare_prototypes) if instancing else me
     transferred = time.perf_counter()
 
-    by_key = {}
-    for ob in kept:
-        tp = ob.tessera
-        by_key[(tp.tile, tp.cell[0], tp.cell[1])] = ob
     colour_by = props.colour_by
+    prefix = f"{root.name}."
     for number, p in enumerate(plan.placements):
         ob = by_key.pop((p.tile, p.cell[0], p.cell[1]), None)
         shown = target[p.mesh]
@@ -329,8 +343,8 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
                     ob.instance_collection = shown
             elif ob.data != shown:
                 ob.data = shown
-            if not ob.name.startswith(f"{root.name}.{p.name}"):
-                ob.name = f"{root.name}.{p.name}"
+            if not ob.name.startswith(prefix + p.name):
+                ob.name = prefix + p.name
         # Writes only where something changed: every write tags the object for the depsgraph.
         if ob.matrix_basis != p.matrix:
             ob.matrix_basis = p.matrix
@@ -356,8 +370,8 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
     _remember(root, plan)
     last_timings.clear()
     last_timings.update(plan.timings)
-    last_timings["transfer"] = transferred - start
-    last_timings["objects"] = time.perf_counter() - transferred
+    last_timings["transfer"] = transferred - scanned
+    last_timings["objects"] = (scanned - start) + (time.perf_counter() - transferred)
 
 
 def _prototype(

@@ -4,7 +4,7 @@
 
 Installs the extension zip (scripts/build_addon.sh, or $TESSERA_ADDON_ZIP) like the tests,
 adds hex-quad-hex, then changes `thickness` back and forth and reports the median of each
-step: kernel (tessera.generate), analysis (report, shape classes), transfer (numpy arrays
+step (and the best total): kernel (tessera.generate), analysis (report, shape classes), transfer (numpy arrays
 into the mesh datablocks through foreach_set), objects (tile objects, report, colours), and
 depsgraph (Blender evaluating the changed scene: view_layer.update()). Cases: the 8 x 8
 grid of the default 4 x 4 domain (1024 placed tiles) as linked duplicates and as collection
@@ -45,7 +45,9 @@ def measure(bpy, root, repeat: int) -> dict[str, float]:
         t["total"] = end - start
         for key in samples:
             samples[key].append(t[key])
-    return {k: statistics.median(v) * 1000.0 for k, v in samples.items()}
+    result = {k: statistics.median(v) * 1000.0 for k, v in samples.items()}
+    result["best"] = min(samples["total"]) * 1000.0
+    return result
 
 
 def main() -> None:
@@ -62,7 +64,7 @@ def main() -> None:
         ("domain 8x8, duplicates", {"n": 8, "rows": 8}, (1, 1), "DUPLICATES"),
     ]
     print(f"tessera {tessera.__version__}, Blender {bpy.app.version_string}, median of {args.repeat} (ms)")
-    print(f"{'case':32s}" + "".join(f"{k:>10s}" for k in [*STEPS, "total"]))
+    print(f"{'case':32s}" + "".join(f"{k:>10s}" for k in [*STEPS, "total", "best"]))
     for label, params, grid, placement in cases:
         bpy.ops.wm.read_homefile(use_empty=True)
         bpy.ops.object.tessera_add_preset(preset="hex-quad-hex")
@@ -74,7 +76,7 @@ def main() -> None:
         bpy.context.view_layer.update()
         result = measure(bpy, root, args.repeat)
         objects = len(root.children)
-        row = "".join(f"{result[k]:10.1f}" for k in [*STEPS, "total"])
+        row = "".join(f"{result[k]:10.1f}" for k in [*STEPS, "total", "best"])
         print(f"{label:32s}{row}   ({objects} objects)")
 
 
