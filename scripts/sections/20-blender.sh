@@ -2,7 +2,8 @@
 # Blender: build the extension zip (scripts/build_addon.sh: the wheel, bundled), install it
 # with Blender's own operator into a scratch BLENDER_USER_RESOURCES and drive it through its
 # operators and properties (tests/blender, bpy 5.0.1 as a module from the shared venv).
-# Cost: the wheel build (shared with the python section's) plus about a minute of tests.
+# Cost: the wheel build (shared with the python section's; ~1.5 min warm on 2 busy cores)
+# plus ~10 s of tests.
 
 section_blender() {
     need_cargo
