@@ -20,7 +20,7 @@ section_python() {
     (cd tests/python && "$VENV/bin/python" -m pytest -p no:cacheprovider -q .) 2>&1 | tee "$log" || status=$?
     local passed failed
     passed=$(grep -Eo '[0-9]+ passed' "$log" | tail -n1 | grep -Eo '[0-9]+' || echo 0)
-    failed=$(grep -Eo '[0-9]+ (failed|error|errors)' "$log" | awk '{ s += $1 } END { print s + 0 }')
+    failed=$({ grep -Eo '[0-9]+ (failed|errors?)' "$log" || true; } | awk '{ s += $1 } END { print s + 0 }')
     rm -f "$log"
     echo "python: ${passed} passed, ${failed} failed"
     if [[ $status -ne 0 && $failed -eq 0 ]]; then
