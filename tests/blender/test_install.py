@@ -3,6 +3,9 @@ importable, register/unregister symmetric, recipes survive saving and reopening 
 
 from __future__ import annotations
 
+import os
+import tomllib
+import zipfile
 from pathlib import Path
 
 import addon_utils
@@ -20,6 +23,28 @@ def test_installed_from_the_zip_with_its_wheel(scene) -> None:
     assert (package / "blender_manifest.toml").is_file()
     assert not (Path(tessera.__file__).is_relative_to(blender_env.ROOT))  # the wheel, not the tree
     assert tessera.presets()
+
+
+def test_zip_bundles_the_wheel_its_manifest_lists() -> None:
+    with zipfile.ZipFile(os.environ["TESSERA_ADDON_ZIP"]) as z:
+        manifest = tomllib.loads(z.read("blender_manifest.toml").decode())
+        names = set(z.namelist())
+    assert manifest["id"] == "tessera" and manifest["type"] == "add-on"
+    assert manifest["blender_version_min"] == "4.2.0"
+    assert manifest["wheels"], "no wheel listed"
+    for wheel in manifest["wheels"]:
+        assert wheel.removeprefix("./") in names
+        assert Path(wheel).name.startswith(f"tessera-{tessera.__version__}-")
+    assert {"__init__.py", "properties.py", "assembly.py", "transfer.py"} <= names
+
+
+def test_menu_and_sidebar_panel_are_where_users_look(scene) -> None:
+    panel = bpy.types.VIEW3D_PT_tessera
+    assert (panel.bl_space_type, panel.bl_region_type, panel.bl_category) == ("VIEW_3D", "UI", "Tessera")
+    for sub in ("VIEW3D_PT_tessera_report", "VIEW3D_PT_tessera_export"):
+        assert getattr(bpy.types, sub).bl_parent_id == "VIEW3D_PT_tessera"
+    assert bpy.types.VIEW3D_MT_mesh_add.is_extended()
+    assert bpy.types.TOPBAR_MT_file_export.is_extended()
 
 
 def test_disable_and_enable_again(scene) -> None:
