@@ -67,6 +67,8 @@ def test_cancel_from_another_thread() -> None:
         large(cancel=token, progress=lambda f: started.set())
     canceller.join()
     assert token.cancelled
+    # The job's own flag is gone with it: a new token runs the same job to the end.
+    assert len(large(cancel=tessera.CancelToken())) == 64 * 64
 
 
 def test_cancel_from_the_progress_callback() -> None:

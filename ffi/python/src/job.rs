@@ -23,6 +23,9 @@ const TICK: Duration = Duration::from_millis(20);
 /// Shortest time between two calls of the progress callback (unless the job ends).
 const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
 
+/// Most worker threads one job may ask for.
+const MAX_THREADS: i64 = 1024;
+
 /// A cancellation flag shared between Python threads and running jobs.
 #[pyclass(name = "CancelToken", module = "tessera", frozen)]
 #[derive(Default)]
@@ -74,8 +77,13 @@ impl<'py> Options<'py> {
     ) -> PyResult<Self> {
         let threads = match threads {
             None => None,
-            Some(n) if n >= 1 => Some(n as usize),
-            Some(n) => return Err(error::input(py, format!("threads = {n}: give at least 1 worker thread"))),
+            Some(n) if (1..=MAX_THREADS).contains(&n) => Some(n as usize),
+            Some(n) => {
+                return Err(error::input(
+                    py,
+                    format!("threads = {n}: give 1 to {MAX_THREADS} worker threads"),
+                ))
+            }
         };
         if let Some(p) = &progress {
             if !p.is_callable() {
