@@ -115,7 +115,7 @@ impl Sites<'_> {
     }
 
     fn incircle(&self, q: [VRef; 4], z: f64) -> f64 {
-        crate::voronoi2d::incircle(q.map(|v| self.pos(v, z)))
+        crate::voronoi2d::incircle(crate::voronoi2d::canonical_frame(q).map(|v| self.pos(v, z)))
     }
 
     fn period(&self) -> DVec2 {

@@ -29,6 +29,29 @@ impl VRef {
     }
 }
 
+/// The quadrilateral `q` moved by the lattice translation that depends only on its shape,
+/// not on the frame it is given in: the image of its lowest site that makes the moved
+/// corners smallest sits in cell `(0, 0)`.
+///
+/// Predicates must be evaluated in this frame: the rounded coordinates of `q` and of `q`
+/// moved by one period differ, and for (nearly) co-circular sites the exact in-circle sign
+/// of the two can differ too, so both diagonals of one quadrilateral could test as
+/// non-Delaunay and Lawson flips would cycle between them.
+pub fn canonical_frame(q: [VRef; 4]) -> [VRef; 4] {
+    let low = q.iter().map(|v| v.site).min().unwrap_or(0);
+    let mut best: Option<([VRef; 4], [i32; 2])> = None;
+    for v in q.iter().filter(|v| v.site == low) {
+        let shift = sub([0, 0], v.off);
+        let mut key = q.map(|u| u.shifted(shift));
+        key.sort();
+        if best.as_ref().is_none_or(|(k, _)| key < *k) {
+            best = Some((key, shift));
+        }
+    }
+    let shift = best.map_or([0, 0], |(_, s)| s);
+    q.map(|u| u.shifted(shift))
+}
+
 /// Lattice offsets add componentwise.
 pub fn add(a: [i32; 2], b: [i32; 2]) -> [i32; 2] {
     [a[0] + b[0], a[1] + b[1]]
@@ -104,6 +127,13 @@ impl Layer<'_> {
     /// are co-circular, negative when `d` lies inside the circle of `a, b, c`.
     pub fn voronoi_edge_length(&self, a: VRef, b: VRef, c: VRef, d: VRef) -> f64 {
         voronoi_edge_length([self.pos(a), self.pos(b), self.pos(c), self.pos(d)])
+    }
+
+    /// [`incircle`] of the quadrilateral `q = [a, b, c, d]` (edge `a -> b`, `c` left, `d`
+    /// right), evaluated in its [`canonical_frame`] so that every image of one
+    /// quadrilateral gets the same sign.
+    pub fn incircle(&self, q: [VRef; 4]) -> f64 {
+        incircle(canonical_frame(q).map(|v| self.pos(v)))
     }
 }
 
@@ -389,9 +419,7 @@ impl PeriodicTriangulation {
     /// Whether the edge `t[k] -> t[k+1]` fails the exact in-circle test in `layer`.
     pub fn violates(&self, layer: &Layer, t: u32, k: u8) -> bool {
         match self.quad(t, k) {
-            Some(([a, b, c, d], _)) => {
-                incircle([layer.pos(a), layer.pos(b), layer.pos(c), layer.pos(d)]) > 0.0
-            }
+            Some(([a, b, c, d], _)) => layer.incircle([a, b, c, d]) > 0.0,
             None => false,
         }
     }
@@ -660,6 +688,47 @@ mod tests {
             Err(Error::CoincidentSites { a: 0, b: 2, z, .. }) => assert_eq!(z, 0.5),
             other => panic!("expected coincident sites 0 and 2, got {other:?}"),
         }
+    }
+
+    /// The sites of `pent-quad-pent` (`nx = ny = 2`) at `z = 0` and just above: the
+    /// 4-fold Cairo centres are co-circular and stay so.
+    fn cairo_layers() -> (Vec<DVec2>, Vec<DVec2>, DVec2) {
+        let params = [("nx", 2.0), ("ny", 2.0)].map(|(k, v)| (k.to_string(), v)).into_iter().collect();
+        let recipe = crate::preset::resolve("pent-quad-pent", &params).expect("preset");
+        let input = crate::preset::site_input(&recipe).expect("sites");
+        let t = input.domain.thickness();
+        let at = |z: f64| -> Vec<DVec2> { input.curves.iter().map(|c| c.eval(z, t)).collect() };
+        (at(0.0), at(1e-6 * 0.25 * t), input.domain.size.truncate())
+    }
+
+    #[test]
+    fn incircle_sign_does_not_depend_on_the_frame() {
+        let (_, after, period) = cairo_layers();
+        let l = Layer { sites: &after, period };
+        let t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
+        for (tr, k) in t.undirected_edges() {
+            let (quad, _) = t.quad(tr, k).expect("closed triangulation");
+            let base = l.incircle(quad);
+            for dx in -3..=3 {
+                for dy in -3..=3 {
+                    let moved = quad.map(|u| u.shifted([dx, dy]));
+                    assert_eq!(l.incircle(moved).to_bits(), base.to_bits(), "{quad:?} shifted ({dx}, {dy})");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn lawson_flips_terminate_on_persistently_co_circular_sites() {
+        // With a frame-dependent in-circle sign, both diagonals of a Cairo centre test as
+        // non-Delaunay and the flips cycle up to their limit.
+        let (start, after, period) = cairo_layers();
+        let (l0, l1) = (Layer { sites: &start, period }, Layer { sites: &after, period });
+        let mut t = PeriodicTriangulation::delaunay(&l0, 0.0, 1e-9).expect("triangulates");
+        let flips = t.resolve_cocircular(&l1, Some((&l0, 1e-9)));
+        assert!(flips <= t.undirected_edges().len(), "{flips} flips");
+        assert_eq!(t.make_delaunay(&l1), 0, "a second pass must find nothing to flip");
+        assert!(t.is_counter_clockwise(&l1));
     }
 
     #[test]
