@@ -91,6 +91,31 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
+    /// An interlocking analysis of an assembly without tiles.
+    #[error("interlocking: the assembly has no tiles")]
+    NoTiles,
+    /// An interlocking analysis whose frame holds no tile.
+    #[error("interlocking: no fixed tile: {0}")]
+    NoFixedTile(String),
+    /// An interlocking analysis whose frame holds every tile.
+    #[error("interlocking: no free tile: {0}")]
+    NoFreeTile(String),
+    /// A tile that touches no other tile (no interface face with a neighbour in the grid).
+    #[error("interlocking: tile {tile} has no contact with any other tile")]
+    NoContact {
+        /// Instance name of the tile.
+        tile: String,
+    },
+    /// A fixed-tile name that is no instance of the assembly.
+    #[error("interlocking: no tile named '{name}' (the {count} tiles are named like '{example}')")]
+    UnknownTile {
+        /// The name given.
+        name: String,
+        /// One existing name, to show the pattern.
+        example: String,
+        /// How many tiles there are.
+        count: usize,
+    },
     /// An output format that the exporters do not know.
     #[error("unknown output format for {0} (expected .obj, .stl, .ply or .3mf)")]
     Format(PathBuf),

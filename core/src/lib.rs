@@ -3,7 +3,8 @@
 //! The pipeline, one module per noun: control [`curve`]s (or a [`layer`] stack of
 //! [`wallpaper`] point sets) → periodic Delaunay diagrams per layer ([`voronoi2d`]) →
 //! Delaunay Lofts with exact topology events ([`loft`]) → [`mesh`] tiles → an
-//! [`assembly`] with its [`congruence`] classes → [`report`] and [`export`].
+//! [`assembly`] with its [`congruence`] classes → [`report`] and [`export`]; the
+//! [`interlock`] analysis asks whether the assembly locks.
 //! Named [`preset`]s reproduce the figures of the thesis (chapter 3).
 #![deny(clippy::all)]
 #![warn(missing_docs)]
@@ -15,6 +16,7 @@ pub mod curve;
 pub mod domain;
 pub mod error;
 pub mod export;
+pub mod interlock;
 pub mod layer;
 pub mod loft;
 pub mod mesh;

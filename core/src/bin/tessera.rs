@@ -6,6 +6,8 @@
 //!                  [--clearance GAP] [--threads N]
 //! tessera generate --sites SITES.json [--grid NXxNY] -o OUT [--report R.json] ...
 //! tessera demo [-o DIR]
+//! tessera interlock PRESET|--sites SITES.json [--set key=value]... [--grid NXxNY]
+//!                   [--fixed ring|boundary|NAME,NAME...] [--report R.json] [--threads N]
 //! ```
 //!
 //! Errors print `error: <message>` to stderr and exit with 1 (usage errors: 2); a failed
@@ -19,6 +21,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use rayon::prelude::*;
 use tessera_core::export::{self, Format};
+use tessera_core::interlock::{self, Fixed};
 use tessera_core::loft::{self, Control};
 use tessera_core::mesh::Tile;
 use tessera_core::preset::{self, Params};
@@ -48,6 +51,8 @@ enum Command {
     },
     /// Build an assembly from a preset or a sites file and export it.
     Generate(GenerateArgs),
+    /// Analyse whether the assembly interlocks with a frame of fixed tiles; print the verdict.
+    Interlock(InterlockArgs),
     /// Write the demo assembly (hex-quad-hex, 3x3 grid) as OBJ, STL, PLY and 3MF with its report.
     Demo {
         /// Directory to write into (created if missing).
@@ -84,6 +89,51 @@ struct GenerateArgs {
     threads: Option<NonZeroUsize>,
 }
 
+#[derive(Args)]
+struct InterlockArgs {
+    /// Preset name (see `tessera presets`).
+    #[arg(required_unless_present = "sites", conflicts_with = "sites")]
+    preset: Option<String>,
+    /// JSON file of control curves or a layer stack, instead of a preset.
+    #[arg(long, value_name = "SITES.json")]
+    sites: Option<PathBuf>,
+    /// Set a preset parameter (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_setting, conflicts_with = "sites")]
+    set: Vec<(String, String)>,
+    /// Repeat the domain NX times in x and NY times in y.
+    #[arg(long, value_name = "NXxNY", value_parser = parse_grid, default_value = "3x3")]
+    grid: Grid,
+    /// The fixed tiles: `ring` (outer ring of grid cells), `boundary` (tiles on the outline),
+    /// or a comma-separated list of tile names (`tile_<i>_<gx>_<gy>`).
+    #[arg(long, value_name = "ring|boundary|LIST", value_parser = parse_fixed, default_value = "ring")]
+    fixed: Fixed,
+    /// Skip the single-block test of every free tile.
+    #[arg(long)]
+    no_single: bool,
+    /// Also write the analysis as JSON.
+    #[arg(long, value_name = "R.json")]
+    report: Option<PathBuf>,
+    /// Worker threads for the job (default: one per core); the output does not depend on it.
+    #[arg(long, value_name = "N")]
+    threads: Option<NonZeroUsize>,
+}
+
+fn parse_fixed(text: &str) -> std::result::Result<Fixed, String> {
+    match text.trim() {
+        "ring" => Ok(Fixed::Ring),
+        "boundary" => Ok(Fixed::Boundary),
+        list => {
+            let names: Vec<String> =
+                list.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
+            if names.is_empty() {
+                Err(format!("'{text}' names no tile (give ring, boundary or tile names)"))
+            } else {
+                Ok(Fixed::List(names))
+            }
+        }
+    }
+}
+
 /// Repetitions of the domain, as given on the command line (checked by `Assembly::set_grid`).
 #[derive(Clone, Copy, Debug)]
 struct Grid {
@@ -109,6 +159,7 @@ fn main() -> ExitCode {
         Command::Presets { params } => list_presets(params),
         Command::Generate(args) => generate(&args),
         Command::Demo { output } => demo(&output),
+        Command::Interlock(args) => interlock_command(&args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,
@@ -198,6 +249,32 @@ fn generate(args: &GenerateArgs) -> Result<()> {
     })
 }
 
+/// `tessera interlock`.
+fn interlock_command(args: &InterlockArgs) -> Result<()> {
+    if let Some(report) = &args.report {
+        check_destination(report)?;
+    }
+    let source = match (&args.preset, &args.sites) {
+        (_, Some(path)) => Source::Sites(path),
+        (Some(name), None) => Source::Preset { name, params: parse_params(name, &args.set)? },
+        (None, None) => return Err(Error::Input("give a preset name or --sites".into())),
+    };
+    with_threads(args.threads, || {
+        let mut assembly = build(&source)?.0;
+        assembly.set_grid(args.grid.nx, args.grid.ny)?;
+        let options = interlock::Options { fixed: args.fixed.clone(), single: !args.no_single };
+        let analysis = interlock::analyse(&assembly, &options, Control::default())?;
+        let mut text = String::new();
+        if let Some(path) = &args.report {
+            commit(vec![Staged::bytes(path, analysis.to_json().as_bytes())?])?;
+            text.push_str(&format!("wrote {}\n", path.display()));
+        }
+        text.push_str(&analysis.summary());
+        text.push('\n');
+        print(&text)
+    })
+}
+
 /// `tessera demo`: the demo assembly in every mesh format plus its report, in `dir`.
 fn demo(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| Error::Write { path: dir.to_path_buf(), source })?;
@@ -236,7 +313,18 @@ fn demo(dir: &Path) -> Result<()> {
 
 /// Build the assembly, repeat it, check it, and place (and shrink) its tiles for export.
 fn produce(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Vec<(String, Tile)>)> {
-    let (mut assembly, recipe, tiling) = match source {
+    let (mut assembly, recipe, tiling) = build(source)?;
+    assembly.set_grid(grid.nx, grid.ny)?;
+    let shapes = assembly.shape_classes();
+    let mut report = report::report(&assembly, &shapes, recipe.as_ref(), tiling);
+    report.clearance = gap;
+    let meshes = if gap > 0.0 { shrunk(&assembly, gap)?.placed_tiles() } else { assembly.placed_tiles() };
+    Ok((report, meshes))
+}
+
+/// The assembly of one domain, its recipe (for presets) and whether it is a tiling.
+fn build(source: &Source) -> Result<(Assembly, Option<preset::Recipe>, bool)> {
+    Ok(match source {
         Source::Preset { name, params } => {
             let (assembly, recipe) = preset::generate(name, params, Control::default())?;
             let tiling = preset::presets().iter().find(|p| p.name == recipe.preset).is_none_or(|p| p.tiling);
@@ -247,13 +335,7 @@ fn produce(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Vec<(String
             let assembly = loft::build(input.domain, &input.curves, &input.options, Control::default())?;
             (assembly, None, true)
         }
-    };
-    assembly.set_grid(grid.nx, grid.ny)?;
-    let shapes = assembly.shape_classes();
-    let mut report = report::report(&assembly, &shapes, recipe.as_ref(), tiling);
-    report.clearance = gap;
-    let meshes = if gap > 0.0 { shrunk(&assembly, gap)?.placed_tiles() } else { assembly.placed_tiles() };
-    Ok((report, meshes))
+    })
 }
 
 /// The assembly with every tile shrunk by the clearance `gap`.
