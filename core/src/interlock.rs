@@ -685,7 +685,7 @@ impl Normal {
 /// Solves with `Σ_r w_r r rᵀ + diag(d)`: sparse `LDLᵀ` (AMD ordering, symbolic analysis once)
 /// for the assembly, dense Cholesky for one tile.
 enum NormalSolver<'a> {
-    Sparse { pattern: Normal, ldl: Option<QDLDLFactorisation<f64>>, rows: &'a [Row] },
+    Sparse { pattern: Normal, ldl: Option<Box<QDLDLFactorisation<f64>>>, rows: &'a [Row] },
     Dense { matrix: Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>, rows: &'a [Row], n: usize },
 }
 
@@ -714,14 +714,12 @@ impl<'a> NormalSolver<'a> {
                             .regularize_enable(false)
                             .build()
                             .map_err(|e| Error::Geometry(format!("interlocking: LDL settings: {e}")))?;
-                        *ldl = Some(QDLDLFactorisation::new(&pattern.matrix(nz), Some(settings)).map_err(
-                            |e| {
-                                Error::Geometry(format!(
-                                    "interlocking: factorising {} unknowns: {e}",
-                                    pattern.n
-                                ))
-                            },
-                        )?);
+                        let n = pattern.n;
+                        let factor =
+                            QDLDLFactorisation::new(&pattern.matrix(nz), Some(settings)).map_err(|e| {
+                                Error::Geometry(format!("interlocking: factorising {n} unknowns: {e}"))
+                            })?;
+                        *ldl = Some(Box::new(factor));
                     }
                 }
                 Ok(())
