@@ -1,6 +1,9 @@
 //! Criterion benches of the interlocking analysis (issue 7: solve time for 3x3, 7x7 and
 //! 15x15 assemblies; goal 7x7 < 200 ms). The assembly is generated once per size, outside the
 //! timing; the analysis runs with the outer ring of cells fixed.
+// criterion_group! generates an undocumented function.
+#![allow(missing_docs)]
+
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};

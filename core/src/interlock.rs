@@ -544,11 +544,26 @@ fn fixed_set(assembly: &Assembly, all: &Contacts, fixed: &Fixed) -> Result<Vec<b
     })
 }
 
-/// One row of the contact matrix: up to two tiles' six coefficients.
+/// One row of the contact matrix: one or two tiles' six coefficients (stored inline: the
+/// solvers sweep hundreds of thousands of rows per iteration).
 #[derive(Clone, Debug)]
 struct Row {
     contact: usize,
-    entries: Vec<(usize, [f64; 6])>,
+    items: [(usize, [f64; 6]); 2],
+    count: usize,
+}
+
+impl Row {
+    fn new(contact: usize, entries: &[(usize, [f64; 6])]) -> Row {
+        let mut items = [(0, [0.0; 6]); 2];
+        items[..entries.len()].copy_from_slice(entries);
+        Row { contact, items, count: entries.len() }
+    }
+
+    /// The free tiles (column blocks) of the row and their coefficients.
+    fn entries(&self) -> &[(usize, [f64; 6])] {
+        &self.items[..self.count]
+    }
 }
 
 /// The rows of the contact matrix that involve a free tile.
@@ -566,7 +581,7 @@ impl System {
                 continue;
             }
             for &p in &c.points {
-                let mut entries = Vec::with_capacity(2);
+                let mut entries: Vec<(usize, [f64; 6])> = Vec::with_capacity(2);
                 for (tile, sign) in [(c.a, -1.0), (c.b, 1.0)] {
                     if column[tile] != usize::MAX {
                         entries.push((
@@ -575,7 +590,7 @@ impl System {
                         ));
                     }
                 }
-                rows.push(Row { contact: k, entries });
+                rows.push(Row::new(k, &entries));
             }
         }
         System { rows }
@@ -589,7 +604,7 @@ fn coefficients(p: DVec3, n: DVec3, c: DVec3, length: f64, sign: f64) -> [f64; 6
 }
 
 fn row_times(row: &Row, x: &[f64]) -> f64 {
-    row.entries.iter().map(|(col, coef)| (0..6).map(|d| coef[d] * x[6 * col + d]).sum::<f64>()).sum()
+    row.entries().iter().map(|(col, coef)| (0..6).map(|d| coef[d] * x[6 * col + d]).sum::<f64>()).sum()
 }
 
 /// The pattern of `NᵀWN + D` (upper triangle, 6x6 blocks per pair of touching free tiles) and
@@ -608,7 +623,7 @@ impl Normal {
     fn new(rows: &[Row], tiles: usize) -> Normal {
         let mut blocks: Vec<Vec<usize>> = (0..tiles).map(|j| vec![j]).collect();
         for row in rows {
-            if let [(i, _), (j, _)] = row.entries[..] {
+            if let [(i, _), (j, _)] = *row.entries() {
                 let (i, j) = (i.min(j), i.max(j));
                 blocks[j].push(i);
             }
@@ -632,7 +647,7 @@ impl Normal {
         }
         let slot = rows
             .iter()
-            .map(|row| match row.entries[..] {
+            .map(|row| match *row.entries() {
                 [(i, _), (j, _)] => {
                     let (i, j) = (i.min(j), i.max(j));
                     blocks[j].binary_search(&i).expect("every coupled pair was listed")
@@ -653,7 +668,7 @@ impl Normal {
         let mut nz = vec![0.0; self.rowval.len()];
         for (r, row) in rows.iter().enumerate() {
             let wr = w[r];
-            for (i, ci) in &row.entries {
+            for (i, ci) in row.entries() {
                 let diag = self.blocks[*i].len() - 1;
                 for dj in 0..6 {
                     for di in 0..=dj {
@@ -661,7 +676,7 @@ impl Normal {
                     }
                 }
             }
-            if let [(a, ca), (b, cb)] = &row.entries[..] {
+            if let [(a, ca), (b, cb)] = row.entries() {
                 let ((i, ci), (j, cj)) = if a < b { ((*a, ca), (*b, cb)) } else { ((*b, cb), (*a, ca)) };
                 for dj in 0..6 {
                     for di in 0..6 {
@@ -727,7 +742,7 @@ impl<'a> NormalSolver<'a> {
             NormalSolver::Dense { matrix, rows, n } => {
                 let mut m = DMatrix::<f64>::from_diagonal(&nalgebra::DVector::from_column_slice(d));
                 for (row, wr) in rows.iter().zip(w) {
-                    for (col, c) in &row.entries {
+                    for (col, c) in row.entries() {
                         for a in 0..6 {
                             for b in 0..6 {
                                 m[(6 * col + a, 6 * col + b)] += wr * c[a] * c[b];
@@ -768,19 +783,33 @@ impl<'a> NormalSolver<'a> {
     }
 }
 
+/// Rows per work item of the parallel products: fixed, so that sums are taken in the same
+/// order whatever the thread count (determinism).
+const CHUNK: usize = 4096;
+
 /// `N x` for the rows.
 fn times(rows: &[Row], x: &[f64]) -> Vec<f64> {
-    rows.iter().map(|r| row_times(r, x)).collect()
+    rows.par_iter().map(|r| row_times(r, x)).collect()
 }
 
-/// `Nᵀ y` for the rows.
+/// `Nᵀ y` for the rows: partial sums per fixed chunk of rows, added in chunk order.
 fn transpose_times(rows: &[Row], y: &[f64], n: usize) -> Vec<f64> {
-    let mut out = vec![0.0; n];
-    for (row, &yr) in rows.iter().zip(y) {
-        for (col, coef) in &row.entries {
-            for d in 0..6 {
-                out[6 * col + d] += coef[d] * yr;
+    let partial = |(rows, y): (&[Row], &[f64])| {
+        let mut out = vec![0.0; n];
+        for (row, &yr) in rows.iter().zip(y) {
+            for (col, coef) in row.entries() {
+                for d in 0..6 {
+                    out[6 * col + d] += coef[d] * yr;
+                }
             }
+        }
+        out
+    };
+    let parts: Vec<Vec<f64>> = rows.par_chunks(CHUNK).zip(y.par_chunks(CHUNK)).map(partial).collect();
+    let mut out = vec![0.0; n];
+    for part in parts {
+        for (o, p) in out.iter_mut().zip(part) {
+            *o += p;
         }
     }
     out
@@ -891,7 +920,7 @@ fn opening_lp(rows: &[Row], n: usize) -> Result<(Vec<f64>, f64)> {
 fn sliding_modes(rows: &[Row], unknowns: usize) -> Result<(usize, Option<Vec<f64>>, f64)> {
     let mut diagonal = vec![0.0; unknowns];
     for row in rows {
-        for (col, coef) in &row.entries {
+        for (col, coef) in row.entries() {
             for d in 0..6 {
                 diagonal[6 * col + d] += coef[d] * coef[d];
             }
@@ -1009,12 +1038,12 @@ fn single_block_tests(all: &Contacts, free: &[usize]) -> Result<Vec<TileFreedom>
                 let sign = if c.a == i { -1.0 } else { 1.0 };
                 for &p in &c.points {
                     let coef = coefficients(p, c.normal, all.references[i], all.length, sign);
-                    rows.push(Row { contact: k, entries: vec![(0, coef)] });
+                    rows.push(Row::new(k, &[(0, coef)]));
                 }
             }
             let mut ntn = Matrix6::<f64>::zeros();
             for row in &rows {
-                let r = nalgebra::Vector6::from_column_slice(&row.entries[0].1);
+                let r = nalgebra::Vector6::from_column_slice(&row.entries()[0].1);
                 ntn += r * r.transpose();
             }
             let scale = (0..6).map(|d| ntn[(d, d)]).fold(0.0, f64::max);
@@ -1047,6 +1076,73 @@ fn single_block_tests(all: &Contacts, free: &[usize]) -> Result<Vec<TileFreedom>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The same LP through clarabel's own interior-point solver (full KKT system).
+    fn reference_lp(rows: &[Row], n: usize) -> f64 {
+        use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT};
+        let m = rows.len();
+        let (mut ri, mut ci, mut vi) = (Vec::new(), Vec::new(), Vec::new());
+        let mut q = vec![0.0; n];
+        for (r, row) in rows.iter().enumerate() {
+            for (col, coef) in row.entries() {
+                for (d, &v) in coef.iter().enumerate() {
+                    ri.push(r);
+                    ci.push(6 * col + d);
+                    vi.push(-v);
+                    q[6 * col + d] -= v;
+                }
+            }
+        }
+        for j in 0..n {
+            ri.extend([m + j, m + n + j]);
+            ci.extend([j, j]);
+            vi.extend([1.0, -1.0]);
+        }
+        let a = CscMatrix::new_from_triplets(m + 2 * n, n, ri, ci, vi);
+        let b: Vec<f64> = std::iter::repeat_n(0.0, m).chain(std::iter::repeat_n(1.0, 2 * n)).collect();
+        let p = CscMatrix::<f64>::zeros((n, n));
+        let settings = DefaultSettingsBuilder::default().verbose(false).build().expect("settings");
+        let mut solver =
+            DefaultSolver::new(&p, &q, &a, &b, &[NonnegativeConeT(m + 2 * n)], settings).expect("problem");
+        solver.solve();
+        -solver.solution.obj_val
+    }
+
+    #[test]
+    fn the_interior_point_method_agrees_with_clarabel() {
+        let mut state = 0x2545_F491_4F6C_DD1D_u64;
+        let mut random = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for (tiles, m) in [(1, 3), (1, 7), (1, 20), (2, 5), (2, 14), (3, 40), (4, 90)] {
+            let n = 6 * tiles;
+            let rows: Vec<Row> = (0..m)
+                .map(|k| {
+                    let a = k % tiles;
+                    let coef = |r: &mut dyn FnMut() -> f64| [r(), r(), r(), r(), r(), r()];
+                    let ca = coef(&mut random);
+                    if tiles > 1 && k % 3 != 0 {
+                        let cb = coef(&mut random);
+                        Row::new(k, &[(a, ca), ((a + 1) % tiles, cb)])
+                    } else {
+                        Row::new(k, &[(a, ca)])
+                    }
+                })
+                .collect();
+            let (x, _) = opening_lp(&rows, n).expect("ipm");
+            let ours: f64 = rows.iter().map(|r| row_times(r, &x)).sum();
+            let theirs = reference_lp(&rows, n);
+            assert!(
+                (ours - theirs).abs() <= 1e-6 * (1.0 + theirs.abs()),
+                "{tiles} tiles, {m} rows: {ours} vs {theirs}"
+            );
+            assert!(x.iter().all(|v| v.abs() <= 1.0 + 1e-9));
+            assert!(rows.iter().all(|r| row_times(r, &x) >= -1e-8));
+        }
+    }
 
     #[test]
     fn hull_drops_interior_and_collinear_points() {
