@@ -372,7 +372,7 @@ pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Resu
         max_opening: if max_opening > OPENING_TOLERANCE { max_opening } else { 0.0 },
         sliding_modes: modes,
         sliding_margin: margin,
-        sliding_modes_capped: modes == SLIDING_SUBSPACE.min(unknowns),
+        sliding_modes_capped: modes == SLIDING_SUBSPACE && unknowns > SLIDING_SUBSPACE,
         witness,
         single,
     })
