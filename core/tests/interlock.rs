@@ -410,3 +410,42 @@ fn loft_presets_hex_and_pent_are_analysed_with_both_frames() {
         }
     }
 }
+
+/// The hex-quad-hex lattice with every row's control line tilted the same way (no row
+/// alternation): each tile is a sheared hexagonal prism, every interface is planar and
+/// contains the common line direction.
+fn sheared_hexagonal_prisms(n: usize, rows: usize, shift: f64) -> Assembly {
+    use glam::DVec2;
+    use tessera_core::curve::ControlCurve;
+    use tessera_core::loft::{self, LoftOptions};
+    let h = 3f64.sqrt() / 2.0;
+    let domain = Domain::new(n as f64, rows as f64 * h, 1.0).expect("domain");
+    let mut curves = Vec::new();
+    for r in 0..rows {
+        for i in 0..n {
+            let x0 = i as f64 + if r % 2 == 0 { 0.0 } else { 0.5 };
+            let y = r as f64 * h;
+            curves.push(ControlCurve::line(DVec2::new(x0, y), DVec2::new(x0 + shift, y), 1.0));
+        }
+    }
+    loft::build(domain, &curves, &LoftOptions::default(), Control::default()).expect("loft")
+}
+
+#[test]
+fn a_loft_of_parallel_control_lines_slides_along_them() {
+    let shift = 0.5;
+    let mut assembly = sheared_hexagonal_prisms(2, 2, shift);
+    assembly.set_grid(3, 3).expect("3x3");
+    let analysis = analyse(&assembly, Fixed::Ring).expect("prisms");
+    check_consistent(&analysis, "sheared hexagonal prisms");
+    assert!(!analysis.interlocked);
+    let axis = DVec3::new(shift, 0.0, 1.0).normalize();
+    let witness = analysis.witness.as_ref().expect("mobile");
+    assert_eq!(witness.kind, WitnessKind::Sliding);
+    for single in &analysis.single {
+        assert_eq!(single.sliding.len(), 1, "{}: {:?}", single.tile, single.sliding);
+        let t = single.sliding[0];
+        assert!(t.angular.length() < 1e-6, "{t:?}");
+        assert!((t.velocity.normalize().dot(axis).abs() - 1.0).abs() < 1e-6, "{t:?} is not along {axis}");
+    }
+}
