@@ -1,0 +1,115 @@
+"""GUI commands of the workbench: add a preset object, add a loft of the selected curves,
+export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
+
+from __future__ import annotations
+
+import FreeCAD as App
+import FreeCADGui as Gui
+
+from . import icon
+
+
+class AddPreset:
+    """Add a Tessera preset object (choose the preset in its properties)."""
+
+    def GetResources(self):
+        return {
+            "Pixmap": icon("tessera_preset"),
+            "MenuText": "Preset tiles",
+            "ToolTip": "Add a parametric assembly of a Tessera preset (Delaunay Lofts, Abeille tiles); "
+            "choose the preset and its parameters in the property editor",
+        }
+
+    def IsActive(self) -> bool:
+        return True
+
+    def Activated(self) -> None:
+        from . import feature
+
+        doc = App.ActiveDocument or App.newDocument()
+        doc.openTransaction("Tessera preset")
+        obj = feature.make_preset(doc)
+        doc.commitTransaction()
+        doc.recompute()
+        Gui.Selection.clearSelection()
+        Gui.Selection.addSelection(obj)
+        Gui.SendMsgToActiveView("ViewFit")
+
+
+class AddCurves:
+    """Add a Delaunay Loft whose sites are the selected curves."""
+
+    def GetResources(self):
+        return {
+            "Pixmap": icon("tessera_curves"),
+            "MenuText": "Loft of selected curves",
+            "ToolTip": "Add a Delaunay Loft whose control curves are the selected wires, sketches or edges "
+            "(each from z = 0 to the top, inside a periodic W x H domain)",
+        }
+
+    def IsActive(self) -> bool:
+        return bool(Gui.Selection.getSelection())
+
+    def Activated(self) -> None:
+        from . import feature
+
+        curves = [o for o in Gui.Selection.getSelection() if getattr(o, "Shape", None) and o.Shape.Edges]
+        if not curves:
+            App.Console.PrintError("Tessera: select wires, sketches or edges first\n")
+            return
+        box = curves[0].Shape.BoundBox
+        for c in curves[1:]:
+            box.add(c.Shape.BoundBox)
+        size = (max(box.XLength, 1.0), max(box.YLength, 1.0), max(box.ZMax, 1e-3))
+        doc = curves[0].Document
+        doc.openTransaction("Tessera curves")
+        obj = feature.make_curves(curves, size, doc)
+        doc.commitTransaction()
+        for c in curves:
+            c.ViewObject.hide()
+        doc.recompute()
+
+
+class Export:
+    """Export the selected Tessera object's tiles with the kernel's exporters."""
+
+    def GetResources(self):
+        return {
+            "Pixmap": icon("tessera_export"),
+            "MenuText": "Export tiles (OBJ, STL, PLY, 3MF)",
+            "ToolTip": "Write one mesh object per placed tile of the selected Tessera object "
+            "(STEP: use File > Export on the object itself)",
+        }
+
+    def IsActive(self) -> bool:
+        sel = Gui.Selection.getSelection()
+        return len(sel) == 1 and hasattr(getattr(sel[0], "Proxy", None), "assembly")
+
+    def Activated(self) -> None:
+        from PySide import QtGui
+
+        obj = Gui.Selection.getSelection()[0]
+        path, _ = QtGui.QFileDialog.getSaveFileName(
+            Gui.getMainWindow(), "Export tiles", obj.Label + ".3mf", "Meshes (*.3mf *.obj *.stl *.ply)"
+        )
+        if not path:
+            return
+        try:
+            assembly = obj.Proxy.assembly(obj)
+            assembly.set_grid(int(obj.GridX), int(obj.GridY))
+            assembly.export(path, clearance=float(obj.Clearance) or None)
+        except Exception as error:  # noqa: BLE001 - shown to the user
+            App.Console.PrintError(f"Tessera export: {error}\n")
+            QtGui.QMessageBox.critical(Gui.getMainWindow(), "Tessera export", str(error))
+            return
+        App.Console.PrintMessage(f"Tessera: wrote {path}\n")
+
+
+COMMANDS = {"Tessera_AddPreset": AddPreset(), "Tessera_AddCurves": AddCurves(), "Tessera_Export": Export()}
+
+
+def register() -> list[str]:
+    """Register the commands with FreeCAD; return their names in toolbar order."""
+    for name, command in COMMANDS.items():
+        Gui.addCommand(name, command)
+    return list(COMMANDS)

@@ -1,0 +1,405 @@
+"""Parametric `Part::FeaturePython` objects of Tessera.
+
+Two kinds, one proxy base:
+
+- `TesseraPreset`: any preset of the kernel's registry (`tessera.presets()`; lofts and, as
+  they are added, Generalized Abeille Tiles). `Preset` is an enumeration of the registry;
+  the preset's parameters are properties of the object (group "Preset"), re-created with
+  their defaults when the preset changes.
+- `TesseraCurves`: a Delaunay Loft whose control curves are other objects of the document
+  (Draft wires, sketches, BSpline edges...), one site per object.
+
+`execute()` calls the kernel and builds a `Part.Compound` of closed `Part.Solid`s, one per
+placed tile (`solid.tile_solid`). Any error of the kernel or of Part is re-raised from
+`execute()`, so FreeCAD marks the object as failed with the message (the Shape keeps its
+last good value) and the message is also kept in the read-only `Status` property.
+
+The classes live in this importable module (documents store `tessera_wb.feature.<Class>`)
+and have no state of their own, so save / reopen restores them from the properties.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+
+import FreeCAD as App
+import numpy as np
+import Part
+
+import tessera
+
+from . import solid as solid_mod
+
+#: Property groups.
+GROUP_PRESET = "Preset"
+GROUP_ASSEMBLY = "Assembly"
+GROUP_CURVES = "Curves"
+GROUP_RESULT = "Result"
+
+#: Property flags (App::PropertyType): read-only in the editor, output (setting it does not
+#: touch the object).
+READ_ONLY, OUTPUT = 1, 8
+
+#: The largest value an App::PropertyIntegerConstraint holds.
+INT_LIMIT = 2**31 - 1
+
+
+def _prop(obj, kind: str, name: str, group: str, doc: str, flags: int = 0) -> bool:
+    """Add a property unless it exists; True if it was added."""
+    if name in obj.PropertiesList:
+        return False
+    obj.addProperty(kind, name, group, doc, flags)
+    return True
+
+
+class TesseraFeature:
+    """Common part of the proxies: assembly properties, execute, persistence."""
+
+    TYPE = "Tessera::Feature"
+
+    def __init__(self, obj) -> None:
+        obj.Proxy = self
+        self._setup(obj)
+
+    def _setup(self, obj) -> None:
+        if _prop(obj, "App::PropertyIntegerConstraint", "GridX", GROUP_ASSEMBLY, "Repetitions of the domain in x"):
+            obj.GridX = (1, 1, 1000, 1)
+        if _prop(obj, "App::PropertyIntegerConstraint", "GridY", GROUP_ASSEMBLY, "Repetitions of the domain in y"):
+            obj.GridY = (1, 1, 1000, 1)
+        if _prop(
+            obj,
+            "App::PropertyFloatConstraint",
+            "Clearance",
+            GROUP_ASSEMBLY,
+            "Gap between neighbouring tiles (printing clearance; every tile shrunk by the kernel)",
+        ):
+            obj.Clearance = (0.0, 0.0, 1e6, 0.01)
+        _prop(obj, "App::PropertyString", "Status", GROUP_RESULT, "Result of the last recompute, or its error",
+              READ_ONLY | OUTPUT)
+        _prop(obj, "App::PropertyInteger", "TileCount", GROUP_RESULT, "Placed tiles (solids)", READ_ONLY | OUTPUT)
+        _prop(obj, "App::PropertyInteger", "UniqueShapes", GROUP_RESULT, "Congruence classes of the domain's tiles",
+              READ_ONLY | OUTPUT)
+        _prop(obj, "App::PropertyFloat", "VolumeError", GROUP_RESULT,
+              "|sum of tile volumes - W H T| / W H T of one domain (tilings)", READ_ONLY | OUTPUT)
+        _prop(obj, "App::PropertyFloat", "KernelSeconds", GROUP_RESULT, "Time of the kernel call, last recompute",
+              READ_ONLY | OUTPUT)
+        _prop(obj, "App::PropertyFloat", "ShapeSeconds", GROUP_RESULT, "Time of the Part shape building, last recompute",
+              READ_ONLY | OUTPUT)
+
+    # ----------------------------------------------------------------- to override
+
+    def assembly(self, obj) -> tessera.Assembly:
+        """The kernel's assembly of one domain (grid 1x1) for the object's properties."""
+        raise NotImplementedError
+
+    # ----------------------------------------------------------------- FreeCAD hooks
+
+    def execute(self, obj) -> None:
+        """Rebuild the Shape; any error propagates (FreeCAD shows it, the Shape stays)."""
+        try:
+            start = time.perf_counter()
+            assembly = self.assembly(obj)
+            report = assembly.report()
+            kernel = time.perf_counter() - start
+            start = time.perf_counter()
+            shape = build_shape(assembly, int(obj.GridX), int(obj.GridY), float(obj.Clearance))
+            shaping = time.perf_counter() - start
+        except Exception as error:  # noqa: BLE001 - every failure becomes the object's error
+            message = f"{type(error).__name__}: {error}"
+            obj.Status = message
+            raise RuntimeError(f"{obj.Label}: {message}") from error
+        obj.Shape = shape
+        obj.TileCount = len(shape.Solids)
+        obj.UniqueShapes = int(report["unique_shapes"])
+        obj.VolumeError = float(report["volume_error"])
+        obj.KernelSeconds = kernel
+        obj.ShapeSeconds = shaping
+        kind = "tiling" if assembly.tiling else "not a tiling"
+        obj.Status = (
+            f"ok: {len(assembly)} tiles per domain x {obj.GridX}x{obj.GridY}, {report['unique_shapes']} shapes, "
+            f"{kind}, volume error {report['volume_error']:.1e}; kernel {kernel:.2f} s, Part {shaping:.2f} s"
+        )
+
+    def onDocumentRestored(self, obj) -> None:
+        """Add properties that newer versions of the workbench define."""
+        obj.Proxy = self
+        self._setup(obj)
+
+    # Persistence: the proxy has no state of its own (FreeCAD 0.20 calls __getstate__ /
+    # __setstate__, 0.21+ dumps / loads).
+    def __getstate__(self):
+        return {"type": self.TYPE}
+
+    def __setstate__(self, state) -> None:
+        return None
+
+    def dumps(self):
+        return self.__getstate__()
+
+    def loads(self, state) -> None:
+        return self.__setstate__(state)
+
+
+class TesseraPreset(TesseraFeature):
+    """A preset of the kernel's registry, with its parameters as properties."""
+
+    TYPE = "Tessera::Preset"
+
+    def __init__(self, obj, preset: str | None = None) -> None:
+        self._creating = True
+        super().__init__(obj)
+        names = [p.name for p in tessera.presets()]
+        obj.Preset = names
+        obj.Preset = preset if preset is not None else names[0]
+        self._creating = False
+        self._rebuild_params(obj)
+
+    def _setup(self, obj) -> None:
+        super()._setup(obj)
+        _prop(obj, "App::PropertyEnumeration", "Preset", GROUP_PRESET, "Preset of the kernel (tessera.presets())")
+        _prop(obj, "App::PropertyStringList", "ParamKeys", GROUP_PRESET,
+              "Kernel parameter key of each preset property", 4)  # hidden
+        _prop(obj, "App::PropertyString", "Description", GROUP_PRESET, "What the preset reproduces",
+              READ_ONLY | OUTPUT)
+
+    def onChanged(self, obj, prop: str) -> None:
+        if prop != "Preset" or getattr(self, "_creating", False) or "Restore" in obj.State:
+            return
+        if "ParamKeys" in obj.PropertiesList:
+            self._rebuild_params(obj)
+
+    def onDocumentRestored(self, obj) -> None:
+        super().onDocumentRestored(obj)
+        # The registry may have grown since the document was saved: offer every preset.
+        current = obj.Preset
+        names = [p.name for p in tessera.presets()]
+        if list(obj.getEnumerationsOfProperty("Preset")) != names:
+            self._creating = True
+            obj.Preset = names
+            if current in names:
+                obj.Preset = current
+            self._creating = False
+
+    def _rebuild_params(self, obj) -> None:
+        """Replace the parameter properties by the selected preset's, at their defaults."""
+        for name in list(obj.ParamKeys):
+            prop = _param_property(obj, name)
+            if prop in obj.PropertiesList:
+                obj.removeProperty(prop)
+        spec = tessera.preset(obj.Preset)
+        obj.Description = spec.description
+        keys = []
+        for p in spec.params:
+            prop = _param_property(obj, p.key)
+            if p.integer:
+                obj.addProperty("App::PropertyIntegerConstraint", prop, GROUP_PRESET, p.doc)
+                lo, hi = max(int(p.min), -INT_LIMIT), min(int(p.max), INT_LIMIT)
+                setattr(obj, prop, (int(p.default), lo, hi, 1))
+            else:
+                obj.addProperty("App::PropertyFloatConstraint", prop, GROUP_PRESET, p.doc)
+                step = _step(p.min, p.max, p.default)
+                setattr(obj, prop, (float(p.default), float(p.min), float(p.max), step))
+            keys.append(p.key)
+        obj.ParamKeys = keys
+
+    def params(self, obj) -> dict[str, float]:
+        """The kernel parameters of the object."""
+        return {key: float(getattr(obj, _param_property(obj, key))) for key in obj.ParamKeys}
+
+    def assembly(self, obj) -> tessera.Assembly:
+        return tessera.generate(obj.Preset, (1, 1), **self.params(obj))
+
+
+def _param_property(obj, key: str) -> str:
+    """The property holding kernel parameter `key`: the key itself, unless it is taken by a
+    property of FreeCAD or of the workbench."""
+    reserved = {"Label", "Label2", "Shape", "Placement", "Preset", "ParamKeys", "Description", "GridX", "GridY",
+                "Clearance", "Status", "TileCount", "UniqueShapes", "VolumeError", "KernelSeconds",
+                "ShapeSeconds", "Visibility", "ExpressionEngine", "Proxy"}
+    return f"Param_{key}" if key in reserved else key
+
+
+def _step(lo: float, hi: float, default: float) -> float:
+    """A spin-box step: a round fraction of the range (or of the default)."""
+    span = hi - lo if np.isfinite(hi - lo) and hi > lo else abs(default) or 1.0
+    return float(10.0 ** np.floor(np.log10(span / 100.0))) if span > 0 else 0.01
+
+
+class TesseraCurves(TesseraFeature):
+    """A Delaunay Loft of control curves taken from other objects of the document."""
+
+    TYPE = "Tessera::Curves"
+
+    def __init__(self, obj, curves=(), size=(1.0, 1.0, 1.0)) -> None:
+        super().__init__(obj)
+        obj.Curves = list(curves)
+        obj.Width, obj.Depth, obj.Thickness = size
+
+    def _setup(self, obj) -> None:
+        super()._setup(obj)
+        _prop(obj, "App::PropertyLinkList", "Curves", GROUP_CURVES,
+              "Control curves, one site each: wires, sketches, edges, running from z = 0 to z = Thickness")
+        for name, doc in (("Width", "W: period in x"), ("Depth", "H: period in y"), ("Thickness", "T: extent in z")):
+            if _prop(obj, "App::PropertyLength", name, GROUP_CURVES, doc):
+                setattr(obj, name, 1.0)
+        if _prop(obj, "App::PropertyEnumeration", "Interpolation", GROUP_CURVES,
+                 "How the curve points are joined in z"):
+            obj.Interpolation = ["linear", "hermite"]
+        if _prop(obj, "App::PropertyFloatConstraint", "Tolerance", GROUP_CURVES,
+                 "Largest distance between a Voronoi vertex path and its chord (0: 1e-3 x site spacing)"):
+            obj.Tolerance = (0.0, 0.0, 1e6, 1e-4)
+        if _prop(obj, "App::PropertyIntegerConstraint", "Layers", GROUP_CURVES, "Initial uniform layers"):
+            obj.Layers = (4, 1, 10000, 1)
+        if _prop(obj, "App::PropertyFloatConstraint", "Deflection", GROUP_CURVES,
+                 "Sampling of curved edges: largest distance between the curve and its polyline"):
+            obj.Deflection = (1e-3, 1e-7, 1e3, 1e-4)
+
+    def assembly(self, obj) -> tessera.Assembly:
+        if not obj.Curves:
+            raise ValueError("no control curves: link wires, sketches or edges in the Curves property")
+        points = [curve_points(o, float(obj.Deflection)) for o in obj.Curves]
+        tolerance = float(obj.Tolerance) or None
+        return tessera.from_curves(
+            points,
+            (float(obj.Width), float(obj.Depth), float(obj.Thickness)),
+            tolerance=tolerance,
+            layers=int(obj.Layers),
+            interpolation=obj.Interpolation,
+        )
+
+
+def curve_points(source, deflection: float) -> np.ndarray:
+    """The (k, 3) points of a curve object, ordered by increasing z (global coordinates):
+    the vertices of straight edges, curved edges sampled within `deflection`."""
+    shape = getattr(source, "Shape", None)
+    if shape is None or shape.isNull() or not shape.Edges:
+        raise ValueError(f"control curve {source.Label!r} has no edges")
+    wires = shape.Wires if shape.Wires else [Part.Wire(Part.__sortEdges__(shape.Edges))]
+    if len(wires) != 1:
+        raise ValueError(f"control curve {source.Label!r} has {len(wires)} wires; one connected curve expected")
+    wire = wires[0]
+    points = []
+    for edge in wire.OrderedEdges:
+        if isinstance(edge.Curve, Part.Line):
+            pts = [v.Point for v in edge.Vertexes]
+            if edge.Orientation == "Reversed":
+                pts.reverse()
+        else:
+            pts = edge.discretize(Deflection=deflection)
+        for p in pts:
+            if not points or (p - points[-1]).Length > 1e-12:
+                points.append(p)
+    array = np.array([(p.x, p.y, p.z) for p in points], dtype=float)
+    if len(array) >= 2 and array[-1, 2] < array[0, 2]:
+        array = array[::-1].copy()
+    return array
+
+
+# ----------------------------------------------------------------------------- shapes
+
+def build_shape(assembly: tessera.Assembly, nx: int, ny: int, clearance: float):
+    """The compound of one `Part.Solid` per placed tile, in `instances()` order.
+
+    Only the prototype of each congruence class (`Assembly.shape_classes()`) is built and
+    checked; its members are placed copies (a location on the shared geometry, plus one
+    mirrored copy per class with mirrored members), and grid cells are translations."""
+    w, h, _t = assembly.domain
+    if clearance > 0:
+        meshes = [(v, f, None) for v, f in shrunk_tiles(assembly, clearance)]
+    else:
+        meshes = [(t.vertices, t.triangles, t.neighbors) for t in assembly.tiles]
+    tiles: list = [None] * len(meshes)
+    for shape_class in assembly.shape_classes():
+        proto = shape_class.prototype
+        base = solid_mod.tile_solid(*meshes[proto], proto)
+        mirrored = None
+        for member in shape_class.members:
+            m = np.array(member.matrix, dtype=float)
+            if member.tile == proto and np.allclose(m, np.eye(4), rtol=0.0, atol=1e-15):
+                tiles[member.tile] = base
+                continue
+            source = base
+            if member.mirror:
+                # p = M q with det M < 0: M = (M diag(1, 1, -1)) diag(1, 1, -1), a rigid
+                # motion of the prototype mirrored in the plane z = 0.
+                if mirrored is None:
+                    mirrored = base.mirror(App.Vector(0, 0, 0), App.Vector(0, 0, 1))
+                source = mirrored
+                m = m @ np.diag([1.0, 1.0, -1.0, 1.0])
+            tiles[member.tile] = source.transformed(App.Matrix(*m.ravel().tolist()))
+    placed = []
+    for gy in range(ny):
+        for gx in range(nx):
+            shift = App.Vector(gx * w, gy * h, 0.0)
+            placed.extend(tiles if gx == 0 and gy == 0 else [s.translated(shift) for s in tiles])
+    return Part.Compound(placed)
+
+
+def shrunk_tiles(assembly: tessera.Assembly, gap: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The domain's tiles shrunk by the kernel's clearance offset. The module offers it only
+    through `Assembly.export(clearance=)`, so one domain goes through a temporary OBJ
+    (shortest round-trip floats: exact) and is read back."""
+    fd, path = tempfile.mkstemp(suffix=".obj", prefix="tessera-clearance-")
+    os.close(fd)
+    grid = assembly.grid
+    try:
+        assembly.set_grid(1, 1)
+        try:
+            assembly.export(path, clearance=gap)
+        finally:
+            assembly.set_grid(*grid)
+        return _read_obj(path, len(assembly))
+    finally:
+        os.remove(path)
+
+
+def _read_obj(path: str, count: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The `o` objects of an OBJ written by the kernel (`v` and `f a b c` lines)."""
+    objects: list[tuple[list[str], list[str]]] = []
+    with open(path, encoding="ascii") as f:
+        for line in f:
+            if line.startswith("v "):
+                objects[-1][0].append(line[2:])
+            elif line.startswith("f "):
+                objects[-1][1].append(line[2:])
+            elif line.startswith("o "):
+                objects.append(([], []))
+    if len(objects) != count:
+        raise RuntimeError(f"clearance: expected {count} tiles from the kernel, got {len(objects)}")
+    out, base = [], 1
+    for v_lines, f_lines in objects:
+        vertices = np.array([s.split() for s in v_lines], dtype=float).reshape(-1, 3)
+        faces = np.array([[int(x.split("/")[0]) for x in s.split()] for s in f_lines], dtype=np.int64)
+        out.append((vertices, faces.reshape(-1, 3) - base))
+        base += len(vertices)
+    return out
+
+
+# ----------------------------------------------------------------------------- creation
+
+def make_preset(doc=None, preset: str | None = None, name: str = "Tessera"):
+    """Add a `TesseraPreset` object (the registry's first preset by default) and return it."""
+    doc = doc or App.ActiveDocument or App.newDocument()
+    obj = doc.addObject("Part::FeaturePython", name)
+    TesseraPreset(obj, preset)
+    _attach_view(obj)
+    return obj
+
+
+def make_curves(curves, size, doc=None, name: str = "TesseraCurves"):
+    """Add a `TesseraCurves` object over the curve objects `curves` in the domain `size`
+    = (W, H, T) and return it."""
+    doc = doc or App.ActiveDocument or App.newDocument()
+    obj = doc.addObject("Part::FeaturePython", name)
+    TesseraCurves(obj, curves, size)
+    _attach_view(obj)
+    return obj
+
+
+def _attach_view(obj) -> None:
+    if App.GuiUp:
+        from . import view
+
+        view.ViewProviderTessera(obj.ViewObject)
