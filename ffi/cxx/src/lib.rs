@@ -1,0 +1,481 @@
+//! `tessera-cxx`: the C++ API of `tessera-core` through [`cxx`].
+//!
+//! It only converts: C++ arguments (preset names and parameters, control curves as flat
+//! `x, y, z` arrays, sites JSON) into the kernel's inputs, and the kernel's results into
+//! shared structs and flat `rust::Vec` arrays. Every bridged function runs the kernel
+//! inside [`std::panic::catch_unwind`], so no panic crosses the boundary: kernel errors and
+//! caught panics alike come back as `Err`, which `cxx` throws as `rust::Error` (its
+//! `what()` is the kernel's message, naming the offending item).
+//!
+//! C++ sees namespace `tessera` in the generated header
+//! `target/cxxbridge/tessera-cxx/src/lib.rs.h`; the README ("C++") has the build line.
+#![deny(clippy::all)]
+#![warn(missing_docs)]
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+
+use glam::DVec3;
+use tessera_core::curve::{ControlCurve, Interpolation};
+use tessera_core::loft::{self, Control, LoftOptions};
+use tessera_core::preset::{self, Params, Recipe};
+use tessera_core::{clearance, export, report, sites, Domain, Error, Neighbor, Tile};
+
+/// The types and functions C++ sees (namespace `tessera`). The only unsafe code of the
+/// crate is what `cxx` generates here.
+#[allow(unsafe_code)]
+#[cxx::bridge(namespace = "tessera")]
+pub mod ffi {
+    /// One parameter of a preset.
+    #[derive(Clone, Debug)]
+    pub struct ParamSpec {
+        /// Name, as given to `generate`.
+        pub key: String,
+        /// Value when not given.
+        pub default_value: f64,
+        /// Smallest allowed value.
+        pub min: f64,
+        /// Largest allowed value.
+        pub max: f64,
+        /// Whether the value must be a whole number.
+        pub integer: bool,
+        /// What the parameter does, one line.
+        pub doc: String,
+    }
+
+    /// A preset of the kernel's registry.
+    #[derive(Clone, Debug)]
+    pub struct PresetSpec {
+        /// Name, as given to `generate`.
+        pub name: String,
+        /// What it reproduces (thesis section), one paragraph.
+        pub description: String,
+        /// Whether the result fills space (false e.g. for `metamaterial`).
+        pub tiling: bool,
+        /// The preset's own parameters first, then `tolerance` and `layers`.
+        pub params: Vec<ParamSpec>,
+    }
+
+    /// A parameter value given to `generate`.
+    #[derive(Clone, Debug)]
+    pub struct Param {
+        /// Parameter name (see `PresetSpec::params`).
+        pub key: String,
+        /// Its value (whole for integer parameters).
+        pub value: f64,
+    }
+
+    /// A control curve: points `x0, y0, z0, x1, y1, z1, ...` with z strictly increasing
+    /// from 0 to T.
+    #[derive(Clone, Debug)]
+    pub struct Curve {
+        /// Flat `x, y, z` triples, at least two points.
+        pub points: Vec<f64>,
+    }
+
+    /// Options of `from_curves`.
+    #[derive(Clone, Debug)]
+    pub struct CurveOptions {
+        /// Largest distance between a Voronoi vertex path and its chord (domain units);
+        /// `0` for the kernel's default (1e-3 times the mean site spacing).
+        pub tolerance: f64,
+        /// Initial uniform layers (>= 1; 4 is the kernel's default).
+        pub layers: u32,
+        /// Join the points by Hermite (Catmull-Rom in z) instead of straight segments.
+        pub hermite: bool,
+    }
+
+    /// The invariants of one tile mesh.
+    #[derive(Clone, Copy, Debug)]
+    pub struct MeshCheck {
+        /// Every edge used by exactly two triangles, once in each direction.
+        pub closed: bool,
+        /// Closed, and the triangles around every vertex form one disc.
+        pub manifold: bool,
+        /// Positive signed volume.
+        pub outward: bool,
+        /// Enclosed volume.
+        pub volume: f64,
+        /// Surface area.
+        pub area: f64,
+        /// Connected components.
+        pub components: usize,
+    }
+
+    /// A height where the Delaunay structure changes (thesis 3.2.3.2).
+    #[derive(Clone, Debug)]
+    pub struct TopologyEvent {
+        /// Height of the event layer.
+        pub z: f64,
+        /// Number of co-circular sites there.
+        pub valence: usize,
+        /// The co-circular sites.
+        pub sites: Vec<usize>,
+    }
+
+    /// One placed tile of the grid.
+    #[derive(Clone, Debug)]
+    pub struct Instance {
+        /// Index of the tile in the domain.
+        pub tile: usize,
+        /// Grid cell x.
+        pub gx: usize,
+        /// Grid cell y.
+        pub gy: usize,
+        /// Translation `(gx W, gy H, 0)`, x.
+        pub tx: f64,
+        /// Translation y.
+        pub ty: f64,
+        /// Translation z.
+        pub tz: f64,
+        /// Export name: `tile_<i>` for one domain, `tile_<i>_<gx>_<gy>` in a grid.
+        pub name: String,
+    }
+
+    extern "Rust" {
+        /// The tiles of one periodic domain repeated `nx x ny` times.
+        type Assembly;
+
+        /// Every preset of the kernel, in its stable order (never hard-code the names).
+        fn presets() -> Result<Vec<PresetSpec>>;
+        /// Build preset `name` with `params` (the rest at their defaults), repeated
+        /// `nx x ny` times.
+        fn generate(name: &str, params: &[Param], nx: usize, ny: usize) -> Result<Box<Assembly>>;
+        /// A Delaunay Loft of control curves in the periodic domain `w x h x t`.
+        fn from_curves(
+            curves: &[Curve],
+            w: f64,
+            h: f64,
+            t: f64,
+            options: &CurveOptions,
+            nx: usize,
+            ny: usize,
+        ) -> Result<Box<Assembly>>;
+        /// A Delaunay Loft from the kernel's sites JSON text (README, "Sites files").
+        fn from_sites_json(json: &str, nx: usize, ny: usize) -> Result<Box<Assembly>>;
+
+        /// `[W, H, T]` of the periodic domain.
+        fn domain(self: &Assembly) -> [f64; 3];
+        /// `[nx, ny]`.
+        fn grid(self: &Assembly) -> [usize; 2];
+        /// Repeat the domain `nx x ny` times; on error the assembly is unchanged.
+        fn set_grid(self: &mut Assembly, nx: usize, ny: usize) -> Result<()>;
+        /// Whether the tiles fill the domain (the preset's flag; true for curves).
+        fn tiling(self: &Assembly) -> bool;
+        /// Tiles of one domain.
+        fn tile_count(self: &Assembly) -> usize;
+        /// Triangles of the tiles of one domain.
+        fn triangle_count(self: &Assembly) -> u64;
+        /// Total volume of every placed tile.
+        fn volume(self: &Assembly) -> f64;
+        /// Vertices of tile `tile`: flat `x, y, z` triples (unwrapped coordinates).
+        fn tile_vertices(self: &Assembly, tile: usize) -> Result<Vec<f64>>;
+        /// Triangles of tile `tile`: flat vertex index triples, counter-clockwise from
+        /// outside.
+        fn tile_triangles(self: &Assembly, tile: usize) -> Result<Vec<u32>>;
+        /// Per triangle `id, dx, dy, dz`: the tile behind the face and the lattice
+        /// translation it is seen through; `id` is -1 on the bottom cap, -2 on the top.
+        fn tile_neighbors(self: &Assembly, tile: usize) -> Result<Vec<i64>>;
+        /// Volume of tile `tile`.
+        fn tile_volume(self: &Assembly, tile: usize) -> Result<f64>;
+        /// The mesh invariants of tile `tile`.
+        fn tile_check(self: &Assembly, tile: usize) -> Result<MeshCheck>;
+        /// Topology events, by increasing height.
+        fn events(self: &Assembly) -> Vec<TopologyEvent>;
+        /// Every placed tile, cell by cell (x fastest), tile by tile within a cell.
+        fn instances(self: &Assembly) -> Vec<Instance>;
+        /// The validation report as JSON (the CLI's `--report`).
+        fn report_json(self: &Assembly) -> Result<String>;
+        /// Write every placed tile to `path` (.obj, .stl, .ply, .3mf) atomically, each tile
+        /// shrunk by `clearance` (>= 0; 0 for none). On error nothing is left at `path`.
+        fn export_to(self: &Assembly, path: &str, clearance: f64) -> Result<()>;
+    }
+}
+
+/// A kernel assembly with what the C++ side asks about it.
+pub struct Assembly {
+    core: tessera_core::Assembly,
+    recipe: Option<Recipe>,
+    tiling: bool,
+}
+
+/// Bit of the kernel's message returned for a panic caught at the boundary.
+const PANIC_PREFIX: &str = "internal error (a bug, please report it): panic in tessera";
+
+/// Run `job`, turning a panic into an error: nothing unwinds into C++.
+fn guarded<T>(job: impl FnOnce() -> Result<T, Error>) -> Result<T, Error> {
+    match catch_unwind(AssertUnwindSafe(job)) {
+        Ok(result) => result,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(Error::Geometry(format!("{PANIC_PREFIX}: {what}")))
+        }
+    }
+}
+
+/// Run an infallible `job` that must not unwind: a caught panic is logged and `fallback`
+/// returned (the accessors below do no more than copy fields, so this never happens).
+fn infallible<T>(fallback: T, job: impl FnOnce() -> T) -> T {
+    catch_unwind(AssertUnwindSafe(job)).unwrap_or_else(|_| {
+        eprintln!("{PANIC_PREFIX}: accessor");
+        fallback
+    })
+}
+
+fn presets() -> Result<Vec<ffi::PresetSpec>, Error> {
+    guarded(|| {
+        Ok(preset::presets()
+            .into_iter()
+            .map(|p| ffi::PresetSpec {
+                name: p.name.into(),
+                description: p.description.into(),
+                tiling: p.tiling,
+                params: p
+                    .params
+                    .iter()
+                    .map(|q| ffi::ParamSpec {
+                        key: q.key.into(),
+                        default_value: q.default,
+                        min: q.min,
+                        max: q.max,
+                        integer: q.integer,
+                        doc: q.doc.into(),
+                    })
+                    .collect(),
+            })
+            .collect())
+    })
+}
+
+/// Check a grid request before building anything.
+fn grid_counts(nx: usize, ny: usize) -> Result<(usize, usize), Error> {
+    if nx == 0 || ny == 0 {
+        return Err(Error::Input(format!("grid {nx}x{ny}: both counts must be >= 1")));
+    }
+    Ok((nx, ny))
+}
+
+fn generate(name: &str, params: &[ffi::Param], nx: usize, ny: usize) -> Result<Box<Assembly>, Error> {
+    guarded(|| {
+        let (nx, ny) = grid_counts(nx, ny)?;
+        let spec = preset::presets().into_iter().find(|p| p.name == name);
+        let mut given = Params::new();
+        for p in params {
+            if given.insert(p.key.clone(), p.value).is_some() {
+                return Err(Error::Parameter {
+                    preset: name.into(),
+                    key: p.key.clone(),
+                    reason: "given twice".into(),
+                });
+            }
+        }
+        let (mut core, recipe) = preset::generate(name, &given, Control::default())?;
+        core.set_grid(nx, ny)?;
+        let tiling = spec.is_none_or(|s| s.tiling);
+        Ok(Box::new(Assembly { core, recipe: Some(recipe), tiling }))
+    })
+}
+
+fn from_curves(
+    curves: &[ffi::Curve],
+    w: f64,
+    h: f64,
+    t: f64,
+    options: &ffi::CurveOptions,
+    nx: usize,
+    ny: usize,
+) -> Result<Box<Assembly>, Error> {
+    guarded(|| {
+        let domain = Domain::new(w, h, t)?;
+        let (nx, ny) = grid_counts(nx, ny)?;
+        let interpolation = if options.hermite { Interpolation::Hermite } else { Interpolation::Linear };
+        let mut control = Vec::with_capacity(curves.len());
+        for (index, curve) in curves.iter().enumerate() {
+            if curve.points.len() % 3 != 0 {
+                return Err(Error::Curve {
+                    index,
+                    reason: format!("{} numbers are not x, y, z triples", curve.points.len()),
+                });
+            }
+            let points = curve.points.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect();
+            control.push(ControlCurve::through(points, interpolation));
+        }
+        let tolerance = match options.tolerance {
+            0.0 => None,
+            t if t.is_finite() && t > 0.0 => Some(t),
+            t => return Err(Error::Input(format!("tolerance {t} must be finite and > 0 (0: default)"))),
+        };
+        if options.layers < 1 {
+            return Err(Error::Input("layers = 0: give at least 1 initial layer".into()));
+        }
+        let loft_options =
+            LoftOptions { tolerance, min_layers: options.layers as usize, ..LoftOptions::default() };
+        sites::check_separation(&control, &domain)?;
+        let mut core = loft::build(domain, &control, &loft_options, Control::default())?;
+        core.set_grid(nx, ny)?;
+        Ok(Box::new(Assembly { core, recipe: None, tiling: true }))
+    })
+}
+
+fn from_sites_json(json: &str, nx: usize, ny: usize) -> Result<Box<Assembly>, Error> {
+    guarded(|| {
+        let (nx, ny) = grid_counts(nx, ny)?;
+        let input = sites::parse(json)?;
+        let mut core = loft::build(input.domain, &input.curves, &input.options, Control::default())?;
+        core.set_grid(nx, ny)?;
+        Ok(Box::new(Assembly { core, recipe: None, tiling: true }))
+    })
+}
+
+impl Assembly {
+    fn domain(&self) -> [f64; 3] {
+        self.core.domain.size.to_array()
+    }
+
+    fn grid(&self) -> [usize; 2] {
+        self.core.grid
+    }
+
+    fn set_grid(&mut self, nx: usize, ny: usize) -> Result<(), Error> {
+        guarded(|| {
+            let (nx, ny) = grid_counts(nx, ny)?;
+            let mut next = self.core.clone();
+            next.set_grid(nx, ny)?;
+            self.core = next;
+            Ok(())
+        })
+    }
+
+    fn tiling(&self) -> bool {
+        self.tiling
+    }
+
+    fn tile_count(&self) -> usize {
+        self.core.tiles.len()
+    }
+
+    fn triangle_count(&self) -> u64 {
+        infallible(0, || self.core.triangle_count())
+    }
+
+    fn volume(&self) -> f64 {
+        infallible(f64::NAN, || self.core.volume())
+    }
+
+    /// Tile `index`, or an error naming it and the number of tiles.
+    fn tile(&self, index: usize) -> Result<&Tile, Error> {
+        self.core.tiles.get(index).ok_or_else(|| {
+            Error::Input(format!("tile {index} does not exist (the domain has {} tiles)", self.core.tiles.len()))
+        })
+    }
+
+    fn tile_vertices(&self, tile: usize) -> Result<Vec<f64>, Error> {
+        guarded(|| Ok(self.tile(tile)?.vertices.iter().flat_map(|v| v.to_array()).collect()))
+    }
+
+    fn tile_triangles(&self, tile: usize) -> Result<Vec<u32>, Error> {
+        guarded(|| Ok(self.tile(tile)?.triangles.iter().flatten().copied().collect()))
+    }
+
+    fn tile_neighbors(&self, tile: usize) -> Result<Vec<i64>, Error> {
+        guarded(|| {
+            Ok(self
+                .tile(tile)?
+                .neighbors
+                .iter()
+                .flat_map(|n| match *n {
+                    Neighbor::Tile { id, offset: [dx, dy, dz] } => {
+                        [id as i64, i64::from(dx), i64::from(dy), i64::from(dz)]
+                    }
+                    Neighbor::Bottom => [-1, 0, 0, 0],
+                    Neighbor::Top => [-2, 0, 0, 0],
+                })
+                .collect())
+        })
+    }
+
+    fn tile_volume(&self, tile: usize) -> Result<f64, Error> {
+        guarded(|| Ok(self.tile(tile)?.volume()))
+    }
+
+    fn tile_check(&self, tile: usize) -> Result<ffi::MeshCheck, Error> {
+        guarded(|| {
+            let c = self.tile(tile)?.check();
+            Ok(ffi::MeshCheck {
+                closed: c.closed,
+                manifold: c.manifold,
+                outward: c.outward,
+                volume: c.volume,
+                area: c.area,
+                components: c.components,
+            })
+        })
+    }
+
+    fn events(&self) -> Vec<ffi::TopologyEvent> {
+        infallible(Vec::new(), || {
+            self.core
+                .events
+                .iter()
+                .map(|e| ffi::TopologyEvent { z: e.z, valence: e.valence, sites: e.sites.clone() })
+                .collect()
+        })
+    }
+
+    fn instances(&self) -> Vec<ffi::Instance> {
+        infallible(Vec::new(), || {
+            self.core
+                .instances()
+                .iter()
+                .map(|i| ffi::Instance {
+                    tile: i.tile,
+                    gx: i.cell[0],
+                    gy: i.cell[1],
+                    tx: i.translation.x,
+                    ty: i.translation.y,
+                    tz: i.translation.z,
+                    name: self.core.instance_name(i),
+                })
+                .collect()
+        })
+    }
+
+    fn report_json(&self) -> Result<String, Error> {
+        guarded(|| {
+            let shapes = self.core.shape_classes();
+            Ok(report::report(&self.core, &shapes, self.recipe.as_ref(), self.tiling).to_json())
+        })
+    }
+
+    fn export_to(&self, path: &str, gap: f64) -> Result<(), Error> {
+        guarded(|| {
+            if !(gap.is_finite() && gap >= 0.0) {
+                return Err(Error::Input(format!("clearance {gap} must be a finite gap >= 0")));
+            }
+            let path = Path::new(path);
+            export::Format::from_path(path)?;
+            let meshes = if gap > 0.0 {
+                let tiles = self
+                    .core
+                    .tiles
+                    .iter()
+                    .enumerate()
+                    .map(|(i, tile)| {
+                        clearance::shrink(tile, gap).map_err(|e| match e {
+                            Error::Input(reason) => Error::Input(format!("clearance of tile {i}: {reason}")),
+                            other => other,
+                        })
+                    })
+                    .collect::<Result<Vec<Tile>, Error>>()?;
+                tessera_core::Assembly { tiles, ..self.core.clone() }.placed_tiles()
+            } else {
+                self.core.placed_tiles()
+            };
+            export::write_meshes(path, &meshes)
+        })
+    }
+}
