@@ -251,10 +251,11 @@ fn presets() -> Result<Vec<ffi::PresetSpec>, Error> {
     })
 }
 
-/// Check a grid request before building anything.
+/// Reject an empty grid before the loft is computed (`Assembly::set_grid` checks the budget
+/// once the tiles exist).
 fn grid_counts(nx: usize, ny: usize) -> Result<(usize, usize), Error> {
     if nx == 0 || ny == 0 {
-        return Err(Error::Input(format!("grid {nx}x{ny}: both counts must be >= 1")));
+        return Err(Error::Input(format!("grid {nx}x{ny}: both counts must be at least 1")));
     }
     Ok((nx, ny))
 }
@@ -341,13 +342,7 @@ impl Assembly {
     }
 
     fn set_grid(&mut self, nx: usize, ny: usize) -> Result<(), Error> {
-        guarded(|| {
-            let (nx, ny) = grid_counts(nx, ny)?;
-            let mut next = self.core.clone();
-            next.set_grid(nx, ny)?;
-            self.core = next;
-            Ok(())
-        })
+        guarded(|| self.core.set_grid(nx, ny))
     }
 
     fn tiling(&self) -> bool {
@@ -369,7 +364,10 @@ impl Assembly {
     /// Tile `index`, or an error naming it and the number of tiles.
     fn tile(&self, index: usize) -> Result<&Tile, Error> {
         self.core.tiles.get(index).ok_or_else(|| {
-            Error::Input(format!("tile {index} does not exist (the domain has {} tiles)", self.core.tiles.len()))
+            Error::Input(format!(
+                "tile {index} does not exist (the domain has {} tiles)",
+                self.core.tiles.len()
+            ))
         })
     }
 
@@ -477,5 +475,30 @@ impl Assembly {
             };
             export::write_meshes(path, &meshes)
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_becomes_an_error() {
+        let result: Result<(), Error> = guarded(|| panic!("boom"));
+        let message = result.expect_err("the panic is caught").to_string();
+        assert!(message.contains(PANIC_PREFIX) && message.contains("boom"), "{message}");
+    }
+
+    #[test]
+    fn errors_name_the_item() {
+        let message = generate("no-such-preset", &[], 1, 1).err().map(|e| e.to_string()).unwrap_or_default();
+        assert!(message.contains("no-such-preset"), "{message}");
+        let curve = ffi::Curve { points: vec![0.0, 0.0, 0.0, 0.5] };
+        let options = ffi::CurveOptions { tolerance: 0.0, layers: 4, hermite: false };
+        let message = from_curves(&[curve], 1.0, 1.0, 1.0, &options, 1, 1)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(message.starts_with("curve 0"), "{message}");
     }
 }

@@ -1,0 +1,43 @@
+# shellcheck shell=bash
+# C++: build the static library and generated header of ffi/cxx (`cargo build --release -p
+# tessera-cxx`), compile the sample host (ffi/cxx/examples/host.cpp) and the error-path test
+# (ffi/cxx/tests/errors.cpp) with g++ using the README's exact line, and run both.
+# Cost: the crate's release build (the kernel is shared with the rust section) plus ~20 s.
+
+section_cxx() {
+    need_cargo
+    if ! command -v g++ >/dev/null 2>&1; then
+        say "apt-get install g++"
+        if [[ $(id -u) -eq 0 ]]; then apt-get update -qq && apt-get install -y -qq --no-install-recommends g++; else sudo apt-get update -qq && sudo apt-get install -y -qq --no-install-recommends g++; fi
+    fi
+    say "cargo build --release -p tessera-cxx"
+    cargo build --release -p tessera-cxx
+    local out status=0 log
+    out=$(mktemp -d)
+    log=$(mktemp)
+    for program in examples/host tests/errors; do
+        local name
+        name=$(basename "$program")
+        say "g++ ffi/cxx/$program.cpp"
+        # The build line documented in README.md ("C++").
+        if ! g++ -std=c++17 -O2 -Wall -Wextra -Werror -I target/cxxbridge "ffi/cxx/$program.cpp" \
+            target/release/libtessera_cxx.a -lpthread -ldl -lm -o "target/cxx_$name"; then
+            echo "FAIL compile ffi/cxx/$program.cpp" | tee -a "$log"
+            status=1
+            continue
+        fi
+        say "target/cxx_$name $out"
+        "target/cxx_$name" "$out" 2>&1 | tee -a "$log" || status=1
+    done
+    local passed failed
+    passed=$(grep -c '^ok ' "$log" || true)
+    failed=$(grep -c '^FAIL' "$log" || true)
+    if [[ $status -ne 0 && $failed -eq 0 ]]; then
+        failed=1 # a program died without reporting a failure (crash, abort): count it
+    fi
+    rm -rf "$out" "$log"
+    echo "cxx: ${passed} passed, ${failed} failed"
+    return "$status"
+}
+
+SECTIONS+=(cxx)
