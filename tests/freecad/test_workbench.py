@@ -1,0 +1,368 @@
+"""Tests of the Tessera workbench in a real FreeCADCmd (Debian's freecad-python3, 0.20).
+
+Run: HOME=$(mktemp -d) freecadcmd tests/freecad/test_workbench.py -M target/freecad/Mod/Tessera
+(the workbench folder built by scripts/build_freecad_wb.sh). Prints `ok <name>` or
+`FAIL <name>` per test and a closing `freecad: N passed, N failed`; exits 1 on any failure.
+"""
+
+import math
+import os
+import sys
+import tempfile
+import traceback
+
+import FreeCAD as App
+import Import
+import Part
+
+import tessera
+import tessera_wb
+from tessera_wb import feature
+
+#: Relative tolerance of the volume checks (Part volumes of planar solids are exact to
+#: rounding; the kernel's sums to 1e-9).
+VOLUME_RTOL = 1e-6
+
+TMP = tempfile.mkdtemp(prefix="tessera-freecad-")
+RESULTS = []
+
+
+def test(fn):
+    RESULTS.append(fn)
+    return fn
+
+
+def new_doc(name: str):
+    return App.newDocument(name)
+
+
+def volume_sum(obj) -> float:
+    return sum(s.Volume for s in obj.Shape.Solids)
+
+
+def domain_volume(obj, assembly=None) -> float:
+    assembly = assembly or obj.Proxy.assembly(obj)
+    w, h, t = assembly.domain
+    return w * h * t * obj.GridX * obj.GridY
+
+
+def check_solids(obj, expected: int) -> None:
+    solids = obj.Shape.Solids
+    assert obj.Shape.ShapeType == "Compound", obj.Shape.ShapeType
+    assert len(solids) == expected, f"{len(solids)} solids, expected {expected}"
+    for i, s in enumerate(solids):
+        assert s.isValid(), f"solid {i} is not valid"
+        assert len(s.Shells) == 1 and s.Shells[0].isClosed(), f"solid {i} is not one closed shell"
+        assert s.Volume > 0, f"solid {i} has volume {s.Volume}"
+
+
+def close(a: float, b: float, rtol: float = VOLUME_RTOL) -> bool:
+    return abs(a - b) <= rtol * abs(b)
+
+
+# ----------------------------------------------------------------------------- set-up
+
+
+@test
+def bundled_module_is_used():
+    assert os.path.dirname(os.path.dirname(tessera.__file__)) == tessera_wb.LIB, tessera.__file__
+
+
+@test
+def preset_enumeration_lists_the_registry():
+    doc = new_doc("enum")
+    obj = feature.make_preset(doc)
+    assert list(obj.getEnumerationsOfProperty("Preset")) == [p.name for p in tessera.presets()]
+    spec = tessera.preset(obj.Preset)
+    for p in spec.params:
+        prop = feature._param_property(obj, p.key)
+        assert prop in obj.PropertiesList, prop
+        kind = obj.getTypeIdOfProperty(prop)
+        want = "App::PropertyIntegerConstraint" if p.integer else "App::PropertyFloatConstraint"
+        assert kind == want, (prop, kind)
+        assert math.isclose(float(getattr(obj, prop)), p.default), (prop, getattr(obj, prop), p.default)
+    App.closeDocument(doc.Name)
+
+
+@test
+def every_preset_gives_valid_solids_filling_the_domain():
+    doc = new_doc("every")
+    obj = feature.make_preset(doc)
+    for spec in tessera.presets():
+        obj.Preset = spec.name
+        doc.recompute()
+        assert obj.isValid(), f"{spec.name}: {obj.Status}"
+        assembly = tessera.generate(spec.name, **obj.Proxy.params(obj))
+        check_solids(obj, len(assembly))
+        total = volume_sum(obj)
+        kernel = sum(t.volume for t in assembly.tiles)
+        assert close(total, kernel), f"{spec.name}: Part volume {total} != kernel's {kernel}"
+        if spec.tiling:
+            want = domain_volume(obj, assembly)
+            assert close(total, want), f"{spec.name}: volume {total} != W*H*T = {want}"
+        else:
+            assert total < domain_volume(obj, assembly), spec.name
+        print(f"    {spec.name}: {len(assembly)} solids, {sum(len(s.Faces) for s in obj.Shape.Solids)} faces "
+              f"from {assembly.triangle_count} triangles, tiling={spec.tiling}")
+    App.closeDocument(doc.Name)
+
+
+@test
+def coplanar_triangles_become_one_face():
+    doc = new_doc("merge")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    doc.recompute()
+    assembly = obj.Proxy.assembly(obj)
+    _w, _h, t = assembly.domain
+    for solid, tile in zip(obj.Shape.Solids, assembly.tiles):
+        assert len(solid.Faces) < len(tile.triangles), (len(solid.Faces), len(tile.triangles))
+        caps = [f for f in solid.Faces if isinstance(f.Surface, Part.Plane) and f.BoundBox.ZLength < 1e-9]
+        bottom = [f for f in caps if abs(f.BoundBox.ZMin) < 1e-9]
+        top = [f for f in caps if abs(f.BoundBox.ZMax - t) < 1e-9]
+        assert len(bottom) == 1 and len(top) == 1, (len(bottom), len(top))
+        # The hexagonal caps: six corners each.
+        assert len(bottom[0].Vertexes) >= 6, len(bottom[0].Vertexes)
+    App.closeDocument(doc.Name)
+
+
+@test
+def property_change_recomputes():
+    doc = new_doc("change")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    doc.recompute()
+    n0 = len(obj.Shape.Solids)
+    obj.n = 6
+    assert "Touched" in obj.State
+    doc.recompute()
+    check_solids(obj, n0 // 4 * 6)
+    obj.GridX, obj.GridY = 2, 3
+    doc.recompute()
+    check_solids(obj, n0 // 4 * 6 * 6)
+    assert close(volume_sum(obj), domain_volume(obj))
+    App.closeDocument(doc.Name)
+
+
+@test
+def preset_change_recreates_its_parameters():
+    doc = new_doc("switch")
+    names = [p.name for p in tessera.presets()]
+    obj = feature.make_preset(doc, names[0])
+    first = set(obj.ParamKeys)
+    other = next(n for n in names if {p.key for p in tessera.preset(n).params} != first)
+    obj.Preset = other
+    want = [p.key for p in tessera.preset(other).params]
+    assert list(obj.ParamKeys) == want, (list(obj.ParamKeys), want)
+    for key in first - set(want):
+        assert feature._param_property(obj, key) not in obj.PropertiesList, key
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    App.closeDocument(doc.Name)
+
+
+# ----------------------------------------------------------------------------- curves
+
+
+def hex_quad_hex_curves(doc, bend: float = 0.0):
+    """Four control curves of the 2x2 hexagon-quad-hexagon loft, each a different kind of
+    FreeCAD object: a Part wire, a Draft wire, a sketch line, a BSpline edge."""
+    import Draft
+    import Sketcher  # noqa: F401 - registers Sketcher::SketchObject
+
+    a, h = 1.0, math.sqrt(3.0) / 2.0
+    ends = []
+    for row in range(2):
+        for i in range(2):
+            x, y = i * a + (a / 2 if row else 0.0), row * h
+            dx = -a / 2 if row else a / 2
+            ends.append((App.Vector(x, y, 0), App.Vector(x + dx, y, 1)))
+    objs = []
+    part = doc.addObject("Part::Feature", "PartWire")
+    mid = (ends[0][0] + ends[0][1]) * 0.5
+    part.Shape = Part.makePolygon([ends[0][0], mid, ends[0][1]])
+    objs.append(part)
+    objs.append(Draft.make_wire([ends[1][0], ends[1][1]]))
+    sketch = doc.addObject("Sketcher::SketchObject", "Sketch")
+    # The sketch plane is the vertical plane y = const holding the line.
+    sketch.Placement = App.Placement(App.Vector(0, ends[2][0].y, 0), App.Rotation(App.Vector(1, 0, 0), 90))
+    sketch.addGeometry(Part.LineSegment(App.Vector(ends[2][0].x, 0, 0), App.Vector(ends[2][1].x, 1, 0)))
+    objs.append(sketch)
+    p, q = ends[3]
+    bspline = Part.BSplineCurve()
+    bspline.interpolate([p, (p + q) * 0.5 + App.Vector(0, bend, 0), q])
+    edge = doc.addObject("Part::Feature", "BSpline")
+    edge.Shape = bspline.toShape()
+    objs.append(edge)
+    doc.recompute()
+    return objs, (2 * a, 2 * h, 1.0)
+
+
+@test
+def curves_object_from_wires_sketches_and_bsplines():
+    doc = new_doc("curves")
+    curves, size = hex_quad_hex_curves(doc, bend=0.05)
+    obj = feature.make_curves(curves, size, doc)
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    check_solids(obj, 4)
+    assert close(volume_sum(obj), size[0] * size[1] * size[2])
+    # Moving a linked curve recomputes the loft.
+    before = [s.Volume for s in obj.Shape.Solids]
+    curves[0].Placement = App.Placement(App.Vector(0.1, 0.05, 0), App.Rotation())
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    after = [s.Volume for s in obj.Shape.Solids]
+    assert max(abs(x - y) for x, y in zip(before, after)) > 1e-6, "moving a curve changed nothing"
+    assert close(sum(after), size[0] * size[1] * size[2])
+    obj.GridX = 2
+    doc.recompute()
+    check_solids(obj, 8)
+    App.closeDocument(doc.Name)
+
+
+@test
+def bad_curve_puts_the_object_in_error():
+    doc = new_doc("badcurve")
+    curves, size = hex_quad_hex_curves(doc)
+    obj = feature.make_curves(curves, size, doc)
+    doc.recompute()
+    good = volume_sum(obj)
+    obj.Thickness = 2.0  # the curves end at z = 1
+    doc.recompute()
+    assert not obj.isValid()
+    assert "curve 0" in obj.Status and "span" in obj.Status, obj.Status
+    assert close(volume_sum(obj), good), "the last good shape is kept"
+    App.closeDocument(doc.Name)
+
+
+# ----------------------------------------------------------------------------- errors and files
+
+
+@test
+def kernel_error_is_a_recompute_error_and_the_document_survives():
+    doc = new_doc("error")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    doc.recompute()
+    solids = len(obj.Shape.Solids)
+    obj.rows = 3  # the kernel wants an even number of rows
+    doc.recompute()  # returns: the error is the object's, not an exception
+    assert not obj.isValid()
+    assert "Invalid" in obj.State or "Error" in obj.State, obj.State
+    assert "rows" in obj.Status and "even" in obj.Status, obj.Status
+    assert len(obj.Shape.Solids) == solids, "the last good shape is kept"
+    path = os.path.join(TMP, "error.FCStd")
+    doc.saveAs(path)
+    App.closeDocument(doc.Name)
+    doc = App.openDocument(path)
+    obj = doc.getObject("Tessera")
+    assert obj.rows == 3 and len(obj.Shape.Solids) == solids
+    obj.rows = 4
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    assert obj.Status.startswith("ok"), obj.Status
+    App.closeDocument(doc.Name)
+
+
+@test
+def save_reopen_recompute():
+    doc = new_doc("persist")
+    obj = feature.make_preset(doc, "pent-quad-pent")
+    obj.GridX = 2
+    doc.recompute()
+    volume, count, label = volume_sum(obj), len(obj.Shape.Solids), obj.Preset
+    curves, size = hex_quad_hex_curves(doc)
+    loft = feature.make_curves(curves, size, doc)
+    doc.recompute()
+    curve_names = [c.Name for c in curves]
+    path = os.path.join(TMP, "persist.FCStd")
+    doc.saveAs(path)
+    App.closeDocument(doc.Name)
+
+    doc = App.openDocument(path)
+    obj, loft = doc.getObject("Tessera"), doc.getObject("TesseraCurves")
+    assert type(obj.Proxy).__name__ == "TesseraPreset", type(obj.Proxy)
+    assert type(loft.Proxy).__name__ == "TesseraCurves", type(loft.Proxy)
+    assert obj.Preset == label and obj.GridX == 2
+    assert list(obj.getEnumerationsOfProperty("Preset")) == [p.name for p in tessera.presets()]
+    assert len(obj.Shape.Solids) == count and close(volume_sum(obj), volume)
+    assert [c.Name for c in loft.Curves] == curve_names
+    obj.touch()
+    loft.touch()
+    doc.recompute()
+    assert obj.isValid() and loft.isValid(), (obj.Status, loft.Status)
+    check_solids(obj, count)
+    assert close(volume_sum(obj), volume)
+    obj.cell = 2.0
+    doc.recompute()
+    assert close(volume_sum(obj), 4 * volume), (volume_sum(obj), volume)
+    App.closeDocument(doc.Name)
+
+
+@test
+def step_export_and_reimport_keep_the_volume():
+    doc = new_doc("step")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    obj.GridX = 2
+    doc.recompute()
+    volume, count = volume_sum(obj), len(obj.Shape.Solids)
+    path = os.path.join(TMP, "tiles.step")
+    Import.export([obj], path)
+    assert os.path.getsize(path) > 0
+    back = new_doc("stepback")
+    Import.insert(path, back.Name)
+    solids = [s for o in back.Objects if hasattr(o, "Shape") for s in o.Shape.Solids]
+    # Import.insert may add the compound and its children: count each solid once.
+    unique = {(round(s.Volume, 9), tuple(round(c, 6) for c in s.CenterOfMass)) for s in solids}
+    assert len(unique) == count, (len(unique), count)
+    shape = Part.read(path)
+    assert len(shape.Solids) == count, len(shape.Solids)
+    assert all(s.isValid() for s in shape.Solids)
+    assert close(sum(s.Volume for s in shape.Solids), volume), (sum(s.Volume for s in shape.Solids), volume)
+    App.closeDocument(back.Name)
+    App.closeDocument(doc.Name)
+
+
+@test
+def clearance_shrinks_every_tile():
+    doc = new_doc("clearance")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    doc.recompute()
+    full = [s.Volume for s in obj.Shape.Solids]
+    obj.Clearance = 0.02
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    check_solids(obj, len(full))
+    assert all(s < f for s, f in zip((s.Volume for s in obj.Shape.Solids), full))
+    # Tiles 0 and 1 share an interface; the kernel offsets planar faces exactly and the
+    # triangulated curved ones to within a few per cent of the gap.
+    a, b = obj.Shape.Solids[0], obj.Shape.Solids[1]
+    gap = a.distToShape(b)[0]
+    assert 0.02 * 0.95 <= gap <= 0.02 * 1.5, gap
+    App.closeDocument(doc.Name)
+
+
+# ----------------------------------------------------------------------------- runner
+
+
+def main() -> int:
+    import time
+
+    passed = failed = 0
+    for fn in RESULTS:
+        start = time.perf_counter()
+        try:
+            fn()
+        except Exception:  # noqa: BLE001 - a failing test is reported, the run goes on
+            failed += 1
+            print(f"\nFAIL {fn.__name__}\n{traceback.format_exc()}")
+            for name in list(App.listDocuments()):
+                App.closeDocument(name)
+        else:
+            passed += 1
+            print(f"\nok   {fn.__name__} ({time.perf_counter() - start:.1f} s)")
+    print(f"\nfreecad: {passed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+status = main()
+sys.stdout.flush()
+os._exit(status)
