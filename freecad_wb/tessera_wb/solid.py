@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 import Part
 
-#: Two triangles are coplanar when their unit normals differ by less than this (radians,
-#: about 1e-8; the kernel's planar interfaces agree to ~1e-14)...
+#: Two triangles are coplanar when their unit normals differ by less than this in every
+#: component (about an angle in radians; the kernel's planar interfaces agree to ~1e-14)...
 ANGLE_TOLERANCE = 1e-8
 #: ... and their plane offsets by less than this fraction of the tile's bounding diagonal.
 OFFSET_TOLERANCE = 1e-9
@@ -61,7 +61,6 @@ def _regions(vertices: np.ndarray, triangles: np.ndarray, normal: np.ndarray, ta
     p = vertices[triangles]
     offset = np.einsum("ij,ij->i", normal, p[:, 0])
     diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) or 1.0
-    cos_limit = np.cos(ANGLE_TOLERANCE)
     offset_limit = OFFSET_TOLERANCE * diagonal
     tag_rows = [tuple(row) for row in np.asarray(tags).tolist()] if tags is not None else [()] * m
 
@@ -83,7 +82,7 @@ def _regions(vertices: np.ndarray, triangles: np.ndarray, normal: np.ndarray, ta
                 continue
             if (
                 tag_rows[t] == tag_rows[other]
-                and float(normal[t] @ normal[other]) >= cos_limit
+                and float(np.abs(normal[t] - normal[other]).max()) <= ANGLE_TOLERANCE
                 and abs(offset[t] - offset[other]) <= offset_limit
             ):
                 rt, ro = find(t), find(other)
@@ -92,7 +91,17 @@ def _regions(vertices: np.ndarray, triangles: np.ndarray, normal: np.ndarray, ta
     groups: dict[int, list[int]] = {}
     for t in range(m):
         groups.setdefault(find(t), []).append(t)
-    return list(groups.values())
+    regions = []
+    for group in groups.values():
+        # Small normal differences could chain along a gently curved surface: a region is
+        # kept only if all its vertices lie on the plane of its first triangle.
+        seed = group[0]
+        corners = vertices[triangles[group].ravel()]
+        if len(group) == 1 or np.abs(corners @ normal[seed] - offset[seed]).max() <= offset_limit:
+            regions.append(group)
+        else:
+            regions.extend([t] for t in group)
+    return regions
 
 
 def _loops(triangles: np.ndarray, region: list[int]) -> list[list[int]] | None:
@@ -145,7 +154,7 @@ def _build(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray, reg
         else:
             loops_each = [loops]
         for loops in loops_each:
-            face = _face(vertices, normals[region[0]].tolist(), [wire(loop) for loop in loops], loops)
+            face = _face(normals[region[0]].tolist(), [wire(loop) for loop in loops])
             if face is None:
                 return None
             faces.append(face)
@@ -158,17 +167,18 @@ def _build(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray, reg
         return None
 
 
-def _face(vertices: np.ndarray, normal: list[float], wires: list, loops: list[list[int]]):
-    """A planar face bounded by `wires` (the outer one is the loop of largest area),
-    oriented along `normal`."""
+def _face(normal: list[float], wires: list):
+    """A planar face bounded by `wires` (outer boundary and holes), oriented along
+    `normal`."""
     try:
         if len(wires) == 1:
             face = Part.Face(wires[0])
         else:
-            areas = [_loop_area(vertices, loop, normal) for loop in loops]
-            outer = int(np.argmax(areas))
-            face = Part.Face(wires[outer])
-            face.cutHoles([w for i, w in enumerate(wires) if i != outer])
+            # Outer boundary and holes: the bullseye face maker orients the inner wires.
+            face = Part.makeFace(wires, "Part::FaceMakerBullseye")
+            if len(face.Faces) != 1 or not face.isValid():
+                return None
+            face = face.Faces[0]
         u0, u1, v0, v1 = face.ParameterRange
         n = face.normalAt(0.5 * (u0 + u1), 0.5 * (v0 + v1))
         if n.x * normal[0] + n.y * normal[1] + n.z * normal[2] < 0:
@@ -176,9 +186,3 @@ def _face(vertices: np.ndarray, normal: list[float], wires: list, loops: list[li
         return face
     except Part.OCCError:
         return None
-
-
-def _loop_area(vertices: np.ndarray, loop: list[int], normal: np.ndarray) -> float:
-    """Signed area of a loop projected along `normal`."""
-    p = vertices[loop]
-    return float(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0) @ np.asarray(normal)) * 0.5
