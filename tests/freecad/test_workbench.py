@@ -60,6 +60,20 @@ def close(a: float, b: float, rtol: float = VOLUME_RTOL) -> bool:
     return abs(a - b) <= rtol * abs(b)
 
 
+def check_placement(obj, assembly) -> None:
+    """Solid k is placed tile k of the kernel (`placed_tiles()` order): same volume, same
+    centroid. Catches a wrong rotation, mirror or translation of an instanced copy."""
+    w, h, t = assembly.domain
+    tol = 1e-7 * math.sqrt(w * w + h * h + t * t)
+    placed = assembly.placed_tiles()
+    assert len(placed) == len(obj.Shape.Solids), (len(placed), len(obj.Shape.Solids))
+    for (name, tile), s in zip(placed, obj.Shape.Solids):
+        assert close(s.Volume, tile.volume), (name, s.Volume, tile.volume)
+        c = s.CenterOfMass
+        d = math.dist((c.x, c.y, c.z), tile.centroid)
+        assert d <= tol, f"{name}: centroid {c} is {d} from the kernel's {tile.centroid}"
+
+
 # ----------------------------------------------------------------------------- set-up
 
 
@@ -94,6 +108,7 @@ def every_preset_gives_valid_solids_filling_the_domain():
         assert obj.isValid(), f"{spec.name}: {obj.Status}"
         assembly = tessera.generate(spec.name, **obj.Proxy.params(obj))
         check_solids(obj, len(assembly))
+        check_placement(obj, assembly)
         total = volume_sum(obj)
         kernel = sum(t.volume for t in assembly.tiles)
         assert close(total, kernel), f"{spec.name}: Part volume {total} != kernel's {kernel}"
@@ -139,6 +154,8 @@ def property_change_recomputes():
     doc.recompute()
     check_solids(obj, n0 // 4 * 6 * 6)
     assert close(volume_sum(obj), domain_volume(obj))
+    assembly = tessera.generate("hex-quad-hex", (2, 3), **obj.Proxy.params(obj))
+    check_placement(obj, assembly)
     App.closeDocument(doc.Name)
 
 
