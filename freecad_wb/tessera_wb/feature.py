@@ -101,6 +101,8 @@ class TesseraFeature:
         try:
             start = time.perf_counter()
             assembly = self.assembly(obj)
+            # The kernel's budget of placed tiles applies to the grid of solids too.
+            assembly.set_grid(int(obj.GridX), int(obj.GridY))
             report = assembly.report()
             kernel = time.perf_counter() - start
             start = time.perf_counter()

@@ -2,7 +2,8 @@
 # FreeCAD: install FreeCAD 0.20 (Debian's freecad-python3, FreeCADCmd on the system Python
 # 3.11) if it is missing, build the workbench folder (scripts/build_freecad_wb.sh: freecad_wb/
 # with the `tessera` wheel unpacked into lib/) and run tests/freecad in a real freecadcmd with
-# a scratch HOME. Cost: the wheel build (shared with the python section's) plus ~2 minutes.
+# a scratch HOME, then the GUI part (tests/freecad/test_gui.py) in the real FreeCAD GUI on
+# offscreen Qt. Cost: the wheel build (shared with the python section's) plus ~3 minutes.
 
 section_freecad() {
     need_cargo
@@ -22,18 +23,56 @@ section_freecad() {
     log=$(mktemp)
     home=$(mktemp -d)
     HOME="$home" freecadcmd tests/freecad/test_workbench.py -M "$mod" 2>&1 | tee "$log" || status=$?
-    local line passed=0 failed=0
-    line=$(grep -aE '^freecad: [0-9]+ passed, [0-9]+ failed' "$log" | tail -n 1 || true)
-    if [[ -n "$line" ]]; then
-        read -r passed failed < <(sed -E 's/^freecad: ([0-9]+) passed, ([0-9]+) failed.*/\1 \2/' <<<"$line")
-    fi
-    if [[ -z "$line" || $failed -gt 0 ]]; then
-        status=1
-        [[ -n "$line" ]] || failed=1 # freecadcmd died before the summary (crash): count it
-    fi
+    local passed=0 failed=0
+    _freecad_count freecad "$log"
+
+    # The GUI part (workbench, toolbar, commands, view providers) in the real FreeCAD GUI on
+    # offscreen Qt, with a user.cfg that autoloads the workbench and skips the Start page.
+    say "freecad tests/freecad/test_gui.py (QT_QPA_PLATFORM=offscreen)"
+    cat >"$home/user.cfg" <<'XML'
+<?xml version="1.0" encoding="UTF-8" standalone="no" ?>
+<FCParameters>
+  <FCParamGroup Name="Root">
+    <FCParamGroup Name="BaseApp">
+      <FCParamGroup Name="Preferences">
+        <FCParamGroup Name="General">
+          <FCText Name="AutoloadModule">TesseraWorkbench</FCText>
+        </FCParamGroup>
+        <FCParamGroup Name="Mod">
+          <FCParamGroup Name="Start">
+            <FCBool Name="ShowOnStartup" Value="0"/>
+          </FCParamGroup>
+        </FCParamGroup>
+      </FCParamGroup>
+    </FCParamGroup>
+  </FCParamGroup>
+</FCParameters>
+XML
+    local gui_log="$home/gui.out"
+    HOME="$home" QT_QPA_PLATFORM=offscreen TESSERA_TEST_OUT="$gui_log" \
+        timeout 600 freecad -u "$home/user.cfg" tests/freecad/test_gui.py -M "$mod" >/dev/null 2>&1 || status=$?
+    touch "$gui_log"
+    cat "$gui_log"
+    _freecad_count freecad-gui "$gui_log"
     rm -rf "$log" "$home"
     echo "freecad: ${passed} passed, ${failed} failed"
     return "$status"
+}
+
+# Add the counts of the closing line `<label>: N passed, N failed` of log $2 to `passed` and
+# `failed` (the caller's locals); no closing line (the program crashed) counts one failure.
+_freecad_count() {
+    local label=$1 log=$2 line p f
+    line=$(grep -aE "^$label: [0-9]+ passed, [0-9]+ failed" "$log" | tail -n 1 || true)
+    if [[ -z "$line" ]]; then
+        failed=$((failed + 1))
+        status=1
+        return
+    fi
+    read -r p f < <(sed -E "s/^$label: ([0-9]+) passed, ([0-9]+) failed.*/\1 \2/" <<<"$line")
+    passed=$((passed + p))
+    failed=$((failed + f))
+    [[ $f -eq 0 ]] || status=1
 }
 
 SECTIONS+=(freecad)

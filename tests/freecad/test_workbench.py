@@ -276,6 +276,11 @@ def kernel_error_is_a_recompute_error_and_the_document_survives():
     doc.recompute()
     assert obj.isValid(), obj.Status
     assert obj.Status.startswith("ok"), obj.Status
+    # A grid past the kernel's budget of placed tiles is refused before any solid is built.
+    obj.GridX, obj.GridY = 1000, 1000
+    doc.recompute()
+    assert not obj.isValid() and "budget" in obj.Status, obj.Status
+    assert len(obj.Shape.Solids) == solids
     App.closeDocument(doc.Name)
 
 

@@ -1,0 +1,133 @@
+"""Tests of the workbench's GUI part in the real FreeCAD GUI (offscreen Qt).
+
+Run: HOME=$(mktemp -d) QT_QPA_PLATFORM=offscreen freecad -u USER_CFG tests/freecad/test_gui.py
+-M target/freecad/Mod/Tessera, where USER_CFG autoloads TesseraWorkbench and hides the Start
+page (scripts/sections/50-freecad.sh writes one). Documents are left open (closing a 3D view under offscreen Qt crashes
+FreeCAD 0.20's Coin clean-up). The GUI prints into its report view, so
+results go to $TESSERA_TEST_OUT (one `ok`/`FAIL` line per test and a closing
+`freecad-gui: N passed, N failed`).
+"""
+
+import os
+import shutil
+import sys
+import tempfile
+import traceback
+
+OUT = open(os.environ.get("TESSERA_TEST_OUT", os.path.join(tempfile.gettempdir(), "tessera-gui.out")), "w",
+           buffering=1)
+sys.stdout = sys.stderr = OUT
+
+import FreeCAD as App  # noqa: E402
+import FreeCADGui as Gui  # noqa: E402
+import Part  # noqa: E402
+from PySide import QtGui  # noqa: E402
+
+import tessera  # noqa: E402
+from tessera_wb import commands, feature, view  # noqa: E402
+
+TMP = tempfile.mkdtemp(prefix="tessera-freecad-gui-")
+TESTS = []
+
+
+def test(fn):
+    TESTS.append(fn)
+    return fn
+
+
+@test
+def workbench_has_a_toolbar_and_menu_with_the_commands():
+    Gui.activateWorkbench("TesseraWorkbench")
+    assert type(Gui.activeWorkbench()).__name__ == "TesseraWorkbench", Gui.activeWorkbench()
+    assert os.path.isfile(Gui.activeWorkbench().Icon), Gui.activeWorkbench().Icon
+    names = set(Gui.listCommands())
+    for name in commands.COMMANDS:
+        assert name in names, name
+        pixmap = commands.COMMANDS[name].GetResources()["Pixmap"]
+        assert os.path.isfile(pixmap), pixmap
+    bars = [b for b in Gui.getMainWindow().findChildren(QtGui.QToolBar) if b.windowTitle() == "Tessera"]
+    assert bars, "no Tessera toolbar"
+    assert len([a for a in bars[0].actions() if not a.isSeparator()]) == len(commands.COMMANDS)
+
+
+@test
+def add_preset_command_makes_a_coloured_parametric_object():
+    doc = App.newDocument("gui")
+    Gui.runCommand("Tessera_AddPreset")
+    objs = [o for o in doc.Objects if type(getattr(o, "Proxy", None)).__name__ == "TesseraPreset"]
+    assert len(objs) == 1, doc.Objects
+    obj = objs[0]
+    assert obj.isValid(), obj.Status
+    vp = obj.ViewObject
+    assert isinstance(vp.Proxy, view.ViewProviderTessera)
+    assert os.path.isfile(vp.Proxy.getIcon())
+    faces = sum(len(s.Faces) for s in obj.Shape.Solids)
+    assert len(vp.DiffuseColor) == faces, (len(vp.DiffuseColor), faces)
+    assert len(set(vp.DiffuseColor)) > 1, "one colour per tile expected"
+
+
+@test
+def add_curves_command_uses_the_selection():
+    doc = App.newDocument("guicurves")
+    curves = []
+    for i, (x, dx) in enumerate(((0.0, 0.5), (1.0, 0.5))):
+        o = doc.addObject("Part::Feature", f"Curve{i}")
+        o.Shape = Part.makePolygon([App.Vector(x, 0, 0), App.Vector(x + dx, 0, 1)])
+        curves.append(o)
+    doc.recompute()
+    Gui.Selection.clearSelection()
+    for o in curves:
+        Gui.Selection.addSelection(o)
+    Gui.runCommand("Tessera_AddCurves")
+    lofts = [o for o in doc.Objects if type(getattr(o, "Proxy", None)).__name__ == "TesseraCurves"]
+    assert len(lofts) == 1, doc.Objects
+    loft = lofts[0]
+    assert [c.Name for c in loft.Curves] == [c.Name for c in curves]
+    assert all(not c.ViewObject.Visibility for c in curves), "the curves are hidden under the loft"
+    assert set(loft.ViewObject.Proxy.claimChildren()) == set(curves)
+    # The domain is guessed from the curves' bounds (here 1 x 1 x 1; both sites on one row).
+    assert loft.isValid(), loft.Status
+    assert len(loft.Shape.Solids) == 2
+
+
+@test
+def document_with_view_providers_saves_and_reopens():
+    doc = App.newDocument("guisave")
+    obj = feature.make_preset(doc, tessera.presets()[0].name)
+    doc.recompute()
+    path = os.path.join(TMP, "gui.FCStd")
+    doc.saveAs(path)
+    # Open a copy: documents stay open in this test (closing a 3D view under offscreen Qt
+    # crashes Coin's GL context clean-up in FreeCAD 0.20, outside the workbench).
+    copy = os.path.join(TMP, "gui-copy.FCStd")
+    shutil.copyfile(path, copy)
+    doc = App.openDocument(copy)
+    obj = doc.getObject(obj.Name)
+    assert isinstance(obj.ViewObject.Proxy, view.ViewProviderTessera), obj.ViewObject.Proxy
+    obj.n = 2
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    assert len(obj.ViewObject.DiffuseColor) == sum(len(s.Faces) for s in obj.Shape.Solids)
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(obj)
+    assert commands.COMMANDS["Tessera_Export"].IsActive()
+
+
+def main() -> int:
+    passed = failed = 0
+    for fn in TESTS:
+        try:
+            fn()
+        except Exception:  # noqa: BLE001 - reported, the run goes on
+            failed += 1
+            print(f"FAIL {fn.__name__}\n{traceback.format_exc()}")
+        else:
+            passed += 1
+            print(f"ok   {fn.__name__}")
+    print(f"freecad-gui: {passed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+status = main()
+OUT.flush()
+os._exit(status)
