@@ -20,6 +20,7 @@ and have no state of their own, so save / reopen restores them from the properti
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 import time
@@ -94,6 +95,12 @@ class TesseraFeature:
         """The kernel's assembly of one domain (grid 1x1) for the object's properties."""
         raise NotImplementedError
 
+    def _cache(self) -> dict:
+        """The solids of the last recompute (in memory only, never saved)."""
+        if not hasattr(self, "_solids"):
+            self._solids = {}
+        return self._solids
+
     # ----------------------------------------------------------------- FreeCAD hooks
 
     def execute(self, obj) -> None:
@@ -106,7 +113,7 @@ class TesseraFeature:
             report = assembly.report()
             kernel = time.perf_counter() - start
             start = time.perf_counter()
-            shape = build_shape(assembly, int(obj.GridX), int(obj.GridY), float(obj.Clearance))
+            shape = build_shape(assembly, int(obj.GridX), int(obj.GridY), float(obj.Clearance), self._cache())
             shaping = time.perf_counter() - start
         except Exception as error:  # noqa: BLE001 - every failure becomes the object's error
             message = f"{type(error).__name__}: {error}"
@@ -301,13 +308,34 @@ def curve_points(source, deflection: float) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- shapes
 
-def build_shape(assembly: tessera.Assembly, nx: int, ny: int, clearance: float):
+def build_shape(assembly: tessera.Assembly, nx: int, ny: int, clearance: float, cache: dict | None = None):
     """The compound of one `Part.Solid` per placed tile, in `instances()` order.
+
+    `cache` (a dict kept by the caller) holds the last domain's solids under a digest of the
+    kernel's meshes: a recompute whose geometry did not change (the grid, say) reuses them."""
+    key = _digest(assembly, clearance)
+    if cache is not None and cache.get("key") == key:
+        solids = cache["solids"]
+    else:
+        solids = domain_solids(assembly, clearance)
+        if cache is not None:
+            cache.clear()
+            cache.update(key=key, solids=solids)
+    w, h, _t = assembly.domain
+    placed = []
+    for gy in range(ny):
+        for gx in range(nx):
+            shift = App.Vector(gx * w, gy * h, 0.0)
+            placed.extend(solids if gx == 0 and gy == 0 else [s.translated(shift) for s in solids])
+    return Part.Compound(placed)
+
+
+def domain_solids(assembly: tessera.Assembly, clearance: float) -> list:
+    """One `Part.Solid` per tile of the domain.
 
     Only the prototype of each congruence class (`Assembly.shape_classes()`) is built and
     checked; its members are placed copies (a location on the shared geometry, plus one
-    mirrored copy per class with mirrored members), and grid cells are translations."""
-    w, h, _t = assembly.domain
+    mirrored copy per class with mirrored members)."""
     if clearance > 0:
         meshes = [(v, f, None) for v, f in shrunk_tiles(assembly, clearance)]
     else:
@@ -331,12 +359,18 @@ def build_shape(assembly: tessera.Assembly, nx: int, ny: int, clearance: float):
                 source = mirrored
                 m = m @ np.diag([1.0, 1.0, -1.0, 1.0])
             tiles[member.tile] = source.transformed(App.Matrix(*m.ravel().tolist()))
-    placed = []
-    for gy in range(ny):
-        for gx in range(nx):
-            shift = App.Vector(gx * w, gy * h, 0.0)
-            placed.extend(tiles if gx == 0 and gy == 0 else [s.translated(shift) for s in tiles])
-    return Part.Compound(placed)
+    return tiles
+
+
+def _digest(assembly: tessera.Assembly, clearance: float) -> bytes:
+    """A digest of the domain's meshes (and the clearance applied to them)."""
+    h = hashlib.blake2b(digest_size=20)
+    h.update(np.array([clearance, *assembly.domain], dtype=float).tobytes())
+    for t in assembly.tiles:
+        h.update(t.vertices.tobytes())
+        h.update(t.triangles.tobytes())
+        h.update(t.neighbors.tobytes())
+    return h.digest()
 
 
 def shrunk_tiles(assembly: tessera.Assembly, gap: float) -> list[tuple[np.ndarray, np.ndarray]]:

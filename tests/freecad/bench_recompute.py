@@ -44,6 +44,7 @@ print(f"{PRESET} {GRID[0]}x{GRID[1]}: {len(tiles)} tiles per domain, {len(obj.Sh
 
 
 def recompute():
+    obj.Proxy._cache().clear()  # the cold path: nothing reused from the last recompute
     obj.touch()
     doc.recompute()
 
@@ -64,6 +65,16 @@ row("kernel: tessera.generate", kernel)
 row("kernel: report + shape classes", report)
 row("Part: build_shape (1 prototype solid + 255 placed copies)", part)
 row("rest (property writes, Shape assignment)", total - kernel - report - part)
+
+
+def grid_change():
+    obj.GridX = 3 if obj.GridX == 4 else 4
+    doc.recompute()
+
+
+row("doc.recompute() after a grid change (domain solids reused)", median_time(grid_change))
+obj.GridX = GRID[0]
+doc.recompute()
 
 one = median_time(lambda: solid.tile_solid(tiles[0].vertices, tiles[0].triangles, tiles[0].neighbors, 0))
 row("Part: one tile solid (merged faces, isValid)", one)
