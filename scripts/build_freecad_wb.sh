@@ -4,7 +4,7 @@
 # which the abi3 wheel targets). Prints the folder's path on its last line.
 #
 # Install: copy (or symlink) that folder to FreeCAD's Mod directory, e.g.
-#   cp -r target/freecad/Mod/Tessera ~/.local/share/FreeCAD/Mod/    (FreeCAD 0.20: ~/.FreeCAD/Mod/)
+#   cp -r target/freecad/Mod/Tessera ~/.local/share/FreeCAD/Mod/    (older builds: ~/.FreeCAD/Mod/)
 # or run FreeCAD with `-M target/freecad/Mod/Tessera`.
 #
 # The wheel comes from ffi/python/build_wheel.sh, or from $TESSERA_WHEEL (already built).

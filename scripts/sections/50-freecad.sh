@@ -48,9 +48,12 @@ section_freecad() {
   </FCParamGroup>
 </FCParameters>
 XML
+    # Installed as a user would: copied into the user's Mod folder, no -M.
+    mkdir -p "$home/.local/share/FreeCAD/Mod"
+    cp -r "$mod" "$home/.local/share/FreeCAD/Mod/Tessera"
     local gui_log="$home/gui.out"
     HOME="$home" QT_QPA_PLATFORM=offscreen TESSERA_TEST_OUT="$gui_log" \
-        timeout 600 freecad -u "$home/user.cfg" tests/freecad/test_gui.py -M "$mod" >/dev/null 2>&1 || status=$?
+        timeout 600 freecad -u "$home/user.cfg" tests/freecad/test_gui.py >/dev/null 2>&1 || status=$?
     touch "$gui_log"
     cat "$gui_log"
     _freecad_count freecad-gui "$gui_log"
