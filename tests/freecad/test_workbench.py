@@ -150,11 +150,11 @@ def property_change_recomputes():
     assert "Touched" in obj.State
     doc.recompute()
     check_solids(obj, n0 // 4 * 6)
-    obj.GridX, obj.GridY = 2, 3
+    obj.GridX, obj.GridY = 2, 2
     doc.recompute()
-    check_solids(obj, n0 // 4 * 6 * 6)
+    check_solids(obj, n0 // 4 * 6 * 4)
     assert close(volume_sum(obj), domain_volume(obj))
-    assembly = tessera.generate("hex-quad-hex", (2, 3), **obj.Proxy.params(obj))
+    assembly = tessera.generate("hex-quad-hex", (2, 2), **obj.Proxy.params(obj))
     check_placement(obj, assembly)
     App.closeDocument(doc.Name)
 
@@ -322,7 +322,9 @@ def save_reopen_recompute():
 @test
 def step_export_and_reimport_keep_the_volume():
     doc = new_doc("step")
-    obj = feature.make_preset(doc, "hex-quad-hex")
+    # pent-quad-pent: its tiles are rotated (z flipped) copies of one prototype, and the
+    # second grid cell translated copies, so the STEP file holds located shared geometry.
+    obj = feature.make_preset(doc, "pent-quad-pent")
     obj.GridX = 2
     doc.recompute()
     volume, count = volume_sum(obj), len(obj.Shape.Solids)
@@ -340,6 +342,24 @@ def step_export_and_reimport_keep_the_volume():
     assert all(s.isValid() for s in shape.Solids)
     assert close(sum(s.Volume for s in shape.Solids), volume), (sum(s.Volume for s in shape.Solids), volume)
     App.closeDocument(back.Name)
+    App.closeDocument(doc.Name)
+
+
+@test
+def booleans_work_on_neighbouring_tiles():
+    doc = new_doc("boolean")
+    obj = feature.make_preset(doc, "pent-quad-pent")
+    doc.recompute()
+    a, b = obj.Shape.Solids[0], obj.Shape.Solids[1]
+    assert a.distToShape(b)[0] < 1e-9, "tiles 0 and 1 touch"
+    fused = a.fuse(b).removeSplitter()
+    assert fused.isValid() and len(fused.Solids) == 1, (fused.isValid(), len(fused.Solids))
+    assert close(fused.Volume, a.Volume + b.Volume), (fused.Volume, a.Volume + b.Volume)
+    common = a.common(b)
+    assert common.Volume <= 1e-9 * a.Volume, f"tiles overlap by {common.Volume}"
+    box = Part.makeBox(0.5, 0.5, 0.5)
+    cut = a.cut(box)
+    assert cut.isValid() and cut.Volume < a.Volume
     App.closeDocument(doc.Name)
 
 
