@@ -11,6 +11,7 @@
 #include "rust/cxx.h"  // rust::Error, the exception every failing call throws
 #include "tessera-cxx/src/lib.rs.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -101,6 +102,21 @@ int main(int argc, char **argv) {
         const std::string obj = out + "/" + name + ".obj";
         assembly->export_to(obj, 0.0);
         expect(obj_objects(obj) == assembly->instances().size(), "wrote " + obj + ", one object per instance");
+
+        // Jobs: the same result whatever the number of worker threads; progress reaches 1.
+        rust::Box<tessera::Job> one = tessera::new_job(1);
+        rust::Box<tessera::Job> two = tessera::new_job(2);
+        const rust::Slice<const tessera::Param> none;
+        rust::Box<tessera::Assembly> a1 = tessera::generate_job(name, none, 1, 1, *one);
+        rust::Box<tessera::Assembly> a2 = tessera::generate_job(name, none, 1, 1, *two);
+        bool same = a1->tile_count() == a2->tile_count();
+        for (std::size_t i = 0; same && i < a1->tile_count(); ++i) {
+            const rust::Vec<double> v1 = a1->tile_vertices(i), v2 = a2->tile_vertices(i);
+            same = std::equal(v1.begin(), v1.end(), v2.begin(), v2.end()) &&
+                   a1->tile_triangles(i).size() == a2->tile_triangles(i).size();
+        }
+        expect(same, name + ": identical tiles with 1 and 2 worker threads");
+        expect(one->progress() == 1.0 && !one->cancelled(), "a finished job reports progress 1");
 
         // Control curves of the host's own: two rows of two sites, alternate rows moving
         // half a spacing in opposite directions (the hexagon-quad-hexagon loft).

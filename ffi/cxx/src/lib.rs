@@ -14,6 +14,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use glam::DVec3;
 use tessera_core::curve::{ControlCurve, Interpolation};
@@ -135,12 +136,34 @@ pub mod ffi {
     extern "Rust" {
         /// The tiles of one periodic domain repeated `nx x ny` times.
         type Assembly;
+        /// Worker threads, cancellation and progress of kernel calls; one job may be
+        /// cancelled or polled from another thread while a call runs with it.
+        type Job;
+
+        /// A job with `threads` worker threads (0: one per core); the result does not
+        /// depend on it.
+        fn new_job(threads: usize) -> Box<Job>;
+        /// Ask the calls running with this job to stop: they throw "cancelled". A cancelled
+        /// job stays cancelled.
+        fn cancel(self: &Job);
+        /// Whether `cancel` was called.
+        fn cancelled(self: &Job) -> bool;
+        /// Fraction done (0..1, non-decreasing) of the calls made with this job.
+        fn progress(self: &Job) -> f64;
 
         /// Every preset of the kernel, in its stable order (never hard-code the names).
         fn presets() -> Result<Vec<PresetSpec>>;
         /// Build preset `name` with `params` (the rest at their defaults), repeated
         /// `nx x ny` times.
         fn generate(name: &str, params: &[Param], nx: usize, ny: usize) -> Result<Box<Assembly>>;
+        /// `generate` with the threads and cancellation of `job`.
+        fn generate_job(
+            name: &str,
+            params: &[Param],
+            nx: usize,
+            ny: usize,
+            job: &Job,
+        ) -> Result<Box<Assembly>>;
         /// A Delaunay Loft of control curves in the periodic domain `w x h x t`.
         fn from_curves(
             curves: &[Curve],
@@ -150,6 +173,18 @@ pub mod ffi {
             options: &CurveOptions,
             nx: usize,
             ny: usize,
+        ) -> Result<Box<Assembly>>;
+        /// `from_curves` with the threads and cancellation of `job`.
+        #[allow(clippy::too_many_arguments)]
+        fn from_curves_job(
+            curves: &[Curve],
+            w: f64,
+            h: f64,
+            t: f64,
+            options: &CurveOptions,
+            nx: usize,
+            ny: usize,
+            job: &Job,
         ) -> Result<Box<Assembly>>;
         /// A Delaunay Loft from the kernel's sites JSON text (README, "Sites files").
         fn from_sites_json(json: &str, nx: usize, ny: usize) -> Result<Box<Assembly>>;
@@ -197,6 +232,51 @@ pub struct Assembly {
     core: tessera_core::Assembly,
     recipe: Option<Recipe>,
     tiling: bool,
+}
+
+/// Worker threads, cancellation flag and progress of kernel calls.
+pub struct Job {
+    threads: usize,
+    stop: AtomicBool,
+    done: AtomicU64,
+}
+
+fn new_job(threads: usize) -> Box<Job> {
+    Box::new(Job { threads, stop: AtomicBool::new(false), done: AtomicU64::new(0f64.to_bits()) })
+}
+
+impl Job {
+    fn cancel(&self) {
+        self.stop.store(true, Ordering::SeqCst);
+    }
+
+    fn cancelled(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+
+    fn progress(&self) -> f64 {
+        f64::from_bits(self.done.load(Ordering::Relaxed))
+    }
+
+    /// Run `work` with this job's control, in a pool of `threads` workers if asked for.
+    fn run<T: Send>(&self, work: impl FnOnce(Control<'_>) -> Result<T, Error> + Send) -> Result<T, Error> {
+        // Non-negative f64s order like their bit patterns, so `fetch_max` keeps the largest.
+        let report = |fraction: f64| {
+            if fraction.is_finite() && fraction >= 0.0 {
+                self.done.fetch_max(fraction.min(1.0).to_bits(), Ordering::Relaxed);
+            }
+        };
+        let control = Control { cancel: Some(&self.stop), progress: Some(&report) };
+        if self.threads == 0 {
+            return work(control);
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads)
+            .thread_name(|i| format!("tessera-{i}"))
+            .build()
+            .map_err(|e| Error::Input(format!("cannot start {} worker threads: {e}", self.threads)))?;
+        pool.install(|| work(control))
+    }
 }
 
 /// Bit of the kernel's message returned for a panic caught at the boundary.
@@ -261,6 +341,16 @@ fn grid_counts(nx: usize, ny: usize) -> Result<(usize, usize), Error> {
 }
 
 fn generate(name: &str, params: &[ffi::Param], nx: usize, ny: usize) -> Result<Box<Assembly>, Error> {
+    generate_job(name, params, nx, ny, &new_job(0))
+}
+
+fn generate_job(
+    name: &str,
+    params: &[ffi::Param],
+    nx: usize,
+    ny: usize,
+    job: &Job,
+) -> Result<Box<Assembly>, Error> {
     guarded(|| {
         let (nx, ny) = grid_counts(nx, ny)?;
         let spec = preset::presets().into_iter().find(|p| p.name == name);
@@ -274,7 +364,7 @@ fn generate(name: &str, params: &[ffi::Param], nx: usize, ny: usize) -> Result<B
                 });
             }
         }
-        let (mut core, recipe) = preset::generate(name, &given, Control::default())?;
+        let (mut core, recipe) = job.run(|control| preset::generate(name, &given, control))?;
         core.set_grid(nx, ny)?;
         let tiling = spec.is_none_or(|s| s.tiling);
         Ok(Box::new(Assembly { core, recipe: Some(recipe), tiling }))
@@ -289,6 +379,20 @@ fn from_curves(
     options: &ffi::CurveOptions,
     nx: usize,
     ny: usize,
+) -> Result<Box<Assembly>, Error> {
+    from_curves_job(curves, w, h, t, options, nx, ny, &new_job(0))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn from_curves_job(
+    curves: &[ffi::Curve],
+    w: f64,
+    h: f64,
+    t: f64,
+    options: &ffi::CurveOptions,
+    nx: usize,
+    ny: usize,
+    job: &Job,
 ) -> Result<Box<Assembly>, Error> {
     guarded(|| {
         let domain = Domain::new(w, h, t)?;
@@ -316,7 +420,7 @@ fn from_curves(
         let loft_options =
             LoftOptions { tolerance, min_layers: options.layers as usize, ..LoftOptions::default() };
         sites::check_separation(&control, &domain)?;
-        let mut core = loft::build(domain, &control, &loft_options, Control::default())?;
+        let mut core = job.run(|c| loft::build(domain, &control, &loft_options, c))?;
         core.set_grid(nx, ny)?;
         Ok(Box::new(Assembly { core, recipe: None, tiling: true }))
     })

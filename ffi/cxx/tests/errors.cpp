@@ -108,6 +108,13 @@ int main(int argc, char **argv) {
     }, {"W = -1"});
     expect_error("malformed sites JSON", [] { tessera::from_sites_json("{\"domain\": 3}", 1, 1); }, {"domain"});
 
+    rust::Box<tessera::Job> job = tessera::new_job(0);
+    job->cancel();
+    expect_error("cancelled job", [&] {
+        tessera::generate_job(name, rust::Slice<const tessera::Param>(), 1, 1, *job);
+    }, {"cancel"});
+    expect(job->cancelled(), "a cancelled job stays cancelled");
+
     rust::Box<tessera::Assembly> assembly = preset(name, {});
     const std::size_t n = assembly->tile_count();
     expect_error("tile index out of range", [&] { assembly->tile_vertices(n); }, {std::to_string(n)});
