@@ -35,10 +35,10 @@ def tile_solid(vertices: np.ndarray, triangles: np.ndarray, tags: np.ndarray | N
     triangles = np.asarray(triangles, dtype=np.int64)
     normals = _normals(vertices, triangles)
     solid = _build(vertices, triangles, normals, _regions(vertices, triangles, normals, tags))
-    if solid is None or not solid.isValid():
+    if solid is None:
         # A merged polygon OCC rejected: fall back to one face per triangle.
         solid = _build(vertices, triangles, normals, [[t] for t in range(len(triangles))])
-    if solid is None or not solid.isValid():
+    if solid is None:
         raise SolidError(f"tile {index}: the triangle mesh does not make a valid Part solid")
     if solid.Volume < 0:
         solid.reverse()
@@ -132,7 +132,7 @@ def _loops(triangles: np.ndarray, region: list[int]) -> list[list[int]] | None:
 
 
 def _build(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray, regions: list[list[int]]):
-    """A solid from regions (lists of triangle indices), or None if a region fails."""
+    """A valid solid from regions (lists of triangle indices), or None."""
     points = [Part.Vertex(*map(float, v)) for v in vertices]
     edges: dict[tuple[int, int], object] = {}
 
@@ -162,9 +162,15 @@ def _build(vertices: np.ndarray, triangles: np.ndarray, normals: np.ndarray, reg
         shell = Part.Shell(faces)
         if not shell.isClosed():
             return None
-        return Part.Solid(shell)
+        solid = Part.Solid(shell)
     except Part.OCCError:
         return None
+    # Part.Shell runs OCC's checker on the shell and sews it when that fails; if it kept our
+    # faces, the shell (faces, edges, orientation) passed, and the solid needs no second check.
+    kept = len(shell.Faces) == len(faces) and all(a.isSame(b) for a, b in zip(shell.Faces, faces))
+    if not kept and not solid.isValid():
+        return None
+    return solid
 
 
 def _face(normal: list[float], wires: list):

@@ -77,7 +77,7 @@ obj.GridX = GRID[0]
 doc.recompute()
 
 one = median_time(lambda: solid.tile_solid(tiles[0].vertices, tiles[0].triangles, tiles[0].neighbors, 0))
-row("Part: one tile solid (merged faces, isValid)", one)
+row("Part: one tile solid (merged faces, checked by Part.Shell)", one)
 
 
 def every_tile():
