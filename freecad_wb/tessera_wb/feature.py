@@ -119,6 +119,7 @@ class TesseraFeature:
             message = f"{type(error).__name__}: {error}"
             obj.Status = message
             raise RuntimeError(f"{obj.Label}: {message}") from error
+        shape.Placement = obj.Placement  # keep where the user put the object
         obj.Shape = shape
         obj.TileCount = len(shape.Solids)
         obj.UniqueShapes = int(report["unique_shapes"])

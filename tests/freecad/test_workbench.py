@@ -156,6 +156,16 @@ def property_change_recomputes():
     assert close(volume_sum(obj), domain_volume(obj))
     assembly = tessera.generate("hex-quad-hex", (2, 2), **obj.Proxy.params(obj))
     check_placement(obj, assembly)
+    # The object's Placement survives recomputes and moves every solid.
+    moved = App.Placement(App.Vector(10, 0, 0), App.Rotation(App.Vector(0, 0, 1), 30))
+    obj.Placement = moved
+    obj.n = 4
+    doc.recompute()
+    p = obj.Placement
+    assert (p.Base - moved.Base).Length < 1e-12 and abs(p.Rotation.Angle - moved.Rotation.Angle) < 1e-12, p
+    tile = tessera.generate("hex-quad-hex", **obj.Proxy.params(obj)).tiles[0]
+    want = moved.multVec(App.Vector(*tile.centroid))
+    assert (obj.Shape.Solids[0].CenterOfMass - want).Length < 1e-7, (obj.Shape.Solids[0].CenterOfMass, want)
     App.closeDocument(doc.Name)
 
 
