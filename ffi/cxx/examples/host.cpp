@@ -1,5 +1,6 @@
 // A small C++ host of Tessera: list the presets, generate an assembly, check every tile
-// (closed, manifold, outward) and that the volumes fill the domain, build a loft from
+// (closed, manifold, outward), that the volumes fill the domain and that the shape classes
+// map their prototype onto every member; the same for every other preset; build a loft from
 // control curves of its own, and write both as OBJ through the kernel's exporter.
 //
 //   host [OUT_DIR] [PRESET]     (default: the current directory, the registry's first preset)
@@ -66,6 +67,22 @@ void check_assembly(const tessera::Assembly &assembly, const std::string &label)
         std::snprintf(line, sizeof line, "%s: tile volumes sum to W*H*T (relative error %.2e)", label.c_str(), error);
         expect(error <= 1e-9, line);
     }
+    // Instancing: every member's centroid is its class's map applied to the prototype's.
+    bool maps_ok = true;
+    std::size_t members = 0;
+    for (const auto &c : assembly.shape_classes()) {
+        const auto p = assembly.tile_centroid(c.prototype);
+        for (const auto &m : c.members) {
+            const auto want = assembly.tile_centroid(m.tile);
+            for (int r = 0; r < 3; ++r) {
+                const double got = m.matrix[4 * r] * p[0] + m.matrix[4 * r + 1] * p[1] + m.matrix[4 * r + 2] * p[2] +
+                                   m.matrix[4 * r + 3];
+                maps_ok = maps_ok && std::abs(got - want[r]) <= 1e-7 * (size[0] + size[1] + size[2]);
+            }
+            ++members;
+        }
+    }
+    expect(maps_ok && members == assembly.tile_count(), label + ": shape classes map prototypes onto every tile");
     const auto grid = assembly.grid();
     expect(assembly.instances().size() == assembly.tile_count() * grid[0] * grid[1],
            label + ": one instance per tile and grid cell");
@@ -102,6 +119,12 @@ int main(int argc, char **argv) {
         const std::string obj = out + "/" + name + ".obj";
         assembly->export_to(obj, 0.0);
         expect(obj_objects(obj) == assembly->instances().size(), "wrote " + obj + ", one object per instance");
+
+        // Every preset of the registry, at its defaults.
+        for (const auto &p : presets) {
+            if (std::string(p.name) == name) continue;
+            check_assembly(*tessera::generate(p.name, rust::Slice<const tessera::Param>(), 1, 1), std::string(p.name));
+        }
 
         // Jobs: the same result whatever the number of worker threads; progress reaches 1.
         rust::Box<tessera::Job> one = tessera::new_job(1);

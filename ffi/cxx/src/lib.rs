@@ -133,6 +133,27 @@ pub mod ffi {
         pub name: String,
     }
 
+    /// A member of a congruence class: `p_member = M p_prototype` (homogeneous, column
+    /// vectors).
+    #[derive(Clone, Debug)]
+    pub struct ShapeMember {
+        /// Index of the member tile.
+        pub tile: usize,
+        /// `M`, 4 x 4 row-major (`matrix[4 * row + column]`).
+        pub matrix: [f64; 16],
+        /// Whether `M` reverses orientation (a mirror image: determinant -1).
+        pub mirror: bool,
+    }
+
+    /// Tiles congruent to one prototype (mirror images included): instance the prototype.
+    #[derive(Clone, Debug)]
+    pub struct ShapeClass {
+        /// Index of the tile whose mesh is the prototype.
+        pub prototype: usize,
+        /// Every member, the prototype included (with the identity).
+        pub members: Vec<ShapeMember>,
+    }
+
     extern "Rust" {
         /// The tiles of one periodic domain repeated `nx x ny` times.
         type Assembly;
@@ -215,6 +236,10 @@ pub mod ffi {
         fn tile_volume(self: &Assembly, tile: usize) -> Result<f64>;
         /// The mesh invariants of tile `tile`.
         fn tile_check(self: &Assembly, tile: usize) -> Result<MeshCheck>;
+        /// Volume-weighted centroid of tile `tile`.
+        fn tile_centroid(self: &Assembly, tile: usize) -> Result<[f64; 3]>;
+        /// Congruence classes of the domain's tiles (for instancing one mesh per class).
+        fn shape_classes(self: &Assembly) -> Result<Vec<ShapeClass>>;
         /// Topology events, by increasing height.
         fn events(self: &Assembly) -> Vec<TopologyEvent>;
         /// Every placed tile, cell by cell (x fastest), tile by tile within a cell.
@@ -515,6 +540,40 @@ impl Assembly {
                 area: c.area,
                 components: c.components,
             })
+        })
+    }
+
+    fn tile_centroid(&self, tile: usize) -> Result<[f64; 3], Error> {
+        guarded(|| Ok(self.tile(tile)?.centroid().to_array()))
+    }
+
+    fn shape_classes(&self) -> Result<Vec<ffi::ShapeClass>, Error> {
+        guarded(|| {
+            Ok(self
+                .core
+                .shape_classes()
+                .classes
+                .iter()
+                .map(|c| ffi::ShapeClass {
+                    prototype: c.prototype,
+                    members: c
+                        .members
+                        .iter()
+                        .map(|(tile, map)| {
+                            let (r, t) = (map.rotation, map.translation);
+                            let mut matrix = [0.0; 16];
+                            for row in 0..3 {
+                                for col in 0..3 {
+                                    matrix[4 * row + col] = r.col(col)[row];
+                                }
+                                matrix[4 * row + 3] = t[row];
+                            }
+                            matrix[15] = 1.0;
+                            ffi::ShapeMember { tile: *tile, matrix, mirror: map.is_mirror() }
+                        })
+                        .collect(),
+                })
+                .collect())
         })
     }
 
