@@ -92,6 +92,19 @@ pub enum Error {
         source: std::io::Error,
     },
     /// An output format that the exporters do not know.
-    #[error("unknown output format for {0} (expected .obj, .stl, .ply or .3mf)")]
+    #[error("unknown output format for {0} (expected .obj, .stl, .ply, .3mf, .usda or .usdc)")]
     Format(PathBuf),
+    /// A USD stage that could not be encoded (a malformed prim path, an index past int32...).
+    #[error("USD: {0}")]
+    Usd(String),
+    /// A capability that this build of the crate leaves out (a cargo feature that is off).
+    #[error("{what} is not in this build: it needs the cargo feature '{feature}' ({hint})")]
+    FeatureDisabled {
+        /// What was asked for.
+        what: String,
+        /// The cargo feature that provides it.
+        feature: &'static str,
+        /// How to build with it.
+        hint: String,
+    },
 }

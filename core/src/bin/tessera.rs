@@ -5,6 +5,8 @@
 //! tessera generate PRESET [--set key=value]... [--grid NXxNY] -o OUT [--report R.json]
 //!                  [--clearance GAP] [--threads N]
 //! tessera generate --sites SITES.json [--grid NXxNY] -o OUT [--report R.json] ...
+//! tessera generate PRESET -o OUT.usda|OUT.usdc [--usd-layout instancer|instanceable|flat]
+//!                  [--units mm|cm|m|in|ft]
 //! tessera demo [-o DIR]
 //! ```
 //!
@@ -18,6 +20,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use rayon::prelude::*;
+use tessera_core::export::usd::{self, Layout, Origin, Units, UsdOptions};
 use tessera_core::export::{self, Format};
 use tessera_core::loft::{self, Control};
 use tessera_core::mesh::Tile;
@@ -70,7 +73,8 @@ struct GenerateArgs {
     /// Repeat the domain NX times in x and NY times in y.
     #[arg(long, value_name = "NXxNY", value_parser = parse_grid, default_value = "1x1")]
     grid: Grid,
-    /// Output mesh; the format follows the extension: .obj, .stl, .ply or .3mf.
+    /// Output mesh; the format follows the extension: .obj, .stl, .ply, .3mf, or USD (.usda,
+    /// .usdc: one prototype per unique shape, instanced).
     #[arg(short, long, value_name = "OUT")]
     output: PathBuf,
     /// Also write the validation report as JSON.
@@ -82,6 +86,20 @@ struct GenerateArgs {
     /// Worker threads for the job (default: one per core); the output does not depend on it.
     #[arg(long, value_name = "N")]
     threads: Option<NonZeroUsize>,
+    /// USD only: place tiles by a PointInstancer, by instanceable references, or flat meshes.
+    #[arg(long, value_name = "LAYOUT", value_parser = parse_layout, default_value = "instancer")]
+    usd_layout: Layout,
+    /// USD only: the length of one model unit (the stage's metersPerUnit).
+    #[arg(long, value_name = "UNITS", value_parser = parse_units, default_value = "mm")]
+    units: Units,
+}
+
+fn parse_layout(text: &str) -> std::result::Result<Layout, String> {
+    Layout::from_name(text).map_err(|e| e.to_string())
+}
+
+fn parse_units(text: &str) -> std::result::Result<Units, String> {
+    Units::from_name(text).map_err(|e| e.to_string())
 }
 
 /// Repetitions of the domain, as given on the command line (checked by `Assembly::set_grid`).
@@ -182,13 +200,23 @@ fn generate(args: &GenerateArgs) -> Result<()> {
     };
 
     with_threads(args.threads, || {
-        let (report, meshes) = produce(&source, args.grid, args.clearance)?;
-        let mut staged = vec![Staged::meshes(&args.output, &meshes)?];
+        let (report, objects, staged) = if usd::is_usd(Format::from_path(&args.output)?) {
+            let (report, assembly, origin) = build(&source, args.grid, args.clearance)?;
+            let options =
+                UsdOptions { units: args.units, layout: args.usd_layout, origin, clearance: args.clearance };
+            let staged = Staged::usd(&args.output, &assembly, &options)?;
+            (report, assembly.instances().len(), staged)
+        } else {
+            let (report, meshes) = produce(&source, args.grid, args.clearance)?;
+            let staged = Staged::meshes(&args.output, &meshes)?;
+            (report, meshes.len(), staged)
+        };
+        let mut staged = vec![staged];
         if let Some(path) = &args.report {
             staged.push(Staged::bytes(path, report.to_json().as_bytes())?);
         }
         commit(staged)?;
-        let mut text = format!("wrote {} ({} objects)\n", args.output.display(), meshes.len());
+        let mut text = format!("wrote {} ({objects} objects)\n", args.output.display());
         if let Some(path) = &args.report {
             text.push_str(&format!("wrote {}\n", path.display()));
         }
@@ -236,24 +264,35 @@ fn demo(dir: &Path) -> Result<()> {
 
 /// Build the assembly, repeat it, check it, and place (and shrink) its tiles for export.
 fn produce(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Vec<(String, Tile)>)> {
-    let (mut assembly, recipe, tiling) = match source {
+    let (report, assembly, _) = build(source, grid, gap)?;
+    Ok((report, assembly.placed_tiles()))
+}
+
+/// Build the assembly, repeat it, check it, and shrink its tiles by `gap`; with where it came
+/// from (the resolved recipe, or the sites file and its text) for the USD recipe attributes.
+fn build(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Assembly, Origin)> {
+    let (mut assembly, recipe, tiling, origin) = match source {
         Source::Preset { name, params } => {
             let (assembly, recipe) = preset::generate(name, params, Control::default())?;
             let tiling = preset::presets().iter().find(|p| p.name == recipe.preset).is_none_or(|p| p.tiling);
-            (assembly, Some(recipe), tiling)
+            let origin = Origin::Preset(recipe.clone());
+            (assembly, Some(recipe), tiling, origin)
         }
         Source::Sites(path) => {
             let input = sites::load(path).map_err(|e| naming_file(path, e))?;
             let assembly = loft::build(input.domain, &input.curves, &input.options, Control::default())?;
-            (assembly, None, true)
+            let json = std::fs::read_to_string(path)
+                .map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+            let origin = Origin::Sites { file: path.display().to_string(), json };
+            (assembly, None, true, origin)
         }
     };
     assembly.set_grid(grid.nx, grid.ny)?;
     let shapes = assembly.shape_classes();
     let mut report = report::report(&assembly, &shapes, recipe.as_ref(), tiling);
     report.clearance = gap;
-    let meshes = if gap > 0.0 { shrunk(&assembly, gap)?.placed_tiles() } else { assembly.placed_tiles() };
-    Ok((report, meshes))
+    let assembly = if gap > 0.0 { shrunk(&assembly, gap)? } else { assembly };
+    Ok((report, assembly, origin))
 }
 
 /// The assembly with every tile shrunk by the clearance `gap`.
@@ -365,6 +404,12 @@ impl Staged {
     fn meshes(dest: &Path, meshes: &[(String, Tile)]) -> Result<Staged> {
         let staged = Staged::new(dest);
         export::write_meshes(&staged.temp, meshes).map_err(|e| staged.rename_error(e))?;
+        Ok(staged)
+    }
+
+    fn usd(dest: &Path, assembly: &Assembly, options: &UsdOptions) -> Result<Staged> {
+        let staged = Staged::new(dest);
+        usd::write(&staged.temp, assembly, options).map_err(|e| staged.rename_error(e))?;
         Ok(staged)
     }
 

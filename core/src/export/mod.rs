@@ -1,10 +1,12 @@
 //! Exporters: named tile meshes to OBJ, binary STL, PLY and 3MF (one object per tile, for
-//! printing), always written atomically so that a failed export never leaves a partial file.
+//! printing), and assemblies to USD ([`usd`]: prototypes and instances), always written
+//! atomically so that a failed export never leaves a partial file.
 
 mod obj;
 mod ply;
 mod stl;
 mod threemf;
+pub mod usd;
 
 use std::borrow::Cow;
 use std::fs::{File, OpenOptions};
@@ -26,10 +28,15 @@ pub enum Format {
     Ply,
     /// 3D Manufacturing Format: one object and one build item per mesh.
     ThreeMf,
+    /// USD text layer (see [`usd`]).
+    Usda,
+    /// USD binary crate layer (see [`usd`]).
+    Usdc,
 }
 
 impl Format {
-    /// The format of `path`'s extension (`.obj`, `.stl`, `.ply`, `.3mf`, any case).
+    /// The format of `path`'s extension (`.obj`, `.stl`, `.ply`, `.3mf`, `.usda`, `.usdc`, any
+    /// case).
     pub fn from_path(path: &Path) -> Result<Format> {
         let extension = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         match extension.as_deref() {
@@ -37,6 +44,8 @@ impl Format {
             Some("stl") => Ok(Format::Stl),
             Some("ply") => Ok(Format::Ply),
             Some("3mf") => Ok(Format::ThreeMf),
+            Some("usda") => Ok(Format::Usda),
+            Some("usdc") => Ok(Format::Usdc),
             _ => Err(Error::Format(path.to_path_buf())),
         }
     }
@@ -46,14 +55,19 @@ impl Format {
 ///
 /// The meshes are validated first (indices in range, finite coordinates, and the limits of
 /// the format), so a bad mesh is reported as [`Error::Input`] naming it and no file is made.
+/// USD paths get a flat stage, one Mesh per entry; [`usd::write`] instances an assembly.
 pub fn write_meshes(path: &Path, meshes: &[(String, Tile)]) -> Result<()> {
     let format = Format::from_path(path)?;
     validate(format, meshes)?;
+    if usd::is_usd(format) {
+        return usd::write_meshes(path, format, meshes);
+    }
     write_atomic(path, |out| match format {
         Format::Obj => obj::write(out, meshes),
         Format::Stl => stl::write(out, meshes),
         Format::Ply => ply::write(out, meshes),
         Format::ThreeMf => threemf::write(out, meshes),
+        Format::Usda | Format::Usdc => Err(io::Error::other("USD layers are encoded by export::usd")),
     })
 }
 
@@ -174,6 +188,11 @@ fn validate(format: Format, meshes: &[(String, Tile)]) -> Result<()> {
                     return Err(bad(index, name, format!("{n} vertices exceed the 3MF index range")));
                 }
             }
+            Format::Usda | Format::Usdc => {
+                if n > i32::MAX as usize {
+                    return Err(bad(index, name, format!("{n} vertices exceed the USD int32 index range")));
+                }
+            }
             Format::Obj | Format::Ply => {}
         }
     }
@@ -203,7 +222,7 @@ fn validate(format: Format, meshes: &[(String, Tile)]) -> Result<()> {
                 return Err(too_many("3MF objects", meshes.len(), i32::MAX as u64 - 1));
             }
         }
-        Format::Obj => {}
+        Format::Obj | Format::Usda | Format::Usdc => {}
     }
     Ok(())
 }
