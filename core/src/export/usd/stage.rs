@@ -237,18 +237,7 @@ fn point_instancer(layer: &mut LayerBuilder, world: &str, assembly: &Assembly, s
     let p = &scene.placements;
     let proto_indices = p.iter().map(|p| index(p.prototype)).collect::<Result<Vec<i32>>>()?;
     let positions = p.iter().map(|p| vec3f(p.position)).collect();
-    let half = |x: f64| f16::from_f64(x);
-    let orientations = p
-        .iter()
-        .map(|p| {
-            gf::quath(
-                half(p.orientation.w),
-                half(p.orientation.x),
-                half(p.orientation.y),
-                half(p.orientation.z),
-            )
-        })
-        .collect();
+    let orientations = p.iter().map(|p| half_quaternion(p.orientation)).collect();
     let orientationsf = p
         .iter()
         .map(|p| {
@@ -360,6 +349,12 @@ fn matrix(placement: &Placement) -> gf::Matrix4d {
         c[2].x, c[2].y, c[2].z, 0.0, //
         t.x, t.y, t.z, 1.0,
     ])
+}
+
+/// `q` rounded to half precision (`orientations`): 1e-3 of rotation at worst (11-bit
+/// mantissa), which is why `orientationsf` is written beside it.
+fn half_quaternion(q: glam::DQuat) -> gf::Quath {
+    gf::quath(f16::from_f64(q.w), f16::from_f64(q.x), f16::from_f64(q.y), f16::from_f64(q.z))
 }
 
 fn vec3f(v: DVec3) -> gf::Vec3f {
