@@ -289,3 +289,13 @@ def test_cli_rejects_unknown_layout_and_units(tmp_path):
         assert result.returncode == 2, result.stderr
         assert value in result.stderr
         assert not out.exists()
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_export_is_byte_identical_whatever_the_thread_count(tmp_path, fmt: str):
+    files = []
+    for threads in ["1", "2", "1"]:
+        path = tmp_path / f"t{len(files)}.{fmt}"
+        run_cli("generate", "scutoid", "--grid", "2x2", "--threads", threads, "-o", str(path))
+        files.append(path.read_bytes())
+    assert files[0] == files[1] == files[2]

@@ -381,6 +381,32 @@ mod tests {
     use super::*;
 
     #[test]
+    fn named_meshes_become_a_flat_stage_in_both_formats() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let meshes = crate::export::fixtures::cube_and_box();
+        for name in ["flat.usda", "flat.usdc"] {
+            let path = dir.path().join(name);
+            crate::export::write_meshes(&path, &meshes).expect("export succeeds");
+            let data: Box<dyn sdf::AbstractData> = if name.ends_with(".usda") {
+                Box::new(openusd::usda::read_file(&path).expect("text layer parses"))
+            } else {
+                openusd::usdc::read_file(&path).expect("crate layer reads")
+            };
+            for mesh in ["/World/Tiles/cube", "/World/Tiles/box"] {
+                let path = sdf::Path::new(mesh).expect("path");
+                assert_eq!(data.spec_type(&path), Some(SpecType::Prim), "{name} {mesh}");
+                let type_name = data.get_field(&path, FieldKey::TypeName.as_str()).expect("typed");
+                assert_eq!(*type_name, Value::Token("Mesh".into()), "{name} {mesh}");
+            }
+        }
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .expect("readable")
+            .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names.len(), 2, "{names:?}");
+    }
+
+    #[test]
     fn identifiers_are_valid_prim_names() {
         assert_eq!(identifier("tile_3_0_1", 0), "tile_3_0_1");
         assert_eq!(identifier("a b-c.d", 0), "a_b_c_d");
