@@ -282,6 +282,28 @@ def test_clearance_is_recorded_and_shrinks_the_instanced_tiles(tmp_path):
     assert total < 4.0 * math.sqrt(3) * 2.0  # the domain volume: the gap removed some
 
 
+def test_usd_options_with_a_mesh_output_are_an_error(tmp_path):
+    out = tmp_path / "x.obj"
+    for option, value in [("--usd-layout", "flat"), ("--units", "cm")]:
+        result = run_cli("generate", "pent-quad-pent", option, value, "-o", str(out), check=False)
+        assert result.returncode == 1, result.stderr
+        assert option in result.stderr and ".usda" in result.stderr
+        assert not out.exists()
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_point_instancer_extent_bounds_what_usd_computes(exports, fmt: str):
+    for case in CASES:
+        stage = open_stage(exports[case, "instancer", fmt])
+        instancer = UsdGeom.PointInstancer(stage.GetPrimAtPath("/World/Tiles"))
+        time = Usd.TimeCode.Default()
+        authored = np.array(instancer.GetExtentAttr().Get(), dtype=np.float64)
+        computed = np.array(instancer.ComputeExtentAtTime(time, time), dtype=np.float64)
+        assert np.allclose(authored, computed, atol=1e-5), case
+        points = np.concatenate([t.points for t in world_tiles(stage)])
+        assert (points >= authored[0] - 1e-5).all() and (points <= authored[1] + 1e-5).all()
+
+
 def test_cli_rejects_unknown_layout_and_units(tmp_path):
     for option, value in [("--usd-layout", "scatter"), ("--units", "furlong")]:
         out = tmp_path / "x.usda"

@@ -87,11 +87,13 @@ struct GenerateArgs {
     #[arg(long, value_name = "N")]
     threads: Option<NonZeroUsize>,
     /// USD only: place tiles by a PointInstancer, by instanceable references, or flat meshes.
-    #[arg(long, value_name = "LAYOUT", value_parser = parse_layout, default_value = "instancer")]
-    usd_layout: Layout,
-    /// USD only: the length of one model unit (the stage's metersPerUnit).
-    #[arg(long, value_name = "UNITS", value_parser = parse_units, default_value = "mm")]
-    units: Units,
+    /// [default: instancer]
+    #[arg(long, value_name = "LAYOUT", value_parser = parse_layout)]
+    usd_layout: Option<Layout>,
+    /// USD only: the length of one model unit, the stage's metersPerUnit (mm cm m in ft)
+    /// [default: mm].
+    #[arg(long, value_name = "UNITS", value_parser = parse_units)]
+    units: Option<Units>,
 }
 
 fn parse_layout(text: &str) -> std::result::Result<Layout, String> {
@@ -193,6 +195,14 @@ fn generate(args: &GenerateArgs) -> Result<()> {
         }
     }
     check_clearance(args.clearance)?;
+    let is_usd = usd::is_usd(Format::from_path(&args.output)?);
+    if !is_usd && (args.usd_layout.is_some() || args.units.is_some()) {
+        let option = if args.usd_layout.is_some() { "--usd-layout" } else { "--units" };
+        return Err(Error::Input(format!(
+            "{option} applies to .usda / .usdc outputs, not {}",
+            args.output.display()
+        )));
+    }
     let source = match (&args.preset, &args.sites) {
         (_, Some(path)) => Source::Sites(path),
         (Some(name), None) => Source::Preset { name, params: parse_params(name, &args.set)? },
@@ -200,10 +210,14 @@ fn generate(args: &GenerateArgs) -> Result<()> {
     };
 
     with_threads(args.threads, || {
-        let (report, objects, staged) = if usd::is_usd(Format::from_path(&args.output)?) {
+        let (report, objects, staged) = if is_usd {
             let (report, assembly, origin) = build(&source, args.grid, args.clearance)?;
-            let options =
-                UsdOptions { units: args.units, layout: args.usd_layout, origin, clearance: args.clearance };
+            let options = UsdOptions {
+                units: args.units.unwrap_or_default(),
+                layout: args.usd_layout.unwrap_or_default(),
+                origin,
+                clearance: args.clearance,
+            };
             let staged = Staged::usd(&args.output, &assembly, &options)?;
             (report, assembly.instances().len(), staged)
         } else {

@@ -13,7 +13,6 @@ use openusd::usda::TextWriter;
 use openusd::usdc::CrateWriter;
 
 use super::{Content, Layout, Origin, Placement, Scene, UsdOptions};
-use crate::assembly::Assembly;
 use crate::error::{Error, Result};
 use crate::export::{clean_name, Format};
 use crate::mesh::Tile;
@@ -146,7 +145,7 @@ fn build(content: &Content, options: &UsdOptions) -> Result<LayerBuilder> {
     recipe(&mut layer, &world, content, options)?;
     match content {
         Content::Assembly { assembly, scene } => match options.layout {
-            Layout::PointInstancer => point_instancer(&mut layer, &world, assembly, scene)?,
+            Layout::PointInstancer => point_instancer(&mut layer, &world, scene)?,
             Layout::Instanceable => instanceable(&mut layer, &world, scene)?,
             Layout::Flat => {
                 let tiles = layer.prim(&world, "Tiles", Specifier::Def, "Xform")?;
@@ -224,7 +223,7 @@ fn recipe(layer: &mut LayerBuilder, world: &str, content: &Content, options: &Us
 }
 
 /// `/World/Tiles` as a PointInstancer with its prototypes beneath it.
-fn point_instancer(layer: &mut LayerBuilder, world: &str, assembly: &Assembly, scene: &Scene) -> Result<()> {
+fn point_instancer(layer: &mut LayerBuilder, world: &str, scene: &Scene) -> Result<()> {
     let tiles = layer.prim(world, "Tiles", Specifier::Def, "PointInstancer")?;
     let scope = layer.prim(&tiles, "Prototypes", Specifier::Def, "Scope")?;
     let mut targets = Vec::with_capacity(scene.prototypes.len());
@@ -248,7 +247,7 @@ fn point_instancer(layer: &mut LayerBuilder, world: &str, assembly: &Assembly, s
     let scales = p.iter().map(|p| vec3f(p.scale)).collect();
     let ids = (0..p.len() as i64).collect();
     let names = p.iter().map(|p| p.name.clone()).collect();
-    let (lo, hi) = bounds(assembly.placed_tiles().iter().map(|(_, t)| t));
+    let (lo, hi) = instancer_extent(scene);
 
     layer.attr(&tiles, "protoIndices", "int[]", Value::IntVec(proto_indices), PLAIN)?;
     layer.attr(&tiles, "ids", "int64[]", Value::Int64Vec(ids), PLAIN)?;
@@ -324,6 +323,29 @@ fn mesh(layer: &mut LayerBuilder, prim: &str, tile: &Tile, color: [f32; 3]) -> R
     layer.attr(prim, "primvars:normals", "normal3f[]", Value::Vec3fVec(normals), uniform)?;
     let color = gf::vec3f(color[0], color[1], color[2]);
     layer.attr(prim, "primvars:displayColor", "color3f[]", Value::Vec3fVec(vec![color]), constant)
+}
+
+/// The PointInstancer's extent as USD computes it: every prototype's extent box, its eight
+/// corners placed by each instance, bounded.
+fn instancer_extent(scene: &Scene) -> (DVec3, DVec3) {
+    let boxes: Vec<(DVec3, DVec3)> =
+        scene.prototypes.iter().map(|p| bounds(std::iter::once(&p.mesh))).collect();
+    let mut lo = DVec3::INFINITY;
+    let mut hi = DVec3::NEG_INFINITY;
+    for placement in &scene.placements {
+        let (a, b) = boxes[placement.prototype];
+        for corner in 0..8 {
+            let pick = |bit: usize, lo: f64, hi: f64| if corner & bit == 0 { lo } else { hi };
+            let p = placement.apply(DVec3::new(pick(1, a.x, b.x), pick(2, a.y, b.y), pick(4, a.z, b.z)));
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
+    }
+    if lo.is_finite() && hi.is_finite() {
+        (lo, hi)
+    } else {
+        (DVec3::ZERO, DVec3::ZERO)
+    }
 }
 
 /// Axis-aligned bounds of the vertices of `tiles` (zero for no vertices).
