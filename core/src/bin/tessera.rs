@@ -196,6 +196,9 @@ fn generate(args: &GenerateArgs) -> Result<()> {
     }
     check_clearance(args.clearance)?;
     let is_usd = usd::is_usd(Format::from_path(&args.output)?);
+    if is_usd {
+        usd::available()?;
+    }
     if !is_usd && (args.usd_layout.is_some() || args.units.is_some()) {
         let option = if args.usd_layout.is_some() { "--usd-layout" } else { "--units" };
         return Err(Error::Input(format!(

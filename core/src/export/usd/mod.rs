@@ -317,6 +317,25 @@ fn palette(k: usize) -> [f32; 3] {
     [(r + m) as f32, (g + m) as f32, (b + m) as f32]
 }
 
+/// Whether this build can write USD (the `usd` cargo feature): `Ok`, or the
+/// [`Error::FeatureDisabled`] that [`write`] would return, for callers that check before a
+/// long job (the CLI) or hide a menu entry (the host add-ons).
+pub fn available() -> Result<()> {
+    if cfg!(feature = "usd") {
+        Ok(())
+    } else {
+        Err(feature_disabled())
+    }
+}
+
+fn feature_disabled() -> Error {
+    Error::FeatureDisabled {
+        what: "USD export".into(),
+        feature: "usd",
+        hint: "cargo build --release -p tessera-core --features usd --ignore-rust-version".into(),
+    }
+}
+
 /// Whether `format` is one of the USD formats.
 pub fn is_usd(format: Format) -> bool {
     matches!(format, Format::Usda | Format::Usdc)
@@ -382,11 +401,7 @@ fn encode(format: Format, content: &Content, options: &UsdOptions) -> Result<Vec
 
 #[cfg(not(feature = "usd"))]
 fn encode(_format: Format, _content: &Content, _options: &UsdOptions) -> Result<Vec<u8>> {
-    Err(Error::FeatureDisabled {
-        what: "USD export".into(),
-        feature: "usd",
-        hint: "cargo build --release -p tessera-core --features usd --ignore-rust-version".into(),
-    })
+    Err(feature_disabled())
 }
 
 #[cfg(test)]
