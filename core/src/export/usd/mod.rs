@@ -20,7 +20,7 @@
 //! ```
 //!
 //! The geometry plan ([`Scene`]) is plain Rust and always built; writing the file needs the
-//! `usd` cargo feature (the `openusd` crate), without which [`write`] returns
+//! `usd` cargo feature (the `openusd` crate), without which [`write()`] returns
 //! [`Error::FeatureDisabled`].
 
 #[cfg(feature = "usd")]
@@ -318,7 +318,7 @@ fn palette(k: usize) -> [f32; 3] {
 }
 
 /// Whether this build can write USD (the `usd` cargo feature): `Ok`, or the
-/// [`Error::FeatureDisabled`] that [`write`] would return, for callers that check before a
+/// [`Error::FeatureDisabled`] that [`write()`] would return, for callers that check before a
 /// long job (the CLI) or hide a menu entry (the host add-ons).
 pub fn available() -> Result<()> {
     if cfg!(feature = "usd") {
