@@ -5,6 +5,8 @@
 //! tessera generate PRESET [--set key=value]... [--grid NXxNY] -o OUT [--report R.json]
 //!                  [--clearance GAP] [--threads N]
 //! tessera generate --sites SITES.json [--grid NXxNY] -o OUT [--report R.json] ...
+//! tessera generate PRESET -o OUT.usda|OUT.usdc [--usd-layout instancer|instanceable|flat]
+//!                  [--units mm|cm|m|in|ft]
 //! tessera demo [-o DIR]
 //! tessera interlock PRESET|--sites SITES.json [--set key=value]... [--grid NXxNY]
 //!                   [--fixed ring|boundary|NAME,NAME...] [--report R.json] [--threads N]
@@ -20,6 +22,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use rayon::prelude::*;
+use tessera_core::export::usd::{self, Layout, Origin, Units, UsdOptions};
 use tessera_core::export::{self, Format};
 use tessera_core::interlock::{self, Fixed};
 use tessera_core::loft::{self, Control};
@@ -75,7 +78,8 @@ struct GenerateArgs {
     /// Repeat the domain NX times in x and NY times in y.
     #[arg(long, value_name = "NXxNY", value_parser = parse_grid, default_value = "1x1")]
     grid: Grid,
-    /// Output mesh; the format follows the extension: .obj, .stl, .ply or .3mf.
+    /// Output mesh; the format follows the extension: .obj, .stl, .ply, .3mf, or USD (.usda,
+    /// .usdc: one prototype per unique shape, instanced).
     #[arg(short, long, value_name = "OUT")]
     output: PathBuf,
     /// Also write the validation report as JSON.
@@ -87,6 +91,22 @@ struct GenerateArgs {
     /// Worker threads for the job (default: one per core); the output does not depend on it.
     #[arg(long, value_name = "N")]
     threads: Option<NonZeroUsize>,
+    /// USD only: place tiles by a PointInstancer, by instanceable references, or flat meshes.
+    /// [default: instancer]
+    #[arg(long, value_name = "LAYOUT", value_parser = parse_layout)]
+    usd_layout: Option<Layout>,
+    /// USD only: the length of one model unit, the stage's metersPerUnit (mm cm m in ft)
+    /// [default: mm].
+    #[arg(long, value_name = "UNITS", value_parser = parse_units)]
+    units: Option<Units>,
+}
+
+fn parse_layout(text: &str) -> std::result::Result<Layout, String> {
+    Layout::from_name(text).map_err(|e| e.to_string())
+}
+
+fn parse_units(text: &str) -> std::result::Result<Units, String> {
+    Units::from_name(text).map_err(|e| e.to_string())
 }
 
 #[derive(Args)]
@@ -226,6 +246,17 @@ fn generate(args: &GenerateArgs) -> Result<()> {
         }
     }
     check_clearance(args.clearance)?;
+    let is_usd = usd::is_usd(Format::from_path(&args.output)?);
+    if is_usd {
+        usd::available()?;
+    }
+    if !is_usd && (args.usd_layout.is_some() || args.units.is_some()) {
+        let option = if args.usd_layout.is_some() { "--usd-layout" } else { "--units" };
+        return Err(Error::Input(format!(
+            "{option} applies to .usda / .usdc outputs, not {}",
+            args.output.display()
+        )));
+    }
     let source = match (&args.preset, &args.sites) {
         (_, Some(path)) => Source::Sites(path),
         (Some(name), None) => Source::Preset { name, params: parse_params(name, &args.set)? },
@@ -233,13 +264,27 @@ fn generate(args: &GenerateArgs) -> Result<()> {
     };
 
     with_threads(args.threads, || {
-        let (report, meshes) = produce(&source, args.grid, args.clearance)?;
-        let mut staged = vec![Staged::meshes(&args.output, &meshes)?];
+        let (report, objects, staged) = if is_usd {
+            let (report, assembly, origin) = build(&source, args.grid, args.clearance)?;
+            let options = UsdOptions {
+                units: args.units.unwrap_or_default(),
+                layout: args.usd_layout.unwrap_or_default(),
+                origin,
+                clearance: args.clearance,
+            };
+            let staged = Staged::usd(&args.output, &assembly, &options)?;
+            (report, assembly.instances().len(), staged)
+        } else {
+            let (report, meshes) = produce(&source, args.grid, args.clearance)?;
+            let staged = Staged::meshes(&args.output, &meshes)?;
+            (report, meshes.len(), staged)
+        };
+        let mut staged = vec![staged];
         if let Some(path) = &args.report {
             staged.push(Staged::bytes(path, report.to_json().as_bytes())?);
         }
         commit(staged)?;
-        let mut text = format!("wrote {} ({} objects)\n", args.output.display(), meshes.len());
+        let mut text = format!("wrote {} ({objects} objects)\n", args.output.display());
         if let Some(path) = &args.report {
             text.push_str(&format!("wrote {}\n", path.display()));
         }
@@ -260,7 +305,7 @@ fn interlock_command(args: &InterlockArgs) -> Result<()> {
         (None, None) => return Err(Error::Input("give a preset name or --sites".into())),
     };
     with_threads(args.threads, || {
-        let mut assembly = build(&source)?.0;
+        let mut assembly = domain_assembly(&source)?.0;
         assembly.set_grid(args.grid.nx, args.grid.ny)?;
         let options = interlock::Options { fixed: args.fixed.clone(), single: !args.no_single };
         let analysis = interlock::analyse(&assembly, &options, Control::default())?;
@@ -313,27 +358,39 @@ fn demo(dir: &Path) -> Result<()> {
 
 /// Build the assembly, repeat it, check it, and place (and shrink) its tiles for export.
 fn produce(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Vec<(String, Tile)>)> {
-    let (mut assembly, recipe, tiling) = build(source)?;
+    let (report, assembly, _) = build(source, grid, gap)?;
+    Ok((report, assembly.placed_tiles()))
+}
+
+/// Build the assembly, repeat it, check it, and shrink its tiles by `gap`; with where it came
+/// from (the resolved recipe, or the sites file and its text) for the USD recipe attributes.
+fn build(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Assembly, Origin)> {
+    let (mut assembly, recipe, tiling, origin) = domain_assembly(source)?;
     assembly.set_grid(grid.nx, grid.ny)?;
     let shapes = assembly.shape_classes();
     let mut report = report::report(&assembly, &shapes, recipe.as_ref(), tiling);
     report.clearance = gap;
-    let meshes = if gap > 0.0 { shrunk(&assembly, gap)?.placed_tiles() } else { assembly.placed_tiles() };
-    Ok((report, meshes))
+    let assembly = if gap > 0.0 { shrunk(&assembly, gap)? } else { assembly };
+    Ok((report, assembly, origin))
 }
 
-/// The assembly of one domain, its recipe (for presets) and whether it is a tiling.
-fn build(source: &Source) -> Result<(Assembly, Option<preset::Recipe>, bool)> {
+/// The assembly of one domain, its recipe (for presets), whether it is a tiling, and where it
+/// came from.
+fn domain_assembly(source: &Source) -> Result<(Assembly, Option<preset::Recipe>, bool, Origin)> {
     Ok(match source {
         Source::Preset { name, params } => {
             let (assembly, recipe) = preset::generate(name, params, Control::default())?;
             let tiling = preset::presets().iter().find(|p| p.name == recipe.preset).is_none_or(|p| p.tiling);
-            (assembly, Some(recipe), tiling)
+            let origin = Origin::Preset(recipe.clone());
+            (assembly, Some(recipe), tiling, origin)
         }
         Source::Sites(path) => {
             let input = sites::load(path).map_err(|e| naming_file(path, e))?;
             let assembly = loft::build(input.domain, &input.curves, &input.options, Control::default())?;
-            (assembly, None, true)
+            let json = std::fs::read_to_string(path)
+                .map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+            let origin = Origin::Sites { file: path.display().to_string(), json };
+            (assembly, None, true, origin)
         }
     })
 }
@@ -447,6 +504,12 @@ impl Staged {
     fn meshes(dest: &Path, meshes: &[(String, Tile)]) -> Result<Staged> {
         let staged = Staged::new(dest);
         export::write_meshes(&staged.temp, meshes).map_err(|e| staged.rename_error(e))?;
+        Ok(staged)
+    }
+
+    fn usd(dest: &Path, assembly: &Assembly, options: &UsdOptions) -> Result<Staged> {
+        let staged = Staged::new(dest);
+        usd::write(&staged.temp, assembly, options).map_err(|e| staged.rename_error(e))?;
         Ok(staged)
     }
 
