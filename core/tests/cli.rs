@@ -715,10 +715,14 @@ fn demo_writes_every_format_and_a_valid_report() {
         .map(|e| e.expect("entry").file_name().into_string().expect("UTF-8"))
         .collect();
     files.sort();
-    assert_eq!(
-        files,
-        ["hex-quad-hex.3mf", "hex-quad-hex.obj", "hex-quad-hex.ply", "hex-quad-hex.stl", "report.json"]
-    );
+    let mut expected =
+        vec!["hex-quad-hex.3mf", "hex-quad-hex.obj", "hex-quad-hex.ply", "hex-quad-hex.stl", "report.json"];
+    // A build with the `usd` feature (as scripts/demo.sh makes it) adds the USD stages.
+    if cfg!(feature = "usd") {
+        expected.extend(["hex-quad-hex.usda", "hex-quad-hex.usdc"]);
+        expected.sort();
+    }
+    assert_eq!(files, expected);
     for file in &files {
         assert!(std::fs::metadata(out.join(file)).expect("file").len() > 0, "{file} is empty");
         assert!(text.contains(file.as_str()), "stdout names {file}: {text}");

@@ -324,10 +324,19 @@ fn interlock_command(args: &InterlockArgs) -> Result<()> {
 fn demo(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| Error::Write { path: dir.to_path_buf(), source })?;
     let source = Source::Preset { name: DEMO_PRESET, params: Params::new() };
-    let (report, meshes) = produce(&source, DEMO_GRID, 0.0)?;
+    let (report, assembly, origin) = build(&source, DEMO_GRID, 0.0)?;
+    let meshes = assembly.placed_tiles();
     let mut staged = Vec::new();
     for extension in DEMO_FORMATS {
         staged.push(Staged::meshes(&dir.join(format!("{DEMO_PRESET}.{extension}")), &meshes)?);
+    }
+    // USD (prototypes + PointInstancer) when this build has the `usd` feature, as
+    // scripts/demo.sh builds it.
+    if usd::available().is_ok() {
+        let options = UsdOptions { origin, ..UsdOptions::default() };
+        for extension in ["usda", "usdc"] {
+            staged.push(Staged::usd(&dir.join(format!("{DEMO_PRESET}.{extension}")), &assembly, &options)?);
+        }
     }
     staged.push(Staged::bytes(&dir.join("report.json"), report.to_json().as_bytes())?);
     let written: Vec<PathBuf> = staged.iter().map(|s| s.dest.clone()).collect();
