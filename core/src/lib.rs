@@ -22,6 +22,7 @@ pub mod preset;
 pub mod report;
 pub mod sites;
 pub mod voronoi2d;
+pub mod voronoi3d;
 pub mod wallpaper;
 
 pub use assembly::{Assembly, Instance, RigidMap, ShapeClass, ShapeClasses, TopologyEvent};

@@ -1,0 +1,639 @@
+//! Periodic 3D Voronoi diagrams of points (thesis 4.1): each cell is a convex polyhedron
+//! clipped from a box by the bisector planes of the nearest samples, nearest first, until no
+//! farther sample can reach it (the *security radius*: twice the distance of the farthest
+//! cell vertex). Neighbours come from a uniform grid of blocks, visited in shells around the
+//! sample's block; cells are computed in parallel and returned in sample order, so the
+//! result does not depend on the thread count.
+//!
+//! The box is periodic in x and y, and either bounded (walls at `z = 0` and `z = T`) or
+//! periodic in z. Every face knows what lies behind it: a sample with the lattice image it
+//! was seen through, or a wall.
+//!
+//! Regular lattices (many co-spherical samples) are the common input: a vertex within
+//! [`PLANE_TOLERANCE`] of a bisector plane counts as lying on it, so such a plane does not
+//! cut, and a cubic lattice gives exact cubes with six faces, not slivers.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::loft::Control;
+
+/// Distance, relative to the mean sample spacing `(volume / n)^(1/3)`, within which a cell
+/// vertex counts as lying on a bisector plane: far above the rounding of coordinates
+/// (~1e-16 of the box), far below any real feature of a diagram.
+pub const PLANE_TOLERANCE: f64 = 1e-10;
+/// Two samples closer than this (relative to the mean spacing) coincide.
+pub const COINCIDENT: f64 = 1e-9;
+/// Most samples one diagram may have (memory budget: about 1 kB per cell while it is built).
+pub const MAX_POINTS: usize = 20_000_000;
+/// Mean samples per block of the neighbour grid.
+const POINTS_PER_BLOCK: f64 = 3.0;
+
+/// The box of a periodic diagram: `[0, W) x [0, H)` periodic, `z` in `[0, T]`, bounded by
+/// walls or periodic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VoronoiBox {
+    /// `[W, H, T]`.
+    pub size: DVec3,
+    /// Whether z is periodic too (otherwise walls at `z = 0` and `z = T`).
+    pub periodic_z: bool,
+}
+
+impl VoronoiBox {
+    /// A validated box.
+    pub fn new(size: DVec3, periodic_z: bool) -> Result<Self> {
+        for (name, v) in [("W", size.x), ("H", size.y), ("T", size.z)] {
+            if !v.is_finite() || v <= 0.0 {
+                return Err(Error::Domain(format!("{name} = {v} must be finite and > 0")));
+            }
+        }
+        Ok(Self { size, periodic_z })
+    }
+
+    fn periodic(&self, axis: usize) -> bool {
+        axis < 2 || self.periodic_z
+    }
+}
+
+/// What lies behind a cell face.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum FaceNeighbor {
+    /// Sample `index`, seen through the lattice image `image` (in box periods) of its
+    /// position wrapped into the box.
+    Sample {
+        /// Index of the sample.
+        index: u32,
+        /// Lattice image of the sample.
+        image: [i32; 3],
+    },
+    /// The wall `z = 0` (bounded boxes only).
+    Bottom,
+    /// The wall `z = T` (bounded boxes only).
+    Top,
+}
+
+/// One Voronoi cell: a convex polyhedron with polygon faces, counter-clockwise seen from
+/// outside. Vertex positions are absolute, around the sample's position wrapped into the box.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Cell {
+    /// The sample, wrapped into the box.
+    pub site: DVec3,
+    /// Vertex positions.
+    pub vertices: Vec<DVec3>,
+    /// Face `k` is `face_vertices[face_start[k]..face_start[k + 1]]`.
+    pub face_start: Vec<u32>,
+    /// Vertex indices of all faces, one after another.
+    pub face_vertices: Vec<u32>,
+    /// What lies behind each face.
+    pub neighbors: Vec<FaceNeighbor>,
+}
+
+impl Cell {
+    /// Number of faces.
+    pub fn face_count(&self) -> usize {
+        self.neighbors.len()
+    }
+
+    /// The vertex indices of face `k`.
+    pub fn face(&self, k: usize) -> &[u32] {
+        &self.face_vertices[self.face_start[k] as usize..self.face_start[k + 1] as usize]
+    }
+
+    /// Volume (divergence theorem, relative to the site).
+    pub fn volume(&self) -> f64 {
+        let mut sum = 0.0;
+        for k in 0..self.face_count() {
+            let f = self.face(k);
+            let a = self.vertices[f[0] as usize] - self.site;
+            for w in f[1..].windows(2) {
+                let b = self.vertices[w[0] as usize] - self.site;
+                let c = self.vertices[w[1] as usize] - self.site;
+                sum += a.dot(b.cross(c));
+            }
+        }
+        sum / 6.0
+    }
+}
+
+/// Wrap `points` into the box and check them: finite, inside `0 <= z <= T` for a bounded
+/// box, within the budget. Returns the wrapped points and, per point, the lattice image
+/// (in periods) that was removed: `point = wrapped + image * size`.
+pub fn wrap_points(points: &[DVec3], domain: &VoronoiBox) -> Result<(Vec<DVec3>, Vec<[i32; 3]>)> {
+    if points.is_empty() {
+        return Err(Error::EmptySites);
+    }
+    if points.len() > MAX_POINTS {
+        return Err(Error::Budget {
+            what: "Voronoi samples".into(),
+            requested: points.len() as u64,
+            limit: MAX_POINTS as u64,
+        });
+    }
+    let size = domain.size;
+    let mut wrapped = Vec::with_capacity(points.len());
+    let mut images = Vec::with_capacity(points.len());
+    for (i, &p) in points.iter().enumerate() {
+        if !p.is_finite() {
+            return Err(Error::Input(format!("point {i} = {p} is not finite")));
+        }
+        if !domain.periodic_z && (p.z < 0.0 || p.z > size.z) {
+            return Err(Error::Input(format!("point {i} = {p} is outside 0 <= z <= {}", size.z)));
+        }
+        let mut q = p;
+        let mut image = [0i32; 3];
+        for axis in 0..3 {
+            if !domain.periodic(axis) {
+                continue;
+            }
+            let period = size[axis];
+            let k = (p[axis] / period).floor();
+            if k.abs() > 1e6 {
+                return Err(Error::Input(format!("point {i} = {p} is a million periods away from the box")));
+            }
+            let mut w = p[axis] - k * period;
+            let mut k = k as i32;
+            if w >= period {
+                w -= period;
+                k += 1;
+            }
+            if w < 0.0 {
+                w = 0.0;
+            }
+            q[axis] = w;
+            image[axis] = k;
+        }
+        wrapped.push(q);
+        images.push(image);
+    }
+    Ok((wrapped, images))
+}
+
+/// The uniform grid of blocks that finds the samples near a point.
+struct Grid {
+    blocks: [usize; 3],
+    block_size: DVec3,
+    /// Block `b` holds `order[start[b]..start[b + 1]]`.
+    start: Vec<u32>,
+    order: Vec<u32>,
+}
+
+impl Grid {
+    fn new(points: &[DVec3], size: DVec3) -> Grid {
+        let per_length = (points.len() as f64 / POINTS_PER_BLOCK / (size.x * size.y * size.z)).cbrt();
+        let count = |l: f64| ((l * per_length).floor() as usize).clamp(1, 2048);
+        let blocks = [count(size.x), count(size.y), count(size.z)];
+        let block_size =
+            DVec3::new(size.x / blocks[0] as f64, size.y / blocks[1] as f64, size.z / blocks[2] as f64);
+        let total = blocks[0] * blocks[1] * blocks[2];
+        let mut start = vec![0u32; total + 1];
+        let ids: Vec<usize> = points
+            .iter()
+            .map(|p| {
+                let c = Self::coord_of(*p, block_size, blocks);
+                (c[2] * blocks[1] + c[1]) * blocks[0] + c[0]
+            })
+            .collect();
+        for &b in &ids {
+            start[b + 1] += 1;
+        }
+        for b in 0..total {
+            start[b + 1] += start[b];
+        }
+        let mut fill = start.clone();
+        let mut order = vec![0u32; points.len()];
+        for (i, &b) in ids.iter().enumerate() {
+            order[fill[b] as usize] = i as u32;
+            fill[b] += 1;
+        }
+        Grid { blocks, block_size, start, order }
+    }
+
+    fn coord_of(p: DVec3, block_size: DVec3, blocks: [usize; 3]) -> [usize; 3] {
+        let c = |a: usize| ((p[a] / block_size[a]).floor().max(0.0) as usize).min(blocks[a] - 1);
+        [c(0), c(1), c(2)]
+    }
+
+    fn block(&self, c: [usize; 3]) -> &[u32] {
+        let b = (c[2] * self.blocks[1] + c[1]) * self.blocks[0] + c[0];
+        &self.order[self.start[b] as usize..self.start[b + 1] as usize]
+    }
+}
+
+/// A cell under construction, vertices relative to its sample.
+#[derive(Default)]
+struct Poly {
+    verts: Vec<DVec3>,
+    face_start: Vec<u32>,
+    face_verts: Vec<u32>,
+    tags: Vec<FaceNeighbor>,
+}
+
+/// Buffers reused from cell to cell by one worker.
+#[derive(Default)]
+struct Scratch {
+    poly: Poly,
+    next: Poly,
+    side: Vec<i8>,
+    dist: Vec<f64>,
+    remap: Vec<u32>,
+    on_plane: Vec<bool>,
+    cuts: Vec<(u32, u32, u32)>,
+    cut_edges: Vec<(u32, u32)>,
+    face_tmp: Vec<u32>,
+    ring: Vec<(f64, u32, [i32; 3])>,
+}
+
+enum Clip {
+    Unchanged,
+    Cut,
+    Empty,
+}
+
+impl Poly {
+    fn boxed(&mut self, lo: DVec3, hi: DVec3, tags: [FaceNeighbor; 6]) {
+        self.verts.clear();
+        for k in 0..8 {
+            self.verts.push(DVec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            ));
+        }
+        const FACES: [[u32; 4]; 6] =
+            [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
+        self.face_start.clear();
+        self.face_verts.clear();
+        self.tags.clear();
+        self.face_start.push(0);
+        for (f, tag) in FACES.iter().zip(tags) {
+            self.face_verts.extend_from_slice(f);
+            self.face_start.push(self.face_verts.len() as u32);
+            self.tags.push(tag);
+        }
+    }
+
+    fn max_radius2(&self) -> f64 {
+        self.verts.iter().map(|v| v.length_squared()).fold(0.0, f64::max)
+    }
+
+    fn clear(&mut self) {
+        self.verts.clear();
+        self.face_start.clear();
+        self.face_verts.clear();
+        self.tags.clear();
+    }
+}
+
+/// Clip `s.poly` by the half-space `n . x <= d`; the new face gets `tag`.
+fn clip(s: &mut Scratch, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip {
+    let tol = eps * n.length();
+    let nv = s.poly.verts.len();
+    s.side.clear();
+    s.dist.clear();
+    let (mut any_out, mut any_in) = (false, false);
+    for v in &s.poly.verts {
+        let dist = n.dot(*v) - d;
+        let side = if dist > tol {
+            any_out = true;
+            1
+        } else if dist < -tol {
+            any_in = true;
+            -1
+        } else {
+            0
+        };
+        s.side.push(side);
+        s.dist.push(dist);
+    }
+    if !any_out {
+        return Clip::Unchanged;
+    }
+    if !any_in {
+        return Clip::Empty;
+    }
+    let next = &mut s.next;
+    next.clear();
+    s.remap.clear();
+    s.on_plane.clear();
+    for i in 0..nv {
+        if s.side[i] <= 0 {
+            s.remap.push(next.verts.len() as u32);
+            next.verts.push(s.poly.verts[i]);
+            s.on_plane.push(s.side[i] == 0);
+        } else {
+            s.remap.push(u32::MAX);
+        }
+    }
+    s.cuts.clear();
+    s.cut_edges.clear();
+    next.face_start.push(0);
+    let faces = s.poly.tags.len();
+    for f in 0..faces {
+        let face = &s.poly.face_verts[s.poly.face_start[f] as usize..s.poly.face_start[f + 1] as usize];
+        s.face_tmp.clear();
+        let m = face.len();
+        for k in 0..m {
+            let a = face[k] as usize;
+            let b = face[(k + 1) % m] as usize;
+            if s.side[a] <= 0 {
+                s.face_tmp.push(s.remap[a]);
+            }
+            if s.side[a] * s.side[b] == -1 {
+                let (i, o) = if s.side[a] < 0 { (a, b) } else { (b, a) };
+                let key = (i as u32, o as u32);
+                let id = match s.cuts.iter().find(|c| (c.0, c.1) == key) {
+                    Some(c) => c.2,
+                    None => {
+                        let t = s.dist[i] / (s.dist[i] - s.dist[o]);
+                        let (vi, vo) = (s.poly.verts[i], s.poly.verts[o]);
+                        let id = next.verts.len() as u32;
+                        next.verts.push(vi + (vo - vi) * t);
+                        s.on_plane.push(true);
+                        s.cuts.push((key.0, key.1, id));
+                        id
+                    }
+                };
+                s.face_tmp.push(id);
+            }
+        }
+        let m = s.face_tmp.len();
+        if m < 3 || s.face_tmp.iter().all(|&v| s.on_plane[v as usize]) {
+            continue;
+        }
+        for k in 0..m {
+            let (u, v) = (s.face_tmp[k], s.face_tmp[(k + 1) % m]);
+            if s.on_plane[u as usize] && s.on_plane[v as usize] {
+                s.cut_edges.push((v, u));
+            }
+        }
+        next.face_verts.extend_from_slice(&s.face_tmp);
+        next.face_start.push(next.face_verts.len() as u32);
+        next.tags.push(s.poly.tags[f]);
+    }
+    // The new face: chain the cut edges.
+    if s.cut_edges.len() >= 3 {
+        let first = s.cut_edges[0];
+        let begin = next.face_verts.len();
+        let mut cur = first.0;
+        let mut ok = true;
+        for _ in 0..s.cut_edges.len() {
+            next.face_verts.push(cur);
+            let mut succ = s.cut_edges.iter().filter(|e| e.0 == cur).map(|e| e.1);
+            match (succ.next(), succ.next()) {
+                (Some(n), None) => cur = n,
+                _ => {
+                    ok = false;
+                    break;
+                }
+            }
+            if cur == first.0 {
+                break;
+            }
+        }
+        if !ok || cur != first.0 || next.face_verts.len() - begin != s.cut_edges.len() {
+            next.face_verts.truncate(begin);
+            angular_face(next, &s.on_plane, n);
+        }
+        next.face_start.push(next.face_verts.len() as u32);
+        next.tags.push(tag);
+    }
+    // Drop the vertices no face uses any more (the dropped faces' on-plane leftovers).
+    compact(next, &mut s.remap);
+    std::mem::swap(&mut s.poly, &mut s.next);
+    Clip::Cut
+}
+
+/// The cut face as the on-plane vertices sorted by angle around their centroid (fallback
+/// when the cut edges do not chain, e.g. with vertices merged within the tolerance).
+fn angular_face(poly: &mut Poly, on_plane: &[bool], n: DVec3) {
+    let ids: Vec<u32> = (0..poly.verts.len() as u32).filter(|&v| on_plane[v as usize]).collect();
+    let centre = ids.iter().map(|&v| poly.verts[v as usize]).sum::<DVec3>() / ids.len().max(1) as f64;
+    let normal = n.normalize_or_zero();
+    let u = normal.any_orthonormal_vector();
+    let w = normal.cross(u);
+    let mut keyed: Vec<(f64, u32)> = ids
+        .iter()
+        .map(|&v| {
+            let d = poly.verts[v as usize] - centre;
+            (d.dot(w).atan2(d.dot(u)), v)
+        })
+        .collect();
+    keyed.sort_by(|a, b| a.0.total_cmp(&b.0));
+    poly.face_verts.extend(keyed.iter().map(|k| k.1));
+}
+
+fn compact(poly: &mut Poly, remap: &mut Vec<u32>) {
+    remap.clear();
+    remap.resize(poly.verts.len(), u32::MAX);
+    for &v in &poly.face_verts {
+        remap[v as usize] = 0;
+    }
+    if remap.iter().all(|&r| r == 0) {
+        return;
+    }
+    let mut count = 0u32;
+    for (i, r) in remap.iter_mut().enumerate() {
+        if *r == 0 {
+            poly.verts[count as usize] = poly.verts[i];
+            *r = count;
+            count += 1;
+        }
+    }
+    poly.verts.truncate(count as usize);
+    for v in &mut poly.face_verts {
+        *v = remap[*v as usize];
+    }
+}
+
+/// The mean sample spacing `(volume / n)^(1/3)` the tolerances are relative to.
+pub fn mean_spacing(count: usize, domain: &VoronoiBox) -> f64 {
+    (domain.size.x * domain.size.y * domain.size.z / count.max(1) as f64).cbrt()
+}
+
+/// Compute every cell and map it through `f`, in parallel, results in sample order.
+///
+/// `points` must already be wrapped into the box ([`wrap_points`]). Errors:
+/// [`Error::Input`] naming two samples that coincide, [`Error::Cancelled`].
+pub fn map_cells<T: Send>(
+    points: &[DVec3],
+    domain: &VoronoiBox,
+    control: Control,
+    f: impl Fn(usize, &Cell) -> T + Sync,
+) -> Result<Vec<T>> {
+    let grid = Grid::new(points, domain.size);
+    let spacing = mean_spacing(points.len(), domain);
+    let eps = PLANE_TOLERANCE * spacing;
+    let cancel = control.cancel;
+    let chunk = 4096;
+    let chunks = points.len().div_ceil(chunk);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<Result<Vec<T>>> = (0..chunks)
+        .into_par_iter()
+        .map_init(
+            || (Scratch::default(), Cell::default()),
+            |(scratch, cell), c| {
+                if cancel.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed)) {
+                    return Err(Error::Cancelled);
+                }
+                let mut out = Vec::with_capacity(chunk);
+                for i in c * chunk..((c + 1) * chunk).min(points.len()) {
+                    build_cell(i, points, domain, &grid, eps, spacing, scratch)?;
+                    export_cell(points[i], &scratch.poly, cell);
+                    out.push(f(i, cell));
+                }
+                if let Some(progress) = control.progress {
+                    let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    progress(d as f64 / chunks as f64);
+                }
+                Ok(out)
+            },
+        )
+        .collect();
+    let mut all = Vec::with_capacity(points.len());
+    for r in results {
+        all.extend(r?);
+    }
+    Ok(all)
+}
+
+/// Every cell, in sample order (see [`map_cells`]).
+pub fn cells(points: &[DVec3], domain: &VoronoiBox, control: Control) -> Result<Vec<Cell>> {
+    map_cells(points, domain, control, |_, c| c.clone())
+}
+
+fn export_cell(site: DVec3, poly: &Poly, cell: &mut Cell) {
+    cell.site = site;
+    cell.vertices.clear();
+    cell.vertices.extend(poly.verts.iter().map(|&v| v + site));
+    cell.face_start.clone_from(&poly.face_start);
+    cell.face_vertices.clone_from(&poly.face_verts);
+    cell.neighbors.clone_from(&poly.tags);
+}
+
+fn build_cell(
+    i: usize,
+    points: &[DVec3],
+    domain: &VoronoiBox,
+    grid: &Grid,
+    eps: f64,
+    spacing: f64,
+    s: &mut Scratch,
+) -> Result<()> {
+    let p = points[i];
+    let size = domain.size;
+    let me = i as u32;
+    let half = size * 0.5;
+    let self_image = |axis: usize, sign: i32| {
+        let mut image = [0; 3];
+        image[axis] = sign;
+        FaceNeighbor::Sample { index: me, image }
+    };
+    let (lo_z, hi_z, tag_lo_z, tag_hi_z) = if domain.periodic_z {
+        (-half.z, half.z, self_image(2, -1), self_image(2, 1))
+    } else {
+        (-p.z, size.z - p.z, FaceNeighbor::Bottom, FaceNeighbor::Top)
+    };
+    s.poly.boxed(
+        DVec3::new(-half.x, -half.y, lo_z),
+        DVec3::new(half.x, half.y, hi_z),
+        [self_image(0, -1), self_image(0, 1), self_image(1, -1), self_image(1, 1), tag_lo_z, tag_hi_z],
+    );
+    let mut r2 = s.poly.max_radius2();
+    let home = Grid::coord_of(p, grid.block_size, grid.blocks);
+    let coincident2 = (COINCIDENT * spacing).powi(2);
+    let max_ring = grid.blocks.iter().copied().max().unwrap_or(1) as i64 * 2 + 2;
+    for k in 0..=max_ring {
+        // Every sample outside the block cube of rings < k is at least `reach` away.
+        if k > 0 {
+            let mut reach = f64::INFINITY;
+            for axis in 0..3 {
+                let lo = (home[axis] as i64 - (k - 1)) as f64 * grid.block_size[axis];
+                let hi = (home[axis] as i64 + k) as f64 * grid.block_size[axis];
+                let bounded = !domain.periodic(axis);
+                if !(bounded && lo <= 0.0) {
+                    reach = reach.min(p[axis] - lo);
+                }
+                if !(bounded && hi >= size[axis]) {
+                    reach = reach.min(hi - p[axis]);
+                }
+            }
+            if reach * reach > 4.0 * r2 * (1.0 + 1e-12) {
+                break;
+            }
+        }
+        gather_ring(s, points, grid, domain, home, k, p, i);
+        s.ring.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let ring = std::mem::take(&mut s.ring);
+        for &(d2, j, image) in &ring {
+            if d2 > 4.0 * r2 * (1.0 + 1e-12) {
+                break;
+            }
+            if d2 <= coincident2 {
+                s.ring = ring;
+                return Err(Error::Input(format!(
+                    "samples {i} and {j} coincide (distance {:.3e})",
+                    d2.sqrt()
+                )));
+            }
+            let q =
+                points[j as usize] + DVec3::new(image[0] as f64, image[1] as f64, image[2] as f64) * size - p;
+            match clip(s, q, 0.5 * q.length_squared(), eps, FaceNeighbor::Sample { index: j, image }) {
+                Clip::Unchanged => {}
+                Clip::Cut => r2 = s.poly.max_radius2(),
+                Clip::Empty => {
+                    s.ring = ring;
+                    return Err(Error::Geometry(format!("the cell of sample {i} vanished at sample {j}")));
+                }
+            }
+        }
+        s.ring = ring;
+    }
+    Ok(())
+}
+
+/// The samples of the blocks at Chebyshev distance `k` from `home`, with their images and
+/// squared distances from `p`.
+#[allow(clippy::too_many_arguments)]
+fn gather_ring(
+    s: &mut Scratch,
+    points: &[DVec3],
+    grid: &Grid,
+    domain: &VoronoiBox,
+    home: [usize; 3],
+    k: i64,
+    p: DVec3,
+    me: usize,
+) {
+    s.ring.clear();
+    let size = domain.size;
+    let b = grid.blocks.map(|n| n as i64);
+    let h = home.map(|c| c as i64);
+    for dz in -k..=k {
+        let z = h[2] + dz;
+        let (bz, iz) = (z.rem_euclid(b[2]), z.div_euclid(b[2]));
+        if !domain.periodic_z && iz != 0 {
+            continue;
+        }
+        for dy in -k..=k {
+            let y = h[1] + dy;
+            let (by, iy) = (y.rem_euclid(b[1]), y.div_euclid(b[1]));
+            let edge = dz.abs() == k || dy.abs() == k;
+            let mut dx = -k;
+            while dx <= k {
+                let x = h[0] + dx;
+                let (bx, ix) = (x.rem_euclid(b[0]), x.div_euclid(b[0]));
+                let image = [ix as i32, iy as i32, iz as i32];
+                let shift = DVec3::new(ix as f64 * size.x, iy as f64 * size.y, iz as f64 * size.z) - p;
+                for &j in grid.block([bx as usize, by as usize, bz as usize]) {
+                    if j as usize == me && image == [0, 0, 0] {
+                        continue;
+                    }
+                    let q = points[j as usize] + shift;
+                    s.ring.push((q.length_squared(), j, image));
+                }
+                dx += if edge || dx == k || k == 0 { 1 } else { 2 * k };
+            }
+        }
+    }
+}
