@@ -34,6 +34,30 @@ pub enum Error {
         /// Their distance in the periodic domain.
         distance: f64,
     },
+    /// A skeleton (the site of a Generalized Abeille Tile) that is malformed or outside the
+    /// domain.
+    #[error("skeleton {index}: {reason}")]
+    Skeleton {
+        /// Index of the skeleton in the input.
+        index: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A weave matrix that is empty, ragged or not binary.
+    #[error("weave matrix: {0}")]
+    Weave(String),
+    /// Samples of two different skeletons at one point: the interface between them is undefined.
+    #[error("skeletons {a} and {b} meet at ({:.6}, {:.6}, {:.6}): samples {distance:.3e} apart", point[0], point[1], point[2])]
+    CoincidentSamples {
+        /// First skeleton.
+        a: usize,
+        /// Second skeleton.
+        b: usize,
+        /// Where they meet (unwrapped coordinates of skeleton `a`).
+        point: [f64; 3],
+        /// Distance of the two samples in the periodic domain.
+        distance: f64,
+    },
     /// A layer of a layer stack that is malformed.
     #[error("layer {index}: {reason}")]
     Layer {

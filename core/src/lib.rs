@@ -8,6 +8,7 @@
 #![deny(clippy::all)]
 #![warn(missing_docs)]
 
+pub mod abeille;
 pub mod assembly;
 pub mod clearance;
 pub mod congruence;
@@ -15,15 +16,18 @@ pub mod curve;
 pub mod domain;
 pub mod error;
 pub mod export;
+pub mod gat;
 pub mod layer;
 pub mod loft;
 pub mod mesh;
 pub mod preset;
 pub mod report;
 pub mod sites;
+pub mod skeleton;
 pub mod voronoi2d;
 pub mod voronoi3d;
 pub mod wallpaper;
+pub mod weave;
 
 pub use assembly::{Assembly, Instance, RigidMap, ShapeClass, ShapeClasses, TopologyEvent};
 pub use domain::Domain;

@@ -18,6 +18,14 @@
 //! | `graded` | 5.3.3, fig. 5.2 | hex-quad-hex with a row shift graded across the rows |
 //! | `grouped` | 3.7.4 | hex-quad-hex with pairs of neighbours in a row merged ([`merge_tiles`]) |
 //! | `metamaterial` | 5.3.3, fig. 5.1 | walls around empty cells ([`wall_piece`]); not a tiling |
+//! | `pa2d` | 4.3.1, fig. 4.5 | Generalized Abeille Tiles of the plain weave, T skeletons ([`crate::gat`]) |
+//! | `tw2d` | 4.3.1, fig. 4.5 | GATs of the twill weave (2/2 or 2/1), T skeletons |
+//! | `pa3d` | 4.3.1, fig. 4.5 | GATs of the plain weave, V skeletons |
+//! | `satin` | 4.2 | GATs of the five-end satin, T, V or triangle skeletons |
+//! | `abeille-flat` | 4.2, fig. 4.2 | Abeille's flat vault of truncated tetrahedra ([`crate::abeille`]); not a tiling |
+//!
+//! GAT presets ([`Engine::Gat`]) have `spacing` (the sampling `h`, in units of the crossing
+//! cell) instead of `tolerance` and `layers`.
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -58,6 +66,17 @@ pub struct ParamSpec {
     pub doc: &'static str,
 }
 
+/// Which engine builds a preset.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Engine {
+    /// Delaunay Lofts (thesis ch. 3, [`loft`]): parameters include `tolerance` and `layers`.
+    Loft,
+    /// Generalized Abeille Tiles (thesis ch. 4, [`crate::gat`]) and the flat Abeille vault
+    /// they are compared with: parameters include `spacing` where skeletons are sampled.
+    Gat,
+}
+
 /// A preset: its name, what it makes, and its parameters.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PresetSpec {
@@ -68,8 +87,11 @@ pub struct PresetSpec {
     /// Whether the result is a tiling (space filling, interfaces mirrored); `false` for the
     /// metamaterial, whose walls leave holes.
     pub tiling: bool,
-    /// Parameters, the preset's own first, then `tolerance` and `layers`.
+    /// Parameters, the preset's own first, then `tolerance` and `layers` (lofts) or
+    /// `spacing` (GATs).
     pub params: Vec<ParamSpec>,
+    /// The engine that builds it.
+    pub engine: Engine,
 }
 
 /// Parameter values by key.
@@ -130,9 +152,14 @@ enum Kind {
     Graded,
     Grouped,
     Metamaterial,
+    Pa2d,
+    Tw2d,
+    Pa3d,
+    Satin,
+    AbeilleFlat,
 }
 
-const KINDS: [Kind; 9] = [
+const KINDS: [Kind; 14] = [
     Kind::HexQuadHex,
     Kind::PentQuadPent,
     Kind::Scutoid,
@@ -142,6 +169,11 @@ const KINDS: [Kind; 9] = [
     Kind::Graded,
     Kind::Grouped,
     Kind::Metamaterial,
+    Kind::Pa2d,
+    Kind::Tw2d,
+    Kind::Pa3d,
+    Kind::Satin,
+    Kind::AbeilleFlat,
 ];
 
 impl Kind {
@@ -156,6 +188,11 @@ impl Kind {
             Kind::Graded => "graded",
             Kind::Grouped => "grouped",
             Kind::Metamaterial => "metamaterial",
+            Kind::Pa2d => "pa2d",
+            Kind::Tw2d => "tw2d",
+            Kind::Pa3d => "pa3d",
+            Kind::Satin => "satin",
+            Kind::AbeilleFlat => "abeille-flat",
         }
     }
 
@@ -210,6 +247,32 @@ impl Kind {
                  sides offset inward by wall / 2 in each layer, open at the top and bottom. base 0: \
                  hex-quad-hex (nx sites per row, ny rows, spacing size); base 1: pent-quad-pent (nx x ny \
                  cells of side size). Not a tiling: the holes are empty."
+            }
+            Kind::Pa2d => {
+                "PA2D Generalized Abeille Tiles (thesis 4.3.1, fig. 4.5): the plain weave [[1,0],[0,1]], \
+                 one tile per crossing, grown by 3D Voronoi from a T skeleton (top bar, bottom bar rotated \
+                 by 90 degrees, vertical stem between them); the bars' orientation swaps where the warp is \
+                 over the weft."
+            }
+            Kind::Tw2d => {
+                "TW2D Generalized Abeille Tiles (thesis 4.3.1, fig. 4.5): the twill weave (2/2, or 2/1 with \
+                 under = 1), one tile per crossing from a T skeleton oriented by the weave matrix."
+            }
+            Kind::Pa3d => {
+                "PA3D Generalized Abeille Tiles (thesis 4.3.1, fig. 4.5): the plain weave with V skeletons \
+                 (fig. 4.4b): two mirrored V shapes rotated by 90 degrees, from the tile centre up to the \
+                 top bar and down to the bottom bar."
+            }
+            Kind::Satin => {
+                "Satin Generalized Abeille Tiles (thesis 4.2): the five-end satin (move number 2), one tile \
+                 per crossing from a T (join 0), V (join 1) or two-triangle (join 2, fig. 4.3a) skeleton."
+            }
+            Kind::AbeilleFlat => {
+                "Abeille's flat vault (thesis 4.2, fig. 4.2; the reference of 4.3.3.2): n x n convex blocks, \
+                 each a tetrahedron truncated at z = 0 and z = T, neighbours rotated by 90 degrees so each \
+                 block rests on two and carries two. NOT space filling (wedge voids under and over the \
+                 contacts): the report says 'not a tiling'. Contact faces are shared hexagons tagged with \
+                 the neighbour; the outer ring of blocks is the frame that holds the vault."
             }
         }
     }
@@ -305,16 +368,42 @@ impl Kind {
                 real("size", 1.0, MIN_LENGTH, MAX_LENGTH, "base 0: site spacing a; base 1: cell side"),
                 THICKNESS,
             ],
+            Kind::Pa2d | Kind::Pa3d => weave_params(false, false),
+            Kind::Tw2d => weave_params(true, false),
+            Kind::Satin => weave_params(false, true),
+            Kind::AbeilleFlat => vec![
+                int("n", 7.0, 1.0, MAX_COUNT, "blocks per side of the square vault (7: the thesis's 7 x 7)"),
+                real("a", 1.0, MIN_LENGTH, MAX_LENGTH, "side of a block's square middle section"),
+                real("thickness", 0.5, MIN_LENGTH, MAX_LENGTH, "thickness T of the vault"),
+                real(
+                    "top",
+                    0.5,
+                    0.05,
+                    0.95,
+                    "width of a block's top (and bottom) face, in a; its length is (2 - top) a",
+                ),
+            ],
         };
+        if self.engine() == Engine::Gat {
+            return own;
+        }
         own.into_iter().chain([TOLERANCE, LAYERS]).collect()
+    }
+
+    fn engine(self) -> Engine {
+        match self {
+            Kind::Pa2d | Kind::Tw2d | Kind::Pa3d | Kind::Satin | Kind::AbeilleFlat => Engine::Gat,
+            _ => Engine::Loft,
+        }
     }
 
     fn spec(self) -> PresetSpec {
         PresetSpec {
             name: self.name(),
             description: self.description(),
-            tiling: self != Kind::Metamaterial,
+            tiling: !matches!(self, Kind::Metamaterial | Kind::AbeilleFlat),
             params: self.params(),
+            engine: self.engine(),
         }
     }
 
@@ -384,6 +473,69 @@ pub fn resolve(name: &str, given: &Params) -> Result<Recipe> {
     Ok(Recipe { preset: name.to_string(), params })
 }
 
+/// Parameters of the weave presets (thesis 4.2; [`crate::weave`] documents the skeleton).
+fn weave_params(twill: bool, join: bool) -> Vec<ParamSpec> {
+    let mut out = vec![
+        int("nx", 1.0, 1.0, MAX_COUNT, "repetitions of the weave matrix in x inside the domain"),
+        int("ny", 1.0, 1.0, MAX_COUNT, "repetitions of the weave matrix in y inside the domain"),
+        real("a", 1.0, MIN_LENGTH, MAX_LENGTH, "side of a crossing's square cell"),
+        THICKNESS,
+        real("bar", 0.8, 0.05, 0.95, "length of the top and bottom bars (Abeille lines), in a"),
+        real("inset", 0.1, 0.0, 0.45, "distance of the bars from the top and bottom faces, in T"),
+        real(
+            "angle",
+            90.0,
+            10.0,
+            170.0,
+            "opening angle of the V arms in degrees (V skeletons; arms end on the bars)",
+        ),
+        real(
+            "spacing",
+            0.05,
+            1e-3,
+            0.5,
+            "sampling spacing h of the skeletons, in a (smaller: finer interfaces, more cells)",
+        ),
+    ];
+    if twill {
+        out.insert(0, int("under", 2.0, 1.0, 2.0, "twill 2/under: the warp floats over 2 wefts and under 1 or 2"));
+    }
+    if join {
+        out.insert(0, int("join", 0.0, 0.0, 2.0, "skeleton: 0 T, 1 V, 2 two triangles"));
+    }
+    out
+}
+
+/// The weave skeletons of a GAT recipe: domain, one skeleton per crossing, spacing `h`.
+pub fn gat_input(recipe: &Recipe) -> Result<(Domain, Vec<crate::skeleton::Skeleton>, f64)> {
+    use crate::weave::{self, Crossing, Join, WeaveMatrix};
+    let recipe = resolve(&recipe.preset, &recipe.params)?;
+    let kind = Kind::from_name(&recipe.preset)?;
+    let p = Values(&recipe);
+    let (matrix, join) = match kind {
+        Kind::Pa2d => (WeaveMatrix::plain(), Join::T),
+        Kind::Tw2d => (WeaveMatrix::twill(p.count("under")), Join::T),
+        Kind::Pa3d => (WeaveMatrix::plain(), Join::V),
+        Kind::Satin => {
+            let join = [Join::T, Join::V, Join::Triangles][p.count("join").min(2)];
+            (WeaveMatrix::satin5(), join)
+        }
+        _ => {
+            return Err(Error::Input(format!("preset '{}' is not built from weave skeletons", recipe.preset)))
+        }
+    };
+    let crossing = Crossing {
+        cell: p.get("a"),
+        thickness: p.get("thickness"),
+        bar: p.get("bar"),
+        inset: p.get("inset"),
+        angle: p.get("angle"),
+        join,
+    };
+    let (domain, skeletons) = weave::skeletons(&matrix, [p.count("nx"), p.count("ny")], &crossing)?;
+    Ok((domain, skeletons, p.get("spacing") * p.get("a")))
+}
+
 fn even_reason(kind: Kind) -> &'static str {
     match kind {
         Kind::Grouped => "rows alternate direction, and tiles are merged in pairs along a row",
@@ -399,6 +551,15 @@ fn even_reason(kind: Kind) -> &'static str {
 pub fn generate(name: &str, given: &Params, control: Control) -> Result<(Assembly, Recipe)> {
     let recipe = resolve(name, given)?;
     let kind = Kind::from_name(&recipe.preset)?;
+    if kind == Kind::AbeilleFlat {
+        let p = Values(&recipe);
+        let vault = crate::abeille::flat_vault(p.count("n"), p.get("a"), p.get("thickness"), p.get("top"))?;
+        return Ok((vault, recipe));
+    }
+    if kind.engine() == Engine::Gat {
+        let (domain, skeletons, h) = gat_input(&recipe)?;
+        return Ok((crate::gat::build(domain, &skeletons, h, control)?, recipe));
+    }
     let input = site_input(&recipe)?;
     let assembly = loft::build(input.domain, &input.curves, &input.options, control)?;
     let p = Values(&recipe);
@@ -450,6 +611,13 @@ pub fn site_input(recipe: &Recipe) -> Result<SiteInput> {
             } else {
                 pent_quad_pent(nx, ny, size, t)?
             }
+        }
+        Kind::Pa2d | Kind::Tw2d | Kind::Pa3d | Kind::Satin | Kind::AbeilleFlat => {
+            return Err(Error::Input(format!(
+                "preset '{}' is a Generalized Abeille preset: it has skeletons, not control curves \
+                 (see preset::gat_input)",
+                recipe.preset
+            )))
         }
     };
     let options = LoftOptions {
@@ -955,8 +1123,9 @@ mod tests {
         names.dedup();
         assert_eq!(names.len(), specs.len());
         for spec in &specs {
-            assert!(spec.params.iter().any(|p| p.key == "tolerance"), "{}", spec.name);
-            assert!(spec.params.iter().any(|p| p.key == "layers"), "{}", spec.name);
+            let loft = spec.engine == Engine::Loft;
+            assert_eq!(spec.params.iter().any(|p| p.key == "tolerance"), loft, "{}", spec.name);
+            assert_eq!(spec.params.iter().any(|p| p.key == "layers"), loft, "{}", spec.name);
             for p in &spec.params {
                 assert!(p.min <= p.default && p.default <= p.max, "{} {}", spec.name, p.key);
                 assert!(!p.integer || p.default.fract() == 0.0, "{} {}", spec.name, p.key);

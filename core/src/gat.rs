@@ -1,0 +1,392 @@
+//! Generalized Abeille Tiles (thesis ch. 4): the tile of a skeleton is the union of the 3D
+//! Voronoi cells of its samples (the "3D Boolean Voronoi algorithm", thesis 4.1).
+//!
+//! 1. Every skeleton is sampled at spacing `h` ([`Skeleton::sample`]).
+//! 2. The periodic Voronoi diagram of all samples ([`voronoi3d`]), walls at `z = 0` and `T`.
+//! 3. Every cell vertex is welded, across all cells and periodic images, to one canonical
+//!    position within [`WELD`] `h` (in cell order: deterministic). A tile vertex is that
+//!    position plus a whole number of periods, so both sides of an interface use the same
+//!    numbers.
+//! 4. Faces between samples of one skeleton (in the same period) are dropped. A face between
+//!    two skeletons is triangulated once, on the side of the lower sample, and given to both
+//!    tiles with opposite orientation: the tiles are conforming, their interfaces mirror
+//!    exactly, and their volumes add up to `W*H*T` up to rounding (the cells are exact).
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::assembly::Assembly;
+use crate::domain::Domain;
+use crate::error::{Error, Result};
+use crate::loft::Control;
+use crate::mesh::{Neighbor, Tile};
+use crate::skeleton::Skeleton;
+use crate::voronoi3d::{self, FaceNeighbor, VoronoiBox};
+
+/// Distance, relative to the spacing `h`, within which cell vertices are welded into one: far
+/// above the plane tolerance of the engine (1e-10 of the mean spacing) and the rounding of
+/// coordinates, far below the finest feature the sampling resolves (`h`).
+pub const WELD: f64 = 1e-8;
+/// Samples of two skeletons closer than this (relative to `h`) coincide.
+pub const COINCIDENT: f64 = 1e-6;
+/// Most samples all skeletons may have together (memory budget: ~1 kB per cell).
+pub const MAX_SAMPLES: u64 = 4_000_000;
+
+/// Build the tiles of `skeletons` (tile `i` grown from skeleton `i`) sampled at spacing `h`.
+///
+/// Errors: [`Error::EmptySites`]; [`Error::Input`] for a spacing that is not finite and
+/// `> 0`; [`Error::Skeleton`] naming a malformed skeleton or one outside the domain;
+/// [`Error::Budget`] when the spacing is too small for [`MAX_SAMPLES`];
+/// [`Error::CoincidentSamples`] naming two skeletons that meet; [`Error::Cancelled`].
+pub fn build(domain: Domain, skeletons: &[Skeleton], h: f64, control: Control) -> Result<Assembly> {
+    if skeletons.is_empty() {
+        return Err(Error::EmptySites);
+    }
+    if !(h.is_finite() && h > 0.0) {
+        return Err(Error::Input(format!("spacing h = {h} must be finite and > 0")));
+    }
+    for (i, s) in skeletons.iter().enumerate() {
+        s.validate(i, &domain)?;
+    }
+    let requested = skeletons.iter().fold(0u64, |n, s| n.saturating_add(s.sample_count(h)));
+    if requested > MAX_SAMPLES {
+        return Err(Error::Budget {
+            what: format!("samples of {} skeletons at spacing h = {h}", skeletons.len()),
+            requested,
+            limit: MAX_SAMPLES,
+        });
+    }
+    let per_site: Vec<Vec<DVec3>> = skeletons.par_iter().map(|s| s.sample(h)).collect();
+    let mut points = Vec::new();
+    let mut site = Vec::new();
+    for (i, samples) in per_site.iter().enumerate() {
+        points.extend_from_slice(samples);
+        site.extend(std::iter::repeat_n(i as u32, samples.len()));
+    }
+    let vbox = VoronoiBox::new(domain.size, false)?;
+    let (wrapped, images) = voronoi3d::wrap_points(&points, &vbox)?;
+    check_coincident(&points, &wrapped, &site, &vbox, COINCIDENT * h)?;
+
+    // Cells, keeping only what the tiles need: faces to other skeletons or other periods,
+    // and walls.
+    let cells = voronoi3d::map_cells(&wrapped, &vbox, control, |i, cell| {
+        let mut kept = KeptCell::default();
+        for k in 0..cell.face_count() {
+            let neighbor = cell.neighbors[k];
+            if let FaceNeighbor::Sample { index, image } = neighbor {
+                let j = index as usize;
+                let offset = tile_offset(image, images[i], images[j]);
+                let own = site[i] == site[j] && offset == [0, 0, 0];
+                let canonical = (i, [0; 3]) < (j, image);
+                if own || !canonical {
+                    continue;
+                }
+            }
+            kept.faces.push((neighbor, kept.verts.len() as u32));
+            for &v in cell.face(k) {
+                kept.verts.push(cell.vertices[v as usize]);
+            }
+        }
+        kept.faces.push((FaceNeighbor::Bottom, kept.verts.len() as u32));
+        kept
+    })?;
+
+    // Weld every kept vertex to a canonical position (in cell order).
+    let mut weld = Weld::new(&vbox, WELD * h);
+    let keys: Vec<Vec<(u32, [i32; 3])>> =
+        cells.iter().map(|c| c.verts.iter().map(|&v| weld.key(v)).collect()).collect();
+    let canon = weld.positions;
+
+    // Triangulate each kept face once and hand it to its tiles.
+    let size = domain.size;
+    let position = |gid: u32, k: [i32; 3]| canon[gid as usize] + period(k, size);
+    let mut faces: Vec<Vec<(Neighbor, Vec<[(u32, [i32; 3]); 3]>)>> = vec![Vec::new(); skeletons.len()];
+    let collinear = WELD * h;
+    for (i, cell) in cells.iter().enumerate() {
+        let a = site[i] as usize;
+        for w in cell.faces.windows(2) {
+            let (neighbor, from) = w[0];
+            let to = w[1].1;
+            let polygon: Vec<(u32, [i32; 3])> = keys[i][from as usize..to as usize]
+                .iter()
+                .map(|&(g, k)| (g, add(k, images[i])))
+                .collect();
+            let triangles = triangulate(&polygon, |v| position(v.0, v.1), collinear);
+            if triangles.is_empty() {
+                continue;
+            }
+            match neighbor {
+                FaceNeighbor::Bottom => faces[a].push((Neighbor::Bottom, triangles)),
+                FaceNeighbor::Top => faces[a].push((Neighbor::Top, triangles)),
+                FaceNeighbor::Sample { index, image } => {
+                    let j = index as usize;
+                    let b = site[j] as usize;
+                    let offset = tile_offset(image, images[i], images[j]);
+                    let back: Vec<[(u32, [i32; 3]); 3]> = triangles
+                        .iter()
+                        .map(|t| [t[0], t[2], t[1]].map(|(g, k)| (g, sub(k, offset))))
+                        .collect();
+                    faces[a].push((Neighbor::Tile { id: b, offset }, triangles));
+                    faces[b].push((Neighbor::Tile { id: a, offset: offset.map(|o| -o) }, back));
+                }
+            }
+        }
+    }
+
+    let tiles: Vec<Tile> = faces
+        .par_iter()
+        .map(|list| {
+            let mut index: HashMap<(u32, [i32; 3]), u32> = HashMap::new();
+            let mut tile = Tile::default();
+            for (neighbor, triangles) in list {
+                for t in triangles {
+                    let tri = t.map(|key| {
+                        *index.entry(key).or_insert_with(|| {
+                            tile.vertices.push(position(key.0, key.1));
+                            (tile.vertices.len() - 1) as u32
+                        })
+                    });
+                    tile.triangles.push(tri);
+                    tile.neighbors.push(*neighbor);
+                }
+            }
+            tile
+        })
+        .collect();
+    for (i, t) in tiles.iter().enumerate() {
+        if t.triangles.is_empty() {
+            return Err(Error::Geometry(format!("skeleton {i} got an empty tile")));
+        }
+    }
+    Ok(Assembly { domain, tiles, grid: [1, 1], events: Vec::new(), layers: Vec::new() })
+}
+
+/// The faces a tile keeps from one cell: `(neighbour, first vertex)` per face (plus an end
+/// marker), vertices one face after another.
+#[derive(Default)]
+struct KeptCell {
+    faces: Vec<(FaceNeighbor, u32)>,
+    verts: Vec<DVec3>,
+}
+
+/// The lattice offset of tile `site[j]` seen from tile `site[i]` through a face whose sample
+/// image is `image`, for samples wrapped by `image_i` and `image_j`.
+fn tile_offset(image: [i32; 3], image_i: [i32; 3], image_j: [i32; 3]) -> [i32; 3] {
+    sub(add(image, image_i), image_j)
+}
+
+fn add(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn sub(a: [i32; 3], b: [i32; 3]) -> [i32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn period(k: [i32; 3], size: DVec3) -> DVec3 {
+    DVec3::new(k[0] as f64 * size.x, k[1] as f64 * size.y, k[2] as f64 * size.z)
+}
+
+/// A convex polygon (possibly with collinear vertices and repeated keys) as triangles with
+/// no zero-area member: ears are cut at strict corners, preferring corners next to a
+/// collinear vertex, so collinear runs are consumed without degenerate triangles. The
+/// choices depend only on the polygon, so both sides of an interface agree.
+pub(crate) fn triangulate<K: Copy + PartialEq>(
+    polygon: &[K],
+    position: impl Fn(K) -> DVec3,
+    tolerance: f64,
+) -> Vec<[K; 3]> {
+    let mut ring: Vec<K> = Vec::with_capacity(polygon.len());
+    for &v in polygon {
+        if ring.last() != Some(&v) {
+            ring.push(v);
+        }
+    }
+    while ring.len() > 1 && ring.first() == ring.last() {
+        ring.pop();
+    }
+    let mut out = Vec::new();
+    if ring.len() < 3 {
+        return out;
+    }
+    let pts: Vec<DVec3> = ring.iter().map(|&k| position(k)).collect();
+    let normal = newell(&pts);
+    if normal.length() <= tolerance * tolerance {
+        return out;
+    }
+    let normal = normal.normalize();
+    let mut ids: Vec<usize> = (0..ring.len()).collect();
+    let corner = |ids: &[usize], k: usize| -> bool {
+        let n = ids.len();
+        let (a, b, c) = (pts[ids[(k + n - 1) % n]], pts[ids[k]], pts[ids[(k + 1) % n]]);
+        let cross = (b - a).cross(c - b).dot(normal);
+        let scale = (c - a).length();
+        scale > 0.0 && cross > tolerance * scale
+    };
+    while ids.len() > 3 {
+        let n = ids.len();
+        let flags: Vec<bool> = (0..n).map(|k| corner(&ids, k)).collect();
+        let pick = (0..n)
+            .find(|&k| flags[k] && (!flags[(k + n - 1) % n] || !flags[(k + 1) % n]))
+            .or_else(|| (0..n).find(|&k| flags[k]));
+        let Some(k) = pick else { return out };
+        out.push([ring[ids[(k + n - 1) % n]], ring[ids[k]], ring[ids[(k + 1) % n]]]);
+        ids.remove(k);
+    }
+    if corner(&ids, 1) {
+        out.push([ring[ids[0]], ring[ids[1]], ring[ids[2]]]);
+    }
+    out
+}
+
+/// Newell's normal of a polygon (twice its vector area).
+fn newell(pts: &[DVec3]) -> DVec3 {
+    let o = pts[0];
+    let mut n = DVec3::ZERO;
+    for k in 1..pts.len().saturating_sub(1) {
+        n += (pts[k] - o).cross(pts[k + 1] - o);
+    }
+    n
+}
+
+/// Canonical positions of welded vertices: a hash grid over the periodic box with buckets of
+/// at least twice the tolerance, so a point's tolerance ball meets at most two per axis.
+struct Weld {
+    size: DVec3,
+    periodic: [bool; 3],
+    buckets: [i64; 3],
+    bucket_size: DVec3,
+    tolerance: f64,
+    map: HashMap<[i64; 3], Vec<u32>>,
+    positions: Vec<DVec3>,
+}
+
+impl Weld {
+    fn new(vbox: &VoronoiBox, tolerance: f64) -> Weld {
+        let size = vbox.size;
+        let count = |l: f64| ((l / (4.0 * tolerance)).floor().clamp(1.0, 1e15)) as i64;
+        let buckets = [count(size.x), count(size.y), count(size.z)];
+        let bucket_size =
+            DVec3::new(size.x / buckets[0] as f64, size.y / buckets[1] as f64, size.z / buckets[2] as f64);
+        Weld {
+            size,
+            periodic: [true, true, vbox.periodic_z],
+            buckets,
+            bucket_size,
+            tolerance,
+            map: HashMap::new(),
+            positions: Vec::new(),
+        }
+    }
+
+    /// The canonical vertex within the tolerance of `p` (created if none), and the periods
+    /// `k` with `p ~ canonical + k * size`.
+    fn key(&mut self, p: DVec3) -> (u32, [i32; 3]) {
+        let mut wrapped = p;
+        let mut shift = [0i32; 3];
+        for a in 0..3 {
+            if self.periodic[a] {
+                let k = (p[a] / self.size[a]).floor();
+                wrapped[a] = p[a] - k * self.size[a];
+                shift[a] = k as i32;
+            }
+        }
+        let cell = |a: usize, x: f64| ((x / self.bucket_size[a]).floor() as i64).clamp(-1, self.buckets[a]);
+        let home = [cell(0, wrapped.x), cell(1, wrapped.y), cell(2, wrapped.z)];
+        // Per axis, the home bucket and the neighbour on the side within the tolerance.
+        let mut options = [[home[0]; 2], [home[1]; 2], [home[2]; 2]];
+        for a in 0..3 {
+            let lo = home[a] as f64 * self.bucket_size[a];
+            let x = wrapped[a];
+            options[a][1] = if x - lo < self.tolerance * 2.0 {
+                home[a] - 1
+            } else if lo + self.bucket_size[a] - x < self.tolerance * 2.0 {
+                home[a] + 1
+            } else {
+                home[a]
+            };
+        }
+        let mut best: Option<(u32, [i32; 3])> = None;
+        'search: for &bx in dedup2(&options[0]) {
+            for &by in dedup2(&options[1]) {
+                for &bz in dedup2(&options[2]) {
+                    let b = self.wrap([bx, by, bz]);
+                    let Some(list) = self.map.get(&b) else { continue };
+                    for &g in list {
+                        let c = self.positions[g as usize];
+                        let mut d = wrapped - c;
+                        let mut k = [0i32; 3];
+                        for a in 0..3 {
+                            if self.periodic[a] {
+                                let m = (d[a] / self.size[a]).round();
+                                d[a] -= m * self.size[a];
+                                k[a] = m as i32;
+                            }
+                        }
+                        if d.length() <= self.tolerance {
+                            best = Some((g, k));
+                            break 'search;
+                        }
+                    }
+                }
+            }
+        }
+        let (g, k) = best.unwrap_or_else(|| {
+            let g = self.positions.len() as u32;
+            self.positions.push(wrapped);
+            let b = self.wrap(home);
+            self.map.entry(b).or_default().push(g);
+            (g, [0; 3])
+        });
+        (g, add(k, shift))
+    }
+
+    fn wrap(&self, b: [i64; 3]) -> [i64; 3] {
+        let mut out = b;
+        for a in 0..3 {
+            if self.periodic[a] {
+                out[a] = b[a].rem_euclid(self.buckets[a]);
+            }
+        }
+        out
+    }
+}
+
+fn dedup2(v: &[i64; 2]) -> &[i64] {
+    if v[0] == v[1] {
+        &v[..1]
+    } else {
+        &v[..]
+    }
+}
+
+/// Fail when samples of two different skeletons lie within `tolerance` in the periodic box.
+fn check_coincident(
+    points: &[DVec3],
+    wrapped: &[DVec3],
+    site: &[u32],
+    vbox: &VoronoiBox,
+    tolerance: f64,
+) -> Result<()> {
+    let mut weld = Weld::new(vbox, tolerance);
+    let mut owner: Vec<usize> = Vec::new();
+    for (i, &p) in wrapped.iter().enumerate() {
+        let (g, _) = weld.key(p);
+        if g as usize == owner.len() {
+            owner.push(i);
+            continue;
+        }
+        let j = owner[g as usize];
+        if site[i] != site[j] {
+            let (a, b) = (site[j] as usize, site[i] as usize);
+            let mut d = p - wrapped[j];
+            for axis in 0..2 {
+                d[axis] -= (d[axis] / vbox.size[axis]).round() * vbox.size[axis];
+            }
+            return Err(Error::CoincidentSamples { a, b, point: points[j].to_array(), distance: d.length() });
+        }
+    }
+    Ok(())
+}
