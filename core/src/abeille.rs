@@ -146,7 +146,22 @@ fn block(n: usize, i: usize, j: usize, a: f64, t: f64, top: f64) -> Tile {
                     .then(|| Neighbor::Tile { id: y as usize * n + x as usize, offset: [0, 0, 0] })
             })
             .unwrap_or(free);
-        for tri in triangulate(&polygon, |v| world[v as usize], 1e-12 * a) {
+        let triangles = if matches!(neighbor, Neighbor::Tile { .. }) {
+            // A fan from the lowest corner: the neighbour's (reversed) hexagon gets the same
+            // triangles, so the contact faces mirror exactly.
+            let key = |v: &u32| world[*v as usize].to_array();
+            let start = (0..polygon.len())
+                .min_by(|&x, &y| {
+                    let (p, q) = (key(&polygon[x]), key(&polygon[y]));
+                    p[0].total_cmp(&q[0]).then(p[1].total_cmp(&q[1])).then(p[2].total_cmp(&q[2]))
+                })
+                .unwrap_or(0);
+            polygon.rotate_left(start);
+            (1..polygon.len() - 1).map(|k| [polygon[0], polygon[k], polygon[k + 1]]).collect()
+        } else {
+            triangulate(&polygon, |v| world[v as usize], 1e-12 * a)
+        };
+        for tri in triangles {
             tile.triangles.push(tri);
             tile.neighbors.push(neighbor);
         }

@@ -183,7 +183,7 @@ fn bad_skeletons_are_named_errors() {
         other => panic!("expected a budget error, got {:?}", other.map(|a| a.tiles.len())),
     }
     // Two skeletons crossing at a sample point; and one meeting the other across the border.
-    let cross = seg([0.0, 0.2, 0.5], [0.4, 0.2, 0.5]);
+    let cross = seg([0.0, 0.2, 0.2], [0.4, 0.2, 0.2]);
     assert!(matches!(build(&[ok.clone(), cross], 0.1), Err(Error::CoincidentSamples { a: 0, b: 1, .. })));
     let wrapped = seg([1.2, 0.2, 0.2], [1.2, 0.2, 0.8]);
     assert!(matches!(build(&[ok, wrapped], 0.1), Err(Error::CoincidentSamples { a: 0, b: 1, .. })));
@@ -206,3 +206,4 @@ fn cancelled_gat_build_stops() {
     let r: Result<(Assembly, _), _> = preset::generate("pa3d", &Params::new(), control);
     assert!(matches!(r, Err(Error::Cancelled)));
 }
+
