@@ -109,10 +109,8 @@ pub fn build(domain: Domain, skeletons: &[Skeleton], h: f64, control: Control) -
         for w in cell.faces.windows(2) {
             let (neighbor, from) = w[0];
             let to = w[1].1;
-            let polygon: Vec<(u32, [i32; 3])> = keys[i][from as usize..to as usize]
-                .iter()
-                .map(|&(g, k)| (g, add(k, images[i])))
-                .collect();
+            let polygon: Vec<(u32, [i32; 3])> =
+                keys[i][from as usize..to as usize].iter().map(|&(g, k)| (g, add(k, images[i]))).collect();
             let triangles = triangulate(&polygon, |v| position(v.0, v.1), collinear);
             if triangles.is_empty() {
                 continue;

@@ -498,7 +498,10 @@ fn weave_params(twill: bool, join: bool) -> Vec<ParamSpec> {
         ),
     ];
     if twill {
-        out.insert(0, int("under", 2.0, 1.0, 2.0, "twill 2/under: the warp floats over 2 wefts and under 1 or 2"));
+        out.insert(
+            0,
+            int("under", 2.0, 1.0, 2.0, "twill 2/under: the warp floats over 2 wefts and under 1 or 2"),
+        );
     }
     if join {
         out.insert(0, int("join", 0.0, 0.0, 2.0, "skeleton: 0 T, 1 V, 2 two triangles"));
@@ -625,7 +628,7 @@ pub fn site_input(recipe: &Recipe) -> Result<SiteInput> {
         min_layers: p.count("layers"),
         ..LoftOptions::default()
     };
-    Ok(SiteInput { domain, curves, options })
+    Ok(SiteInput { domain, curves, options, skeletons: None })
 }
 
 /// Typed access to a resolved recipe (every key is present).

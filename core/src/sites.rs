@@ -7,7 +7,7 @@
 //! {
 //!   "domain": {"size": [W, H, T]},          required: periodic W x H, thickness T
 //!
-//!   exactly one of "curves" and "layers":
+//!   exactly one of "curves", "layers", "skeletons" and "weave":
 //!   "curves": [                             one control curve per site, unwrapped coordinates
 //!     {"points": [[x, y, z], ...],          z strictly increasing from 0 to T
 //!      "interpolation": "linear",           optional: "linear" (default) or "hermite"
@@ -21,6 +21,17 @@
 //!   ],
 //!   "matching": "in_order",                 layers only, optional: "in_order" (default) or "nearest"
 //!   "interpolation": "linear",              layers only, optional: "linear" (default) or "hermite"
+//!
+//!   "skeletons": [                          Generalized Abeille Tiles (3D Voronoi, thesis ch. 4):
+//!     {"segments": [[[x,y,z],[x,y,z]], ...], one tile per skeleton, unwrapped coordinates,
+//!      "polylines": [[[x,y,z], ...], ...],   0 <= z <= T; any of the three lists
+//!      "triangles": [[[x,y,z],[x,y,z],[x,y,z]], ...]}
+//!   ],
+//!   "weave": {"matrix": [[1,0],[0,1]],      GATs of a weave: one tile per crossing, cells of
+//!             "join": "V",                  side W / columns = H / rows; join "T" (default),
+//!             "bar": 0.8, "inset": 0.1,     "V" or "triangles"; bar (in a), inset (in T),
+//!             "angle": 90},                 V angle (degrees), all optional (crate::weave)
+//!   "spacing": h,                           skeletons and weave: sampling spacing (required)
 //!
 //!   "tolerance": t,                         optional: largest Voronoi vertex path deviation
 //!                                           from its chord, domain units (default 1e-3 x spacing)
@@ -69,12 +80,15 @@ use std::path::Path;
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
+use crate::assembly::Assembly;
 use crate::curve::{ControlCurve, Interpolation};
 use crate::domain::Domain;
 use crate::error::{Error, Result};
 use crate::layer::{self, ControlLayer, LayerStack, Matching};
-use crate::loft::LoftOptions;
+use crate::loft::{Control, LoftOptions};
+use crate::skeleton::Skeleton;
 use crate::wallpaper::Group;
+use crate::weave::{Crossing, Join, WeaveMatrix};
 
 /// Two curves closer than this (relative to the mean site spacing `sqrt(W H / n)`) at some
 /// height coincide: the cell between them would be empty.
@@ -108,6 +122,59 @@ pub struct SitesFile {
     /// Initial uniform layers ([`LoftOptions::min_layers`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_layers: Option<usize>,
+    /// Skeletons of Generalized Abeille Tiles (or give `curves`, `layers` or `weave`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skeletons: Option<Vec<SkeletonSpec>>,
+    /// A weave whose crossings become Generalized Abeille Tiles.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weave: Option<WeaveSpec>,
+    /// Sampling spacing `h` of skeletons and weaves.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing: Option<f64>,
+}
+
+/// One entry of `skeletons`: segments, polylines and triangles of one site.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SkeletonSpec {
+    /// Segments `[a, b]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub segments: Option<Vec<[[f64; 3]; 2]>>,
+    /// Polylines, each at least two points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polylines: Option<Vec<Vec<[f64; 3]>>>,
+    /// Filled triangles `[a, b, c]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub triangles: Option<Vec<[[f64; 3]; 3]>>,
+}
+
+/// `weave`: a binary matrix and the shape of its crossing skeletons ([`crate::weave`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeaveSpec {
+    /// Rows of 0s and 1s, `1` where the warp is over the weft.
+    pub matrix: Vec<Vec<i64>>,
+    /// `"T"` (default), `"V"` or `"triangles"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub join: Option<String>,
+    /// Bar length in units of the crossing cell (default 0.8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bar: Option<f64>,
+    /// Distance of the bars from the faces in units of `T` (default 0.1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inset: Option<f64>,
+    /// V opening angle in degrees (default 90).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle: Option<f64>,
+}
+
+/// Checked skeletons and their sampling spacing: what [`crate::gat::build`] takes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkeletonInput {
+    /// One skeleton per tile.
+    pub skeletons: Vec<Skeleton>,
+    /// Sampling spacing `h`.
+    pub spacing: f64,
 }
 
 /// `{"size": [W, H, T]}`.
@@ -198,6 +265,17 @@ pub struct SiteInput {
     pub curves: Vec<ControlCurve>,
     /// Loft options with the file's `tolerance` and `min_layers`.
     pub options: LoftOptions,
+    /// Skeletons of Generalized Abeille Tiles instead of curves (`curves` is then empty).
+    pub skeletons: Option<SkeletonInput>,
+}
+
+/// The assembly of a checked sites file: a Delaunay Loft of its curves ([`crate::loft`]) or
+/// the Generalized Abeille Tiles of its skeletons ([`crate::gat`]).
+pub fn build(input: &SiteInput, control: Control) -> Result<Assembly> {
+    match &input.skeletons {
+        Some(s) => crate::gat::build(input.domain, &s.skeletons, s.spacing, control),
+        None => crate::loft::build(input.domain, &input.curves, &input.options, control),
+    }
 }
 
 /// Parse and check a sites file (schema in the module docs).
@@ -218,11 +296,19 @@ impl SitesFile {
     pub fn input(&self) -> Result<SiteInput> {
         let [w, h, t] = self.domain.size;
         let domain = Domain::new(w, h, t)?;
+        if self.skeletons.is_some() || self.weave.is_some() {
+            return self.skeleton_input(domain);
+        }
+        if self.spacing.is_some() {
+            return Err(Error::Input("\"spacing\" belongs to \"skeletons\" and \"weave\"".into()));
+        }
         let curves = match (&self.curves, &self.layers) {
             (Some(_), Some(_)) => {
                 return Err(Error::Input("give either \"curves\" or \"layers\", not both".into()));
             }
-            (None, None) => return Err(Error::Input("give \"curves\" or \"layers\"".into())),
+            (None, None) => {
+                return Err(Error::Input("give \"curves\", \"layers\", \"skeletons\" or \"weave\"".into()))
+            }
             (Some(curves), None) => {
                 for key in
                     [("matching", self.matching.is_some()), ("interpolation", self.interpolation.is_some())]
@@ -260,7 +346,52 @@ impl SitesFile {
             }
             options.min_layers = min_layers;
         }
-        Ok(SiteInput { domain, curves, options })
+        Ok(SiteInput { domain, curves, options, skeletons: None })
+    }
+
+    /// The skeletons (or weave) of the file, checked.
+    fn skeleton_input(&self, domain: Domain) -> Result<SiteInput> {
+        let given = [
+            ("curves", self.curves.is_some()),
+            ("layers", self.layers.is_some()),
+            ("matching", self.matching.is_some()),
+            ("interpolation", self.interpolation.is_some()),
+            ("tolerance", self.tolerance.is_some()),
+            ("min_layers", self.min_layers.is_some()),
+        ];
+        if let Some((key, _)) = given.iter().find(|g| g.1) {
+            return Err(Error::Input(format!(
+                "\"{key}\" belongs to Delaunay Lofts; it cannot be combined with \"skeletons\" or \"weave\""
+            )));
+        }
+        let spacing = self.spacing.ok_or_else(|| {
+            Error::Input("\"spacing\" is missing: give the sampling spacing h of the skeletons".into())
+        })?;
+        if !(spacing.is_finite() && spacing > 0.0) {
+            return Err(Error::Input(format!("\"spacing\" = {spacing} must be finite and > 0")));
+        }
+        let skeletons = match (&self.skeletons, &self.weave) {
+            (Some(_), Some(_)) => {
+                return Err(Error::Input("give either \"skeletons\" or \"weave\", not both".into()))
+            }
+            (Some(specs), None) => {
+                if specs.is_empty() {
+                    return Err(Error::Input("\"skeletons\" is empty: give at least one skeleton".into()));
+                }
+                specs.iter().map(SkeletonSpec::skeleton).collect()
+            }
+            (None, Some(w)) => w.skeletons(&domain)?,
+            (None, None) => return Err(Error::Input("give \"skeletons\" or \"weave\"".into())),
+        };
+        for (i, s) in skeletons.iter().enumerate() {
+            s.validate(i, &domain)?;
+        }
+        Ok(SiteInput {
+            domain,
+            curves: Vec::new(),
+            options: LoftOptions::default(),
+            skeletons: Some(SkeletonInput { skeletons, spacing }),
+        })
     }
 
     fn layer_curves(&self, specs: &[LayerSpec], domain: &Domain) -> Result<Vec<ControlCurve>> {
@@ -294,6 +425,55 @@ impl SitesFile {
             interpolation: self.interpolation.unwrap_or_default(),
         };
         stack.curves(domain)
+    }
+}
+
+impl SkeletonSpec {
+    fn skeleton(&self) -> Skeleton {
+        let mut s = Skeleton::default();
+        for seg in self.segments.iter().flatten() {
+            s.segments.push([seg[0].into(), seg[1].into()]);
+        }
+        for line in self.polylines.iter().flatten() {
+            let points: Vec<DVec3> = line.iter().map(|&p| p.into()).collect();
+            s.segments.extend(Skeleton::polyline(&points).segments);
+        }
+        for t in self.triangles.iter().flatten() {
+            s.triangles.push([t[0].into(), t[1].into(), t[2].into()]);
+        }
+        s
+    }
+}
+
+impl WeaveSpec {
+    fn skeletons(&self, domain: &Domain) -> Result<Vec<Skeleton>> {
+        let matrix = WeaveMatrix::new(&self.matrix)?;
+        let a = domain.width() / matrix.cols() as f64;
+        let ay = domain.height() / matrix.rows() as f64;
+        if (a - ay).abs() > 1e-9 * a {
+            return Err(Error::Input(format!(
+                "weave: the crossing cells must be square: W / columns = {a} but H / rows = {ay}"
+            )));
+        }
+        let join = match self.join.as_deref().unwrap_or("T") {
+            "T" | "t" => Join::T,
+            "V" | "v" => Join::V,
+            "triangles" => Join::Triangles,
+            other => {
+                return Err(Error::Input(format!(
+                    "weave.join: '{other}' is not \"T\", \"V\" or \"triangles\""
+                )))
+            }
+        };
+        let crossing = Crossing {
+            cell: a,
+            thickness: domain.thickness(),
+            bar: self.bar.unwrap_or(0.8),
+            inset: self.inset.unwrap_or(0.1),
+            angle: self.angle.unwrap_or(90.0),
+            join,
+        };
+        Ok(crate::weave::skeletons(&matrix, [1, 1], &crossing)?.1)
     }
 }
 

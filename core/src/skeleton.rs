@@ -99,7 +99,10 @@ impl Skeleton {
                         (0, 0) => t[0],
                         (i, 0) if i == n => t[1],
                         (0, j) if j == n => t[2],
-                        _ => t[0] + (t[1] - t[0]) * (i as f64 / n as f64) + (t[2] - t[0]) * (j as f64 / n as f64),
+                        _ => {
+                            t[0] + (t[1] - t[0]) * (i as f64 / n as f64)
+                                + (t[2] - t[0]) * (j as f64 / n as f64)
+                        }
                     };
                     out.push(p);
                 }
@@ -142,7 +145,8 @@ fn triangle_distance(p: DVec3, t: &[DVec3; 3]) -> f64 {
 fn merge_close(points: Vec<DVec3>, tol: f64) -> Vec<DVec3> {
     use std::collections::HashMap;
     let cell = tol * 4.0;
-    let key = |p: DVec3| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64);
+    let key =
+        |p: DVec3| ((p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64);
     let mut seen: HashMap<(i64, i64, i64), Vec<DVec3>> = HashMap::new();
     let mut out = Vec::with_capacity(points.len());
     for p in points {
@@ -150,7 +154,8 @@ fn merge_close(points: Vec<DVec3>, tol: f64) -> Vec<DVec3> {
         let close = (-1..=1).any(|dx| {
             (-1..=1).any(|dy| {
                 (-1..=1).any(|dz| {
-                    seen.get(&(x + dx, y + dy, z + dz)).is_some_and(|v| v.iter().any(|q| (*q - p).length() <= tol))
+                    seen.get(&(x + dx, y + dy, z + dz))
+                        .is_some_and(|v| v.iter().any(|q| (*q - p).length() <= tol))
                 })
             })
         });

@@ -451,50 +451,79 @@ pub fn mean_spacing(count: usize, domain: &VoronoiBox) -> f64 {
     (domain.size.x * domain.size.y * domain.size.z / count.max(1) as f64).cbrt()
 }
 
-/// Compute every cell and map it through `f`, in parallel, results in sample order.
-///
-/// `points` must already be wrapped into the box ([`wrap_points`]). Errors:
-/// [`Error::Input`] naming two samples that coincide, [`Error::Cancelled`].
+/// A diagram ready to compute cells: the samples (wrapped into the box) and their grid.
+pub struct Diagram<'a> {
+    points: &'a [DVec3],
+    domain: VoronoiBox,
+    grid: Grid,
+    spacing: f64,
+}
+
+impl<'a> Diagram<'a> {
+    /// Index `points` (already wrapped into the box, [`wrap_points`]) for cell queries.
+    pub fn new(points: &'a [DVec3], domain: &VoronoiBox) -> Diagram<'a> {
+        Diagram {
+            points,
+            domain: *domain,
+            grid: Grid::new(points, domain.size),
+            spacing: mean_spacing(points.len(), domain),
+        }
+    }
+
+    /// Compute the cells of the samples in `range` and map each through `f`, in parallel,
+    /// results in sample order. Errors: [`Error::Input`] naming two samples that coincide,
+    /// [`Error::Cancelled`].
+    pub fn map_range<T: Send>(
+        &self,
+        range: std::ops::Range<usize>,
+        control: Control,
+        f: impl Fn(usize, &Cell) -> T + Sync,
+    ) -> Result<Vec<T>> {
+        let eps = PLANE_TOLERANCE * self.spacing;
+        let cancel = control.cancel;
+        let chunk = 2048;
+        let (first, end) = (range.start, range.end.min(self.points.len()));
+        let chunks = end.saturating_sub(first).div_ceil(chunk);
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let results: Vec<Result<Vec<T>>> = (0..chunks)
+            .into_par_iter()
+            .map_init(
+                || (Scratch::default(), Cell::default()),
+                |(scratch, cell), c| {
+                    if cancel.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed)) {
+                        return Err(Error::Cancelled);
+                    }
+                    let mut out = Vec::with_capacity(chunk);
+                    for i in first + c * chunk..(first + (c + 1) * chunk).min(end) {
+                        build_cell(i, self.points, &self.domain, &self.grid, eps, self.spacing, scratch)?;
+                        export_cell(self.points[i], &scratch.poly, cell);
+                        out.push(f(i, cell));
+                    }
+                    if let Some(progress) = control.progress {
+                        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                        progress(d as f64 / chunks as f64);
+                    }
+                    Ok(out)
+                },
+            )
+            .collect();
+        let mut all = Vec::with_capacity(end.saturating_sub(first));
+        for r in results {
+            all.extend(r?);
+        }
+        Ok(all)
+    }
+}
+
+/// Compute every cell and map it through `f`, in parallel, results in sample order
+/// ([`Diagram::map_range`] over all samples; `points` wrapped by [`wrap_points`]).
 pub fn map_cells<T: Send>(
     points: &[DVec3],
     domain: &VoronoiBox,
     control: Control,
     f: impl Fn(usize, &Cell) -> T + Sync,
 ) -> Result<Vec<T>> {
-    let grid = Grid::new(points, domain.size);
-    let spacing = mean_spacing(points.len(), domain);
-    let eps = PLANE_TOLERANCE * spacing;
-    let cancel = control.cancel;
-    let chunk = 4096;
-    let chunks = points.len().div_ceil(chunk);
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<Result<Vec<T>>> = (0..chunks)
-        .into_par_iter()
-        .map_init(
-            || (Scratch::default(), Cell::default()),
-            |(scratch, cell), c| {
-                if cancel.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed)) {
-                    return Err(Error::Cancelled);
-                }
-                let mut out = Vec::with_capacity(chunk);
-                for i in c * chunk..((c + 1) * chunk).min(points.len()) {
-                    build_cell(i, points, domain, &grid, eps, spacing, scratch)?;
-                    export_cell(points[i], &scratch.poly, cell);
-                    out.push(f(i, cell));
-                }
-                if let Some(progress) = control.progress {
-                    let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                    progress(d as f64 / chunks as f64);
-                }
-                Ok(out)
-            },
-        )
-        .collect();
-    let mut all = Vec::with_capacity(points.len());
-    for r in results {
-        all.extend(r?);
-    }
-    Ok(all)
+    Diagram::new(points, domain).map_range(0..points.len(), control, f)
 }
 
 /// Every cell, in sample order (see [`map_cells`]).
@@ -636,4 +665,35 @@ fn gather_ring(
             }
         }
     }
+}
+
+/// Parse a points file: one `x y z` per line (spaces, tabs or commas between the numbers);
+/// blank lines and lines starting with `#` are skipped. Errors name the line.
+pub fn parse_points(text: &str) -> Result<Vec<DVec3>> {
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> =
+            line.split(|c: char| c.is_whitespace() || c == ',').filter(|f| !f.is_empty()).collect();
+        if fields.len() != 3 {
+            return Err(Error::Input(format!(
+                "line {}: expected 3 numbers x y z, found {}",
+                n + 1,
+                fields.len()
+            )));
+        }
+        let mut p = [0.0; 3];
+        for (k, f) in fields.iter().enumerate() {
+            p[k] = f
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| Error::Input(format!("line {}: '{f}' is not a finite number", n + 1)))?;
+        }
+        out.push(DVec3::from(p));
+    }
+    Ok(out)
 }

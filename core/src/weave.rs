@@ -131,7 +131,9 @@ pub struct Crossing {
 impl Crossing {
     /// Check the shape parameters.
     pub fn validate(&self) -> Result<()> {
-        let bad = |what: &str, v: f64, range: &str| Err(Error::Input(format!("crossing {what} = {v} must be {range}")));
+        let bad = |what: &str, v: f64, range: &str| {
+            Err(Error::Input(format!("crossing {what} = {v} must be {range}")))
+        };
         if !(self.cell.is_finite() && self.cell > 0.0) {
             return bad("cell", self.cell, "finite and > 0");
         }
@@ -153,7 +155,11 @@ impl Crossing {
 
 /// The domain and one skeleton per crossing of `matrix` repeated `repeat = [nx, ny]` times
 /// (columns along x, rows along y), crossing `(r, c)` at index `r * (nx cols) + c`.
-pub fn skeletons(matrix: &WeaveMatrix, repeat: [usize; 2], crossing: &Crossing) -> Result<(Domain, Vec<Skeleton>)> {
+pub fn skeletons(
+    matrix: &WeaveMatrix,
+    repeat: [usize; 2],
+    crossing: &Crossing,
+) -> Result<(Domain, Vec<Skeleton>)> {
     crossing.validate()?;
     let (cols, rows) = (matrix.cols() * repeat[0].max(1), matrix.rows() * repeat[1].max(1));
     let a = crossing.cell;
@@ -218,7 +224,9 @@ mod tests {
     fn bad_matrices_are_weave_errors() {
         assert!(matches!(WeaveMatrix::new(&[]), Err(Error::Weave(m)) if m.contains("empty")));
         assert!(matches!(WeaveMatrix::new(&[vec![]]), Err(Error::Weave(m)) if m.contains("empty")));
-        assert!(matches!(WeaveMatrix::new(&[vec![1, 0], vec![1]]), Err(Error::Weave(m)) if m.contains("row 1")));
+        assert!(
+            matches!(WeaveMatrix::new(&[vec![1, 0], vec![1]]), Err(Error::Weave(m)) if m.contains("row 1"))
+        );
         assert!(matches!(WeaveMatrix::new(&[vec![1, 2]]), Err(Error::Weave(m)) if m.contains("(0, 1) = 2")));
     }
 }

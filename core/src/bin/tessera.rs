@@ -6,6 +6,7 @@
 //!                  [--clearance GAP] [--threads N]
 //! tessera generate --sites SITES.json [--grid NXxNY] -o OUT [--report R.json] ...
 //! tessera demo [-o DIR]
+//! tessera voronoi --points PTS.txt --domain W,H,T [--periodic xy|xyz] -o CELLS.json [--threads N]
 //! ```
 //!
 //! Errors print `error: <message>` to stderr and exit with 1 (usage errors: 2); a failed
@@ -19,7 +20,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use rayon::prelude::*;
 use tessera_core::export::{self, Format};
-use tessera_core::loft::{self, Control};
+use tessera_core::loft::Control;
 use tessera_core::mesh::Tile;
 use tessera_core::preset::{self, Params};
 use tessera_core::report::{self, Report};
@@ -48,6 +49,8 @@ enum Command {
     },
     /// Build an assembly from a preset or a sites file and export it.
     Generate(GenerateArgs),
+    /// The periodic 3D Voronoi diagram of raw points: per cell its volume, neighbours and faces.
+    Voronoi(VoronoiArgs),
     /// Write the demo assembly (hex-quad-hex, 3x3 grid) as OBJ, STL, PLY and 3MF with its report.
     Demo {
         /// Directory to write into (created if missing).
@@ -84,6 +87,33 @@ struct GenerateArgs {
     threads: Option<NonZeroUsize>,
 }
 
+#[derive(Args)]
+struct VoronoiArgs {
+    /// Points, one `x y z` per line (`#` comments and blank lines skipped).
+    #[arg(long, value_name = "PTS.txt")]
+    points: PathBuf,
+    /// The box `W,H,T`: x in [0, W), y in [0, H) periodic, z in [0, T].
+    #[arg(long, value_name = "W,H,T", value_parser = parse_box)]
+    domain: [f64; 3],
+    /// `xy`: walls at z = 0 and z = T; `xyz`: periodic in z too.
+    #[arg(long, value_name = "xy|xyz", default_value = "xy", value_parser = ["xy", "xyz"])]
+    periodic: String,
+    /// Output JSON: per cell `id`, `volume`, `neighbors` and `faces`.
+    #[arg(short, long, value_name = "CELLS.json")]
+    output: PathBuf,
+    /// Worker threads (default: one per core); the output does not depend on it.
+    #[arg(long, value_name = "N")]
+    threads: Option<NonZeroUsize>,
+}
+
+fn parse_box(text: &str) -> std::result::Result<[f64; 3], String> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().map_err(|e| format!("'{s}' in '{text}': {e}")))
+        .collect::<std::result::Result<_, _>>()?;
+    <[f64; 3]>::try_from(v).map_err(|v| format!("'{text}' has {} numbers, expected W,H,T", v.len()))
+}
+
 /// Repetitions of the domain, as given on the command line (checked by `Assembly::set_grid`).
 #[derive(Clone, Copy, Debug)]
 struct Grid {
@@ -108,6 +138,7 @@ fn main() -> ExitCode {
     let outcome = match cli.command {
         Command::Presets { params } => list_presets(params),
         Command::Generate(args) => generate(&args),
+        Command::Voronoi(args) => voronoi(&args),
         Command::Demo { output } => demo(&output),
     };
     match outcome {
@@ -198,6 +229,94 @@ fn generate(args: &GenerateArgs) -> Result<()> {
     })
 }
 
+/// Cells written per batch by `tessera voronoi` (bounds the memory of large diagrams).
+const VORONOI_BATCH: usize = 1 << 16;
+
+/// `tessera voronoi`: the engine on raw points, streamed to JSON
+/// `{"domain", "periodic", "cells": [{"id", "volume", "neighbors", "faces": [{"neighbor",
+/// "image", "vertices"}]}]}`; a face's `neighbor` is a cell id, `"bottom"` or `"top"`.
+fn voronoi(args: &VoronoiArgs) -> Result<()> {
+    use std::fmt::Write as _;
+    use tessera_core::voronoi3d::{self, Cell, Diagram, FaceNeighbor, VoronoiBox};
+
+    check_destination(&args.output)?;
+    let [w, h, t] = args.domain;
+    let vbox = VoronoiBox::new(glam::DVec3::new(w, h, t), args.periodic == "xyz")?;
+    let text = std::fs::read_to_string(&args.points)
+        .map_err(|e| Error::Input(format!("cannot read {}: {e}", args.points.display())))?;
+    let points = voronoi3d::parse_points(&text).map_err(|e| naming_file(&args.points, e))?;
+    let (wrapped, _) = voronoi3d::wrap_points(&points, &vbox)?;
+    let cell_json = |i: usize, c: &Cell| -> String {
+        let mut s = String::with_capacity(2048);
+        let mut neighbors: Vec<u32> = c
+            .neighbors
+            .iter()
+            .filter_map(|n| if let FaceNeighbor::Sample { index, .. } = n { Some(*index) } else { None })
+            .collect();
+        neighbors.sort_unstable();
+        neighbors.dedup();
+        let _ = write!(s, "{{\"id\":{i},\"volume\":{:?},\"neighbors\":{neighbors:?},\"faces\":[", c.volume());
+        for k in 0..c.face_count() {
+            if k > 0 {
+                s.push(',');
+            }
+            let _ = match c.neighbors[k] {
+                FaceNeighbor::Sample { index, image } => {
+                    write!(s, "{{\"neighbor\":{index},\"image\":{image:?},")
+                }
+                FaceNeighbor::Bottom => write!(s, "{{\"neighbor\":\"bottom\",\"image\":[0, 0, 0],"),
+                FaceNeighbor::Top => write!(s, "{{\"neighbor\":\"top\",\"image\":[0, 0, 0],"),
+            };
+            s.push_str("\"vertices\":[");
+            for (m, &v) in c.face(k).iter().enumerate() {
+                let p = c.vertices[v as usize];
+                let _ = write!(s, "{}[{:?},{:?},{:?}]", if m > 0 { "," } else { "" }, p.x, p.y, p.z);
+            }
+            s.push_str("]}");
+        }
+        s.push_str("]}");
+        s
+    };
+    with_threads(args.threads, || {
+        let diagram = Diagram::new(&wrapped, &vbox);
+        let mut failure: Option<Error> = None;
+        let mut volume = 0.0;
+        let written = export::write_atomic(&args.output, |out| {
+            write!(out, "{{\"domain\":[{w:?},{h:?},{t:?}],\"periodic\":\"{}\",\"cells\":[", args.periodic)?;
+            for start in (0..wrapped.len()).step_by(VORONOI_BATCH) {
+                let batch = diagram.map_range(start..start + VORONOI_BATCH, Control::default(), |i, c| {
+                    (c.volume(), cell_json(i, c))
+                });
+                let batch = match batch {
+                    Ok(b) => b,
+                    Err(e) => {
+                        failure = Some(e);
+                        return Err(io::Error::other("the diagram failed"));
+                    }
+                };
+                for (k, (v, json)) in batch.iter().enumerate() {
+                    volume += v;
+                    if start + k > 0 {
+                        out.write_all(b",\n")?;
+                    }
+                    out.write_all(json.as_bytes())?;
+                }
+            }
+            out.write_all(b"]}\n")
+        });
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        written?;
+        print(&format!(
+            "wrote {} ({} cells, volume {volume} of {})\n",
+            args.output.display(),
+            wrapped.len(),
+            w * h * t
+        ))
+    })
+}
+
 /// `tessera demo`: the demo assembly in every mesh format plus its report, in `dir`.
 fn demo(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| Error::Write { path: dir.to_path_buf(), source })?;
@@ -244,7 +363,7 @@ fn produce(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Vec<(String
         }
         Source::Sites(path) => {
             let input = sites::load(path).map_err(|e| naming_file(path, e))?;
-            let assembly = loft::build(input.domain, &input.curves, &input.options, Control::default())?;
+            let assembly = sites::build(&input, Control::default())?;
             (assembly, None, true)
         }
     };
