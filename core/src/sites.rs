@@ -307,7 +307,11 @@ impl SitesFile {
                 return Err(Error::Input("give either \"curves\" or \"layers\", not both".into()));
             }
             (None, None) => {
-                return Err(Error::Input("give \"curves\", \"layers\", \"skeletons\" or \"weave\"".into()))
+                return Err(Error::Input(
+                    "give \"curves\" or \"layers\" (Delaunay Lofts), or \"skeletons\" or \"weave\" \
+                     (Generalized Abeille Tiles)"
+                        .into(),
+                ))
             }
             (Some(curves), None) => {
                 for key in

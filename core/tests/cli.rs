@@ -284,7 +284,10 @@ fn every_preset_generates_a_valid_obj_and_report() {
         assert_eq!(report["recipe"]["preset"], name.as_str(), "{name}: recipe");
         assert!(report["recipe"]["params"].is_object(), "{name}: recipe params");
         assert!(report["unique_shapes"].as_u64().expect("unique_shapes") >= 1);
-        assert!(report["layers"].as_u64().expect("layers") >= 2);
+        // Lofts are built from layers; Generalized Abeille Tiles (3D Voronoi) have none.
+        let loft = !report["recipe"]["params"]["layers"].is_null();
+        let layers = report["layers"].as_u64().expect("layers");
+        assert!(if loft { layers >= 2 } else { layers == 0 }, "{name}: {layers} layers");
         for event in report["topology_events"].as_array().expect("topology_events") {
             let z = number(&event["z"]);
             assert!(z >= 0.0 && z <= domain_size(&report)[2], "{name}: event at {z}");

@@ -33,8 +33,8 @@ fn every_gat_preset_is_a_tiling_for_one_and_two_threads() {
         for pairs in [&[][..], &[("spacing", 0.1)][..]] {
             let one = in_pool(1, || preset::generate(name, &params(pairs), Control::default()))
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
-            let two =
-                in_pool(2, || preset::generate(name, &params(pairs), Control::default())).expect("same input");
+            let two = in_pool(2, || preset::generate(name, &params(pairs), Control::default()))
+                .expect("same input");
             assert_eq!(one.0, two.0, "{name}: output depends on the thread count");
             let rel = common::assert_tiling(&one.0);
             assert!(rel <= 1e-9, "{name}: {rel}");
@@ -49,8 +49,12 @@ fn weave_presets_have_one_tile_per_crossing_with_caps_and_neighbours() {
         let (a, _) = preset::generate(name, &Params::new(), Control::default()).expect("defaults");
         assert_eq!(a.tiles.len(), crossings, "{name}");
         for (i, t) in a.tiles.iter().enumerate() {
-            assert!(t.neighbors.contains(&Neighbor::Bottom) && t.neighbors.contains(&Neighbor::Top), "{name} {i}");
-            let others = t.neighbors.iter().filter(|n| matches!(n, Neighbor::Tile { id, .. } if *id != i)).count();
+            assert!(
+                t.neighbors.contains(&Neighbor::Bottom) && t.neighbors.contains(&Neighbor::Top),
+                "{name} {i}"
+            );
+            let others =
+                t.neighbors.iter().filter(|n| matches!(n, Neighbor::Tile { id, .. } if *id != i)).count();
             assert!(others > 0, "{name}: tile {i} touches no other tile");
         }
     }
@@ -69,8 +73,9 @@ fn plain_weave_tiles_are_congruent() {
 #[test]
 fn satin_joins_all_tile() {
     for join in [0.0, 1.0, 2.0] {
-        let (a, _) = preset::generate("satin", &params(&[("join", join), ("spacing", 0.1)]), Control::default())
-            .expect("valid");
+        let (a, _) =
+            preset::generate("satin", &params(&[("join", join), ("spacing", 0.1)]), Control::default())
+                .expect("valid");
         common::assert_tiling(&a);
     }
 }
@@ -135,7 +140,8 @@ fn random_skeletons(seed: u64, count: usize) -> (Domain, Vec<Skeleton>) {
         .map(|k| {
             // Each skeleton near its own spot so that they do not meet.
             let centre = DVec3::new((k % 3) as f64 * 0.66 + 0.3, (k / 3) as f64 * 0.7 + 0.3, 0.5);
-            let mut p = || centre + DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * DVec3::new(0.4, 0.4, 0.8);
+            let mut p =
+                || centre + DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * DVec3::new(0.4, 0.4, 0.8);
             if k % 2 == 0 {
                 Skeleton::polyline(&[p(), p(), p()])
             } else {
@@ -169,11 +175,17 @@ fn bad_skeletons_are_named_errors() {
         assert!(matches!(build(&[ok.clone()], h), Err(Error::Input(m)) if m.contains("spacing")));
     }
     let nan = seg([f64::NAN, 0.2, 0.2], [0.2, 0.2, 0.8]);
-    assert!(matches!(build(&[ok.clone(), nan], 0.1), Err(Error::Skeleton { index: 1, reason }) if reason.contains("finite")));
+    assert!(
+        matches!(build(&[ok.clone(), nan], 0.1), Err(Error::Skeleton { index: 1, reason }) if reason.contains("finite"))
+    );
     let high = seg([0.5, 0.5, 0.2], [0.5, 0.5, 1.5]);
-    assert!(matches!(build(&[high], 0.1), Err(Error::Skeleton { index: 0, reason }) if reason.contains("outside")));
+    assert!(
+        matches!(build(&[high], 0.1), Err(Error::Skeleton { index: 0, reason }) if reason.contains("outside"))
+    );
     let far = seg([5.0, 0.5, 0.2], [0.5, 0.5, 0.5]);
-    assert!(matches!(build(&[far], 0.1), Err(Error::Skeleton { index: 0, reason }) if reason.contains("outside")));
+    assert!(
+        matches!(build(&[far], 0.1), Err(Error::Skeleton { index: 0, reason }) if reason.contains("outside"))
+    );
     assert!(matches!(build(&[Skeleton::default()], 0.1), Err(Error::Skeleton { index: 0, .. })));
     match build(&[ok.clone()], 1e-7) {
         Err(Error::Budget { what, limit, .. }) => {
@@ -207,3 +219,47 @@ fn cancelled_gat_build_stops() {
     assert!(matches!(r, Err(Error::Cancelled)));
 }
 
+const SKELETONS: &str = r#"{"domain": {"size": [2.0, 2.0, 1.0]},
+ "skeletons": [{"segments": [[[0.5, 0.5, 0.1], [0.5, 0.5, 0.9]]],
+                "polylines": [[[0.1, 0.5, 0.9], [0.5, 0.5, 0.9], [0.9, 0.5, 0.9]]]},
+               {"triangles": [[[1.5, 1.2, 0.2], [1.2, 1.8, 0.5], [1.8, 1.8, 0.8]]]}],
+ "spacing": 0.05}"#;
+
+#[test]
+fn sites_files_with_skeletons_and_weaves_build_tilings() {
+    let input = tessera_core::sites::parse(SKELETONS).expect("valid file");
+    let a = tessera_core::sites::build(&input, Control::default()).expect("tiles");
+    assert_eq!(a.tiles.len(), 2);
+    common::assert_tiling(&a);
+    let weave = r#"{"domain": {"size": [3.0, 2.0, 1.0]},
+        "weave": {"matrix": [[1, 0, 0], [0, 1, 1]], "join": "V", "angle": 60}, "spacing": 0.1}"#;
+    let input = tessera_core::sites::parse(weave).expect("valid file");
+    let a = tessera_core::sites::build(&input, Control::default()).expect("tiles");
+    assert_eq!(a.tiles.len(), 6);
+    common::assert_tiling(&a);
+}
+
+#[test]
+fn bad_skeleton_files_are_named_errors() {
+    let err = |json: &str| tessera_core::sites::parse(json).expect_err("invalid");
+    let no_spacing =
+        SKELETONS.replace(", \n \"spacing\": 0.05", "").replace("\"spacing\": 0.05", "\"min_layers\": 2");
+    assert!(matches!(err(&no_spacing), Error::Input(m) if m.contains("min_layers")));
+    let missing = SKELETONS.replace(",\n \"spacing\": 0.05", "");
+    assert!(
+        matches!(err(&missing), Error::Input(m) if m.contains("\"spacing\" is missing")),
+        "{:?}",
+        err(&missing)
+    );
+    assert!(matches!(err(&SKELETONS.replace("0.05}", "-1}")), Error::Input(m) if m.contains("spacing")));
+    assert!(matches!(err(&SKELETONS.replace("0.9]]],", "1.9]]],")), Error::Skeleton { index: 0, .. }));
+    let bad = |matrix: &str| {
+        err(&format!(
+            r#"{{"domain": {{"size": [2, 2, 1]}}, "weave": {{"matrix": {matrix}}}, "spacing": 0.1}}"#
+        ))
+    };
+    assert!(matches!(bad("[]"), Error::Weave(m) if m.contains("empty")));
+    assert!(matches!(bad("[[1, 0], [0, 3]]"), Error::Weave(m) if m.contains("(1, 1) = 3")));
+    assert!(matches!(bad("[[1, 0], [0]]"), Error::Weave(m) if m.contains("row 1")));
+    assert!(matches!(bad("[[1, 0, 1], [0, 1, 0]]"), Error::Input(m) if m.contains("square")));
+}
