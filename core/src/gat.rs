@@ -102,7 +102,7 @@ pub fn build(domain: Domain, skeletons: &[Skeleton], h: f64, control: Control) -
     // Triangulate each kept face once and hand it to its tiles.
     let size = domain.size;
     let position = |gid: u32, k: [i32; 3]| canon[gid as usize] + period(k, size);
-    let mut faces: Vec<Vec<(Neighbor, Vec<[(u32, [i32; 3]); 3]>)>> = vec![Vec::new(); skeletons.len()];
+    let mut faces: Vec<Vec<(Neighbor, Vec<[VertexKey; 3]>)>> = vec![Vec::new(); skeletons.len()];
     let collinear = WELD * h;
     for (i, cell) in cells.iter().enumerate() {
         let a = site[i] as usize;
@@ -160,6 +160,9 @@ pub fn build(domain: Domain, skeletons: &[Skeleton], h: f64, control: Control) -
     }
     Ok(Assembly { domain, tiles, grid: [1, 1], events: Vec::new(), layers: Vec::new() })
 }
+
+/// A tile vertex: a canonical (welded) vertex and the periods it is moved by.
+type VertexKey = (u32, [i32; 3]);
 
 /// The faces a tile keeps from one cell: `(neighbour, first vertex)` per face (plus an end
 /// marker), vertices one face after another.

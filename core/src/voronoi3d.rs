@@ -329,8 +329,16 @@ fn clip(s: &mut Scratch, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip 
     s.cut_edges.clear();
     next.face_start.push(0);
     let faces = s.poly.tags.len();
+    let mut dropped = false;
     for f in 0..faces {
         let face = &s.poly.face_verts[s.poly.face_start[f] as usize..s.poly.face_start[f + 1] as usize];
+        if face.iter().all(|&v| s.side[v as usize] < 0) {
+            // Untouched by the plane: copy.
+            next.face_verts.extend(face.iter().map(|&v| s.remap[v as usize]));
+            next.face_start.push(next.face_verts.len() as u32);
+            next.tags.push(s.poly.tags[f]);
+            continue;
+        }
         s.face_tmp.clear();
         let m = face.len();
         for k in 0..m {
@@ -359,6 +367,7 @@ fn clip(s: &mut Scratch, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip 
         }
         let m = s.face_tmp.len();
         if m < 3 || s.face_tmp.iter().all(|&v| s.on_plane[v as usize]) {
+            dropped = true;
             continue;
         }
         for k in 0..m {
@@ -399,7 +408,9 @@ fn clip(s: &mut Scratch, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip 
         next.tags.push(tag);
     }
     // Drop the vertices no face uses any more (the dropped faces' on-plane leftovers).
-    compact(next, &mut s.remap);
+    if dropped {
+        compact(next, &mut s.remap);
+    }
     std::mem::swap(&mut s.poly, &mut s.next);
     Clip::Cut
 }
@@ -591,8 +602,9 @@ fn build_cell(
                 break;
             }
         }
-        gather_ring(s, points, grid, domain, home, k, p, i);
-        s.ring.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        gather_ring(s, points, grid, domain, home, k, p, i, 4.0 * r2 * (1.0 + 1e-12));
+        // Distances are >= 0, so their bits sort like the numbers.
+        s.ring.sort_unstable_by_key(|e| (e.0.to_bits(), e.1, e.2));
         let ring = std::mem::take(&mut s.ring);
         for &(d2, j, image) in &ring {
             if d2 > 4.0 * r2 * (1.0 + 1e-12) {
@@ -633,6 +645,7 @@ fn gather_ring(
     k: i64,
     p: DVec3,
     me: usize,
+    limit2: f64,
 ) {
     s.ring.clear();
     let size = domain.size;
@@ -653,13 +666,20 @@ fn gather_ring(
                 let x = h[0] + dx;
                 let (bx, ix) = (x.rem_euclid(b[0]), x.div_euclid(b[0]));
                 let image = [ix as i32, iy as i32, iz as i32];
-                let shift = DVec3::new(ix as f64 * size.x, iy as f64 * size.y, iz as f64 * size.z) - p;
-                for &j in grid.block([bx as usize, by as usize, bz as usize]) {
-                    if j as usize == me && image == [0, 0, 0] {
-                        continue;
+                // The block's nearest point to p: skip blocks beyond the security radius.
+                let lo = DVec3::new(x as f64, y as f64, z as f64) * grid.block_size;
+                let gap = (lo - p).max(p - (lo + grid.block_size)).max(DVec3::ZERO);
+                if gap.length_squared() <= limit2 {
+                    let shift = DVec3::new(ix as f64 * size.x, iy as f64 * size.y, iz as f64 * size.z) - p;
+                    for &j in grid.block([bx as usize, by as usize, bz as usize]) {
+                        if j as usize == me && image == [0, 0, 0] {
+                            continue;
+                        }
+                        let d2 = (points[j as usize] + shift).length_squared();
+                        if d2 <= limit2 {
+                            s.ring.push((d2, j, image));
+                        }
                     }
-                    let q = points[j as usize] + shift;
-                    s.ring.push((q.length_squared(), j, image));
                 }
                 dx += if edge || dx == k || k == 0 { 1 } else { 2 * k };
             }

@@ -172,7 +172,7 @@ fn bad_skeletons_are_named_errors() {
     let build = |s: &[Skeleton], h: f64| gat::build(domain, s, h, Control::default());
     assert!(matches!(build(&[], 0.1), Err(Error::EmptySites)));
     for h in [0.0, -1.0, f64::NAN] {
-        assert!(matches!(build(&[ok.clone()], h), Err(Error::Input(m)) if m.contains("spacing")));
+        assert!(matches!(build(std::slice::from_ref(&ok), h), Err(Error::Input(m)) if m.contains("spacing")));
     }
     let nan = seg([f64::NAN, 0.2, 0.2], [0.2, 0.2, 0.8]);
     assert!(
@@ -187,7 +187,7 @@ fn bad_skeletons_are_named_errors() {
         matches!(build(&[far], 0.1), Err(Error::Skeleton { index: 0, reason }) if reason.contains("outside"))
     );
     assert!(matches!(build(&[Skeleton::default()], 0.1), Err(Error::Skeleton { index: 0, .. })));
-    match build(&[ok.clone()], 1e-7) {
+    match build(std::slice::from_ref(&ok), 1e-7) {
         Err(Error::Budget { what, limit, .. }) => {
             assert!(what.contains("spacing"), "{what}");
             assert_eq!(limit, gat::MAX_SAMPLES);
