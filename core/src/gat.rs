@@ -41,6 +41,21 @@ pub const MAX_SAMPLES: u64 = 4_000_000;
 /// [`Error::Budget`] when the spacing is too small for [`MAX_SAMPLES`];
 /// [`Error::CoincidentSamples`] naming two skeletons that meet; [`Error::Cancelled`].
 pub fn build(domain: Domain, skeletons: &[Skeleton], h: f64, control: Control) -> Result<Assembly> {
+    build_with(domain, skeletons, h, false, control)
+}
+
+/// [`build`], then, with `refine`, every interface vertex moved onto the equidistant locus of
+/// the continuous skeletons it separates (Newton on `d_A = d_B (= d_C ...)`, wall vertices kept
+/// on their wall; [`refine_vertex`]). Vertices are shared, so the tiles stay conforming and
+/// their volumes still add up to `W*H*T`; the interfaces converge to the exact Voronoi of the
+/// skeletons (e.g. the hyperbolic paraboloid between two skew lines, thesis eq. 2.2).
+pub fn build_with(
+    domain: Domain,
+    skeletons: &[Skeleton],
+    h: f64,
+    refine: bool,
+    control: Control,
+) -> Result<Assembly> {
     if skeletons.is_empty() {
         return Err(Error::EmptySites);
     }
@@ -97,7 +112,7 @@ pub fn build(domain: Domain, skeletons: &[Skeleton], h: f64, control: Control) -
     let mut weld = Weld::new(&vbox, WELD * h);
     let keys: Vec<Vec<(u32, [i32; 3])>> =
         cells.iter().map(|c| c.verts.iter().map(|&v| weld.key(v)).collect()).collect();
-    let canon = weld.positions;
+    let mut canon = weld.positions;
 
     // Triangulate each kept face once and hand it to its tiles.
     let size = domain.size;
@@ -133,6 +148,10 @@ pub fn build(domain: Domain, skeletons: &[Skeleton], h: f64, control: Control) -
         }
     }
 
+    if refine {
+        refine_vertices(&mut canon, &faces, skeletons, size, h);
+    }
+    let position = |gid: u32, k: [i32; 3]| canon[gid as usize] + period(k, size);
     let tiles: Vec<Tile> = faces
         .par_iter()
         .map(|list| {
@@ -159,6 +178,143 @@ pub fn build(domain: Domain, skeletons: &[Skeleton], h: f64, control: Control) -
         }
     }
     Ok(Assembly { domain, tiles, grid: [1, 1], events: Vec::new(), layers: Vec::new() })
+}
+
+/// Move every canonical vertex onto the equidistant locus of the tiles around it.
+fn refine_vertices(
+    canon: &mut [DVec3],
+    faces: &[Vec<(Neighbor, Vec<[VertexKey; 3]>)>],
+    skeletons: &[Skeleton],
+    size: DVec3,
+    h: f64,
+) {
+    let mut around: Vec<(Vec<(usize, [i32; 3])>, Option<f64>)> = vec![(Vec::new(), None); canon.len()];
+    for (a, list) in faces.iter().enumerate() {
+        for (neighbor, triangles) in list {
+            let wall = match neighbor {
+                Neighbor::Bottom => Some(0.0),
+                Neighbor::Top => Some(size.z),
+                Neighbor::Tile { .. } => None,
+            };
+            for &(g, k) in triangles.iter().flatten() {
+                let entry = &mut around[g as usize];
+                if !entry.0.contains(&(a, k)) {
+                    entry.0.push((a, k));
+                }
+                if wall.is_some() {
+                    entry.1 = wall;
+                }
+            }
+        }
+    }
+    let moved: Vec<DVec3> = canon
+        .par_iter()
+        .zip(around.par_iter())
+        .map(|(&c, (sites, wall))| {
+            let dist = |x: DVec3, s: &(usize, [i32; 3])| skeletons[s.0].closest(x + period(s.1, size));
+            refine_vertex(c, sites.len(), |x, k| dist(x, &sites[k]), *wall, h)
+        })
+        .collect();
+    canon.copy_from_slice(&moved);
+}
+
+/// Newton (least-norm Gauss-Newton steps) on `d_0(x) = d_k(x)` for the `n` sites around a
+/// vertex (`closest(x, k)` gives the nearest point of site `k`), plus `z = wall` for a wall
+/// vertex. Steps are limited to `h / 2` and the total motion to `h`; a vertex that does not
+/// converge within that stays where the Voronoi of the samples put it.
+pub fn refine_vertex(
+    start: DVec3,
+    n: usize,
+    closest: impl Fn(DVec3, usize) -> DVec3,
+    wall: Option<f64>,
+    h: f64,
+) -> DVec3 {
+    if n < 2 {
+        return start;
+    }
+    let mut x = start;
+    for _ in 0..20 {
+        // Rows: gradient and value of each equation.
+        let mut rows: Vec<(DVec3, f64)> = Vec::with_capacity(n);
+        let eval = |x: DVec3, k: usize| {
+            let q = closest(x, k);
+            let d = (x - q).length();
+            (if d > 0.0 { (x - q) / d } else { DVec3::ZERO }, d)
+        };
+        let (g0, d0) = eval(x, 0);
+        for k in 1..n {
+            let (g, d) = eval(x, k);
+            rows.push((g0 - g, d0 - d));
+        }
+        if let Some(z) = wall {
+            rows.push((DVec3::Z, x.z - z));
+        }
+        let residual = rows.iter().map(|r| r.1.abs()).fold(0.0, f64::max);
+        if residual <= 1e-13 * h {
+            break;
+        }
+        // Least-norm step: solve (J J^T) y = F on the rows' span, step = -J^T y; more than 3
+        // rows: normal equations (J^T J) s = -J^T F.
+        let step = if rows.len() <= 3 {
+            let m = rows.len();
+            let mut a = [[0.0f64; 3]; 3];
+            let mut f = [0.0f64; 3];
+            for i in 0..m {
+                f[i] = rows[i].1;
+                for j in 0..m {
+                    a[i][j] = rows[i].0.dot(rows[j].0);
+                }
+            }
+            let Some(y) = solve(a, f, m) else { break };
+            -(0..m).fold(DVec3::ZERO, |acc, i| acc + rows[i].0 * y[i])
+        } else {
+            let mut a = [[0.0f64; 3]; 3];
+            let mut f = [0.0f64; 3];
+            for (g, v) in &rows {
+                for i in 0..3 {
+                    f[i] -= g[i] * v;
+                    for j in 0..3 {
+                        a[i][j] += g[i] * g[j];
+                    }
+                }
+            }
+            let Some(y) = solve(a, f, 3) else { break };
+            DVec3::from(y)
+        };
+        let step = if step.length() > 0.5 * h { step * (0.5 * h / step.length()) } else { step };
+        x += step;
+        if (x - start).length() > h {
+            return start;
+        }
+    }
+    x
+}
+
+/// Gaussian elimination with partial pivoting on the leading `m x m` block; `None` when
+/// singular.
+fn solve(mut a: [[f64; 3]; 3], mut f: [f64; 3], m: usize) -> Option<[f64; 3]> {
+    let scale = (0..m).map(|i| a[i][i].abs()).fold(0.0, f64::max).max(1e-300);
+    for c in 0..m {
+        let p = (c..m).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))?;
+        if a[p][c].abs() <= 1e-12 * scale {
+            return None;
+        }
+        a.swap(c, p);
+        f.swap(c, p);
+        for r in c + 1..m {
+            let t = a[r][c] / a[c][c];
+            for k in c..m {
+                a[r][k] -= t * a[c][k];
+            }
+            f[r] -= t * f[c];
+        }
+    }
+    let mut y = [0.0; 3];
+    for c in (0..m).rev() {
+        let s: f64 = (c + 1..m).map(|k| a[c][k] * y[k]).sum();
+        y[c] = (f[c] - s) / a[c][c];
+    }
+    Some(y)
 }
 
 /// A tile vertex: a canonical (welded) vertex and the periods it is moved by.

@@ -113,9 +113,20 @@ impl Skeleton {
 
     /// Distance from `p` to the skeleton (segments and filled triangles).
     pub fn distance(&self, p: DVec3) -> f64 {
-        let seg = self.segments.iter().map(|s| segment_distance(p, s[0], s[1]));
-        let tri = self.triangles.iter().map(|t| triangle_distance(p, t));
-        seg.chain(tri).fold(f64::INFINITY, f64::min)
+        (p - self.closest(p)).length()
+    }
+
+    /// The point of the skeleton nearest to `p`.
+    pub fn closest(&self, p: DVec3) -> DVec3 {
+        let seg = self.segments.iter().map(|s| segment_closest(p, s[0], s[1]));
+        let tri = self.triangles.iter().map(|t| triangle_closest(p, t));
+        seg.chain(tri).fold(p + DVec3::splat(f64::INFINITY), |best, q| {
+            if (q - p).length_squared() < (best - p).length_squared() {
+                q
+            } else {
+                best
+            }
+        })
     }
 }
 
@@ -123,22 +134,28 @@ fn edge_max(t: &[DVec3; 3]) -> f64 {
     (t[1] - t[0]).length().max((t[2] - t[1]).length()).max((t[0] - t[2]).length())
 }
 
-/// Distance from `p` to the segment `ab`.
-pub fn segment_distance(p: DVec3, a: DVec3, b: DVec3) -> f64 {
+/// The point of the segment `ab` nearest to `p`.
+pub fn segment_closest(p: DVec3, a: DVec3, b: DVec3) -> DVec3 {
     let d = b - a;
     let t = ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0);
-    (p - (a + d * t)).length()
+    a + d * t
 }
 
-fn triangle_distance(p: DVec3, t: &[DVec3; 3]) -> f64 {
+fn triangle_closest(p: DVec3, t: &[DVec3; 3]) -> DVec3 {
     let n = (t[1] - t[0]).cross(t[2] - t[0]);
     let q = p - n * ((p - t[0]).dot(n) / n.length_squared());
     let inside = (0..3).all(|k| (t[(k + 1) % 3] - t[k]).cross(q - t[k]).dot(n) >= 0.0);
     if inside {
-        (p - q).length()
-    } else {
-        (0..3).map(|k| segment_distance(p, t[k], t[(k + 1) % 3])).fold(f64::INFINITY, f64::min)
+        return q;
     }
+    let mut best = segment_closest(p, t[0], t[1]);
+    for k in 1..3 {
+        let c = segment_closest(p, t[k], t[(k + 1) % 3]);
+        if (c - p).length_squared() < (best - p).length_squared() {
+            best = c;
+        }
+    }
+    best
 }
 
 /// `points` without the later ones closer than `tol` to an earlier one (order kept).
