@@ -496,6 +496,13 @@ fn weave_params(twill: bool, join: bool) -> Vec<ParamSpec> {
             0.5,
             "sampling spacing h of the skeletons, in a (smaller: finer interfaces, more cells)",
         ),
+        int(
+            "refine",
+            0.0,
+            0.0,
+            1.0,
+            "1: move interface vertices onto the exact equidistant locus of the skeletons (Newton)",
+        ),
     ];
     if twill {
         out.insert(
@@ -509,8 +516,9 @@ fn weave_params(twill: bool, join: bool) -> Vec<ParamSpec> {
     out
 }
 
-/// The weave skeletons of a GAT recipe: domain, one skeleton per crossing, spacing `h`.
-pub fn gat_input(recipe: &Recipe) -> Result<(Domain, Vec<crate::skeleton::Skeleton>, f64)> {
+/// The weave skeletons of a GAT recipe: domain, one skeleton per crossing, spacing `h`, and
+/// whether to refine the interfaces ([`crate::gat::build_with`]).
+pub fn gat_input(recipe: &Recipe) -> Result<(Domain, Vec<crate::skeleton::Skeleton>, f64, bool)> {
     use crate::weave::{self, Crossing, Join, WeaveMatrix};
     let recipe = resolve(&recipe.preset, &recipe.params)?;
     let kind = Kind::from_name(&recipe.preset)?;
@@ -536,7 +544,7 @@ pub fn gat_input(recipe: &Recipe) -> Result<(Domain, Vec<crate::skeleton::Skelet
         join,
     };
     let (domain, skeletons) = weave::skeletons(&matrix, [p.count("nx"), p.count("ny")], &crossing)?;
-    Ok((domain, skeletons, p.get("spacing") * p.get("a")))
+    Ok((domain, skeletons, p.get("spacing") * p.get("a"), p.get("refine") == 1.0))
 }
 
 fn even_reason(kind: Kind) -> &'static str {
@@ -560,8 +568,8 @@ pub fn generate(name: &str, given: &Params, control: Control) -> Result<(Assembl
         return Ok((vault, recipe));
     }
     if kind.engine() == Engine::Gat {
-        let (domain, skeletons, h) = gat_input(&recipe)?;
-        return Ok((crate::gat::build(domain, &skeletons, h, control)?, recipe));
+        let (domain, skeletons, h, refine) = gat_input(&recipe)?;
+        return Ok((crate::gat::build_with(domain, &skeletons, h, refine, control)?, recipe));
     }
     let input = site_input(&recipe)?;
     let assembly = loft::build(input.domain, &input.curves, &input.options, control)?;

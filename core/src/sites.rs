@@ -32,6 +32,7 @@
 //!             "bar": 0.8, "inset": 0.1,     "V" or "triangles"; bar (in a), inset (in T),
 //!             "angle": 90},                 V angle (degrees), all optional (crate::weave)
 //!   "spacing": h,                           skeletons and weave: sampling spacing (required)
+//!   "refine": false,                        skeletons and weave: vertices onto the exact locus
 //!
 //!   "tolerance": t,                         optional: largest Voronoi vertex path deviation
 //!                                           from its chord, domain units (default 1e-3 x spacing)
@@ -131,6 +132,10 @@ pub struct SitesFile {
     /// Sampling spacing `h` of skeletons and weaves.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spacing: Option<f64>,
+    /// Skeletons and weaves: move interface vertices onto the exact equidistant locus
+    /// ([`crate::gat::build_with`]; default `false`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine: Option<bool>,
 }
 
 /// One entry of `skeletons`: segments, polylines and triangles of one site.
@@ -175,6 +180,8 @@ pub struct SkeletonInput {
     pub skeletons: Vec<Skeleton>,
     /// Sampling spacing `h`.
     pub spacing: f64,
+    /// Refine the interfaces onto the exact equidistant locus.
+    pub refine: bool,
 }
 
 /// `{"size": [W, H, T]}`.
@@ -273,7 +280,7 @@ pub struct SiteInput {
 /// the Generalized Abeille Tiles of its skeletons ([`crate::gat`]).
 pub fn build(input: &SiteInput, control: Control) -> Result<Assembly> {
     match &input.skeletons {
-        Some(s) => crate::gat::build(input.domain, &s.skeletons, s.spacing, control),
+        Some(s) => crate::gat::build_with(input.domain, &s.skeletons, s.spacing, s.refine, control),
         None => crate::loft::build(input.domain, &input.curves, &input.options, control),
     }
 }
@@ -299,8 +306,9 @@ impl SitesFile {
         if self.skeletons.is_some() || self.weave.is_some() {
             return self.skeleton_input(domain);
         }
-        if self.spacing.is_some() {
-            return Err(Error::Input("\"spacing\" belongs to \"skeletons\" and \"weave\"".into()));
+        if self.spacing.is_some() || self.refine.is_some() {
+            let key = if self.spacing.is_some() { "spacing" } else { "refine" };
+            return Err(Error::Input(format!("\"{key}\" belongs to \"skeletons\" and \"weave\"")));
         }
         let curves = match (&self.curves, &self.layers) {
             (Some(_), Some(_)) => {
@@ -394,7 +402,7 @@ impl SitesFile {
             domain,
             curves: Vec::new(),
             options: LoftOptions::default(),
-            skeletons: Some(SkeletonInput { skeletons, spacing }),
+            skeletons: Some(SkeletonInput { skeletons, spacing, refine: self.refine.unwrap_or(false) }),
         })
     }
 

@@ -30,7 +30,7 @@ fn every_gat_preset_is_a_tiling_for_one_and_two_threads() {
         if name == "abeille-flat" {
             continue;
         }
-        for pairs in [&[][..], &[("spacing", 0.1)][..]] {
+        for pairs in [&[][..], &[("spacing", 0.1)][..], &[("spacing", 0.1), ("refine", 1.0)][..]] {
             let one = in_pool(1, || preset::generate(name, &params(pairs), Control::default()))
                 .unwrap_or_else(|e| panic!("{name}: {e}"));
             let two = in_pool(2, || preset::generate(name, &params(pairs), Control::default()))
@@ -232,7 +232,8 @@ fn sites_files_with_skeletons_and_weaves_build_tilings() {
     assert_eq!(a.tiles.len(), 2);
     common::assert_tiling(&a);
     let weave = r#"{"domain": {"size": [3.0, 2.0, 1.0]},
-        "weave": {"matrix": [[1, 0, 0], [0, 1, 1]], "join": "V", "angle": 60}, "spacing": 0.1}"#;
+        "weave": {"matrix": [[1, 0, 0], [0, 1, 1]], "join": "V", "angle": 60}, "spacing": 0.1,
+        "refine": true}"#;
     let input = tessera_core::sites::parse(weave).expect("valid file");
     let a = tessera_core::sites::build(&input, Control::default()).expect("tiles");
     assert_eq!(a.tiles.len(), 6);
