@@ -288,6 +288,10 @@ impl Poly {
 /// Clip `s.poly` by the half-space `n . x <= d`; the new face gets `tag`.
 fn clip(s: &mut Scratch, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip {
     let tol = eps * n.length();
+    // Most candidate planes miss the cell: find out without writing anything.
+    if s.poly.verts.iter().all(|v| n.dot(*v) - d <= tol) {
+        return Clip::Unchanged;
+    }
     let nv = s.poly.verts.len();
     s.side.clear();
     s.dist.clear();
