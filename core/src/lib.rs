@@ -5,6 +5,10 @@
 //! Delaunay Lofts with exact topology events ([`loft`]) → [`mesh`] tiles → an
 //! [`assembly`] with its [`congruence`] classes → [`report`] and [`export`].
 //! Named [`preset`]s reproduce the figures of the thesis (chapter 3).
+//!
+//! Generalized Abeille Tiles (chapter 4): [`skeleton`]s (or the crossings of a [`weave`])
+//! → periodic 3D Voronoi of their samples ([`voronoi3d`]) → union per skeleton ([`gat`]);
+//! the flat Abeille vault they are compared with is in [`abeille`].
 #![deny(clippy::all)]
 #![warn(missing_docs)]
 
