@@ -117,7 +117,7 @@ pub fn build_with(
     // Triangulate each kept face once and hand it to its tiles.
     let size = domain.size;
     let position = |gid: u32, k: [i32; 3]| canon[gid as usize] + period(k, size);
-    let mut faces: Vec<Vec<(Neighbor, Vec<[VertexKey; 3]>)>> = vec![Vec::new(); skeletons.len()];
+    let mut faces: Vec<Vec<TileFace>> = vec![Vec::new(); skeletons.len()];
     let collinear = WELD * h;
     for (i, cell) in cells.iter().enumerate() {
         let a = site[i] as usize;
@@ -183,12 +183,13 @@ pub fn build_with(
 /// Move every canonical vertex onto the equidistant locus of the tiles around it.
 fn refine_vertices(
     canon: &mut [DVec3],
-    faces: &[Vec<(Neighbor, Vec<[VertexKey; 3]>)>],
+    faces: &[Vec<TileFace>],
     skeletons: &[Skeleton],
     size: DVec3,
     h: f64,
 ) {
-    let mut around: Vec<(Vec<(usize, [i32; 3])>, Option<f64>)> = vec![(Vec::new(), None); canon.len()];
+    // Per canonical vertex: the (tile, periods) it appears in, and its wall height.
+    let mut around: Vec<Around> = vec![(Vec::new(), None); canon.len()];
     for (a, list) in faces.iter().enumerate() {
         for (neighbor, triangles) in list {
             let wall = match neighbor {
@@ -301,10 +302,11 @@ fn solve(mut a: [[f64; 3]; 3], mut f: [f64; 3], m: usize) -> Option<[f64; 3]> {
         }
         a.swap(c, p);
         f.swap(c, p);
+        let pivot = a[c];
         for r in c + 1..m {
-            let t = a[r][c] / a[c][c];
-            for k in c..m {
-                a[r][k] -= t * a[c][k];
+            let t = a[r][c] / pivot[c];
+            for (x, p) in a[r][c..m].iter_mut().zip(&pivot[c..m]) {
+                *x -= t * p;
             }
             f[r] -= t * f[c];
         }
@@ -319,6 +321,10 @@ fn solve(mut a: [[f64; 3]; 3], mut f: [f64; 3], m: usize) -> Option<[f64; 3]> {
 
 /// A tile vertex: a canonical (welded) vertex and the periods it is moved by.
 type VertexKey = (u32, [i32; 3]);
+/// One polygon of a tile: its neighbour and its triangles.
+type TileFace = (Neighbor, Vec<[VertexKey; 3]>);
+/// The tiles (with periods) around a canonical vertex, and the height of its wall if any.
+type Around = (Vec<(usize, [i32; 3])>, Option<f64>);
 
 /// The faces a tile keeps from one cell: `(neighbour, first vertex)` per face (plus an end
 /// marker), vertices one face after another.

@@ -41,7 +41,6 @@ fn errors(a: &Assembly) -> (f64, f64) {
     let inside = |p: DVec3| (p.x - c.x).abs() <= WINDOW && (p.y - c.y).abs() <= WINDOW;
     let t = &a.tiles[0];
     let (mut vertex, mut centroid) = (0.0f64, 0.0f64);
-    let mut count = 0;
     for (f, tri) in t.triangles.iter().enumerate() {
         if t.neighbors[f] != (Neighbor::Tile { id: 1, offset: [0, 0, 0] }) {
             continue;
@@ -49,7 +48,6 @@ fn errors(a: &Assembly) -> (f64, f64) {
         let p = tri.map(|v| t.vertices[v as usize]);
         let m = (p[0] + p[1] + p[2]) / 3.0;
         if inside(m) {
-            count += 1;
             centroid = centroid.max(off(m));
             for q in p {
                 vertex = vertex.max(off(q));
