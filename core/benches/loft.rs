@@ -1,5 +1,7 @@
 //! Criterion benches of the loft engine (issue: layers/s and tiles/s on 1, 16, 64, 256 sites;
 //! the kernel against spade's raw triangulation of the same layers; 8x8 at tolerance 1e-3).
+// criterion_group! generates an undocumented function.
+#![allow(missing_docs)]
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};

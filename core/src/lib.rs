@@ -6,9 +6,14 @@
 //! [`assembly`] with its [`congruence`] classes → [`report`] and [`export`]; the
 //! [`interlock`] analysis asks whether the assembly locks.
 //! Named [`preset`]s reproduce the figures of the thesis (chapter 3).
+//!
+//! Generalized Abeille Tiles (chapter 4): [`skeleton`]s (or the crossings of a [`weave`])
+//! → periodic 3D Voronoi of their samples ([`voronoi3d`]) → union per skeleton ([`gat`]);
+//! the flat Abeille vault they are compared with is in [`abeille`].
 #![deny(clippy::all)]
 #![warn(missing_docs)]
 
+pub mod abeille;
 pub mod assembly;
 pub mod clearance;
 pub mod congruence;
@@ -16,6 +21,7 @@ pub mod curve;
 pub mod domain;
 pub mod error;
 pub mod export;
+pub mod gat;
 pub mod interlock;
 pub mod layer;
 pub mod loft;
@@ -23,8 +29,11 @@ pub mod mesh;
 pub mod preset;
 pub mod report;
 pub mod sites;
+pub mod skeleton;
 pub mod voronoi2d;
+pub mod voronoi3d;
 pub mod wallpaper;
+pub mod weave;
 
 pub use assembly::{Assembly, Instance, RigidMap, ShapeClass, ShapeClasses, TopologyEvent};
 pub use domain::Domain;
