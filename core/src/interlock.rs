@@ -349,9 +349,16 @@ pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Resu
 
     let system = System::build(&all, &column);
     let unknowns = 6 * free_tiles.len();
-    let (lp_x, max_opening) = opening_lp(&system.rows, unknowns)?;
-    step(0.5)?;
     let (modes, null, margin) = sliding_modes(&system.rows, unknowns)?;
+    step(0.5)?;
+    // A rigid motion that no contact row sees (e.g. a cluster of tiles touching no fixed
+    // tile) makes the LP's normal equations singular; such an assembly already has a
+    // sliding witness, so the LP failing there does not hide a verdict.
+    let (lp_x, max_opening) = match opening_lp(&system.rows, unknowns) {
+        Ok(lp) => lp,
+        Err(Error::Geometry(_)) if modes > 0 => (vec![0.0; unknowns], 0.0),
+        Err(e) => return Err(e),
+    };
     step(0.8)?;
 
     let witness = if max_opening > OPENING_TOLERANCE {

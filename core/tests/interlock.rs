@@ -449,3 +449,30 @@ fn a_loft_of_parallel_control_lines_slides_along_them() {
         assert!((t.velocity.normalize().dot(axis).abs() - 1.0).abs() < 1e-6, "{t:?} is not along {axis}");
     }
 }
+
+/// The `abeille-flat` preset (the generator's vault, not the fixture above).
+fn abeille_preset(n: usize) -> Assembly {
+    let params: Params = [("n".to_string(), n as f64)].into_iter().collect();
+    preset::generate("abeille-flat", &params, Control::default()).expect("abeille-flat").0
+}
+
+#[test]
+fn the_abeille_flat_preset_with_its_frame_fixed_locks_as_the_keystone() {
+    let vault = abeille_preset(3);
+    let analysis = analyse(&vault, Fixed::List(frame(3))).expect("vault");
+    check_consistent(&analysis, "abeille-flat n=3");
+    assert!(analysis.interlocked, "{}", analysis.summary());
+    assert_eq!(analysis.free, vec!["tile_4".to_string()]);
+}
+
+#[test]
+fn a_free_cluster_touching_no_fixed_tile_is_a_sliding_verdict_not_an_error() {
+    // A 3x3 grid of separate vaults with the ring of cells fixed: the middle vault touches
+    // nothing fixed and can move as a whole; its LP normal equations are singular.
+    let mut vaults = abeille_preset(3);
+    vaults.set_grid(3, 3).expect("grid");
+    let analysis = analyse(&vaults, Fixed::Ring).expect("a verdict");
+    check_consistent(&analysis, "separate vaults");
+    assert!(!analysis.interlocked);
+    assert!(analysis.sliding_modes >= 6, "the middle vault moves rigidly: {}", analysis.sliding_modes);
+}
