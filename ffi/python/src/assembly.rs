@@ -11,12 +11,14 @@ use pyo3::prelude::*;
 use pyo3::sync::GILOnceCell;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
+use tessera_core::interlock::{self, Fixed};
 use tessera_core::mesh::{MeshCheck as CoreCheck, Neighbor, Tile as CoreTile};
 use tessera_core::preset::Recipe;
 use tessera_core::{clearance, export, report, Assembly as CoreAssembly, Error, ShapeClasses};
 
 use crate::error;
-use crate::job::{self, Options};
+use crate::interlock::{fixed_from_py, Interlock};
+use crate::job::{self, CancelToken, Options};
 
 /// `Tile.neighbors[:, 0]` of a bottom cap face.
 pub const BOTTOM: i64 = -1;
@@ -35,6 +37,8 @@ pub struct Assembly {
     state: Mutex<State>,
     recipe: Option<Recipe>,
     tiling: bool,
+    /// The clearance gap the tiles were shrunk by (`shrunk`), 0 for the kernel's tiles.
+    clearance: f64,
     tiles: Vec<Py<Tile>>,
     shapes: OnceLock<ShapeClasses>,
 }
@@ -46,7 +50,14 @@ impl Assembly {
         let tiles = (0..core.tiles.len())
             .map(|index| Py::new(py, Tile::new(core.clone(), index, DVec3::ZERO)))
             .collect::<PyResult<Vec<_>>>()?;
-        Ok(Assembly { state: Mutex::new(State { core }), recipe, tiling, tiles, shapes: OnceLock::new() })
+        Ok(Assembly {
+            state: Mutex::new(State { core }),
+            recipe,
+            tiling,
+            clearance: 0.0,
+            tiles,
+            shapes: OnceLock::new(),
+        })
     }
 
     fn lock(&self) -> MutexGuard<'_, State> {
@@ -227,12 +238,51 @@ impl Assembly {
         self.classes(py)?;
         let core = self.core();
         let shapes = self.shapes.get();
-        let (recipe, tiling) = (self.recipe.as_ref(), self.tiling);
+        let (recipe, tiling, clearance) = (self.recipe.as_ref(), self.tiling, self.clearance);
         let json = job::run(py, &Options::default(), move |_| {
             let shapes = shapes.ok_or_else(|| Error::Geometry("shape classes missing".into()))?;
-            Ok(report::report(&core, shapes, recipe, tiling).to_json())
+            let mut report = report::report(&core, shapes, recipe, tiling);
+            report.clearance = clearance;
+            Ok(report.to_json())
         })?;
         py.import("json")?.call_method1("loads", (json,))
+    }
+
+    /// A new assembly (same grid and recipe) whose tiles are shrunk by the printing clearance
+    /// `gap` between neighbours (`clearance::shrink`); not a tiling any more.
+    fn shrunk(&self, py: Python<'_>, gap: f64) -> PyResult<Assembly> {
+        if !(gap.is_finite() && gap >= 0.0) {
+            return Err(error::input(py, format!("clearance {gap} must be a finite gap >= 0")));
+        }
+        let core = self.core();
+        let next = job::run(py, &Options::default(), move |_| shrunk(&core, gap))?;
+        let mut assembly = Assembly::new(py, next, self.recipe.clone(), self.tiling && gap == 0.0)?;
+        assembly.clearance = self.clearance + gap;
+        Ok(assembly)
+    }
+
+    /// Whether the assembly interlocks when the tiles of `fixed` are held (the CLI's
+    /// `tessera interlock`), with the GIL released.
+    #[pyo3(signature = (*, fixed = None, single = true, progress = None, cancel = None, threads = None))]
+    fn interlock<'py>(
+        &self,
+        py: Python<'py>,
+        fixed: Option<Bound<'py, PyAny>>,
+        single: bool,
+        progress: Option<Bound<'py, PyAny>>,
+        cancel: Option<Bound<'py, CancelToken>>,
+        threads: Option<i64>,
+    ) -> PyResult<Interlock> {
+        let fixed = match &fixed {
+            None => Fixed::Ring,
+            Some(f) => fixed_from_py(py, f)?,
+        };
+        let options = Options::new(py, progress, cancel.as_ref(), threads)?;
+        let core = self.core();
+        let analysis_options = interlock::Options { fixed, single };
+        let analysis =
+            job::run(py, &options, move |control| interlock::analyse(&core, &analysis_options, control))?;
+        Ok(Interlock(analysis))
     }
 
     /// Write every placed tile to `path` (format by extension), atomically.

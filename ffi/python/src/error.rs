@@ -48,10 +48,28 @@ class WriteError(TesseraError, OSError):
 
 class InternalError(TesseraError, RuntimeError):
     """A panic inside the kernel, caught at the boundary (a bug: please report it)."""
+
+class InterlockError(InputError):
+    """An interlocking analysis that cannot be set up (frame or contacts)."""
+
+class NoTilesError(InterlockError):
+    """An interlocking analysis of an assembly without tiles."""
+
+class NoFixedTileError(InterlockError):
+    """The frame holds no tile."""
+
+class NoFreeTileError(InterlockError):
+    """The frame holds every tile (e.g. a 1 x 1 grid with fixed="ring")."""
+
+class NoContactError(InterlockError):
+    """A tile touches no other tile; `tile` names it."""
+
+class UnknownTileError(InterlockError):
+    """A fixed-tile name that is no instance: `name`, with `example` and `count` of the names."""
 "#;
 
 /// Names of the classes in [`CLASSES`], in the order of [`Kind`].
-pub const NAMES: [&str; 12] = [
+pub const NAMES: [&str; 18] = [
     "TesseraError",
     "InputError",
     "CurveError",
@@ -64,6 +82,12 @@ pub const NAMES: [&str; 12] = [
     "CancelledError",
     "WriteError",
     "InternalError",
+    "InterlockError",
+    "NoTilesError",
+    "NoFixedTileError",
+    "NoFreeTileError",
+    "NoContactError",
+    "UnknownTileError",
 ];
 
 /// One exception class of [`NAMES`].
@@ -80,6 +104,12 @@ enum Kind {
     Cancelled,
     Write,
     Internal,
+    // `InterlockError` (index 12) is only raised through its subclasses.
+    NoTiles = 13,
+    NoFixedTile,
+    NoFreeTile,
+    NoContact,
+    UnknownTile,
 }
 
 static TYPES: GILOnceCell<Vec<Py<PyType>>> = GILOnceCell::new();
@@ -165,6 +195,16 @@ pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
                 ],
             )
         }
+        Error::NoTiles => raise(py, Kind::NoTiles, message, &[]),
+        Error::NoFixedTile(_) => raise(py, Kind::NoFixedTile, message, &[]),
+        Error::NoFreeTile(_) => raise(py, Kind::NoFreeTile, message, &[]),
+        Error::NoContact { tile } => raise(py, Kind::NoContact, message, &[("tile", obj(py, tile))]),
+        Error::UnknownTile { name, example, count } => raise(
+            py,
+            Kind::UnknownTile,
+            message,
+            &[("name", obj(py, name)), ("example", obj(py, example)), ("count", obj(py, count))],
+        ),
         // `Error` is not exhaustive across branches of the kernel: any new variant is at
         // least a `TesseraError` with the kernel's message.
         #[allow(unreachable_patterns)]

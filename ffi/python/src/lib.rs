@@ -10,6 +10,7 @@
 
 mod assembly;
 mod error;
+mod interlock;
 mod job;
 mod preset;
 
@@ -205,6 +206,11 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<assembly::ShapeClass>()?;
     m.add_class::<assembly::ShapeMember>()?;
     m.add_class::<assembly::TopologyEvent>()?;
+    m.add_class::<interlock::Interlock>()?;
+    m.add_class::<interlock::Witness>()?;
+    m.add_class::<interlock::Motion>()?;
+    m.add_class::<interlock::Opening>()?;
+    m.add_class::<interlock::TileFreedom>()?;
     let mut all: Vec<&str> = vec![
         "__version__",
         "BOTTOM",
@@ -224,6 +230,11 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "ShapeClass",
         "ShapeMember",
         "TopologyEvent",
+        "Interlock",
+        "Witness",
+        "Motion",
+        "Opening",
+        "TileFreedom",
     ];
     all.extend(error::NAMES);
     m.add("__all__", all)?;

@@ -1,7 +1,8 @@
 """Tessera: space-filling, topologically interlocking tiles (Delaunay Lofts) from Python.
 
 The `tessera` module binds the Rust kernel `tessera-core`. Long calls (`generate`,
-`from_curves`, `from_sites`, and `Assembly.report`, `export`, `shape_classes`) release the
+`from_curves`, `from_sites`, and `Assembly.report`, `export`, `shape_classes`, `shrunk`,
+`interlock`) release the
 GIL while the kernel runs and stop on Ctrl-C (the `KeyboardInterrupt` is re-raised). The
 first three also take `progress`, called from the calling thread with the GIL held, at most
 every ~50 ms, with a non-decreasing fraction in 0..1, and `cancel`: when the `CancelToken`
@@ -96,6 +97,34 @@ class WriteError(TesseraError, OSError):
 
 class InternalError(TesseraError, RuntimeError):
     """A panic inside the kernel, caught at the boundary (a bug: please report it)."""
+
+class InterlockError(InputError):
+    """`Assembly.interlock` cannot set up the analysis (base of the five below)."""
+
+class NoTilesError(InterlockError):
+    """The assembly has no tiles."""
+
+class NoFixedTileError(InterlockError):
+    """The frame holds no tile (`fixed` selects nothing)."""
+
+class NoFreeTileError(InterlockError):
+    """The frame holds every tile (e.g. `fixed="ring"` on a grid smaller than 3 x 3)."""
+
+class NoContactError(InterlockError):
+    """A tile touches no other tile."""
+
+    #: Instance name of the tile.
+    tile: str
+
+class UnknownTileError(InterlockError):
+    """A name in `fixed` that is no instance of the assembly."""
+
+    #: The name given.
+    name: str
+    #: One existing instance name, to show the pattern.
+    example: str
+    #: How many instances there are.
+    count: int
 
 # ----------------------------------------------------------------------------- presets
 
@@ -317,6 +346,124 @@ class TopologyEvent:
     @property
     def sites(self) -> list[int]: ...
 
+# ----------------------------------------------------------------------------- interlocking
+
+class Motion:
+    """One tile of a witness motion: point `p` moves with `velocity + angular x (p - reference)`.
+    The witness is scaled so that its largest component (rotations times
+    `Interlock.length_unit`) is 1."""
+
+    @property
+    def tile(self) -> str:
+        """Instance name (`Instance.name`)."""
+    @property
+    def reference(self) -> tuple[float, float, float]:
+        """The point the velocity refers to: the centre of the tile's bounding box."""
+    @property
+    def velocity(self) -> tuple[float, float, float]: ...
+    @property
+    def angular(self) -> tuple[float, float, float]:
+        """Angular velocity, radians per unit time."""
+    def matrix(self, t: float) -> npt.NDArray[np.float64]:
+        """(4, 4) row-major rigid motion after following the twist for time `t`: rotation
+        by `t * angular` about `reference`, then translation by `t * velocity` (what
+        `mathutils.Matrix(m.tolist())` expects; premultiply the tile's placement by it)."""
+
+class Opening:
+    """A contact between tiles `a` and `b` that a witness opens."""
+
+    @property
+    def a(self) -> str:
+        """The tile on the side the contact normal leaves."""
+    @property
+    def b(self) -> str: ...
+    @property
+    def rate(self) -> float:
+        """Largest separation rate over the contact's points."""
+
+class Witness:
+    """A non-zero admissible motion: proof that the assembly is not interlocked."""
+
+    @property
+    def kind(self) -> Literal["opening", "sliding"]:
+        """`opening`: some contact separates; `sliding`: every contact stays closed."""
+    @property
+    def moving(self) -> list[Motion]:
+        """The tiles that move, in instance order."""
+    @property
+    def opening(self) -> list[Opening]:
+        """The contacts it opens (empty for a sliding witness)."""
+    @property
+    def penetration(self) -> float:
+        """Largest penetration rate over all contact points (~0: how well it is satisfied)."""
+
+class TileFreedom:
+    """The single-block test of one free tile: it alone moves, every neighbour held."""
+
+    @property
+    def tile(self) -> str: ...
+    @property
+    def reference(self) -> tuple[float, float, float]: ...
+    @property
+    def sliding(self) -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
+        """An orthonormal basis (scaled units) of the `(velocity, angular)` motions that keep
+        every contact closed."""
+    @property
+    def opening(self) -> tuple[tuple[float, float, float], tuple[float, float, float]] | None:
+        """A `(velocity, angular)` motion that opens some contact, or None."""
+    @property
+    def free(self) -> bool:
+        """Whether the tile can move on its own."""
+
+class Interlock:
+    """The verdict of `Assembly.interlock` and its evidence (rigid blocks, first order)."""
+
+    @property
+    def interlocked(self) -> bool:
+        """Whether the only admissible motion of the free tiles is zero."""
+    @property
+    def fixed(self) -> list[str]:
+        """Names of the fixed tiles, in instance order."""
+    @property
+    def free(self) -> list[str]:
+        """Names of the free tiles, in instance order."""
+    @property
+    def moving(self) -> list[str]:
+        """Names of the tiles the witness moves (empty when interlocked)."""
+    @property
+    def contacts(self) -> int:
+        """Planar contact polygons between tiles."""
+    @property
+    def contact_points(self) -> int: ...
+    @property
+    def length_unit(self) -> float:
+        """The length rotations are scaled by (largest tile's bounding-box diagonal)."""
+    @property
+    def max_opening(self) -> float:
+        """Largest contact opening rate found (0 when no motion opens a contact)."""
+    @property
+    def sliding_modes(self) -> int:
+        """Independent sliding motions found."""
+    @property
+    def sliding_margin(self) -> float:
+        """Smallest relative singular value of the contact matrix: 0 when it slides."""
+    @property
+    def sliding_modes_capped(self) -> bool:
+        """`sliding_modes` hit the solver's cap: there may be more."""
+    @property
+    def witness(self) -> Witness | None:
+        """A motion proving the assembly is not interlocked (opening if one exists, else
+        sliding); None when interlocked."""
+    @property
+    def single(self) -> list[TileFreedom]:
+        """The single-block test of every free tile (empty with `single=False`)."""
+    def summary(self) -> str:
+        """The text `tessera interlock` prints."""
+    def to_json(self) -> str:
+        """The JSON `tessera interlock --report` writes."""
+    def to_dict(self) -> dict[str, Any]:
+        """`json.loads(to_json())`: the same keys as the CLI's report."""
+
 class Assembly:
     """The tiles of one fundamental domain, repeated `grid = (nx, ny)` times."""
 
@@ -366,6 +513,26 @@ class Assembly:
         `domain`, `grid`, `tiling`, `tile_count`, `instances`, `triangles`, `volume_sum`,
         `domain_volume`, `volume_error`, `unique_shapes`, `layers`, `topology_events`,
         `clearance`, `recipe`, `tiles`."""
+    def shrunk(self, gap: float) -> Assembly:
+        """A new assembly (same grid, recipe) whose tiles are shrunk by the kernel's printing
+        clearance: every face moves inward by gap / 2, so neighbours end `gap` apart
+        (`InputError` for a negative gap or one that inverts a tile). Its `tiling` is False
+        for gap > 0 and its `report()["clearance"]` is the gap."""
+    def interlock(
+        self,
+        *,
+        fixed: Literal["ring", "boundary"] | Sequence[str] = "ring",
+        single: bool = True,
+        progress: Progress | None = None,
+        cancel: CancelToken | None = None,
+        threads: int | None = None,
+    ) -> Interlock:
+        """Whether the placed tiles (with the grid) interlock when a frame is held
+        (`tessera interlock`): `fixed="ring"` holds the outer ring of grid cells,
+        `"boundary"` the tiles on the outline, or a list of instance names. `single`: also
+        test every free tile on its own. Runs with the GIL released, progress and cancel as
+        `generate`. Errors: `NoTilesError`, `NoFixedTileError`, `NoFreeTileError`,
+        `NoContactError`, `UnknownTileError` (all `InterlockError`, an `InputError`)."""
     def export(
         self,
         path: str | os.PathLike[str],
