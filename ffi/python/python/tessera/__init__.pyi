@@ -2,9 +2,8 @@
 
 The `tessera` module binds the Rust kernel `tessera-core`. Long calls (`generate`,
 `from_curves`, `from_sites`, and `Assembly.report`, `export`, `shape_classes`, `shrunk`,
-`interlock`) release the
-GIL while the kernel runs and stop on Ctrl-C (the `KeyboardInterrupt` is re-raised). The
-first three also take `progress`, called from the calling thread with the GIL held, at most
+`interlock`) release the GIL while the kernel runs and stop on Ctrl-C (the
+`KeyboardInterrupt` is re-raised). The first three and `interlock` also take `progress`, called from the calling thread with the GIL held, at most
 every ~50 ms, with a non-decreasing fraction in 0..1, and `cancel`: when the `CancelToken`
 is cancelled they raise `CancelledError`. An exception raised by `progress` cancels the job
 and is re-raised from the call.
