@@ -25,8 +25,6 @@ from __future__ import annotations
 import colorsys
 import functools
 import json
-import os
-import tempfile
 import time
 import traceback
 from collections.abc import Callable
@@ -38,7 +36,7 @@ import numpy as np
 import numpy.typing as npt
 from mathutils import Matrix
 
-from . import transfer
+from . import interlock, transfer
 
 # The material every tile mesh uses: base colour from the object's colour (Object Info).
 MATERIAL_NAME = "Tessera Tile"
@@ -100,47 +98,8 @@ def kernel_call(props: Any, progress: Progress | None = None) -> Any:
 
 
 def _shrunk_tiles(assembly: Any, gap: float) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]]:
-    """The domain's tiles shrunk by the kernel's clearance offset.
-
-    The module exposes the offset through `Assembly.export(clearance=)` only, so the tiles of
-    one domain are written to a temporary OBJ (exact: shortest round-trip floats) and read
-    back; the geometry is the kernel's."""
-    grid = assembly.grid
-    fd, path = tempfile.mkstemp(suffix=".obj", prefix="tessera-clearance-")
-    os.close(fd)
-    try:
-        assembly.set_grid(1, 1)
-        try:
-            assembly.export(path, clearance=gap)
-        finally:
-            assembly.set_grid(*grid)
-        return _read_obj(path, len(assembly))
-    finally:
-        if os.path.exists(path):
-            os.remove(path)
-
-
-def _read_obj(path: str, count: int) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]]:
-    """The `o` objects of an OBJ written by the kernel (`v` and `f a b c` lines only)."""
-    objects: list[tuple[list[str], list[str]]] = []
-    with open(path, encoding="ascii") as f:
-        for line in f:
-            if line.startswith("v "):
-                objects[-1][0].append(line[2:])
-            elif line.startswith("f "):
-                objects[-1][1].append(line[2:])
-            elif line.startswith("o "):
-                objects.append(([], []))
-    if len(objects) != count:
-        raise RuntimeError(f"clearance: expected {count} tiles from the kernel, got {len(objects)}")
-    out = []
-    base = 1
-    for v_lines, f_lines in objects:
-        vertices = np.array([s.split() for s in v_lines], dtype=np.float64).reshape(-1, 3)
-        faces = np.array([s.split() for s in f_lines], dtype=np.int64).reshape(-1, 3) - base
-        out.append((vertices, faces.astype(np.uint32)))
-        base += len(vertices)
-    return out
+    """The domain's tiles shrunk by the kernel's clearance offset (`Assembly.shrunk`)."""
+    return [(t.vertices, t.triangles) for t in assembly.shrunk(gap).tiles]
 
 
 def build_plan(props: Any, progress: Progress | None = None) -> Plan:
@@ -367,6 +326,7 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
 
     props.report.fill(plan.report, plan.seconds)
     props.error = ""
+    interlock.forget(root)
     _remember(root, plan)
     last_timings.clear()
     last_timings.update(plan.timings)
@@ -406,6 +366,7 @@ def recolour(root: bpy.types.Object) -> None:
     for number, ob in enumerate(objects):
         tp = ob.tessera
         ob.color = tile_colour(_colour_index(colour_by, tp.tile, tp.shape, number))
+    interlock.mark_colours(root)
 
 
 # The last plan of each assembly (by the object's session id), for export without a rebuild.

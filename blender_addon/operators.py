@@ -11,7 +11,7 @@ from bpy.props import EnumProperty, FloatProperty, StringProperty
 from bpy.types import Operator
 from bpy_extras.io_utils import ExportHelper
 
-from . import assembly, curves
+from . import assembly, curves, interlock
 
 # The kernel's export formats (`tessera.Assembly.export` picks the format by extension).
 EXPORT_FORMATS = [
@@ -280,6 +280,57 @@ class TESSERA_OT_copy_report(Operator):
         return {"FINISHED"}
 
 
+class TESSERA_OT_interlock(Operator):
+    """Analyse whether the active assembly interlocks with its frame of tiles held (the \
+kernel's rigid-block analysis); colours the tiles its witness motion moves"""
+
+    bl_idname = "object.tessera_interlock"
+    bl_label = "Analyse Interlocking"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return _active_assembly(context) is not None
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        if interlock.run(root) is not None:
+            self.report({"ERROR"}, root.tessera.interlock.error)
+            return {"CANCELLED"}
+        state = root.tessera.interlock
+        if state.interlocked:
+            self.report({"INFO"}, f"{root.name}: interlocked ({state.free_tiles} free tiles)")
+        else:
+            self.report(
+                {"WARNING"},
+                f"{root.name}: not interlocked: {state.moving_tiles} of {state.free_tiles} free tiles "
+                f"move ({state.witness})",
+            )
+        return {"FINISHED"}
+
+
+class TESSERA_OT_interlock_clear(Operator):
+    """Clear the interlocking analysis of the active assembly: tiles back to rest, colours \
+restored"""
+
+    bl_idname = "object.tessera_interlock_clear"
+    bl_label = "Clear Interlocking"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and root.tessera.interlock.analysed
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        interlock.clear(root)
+        root.tessera.interlock.error = ""
+        return {"FINISHED"}
+
+
 classes = (
     TESSERA_OT_add_preset,
     TESSERA_OT_add_from_curves,
@@ -287,4 +338,6 @@ classes = (
     TESSERA_OT_rebuild,
     TESSERA_OT_export,
     TESSERA_OT_copy_report,
+    TESSERA_OT_interlock,
+    TESSERA_OT_interlock_clear,
 )

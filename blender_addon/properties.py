@@ -110,6 +110,58 @@ class TesseraReport(PropertyGroup):
         self.seconds = seconds
 
 
+# ----------------------------------------------------------------------------- interlocking
+
+
+def _on_motion_change(self: PropertyGroup, context: bpy.types.Context) -> None:
+    from . import interlock
+
+    owner = self.id_data
+    if isinstance(owner, bpy.types.Object):
+        interlock.show_motion(owner)
+
+
+class TesseraInterlock(PropertyGroup):
+    """The last interlocking analysis of an assembly (`Analyse Interlocking`)."""
+
+    fixed: EnumProperty(  # type: ignore[valid-type]
+        name="Fixed",
+        description="Which tiles are held in place while the others may move",
+        items=[
+            ("RING", "Ring of Cells", "Every tile of the outer ring of grid cells"),
+            ("BOUNDARY", "Boundary Tiles", "Every tile with a face on the outline of the assembly"),
+        ],
+        default="RING",
+    )
+    analysed: BoolProperty(name="Analysed")  # type: ignore[valid-type]
+    interlocked: BoolProperty(name="Interlocked")  # type: ignore[valid-type]
+    fixed_tiles: IntProperty(name="Fixed tiles")  # type: ignore[valid-type]
+    free_tiles: IntProperty(name="Free tiles")  # type: ignore[valid-type]
+    moving_tiles: IntProperty(name="Moving tiles")  # type: ignore[valid-type]
+    witness: StringProperty(name="Witness")  # type: ignore[valid-type]
+    contacts: IntProperty(name="Contacts")  # type: ignore[valid-type]
+    sliding_modes: IntProperty(name="Sliding modes")  # type: ignore[valid-type]
+    sliding_margin: FloatProperty(name="Sliding margin", precision=6)  # type: ignore[valid-type]
+    max_opening: FloatProperty(name="Largest opening", precision=6)  # type: ignore[valid-type]
+    single_free: IntProperty(name="Free alone")  # type: ignore[valid-type]
+    length_unit: FloatProperty(name="Length unit")  # type: ignore[valid-type]
+    summary: StringProperty(name="Summary")  # type: ignore[valid-type]
+    seconds: FloatProperty(name="Analysis time", unit="TIME_ABSOLUTE")  # type: ignore[valid-type]
+    error: StringProperty(name="Error")  # type: ignore[valid-type]
+    motion: FloatProperty(  # type: ignore[valid-type]
+        name="Show Motion",
+        description="Move the tiles of the witness along its rigid motion (0: at rest; 1: the "
+        "fastest tile moves by half the largest tile's size)",
+        default=0.0,
+        min=-2.0,
+        max=2.0,
+        soft_min=0.0,
+        soft_max=1.0,
+        subtype="FACTOR",
+        update=_on_motion_change,
+    )
+
+
 # ----------------------------------------------------------------------------- curves
 
 
@@ -354,12 +406,24 @@ class TesseraObject(PropertyGroup):
     # The last build: its report, or why it failed (the tiles then stay as they were).
     error: StringProperty(name="Error")  # type: ignore[valid-type]
     report: PointerProperty(type=TesseraReport)  # type: ignore[valid-type]
+    interlock: PointerProperty(type=TesseraInterlock)  # type: ignore[valid-type]
 
     # Tile objects: which tile of the domain, which grid cell, which shape class.
     tile: IntProperty(name="Tile", default=-1)  # type: ignore[valid-type]
     cell: IntVectorProperty(name="Cell", size=2)  # type: ignore[valid-type]
     shape: IntProperty(name="Shape", default=-1)  # type: ignore[valid-type]
     mirrored: BoolProperty(name="Mirrored")  # type: ignore[valid-type]
+    # Tile objects, while an interlocking analysis is shown: moved by its witness (with the
+    # twist and the rest placement) or held by its frame.
+    moving: BoolProperty(name="Moving")  # type: ignore[valid-type]
+    held: BoolProperty(name="Fixed")  # type: ignore[valid-type]
+    reference: FloatVectorProperty(name="Reference", size=3)  # type: ignore[valid-type]
+    velocity: FloatVectorProperty(name="Velocity", size=3)  # type: ignore[valid-type]
+    angular: FloatVectorProperty(name="Angular velocity", size=3)  # type: ignore[valid-type]
+    # The rest placement as the object's own channels, restored exactly at motion 0.
+    rest_location: FloatVectorProperty(name="Rest location", size=3)  # type: ignore[valid-type]
+    rest_rotation: FloatVectorProperty(name="Rest rotation", size=3)  # type: ignore[valid-type]
+    rest_scale: FloatVectorProperty(name="Rest scale", size=3, default=(1, 1, 1))  # type: ignore[valid-type]
 
     def preset_params(self) -> PropertyGroup | None:
         """The parameter group of the selected preset (None if it is not registered)."""
@@ -373,7 +437,7 @@ class TesseraObject(PropertyGroup):
         return {key: float(getattr(group, key)) for key in param_keys(self.preset)}
 
 
-_classes = (TesseraEvent, TesseraReport, TesseraCurveRef)
+_classes = (TesseraEvent, TesseraReport, TesseraInterlock, TesseraCurveRef)
 
 
 def register() -> None:

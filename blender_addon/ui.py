@@ -159,6 +159,57 @@ class VIEW3D_PT_tessera_report(_SidebarPanel, Panel):
         layout.operator("object.tessera_copy_report", icon="COPYDOWN")
 
 
+class VIEW3D_PT_tessera_interlock(_SidebarPanel, Panel):
+    """The kernel's interlocking analysis of the active assembly"""
+
+    bl_label = "Interlocking"
+    bl_parent_id = "VIEW3D_PT_tessera"
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return assembly.assembly_of(context.active_object) is not None
+
+    def draw(self, context: bpy.types.Context) -> None:
+        root = assembly.assembly_of(context.active_object)
+        assert root is not None
+        state = root.tessera.interlock
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.prop(state, "fixed")
+        row = layout.row(align=True)
+        row.operator("object.tessera_interlock", icon="LOCKED")
+        row.operator("object.tessera_interlock_clear", text="", icon="X")
+        if state.error:
+            box = layout.box()
+            box.alert = True
+            _wrapped(box, context, state.error, icon="ERROR")
+        if not state.analysed:
+            return
+        box = layout.box()
+        if state.interlocked:
+            box.label(text="Interlocked", icon="LOCKED")
+        else:
+            box.label(text=f"Not interlocked: {state.witness} motion", icon="UNLOCKED")
+        grid = box.grid_flow(columns=2, even_columns=True)
+        rows = [
+            ("Fixed tiles", f"{state.fixed_tiles}"),
+            ("Free tiles", f"{state.free_tiles}"),
+            ("Moving tiles", f"{state.moving_tiles}"),
+            ("Free alone", f"{state.single_free}"),
+            ("Contacts", f"{state.contacts}"),
+            ("Sliding modes", f"{state.sliding_modes}"),
+            ("Sliding margin", f"{state.sliding_margin:.2e}"),
+            ("Largest opening", f"{state.max_opening:.2e}"),
+            ("Analysis time", f"{state.seconds * 1000:.0f} ms"),
+        ]
+        for label, value in rows:
+            grid.label(text=label)
+            grid.label(text=value)
+        if state.moving_tiles:
+            layout.prop(state, "motion", slider=True)
+
+
 class VIEW3D_PT_tessera_export(_SidebarPanel, Panel):
     """Export the placed tiles with the kernel's exporters"""
 
@@ -196,6 +247,11 @@ class OBJECT_PT_tessera_tile(Panel):
         col = self.layout.column()
         col.label(text=f"Tile {tp.tile} in cell ({tp.cell[0]}, {tp.cell[1]})")
         col.label(text=f"Shape class {tp.shape}" + (" (mirror image)" if tp.mirrored else ""))
+        if tp.moving:
+            v = tp.velocity
+            col.label(text=f"Moved by the witness: v = ({v[0]:.3f}, {v[1]:.3f}, {v[2]:.3f})", icon="UNLOCKED")
+        elif tp.held:
+            col.label(text="Held by the interlocking frame", icon="LOCKED")
         col.label(text="Edit the recipe on the assembly (Sidebar > Tessera).", icon="INFO")
 
 
@@ -203,6 +259,7 @@ classes = (
     TESSERA_MT_add,
     VIEW3D_PT_tessera,
     VIEW3D_PT_tessera_report,
+    VIEW3D_PT_tessera_interlock,
     VIEW3D_PT_tessera_export,
     OBJECT_PT_tessera_tile,
 )
