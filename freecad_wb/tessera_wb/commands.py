@@ -1,5 +1,5 @@
 """GUI commands of the workbench: add a preset object, add a loft of the selected curves,
-export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
+analyse the selected object's interlocking, export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
 
 from __future__ import annotations
 
@@ -105,7 +105,49 @@ class Export:
         App.Console.PrintMessage(f"Tessera: wrote {path}\n")
 
 
-COMMANDS = {"Tessera_AddPreset": AddPreset(), "Tessera_AddCurves": AddCurves(), "Tessera_Export": Export()}
+class Interlock:
+    """Analyse whether the selected Tessera object interlocks with its frame held."""
+
+    def GetResources(self):
+        return {
+            "Pixmap": icon("tessera_interlock"),
+            "MenuText": "Analyse interlocking",
+            "ToolTip": "Rigid-block interlocking analysis of the selected Tessera object with its frame "
+            "(InterlockFixed: ring or boundary) held; the verdict goes to its Interlocking properties and "
+            "the report view, the tiles that can move are shown in red",
+        }
+
+    def IsActive(self) -> bool:
+        sel = Gui.Selection.getSelection()
+        return len(sel) == 1 and hasattr(getattr(sel[0], "Proxy", None), "assembly")
+
+    def Activated(self) -> None:
+        from PySide import QtGui
+
+        from . import interlock
+
+        obj = Gui.Selection.getSelection()[0]
+        doc = obj.Document
+        doc.openTransaction("Tessera interlocking")
+        try:
+            result = interlock.analyse(obj)
+        except Exception as error:  # noqa: BLE001 - shown to the user
+            doc.abortTransaction()
+            QtGui.QMessageBox.critical(Gui.getMainWindow(), "Tessera interlocking", str(error))
+            return
+        doc.commitTransaction()
+        if not result.interlocked:
+            App.Console.PrintWarning(
+                f"Tessera: {obj.Label} is not interlocked: {len(result.moving)} tiles can move (shown in red)\n"
+            )
+
+
+COMMANDS = {
+    "Tessera_AddPreset": AddPreset(),
+    "Tessera_AddCurves": AddCurves(),
+    "Tessera_Interlock": Interlock(),
+    "Tessera_Export": Export(),
+}
 
 
 def register() -> list[str]:

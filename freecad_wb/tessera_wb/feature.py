@@ -21,8 +21,6 @@ and have no state of their own, so save / reopen restores them from the properti
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 import time
 
 import FreeCAD as App
@@ -31,6 +29,7 @@ import Part
 
 import tessera
 
+from . import interlock
 from . import solid as solid_mod
 
 #: Property groups.
@@ -88,6 +87,7 @@ class TesseraFeature:
               READ_ONLY | OUTPUT)
         _prop(obj, "App::PropertyFloat", "ShapeSeconds", GROUP_RESULT, "Time of the Part shape building, last recompute",
               READ_ONLY | OUTPUT)
+        interlock.setup(obj)
 
     # ----------------------------------------------------------------- to override
 
@@ -121,6 +121,7 @@ class TesseraFeature:
             raise RuntimeError(f"{obj.Label}: {message}") from error
         shape.Placement = obj.Placement  # keep where the user put the object
         obj.Shape = shape
+        interlock.forget(obj)
         obj.TileCount = len(shape.Solids)
         obj.UniqueShapes = int(report["unique_shapes"])
         obj.VolumeError = float(report["volume_error"])
@@ -227,7 +228,7 @@ def _param_property(obj, key: str) -> str:
     property of FreeCAD or of the workbench."""
     reserved = {"Label", "Label2", "Shape", "Placement", "Preset", "ParamKeys", "Description", "GridX", "GridY",
                 "Clearance", "Status", "TileCount", "UniqueShapes", "VolumeError", "KernelSeconds",
-                "ShapeSeconds", "Visibility", "ExpressionEngine", "Proxy"}
+                "ShapeSeconds", "Visibility", "ExpressionEngine", "Proxy", *interlock.NAMES}
     return f"Param_{key}" if key in reserved else key
 
 
@@ -375,43 +376,8 @@ def _digest(assembly: tessera.Assembly, clearance: float) -> bytes:
 
 
 def shrunk_tiles(assembly: tessera.Assembly, gap: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The domain's tiles shrunk by the kernel's clearance offset. The module offers it only
-    through `Assembly.export(clearance=)`, so one domain goes through a temporary OBJ
-    (shortest round-trip floats: exact) and is read back."""
-    fd, path = tempfile.mkstemp(suffix=".obj", prefix="tessera-clearance-")
-    os.close(fd)
-    grid = assembly.grid
-    try:
-        assembly.set_grid(1, 1)
-        try:
-            assembly.export(path, clearance=gap)
-        finally:
-            assembly.set_grid(*grid)
-        return _read_obj(path, len(assembly))
-    finally:
-        os.remove(path)
-
-
-def _read_obj(path: str, count: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The `o` objects of an OBJ written by the kernel (`v` and `f a b c` lines)."""
-    objects: list[tuple[list[str], list[str]]] = []
-    with open(path, encoding="ascii") as f:
-        for line in f:
-            if line.startswith("v "):
-                objects[-1][0].append(line[2:])
-            elif line.startswith("f "):
-                objects[-1][1].append(line[2:])
-            elif line.startswith("o "):
-                objects.append(([], []))
-    if len(objects) != count:
-        raise RuntimeError(f"clearance: expected {count} tiles from the kernel, got {len(objects)}")
-    out, base = [], 1
-    for v_lines, f_lines in objects:
-        vertices = np.array([s.split() for s in v_lines], dtype=float).reshape(-1, 3)
-        faces = np.array([[int(x.split("/")[0]) for x in s.split()] for s in f_lines], dtype=np.int64)
-        out.append((vertices, faces.reshape(-1, 3) - base))
-        base += len(vertices)
-    return out
+    """The domain's tiles shrunk by the kernel's clearance offset (`Assembly.shrunk`)."""
+    return [(t.vertices, t.triangles) for t in assembly.shrunk(gap).tiles]
 
 
 # ----------------------------------------------------------------------------- creation

@@ -113,6 +113,36 @@ def document_with_view_providers_saves_and_reopens():
     assert commands.COMMANDS["Tessera_Export"].IsActive()
 
 
+@test
+def interlock_command_colours_the_moving_solids():
+    doc = App.newDocument("guilock")
+    obj = feature.make_preset(doc, "scutoid")
+    obj.GridX, obj.GridY = 3, 3
+    doc.recompute()
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(obj)
+    assert commands.COMMANDS["Tessera_Interlock"].IsActive()
+    Gui.runCommand("Tessera_Interlock")
+    expected = tessera.generate("scutoid", (3, 3)).interlock()
+    assert list(obj.MovingTiles) == expected.moving and obj.Interlocked is False
+    moving = set(obj.MovingSolids)
+    assert moving
+    colours = list(obj.ViewObject.DiffuseColor)
+    assert len(colours) == sum(len(s.Faces) for s in obj.Shape.Solids)
+    start = 0
+    red = tuple(round(c, 3) for c in view.MOVING_COLOUR[:3])
+    for i, s in enumerate(obj.Shape.Solids):
+        faces = colours[start : start + len(s.Faces)]
+        start += len(s.Faces)
+        is_red = {tuple(round(c, 3) for c in f[:3]) for f in faces} == {red}
+        assert is_red == (i in moving), (i, faces[0])
+    # A recompute forgets the verdict and the colours.
+    obj.GridX = 4
+    doc.recompute()
+    assert list(obj.MovingSolids) == []
+    assert all(tuple(round(c, 3) for c in f[:3]) != red for f in obj.ViewObject.DiffuseColor)
+
+
 def main() -> int:
     passed = failed = 0
     for fn in TESTS:

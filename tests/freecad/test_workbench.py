@@ -17,7 +17,7 @@ import Part
 
 import tessera
 import tessera_wb
-from tessera_wb import feature
+from tessera_wb import feature, interlock
 
 #: Relative tolerance of the volume checks (Part volumes of planar solids are exact to
 #: rounding; the kernel's sums to 1e-9).
@@ -389,6 +389,106 @@ def clearance_shrinks_every_tile():
     a, b = obj.Shape.Solids[0], obj.Shape.Solids[1]
     gap = a.distToShape(b)[0]
     assert 0.02 * 0.95 <= gap <= 0.02 * 1.5, gap
+    App.closeDocument(doc.Name)
+
+
+# ----------------------------------------------------------------------------- interlocking
+
+
+@test
+def interlocking_of_an_interlocked_preset():
+    doc = new_doc("lock")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    obj.GridX, obj.GridY = 3, 3
+    doc.recompute()
+    assert obj.InterlockState == interlock.NOT_ANALYSED
+    result = interlock.analyse(obj)
+    expected = tessera.generate("hex-quad-hex", (3, 3)).interlock()
+    assert result.to_json() == expected.to_json()
+    assert obj.Interlocked is True and expected.interlocked
+    assert obj.InterlockState == "interlocked"
+    assert obj.FreeTiles == len(expected.free) and obj.FixedTiles == len(expected.fixed)
+    assert list(obj.MovingTiles) == [] and list(obj.MovingSolids) == []
+    assert obj.InterlockSummary == expected.summary()
+    for name in interlock.NAMES:
+        if name != "InterlockFixed":
+            assert obj.getEditorMode(name) == ["ReadOnly"], (name, obj.getEditorMode(name))
+    # Writing the verdict does not touch the object (no recompute pending).
+    assert "Touched" not in obj.State, obj.State
+    App.closeDocument(doc.Name)
+
+
+@test
+def interlocking_witness_names_the_moving_solids():
+    doc = new_doc("unlock")
+    obj = feature.make_preset(doc, "scutoid")
+    obj.GridX, obj.GridY = 3, 3
+    doc.recompute()
+    interlock.analyse(obj)
+    assembly = tessera.generate("scutoid", (3, 3))
+    expected = assembly.interlock()
+    assert obj.Interlocked is False and not expected.interlocked
+    assert obj.InterlockState == f"not interlocked ({expected.witness.kind} witness)"
+    assert list(obj.MovingTiles) == expected.moving and expected.moving
+    # MovingSolids index Shape.Solids: each is the kernel's placed tile of that name.
+    placed = dict(assembly.placed_tiles())
+    for name, i in zip(obj.MovingTiles, obj.MovingSolids):
+        c = obj.Shape.Solids[i].CenterOfMass
+        assert math.dist((c.x, c.y, c.z), placed[name].centroid) < 1e-7, name
+    # The boundary frame, by property and by argument.
+    obj.InterlockFixed = "boundary"
+    by_property = interlock.analyse(obj)
+    assert by_property.to_json() == assembly.interlock(fixed="boundary").to_json()
+    assert obj.FreeTiles == len(by_property.free)
+    # A recompute replaces the solids: the verdict is forgotten.
+    obj.GridX = 4
+    doc.recompute()
+    assert obj.InterlockState == interlock.NOT_ANALYSED and list(obj.MovingSolids) == []
+    App.closeDocument(doc.Name)
+
+
+@test
+def interlocking_error_keeps_the_properties():
+    doc = new_doc("lockerror")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    obj.GridX, obj.GridY = 3, 3
+    doc.recompute()
+    interlock.analyse(obj)
+    before = {name: getattr(obj, name) for name in interlock.NAMES}
+    try:
+        interlock.analyse(obj, fixed=["tile_0_0_0", "no_such_tile"])
+    except tessera.UnknownTileError as error:
+        assert error.name == "no_such_tile"
+    else:
+        raise AssertionError("an unknown tile name must raise UnknownTileError")
+    assert {name: getattr(obj, name) for name in interlock.NAMES} == before
+    obj.GridX, obj.GridY = 1, 1
+    doc.recompute()
+    before = {name: getattr(obj, name) for name in interlock.NAMES}
+    try:
+        interlock.analyse(obj)
+    except tessera.NoFreeTileError:
+        pass
+    else:
+        raise AssertionError("a 1 x 1 grid with the ring held has no free tile")
+    assert {name: getattr(obj, name) for name in interlock.NAMES} == before
+    App.closeDocument(doc.Name)
+
+
+@test
+def interlocking_properties_survive_save_and_reopen():
+    doc = new_doc("locksave")
+    obj = feature.make_preset(doc, "scutoid")
+    obj.GridX, obj.GridY = 3, 3
+    doc.recompute()
+    interlock.analyse(obj)
+    moving = list(obj.MovingSolids)
+    path = os.path.join(TMP, "lock.FCStd")
+    doc.saveAs(path)
+    App.closeDocument(doc.Name)
+    doc = App.openDocument(path)
+    obj = doc.getObject("Tessera")
+    assert list(obj.MovingSolids) == moving and obj.Interlocked is False
     App.closeDocument(doc.Name)
 
 
