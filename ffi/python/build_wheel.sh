@@ -21,7 +21,9 @@ mkdir -p "$out"
 version=$(sed -n 's/^version = "\(.*\)"/\1/p' Cargo.toml | head -n1)
 # Remove older wheels of this version so the path printed is the one just built.
 rm -f "$out"/tessera-"$version"-*.whl
+# The `usd` feature (USD export) needs openusd, which declares rust-version 1.96; it builds
+# and passes its tests on 1.95, hence --ignore-rust-version.
 "$maturin" build --release --manifest-path ffi/python/Cargo.toml --interpreter "$python" \
-    --out "$out" >&2
+    --features usd --ignore-rust-version --out "$out" >&2
 wheel=$(ls -t "$out"/tessera-"$version"-*.whl | head -n1)
 echo "$wheel"

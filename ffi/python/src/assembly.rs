@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 use pyo3::sync::GILOnceCell;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
+use tessera_core::export::usd::{self, Layout, Origin, Units, UsdOptions};
 use tessera_core::interlock::{self, Fixed};
 use tessera_core::mesh::{MeshCheck as CoreCheck, Neighbor, Tile as CoreTile};
 use tessera_core::preset::Recipe;
@@ -285,16 +286,45 @@ impl Assembly {
         Ok(Interlock(analysis))
     }
 
-    /// Write every placed tile to `path` (format by extension), atomically.
-    #[pyo3(signature = (path, *, clearance = None))]
-    fn export(&self, py: Python<'_>, path: PathBuf, clearance: Option<f64>) -> PyResult<()> {
+    /// Write every placed tile to `path` (format by extension), atomically; USD paths
+    /// (`.usda`, `.usdc`) get one prototype per unique shape, instanced as `usd_layout` says.
+    #[pyo3(signature = (path, *, clearance = None, usd_layout = None, units = None))]
+    fn export(
+        &self,
+        py: Python<'_>,
+        path: PathBuf,
+        clearance: Option<f64>,
+        usd_layout: Option<&str>,
+        units: Option<&str>,
+    ) -> PyResult<()> {
         let gap = clearance.unwrap_or(0.0);
         if !(gap.is_finite() && gap >= 0.0) {
             return Err(error::input(py, format!("clearance {gap} must be a finite gap >= 0")));
         }
+        let to_py = |e| error::to_py(py, e);
+        let is_usd = usd::is_usd(export::Format::from_path(&path).map_err(to_py)?);
+        if !is_usd && (usd_layout.is_some() || units.is_some()) {
+            let option = if usd_layout.is_some() { "usd_layout" } else { "units" };
+            return Err(error::input(
+                py,
+                format!("{option} applies to .usda / .usdc paths, not {}", path.display()),
+            ));
+        }
         let core = self.core();
+        if is_usd {
+            usd::available().map_err(to_py)?;
+            let options = UsdOptions {
+                units: units.map(Units::from_name).transpose().map_err(to_py)?.unwrap_or_default(),
+                layout: usd_layout.map(Layout::from_name).transpose().map_err(to_py)?.unwrap_or_default(),
+                origin: self.recipe.clone().map_or(Origin::Unknown, Origin::Preset),
+                clearance: self.clearance + gap,
+            };
+            return job::run(py, &Options::default(), move |_| {
+                let shrunk_core = if gap > 0.0 { Some(shrunk(&core, gap)?) } else { None };
+                usd::write(&path, shrunk_core.as_ref().unwrap_or(&core), &options)
+            });
+        }
         job::run(py, &Options::default(), move |_| {
-            export::Format::from_path(&path)?;
             let meshes = if gap > 0.0 { shrunk(&core, gap)?.placed_tiles() } else { core.placed_tiles() };
             export::write_meshes(&path, &meshes)
         })

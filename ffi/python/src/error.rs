@@ -25,7 +25,7 @@ class CoincidentSitesError(InputError):
     """Two curves meet: `a`, `b` at height `z` (their distance there is `distance`)."""
 
 class FormatError(InputError):
-    """An export path whose extension is not .obj, .stl, .ply or .3mf."""
+    """An export path whose extension is not .obj, .stl, .ply, .3mf, .usda or .usdc."""
 
 class ParameterError(TesseraError, ValueError):
     """A preset parameter that does not exist or has a bad value; `preset`, `key`."""
@@ -66,10 +66,16 @@ class NoContactError(InterlockError):
 
 class UnknownTileError(InterlockError):
     """A fixed-tile name that is no instance: `name`, with `example` and `count` of the names."""
+
+class UsdError(TesseraError, RuntimeError):
+    """A USD stage that could not be encoded."""
+
+class FeatureDisabledError(TesseraError, RuntimeError):
+    """A capability this build of the module leaves out: `feature` names the cargo feature."""
 "#;
 
 /// Names of the classes in [`CLASSES`], in the order of [`Kind`].
-pub const NAMES: [&str; 18] = [
+pub const NAMES: [&str; 20] = [
     "TesseraError",
     "InputError",
     "CurveError",
@@ -88,6 +94,8 @@ pub const NAMES: [&str; 18] = [
     "NoFreeTileError",
     "NoContactError",
     "UnknownTileError",
+    "UsdError",
+    "FeatureDisabledError",
 ];
 
 /// One exception class of [`NAMES`].
@@ -110,6 +118,8 @@ enum Kind {
     NoFreeTile,
     NoContact,
     UnknownTile,
+    Usd,
+    FeatureDisabled,
 }
 
 static TYPES: GILOnceCell<Vec<Py<PyType>>> = GILOnceCell::new();
@@ -205,6 +215,10 @@ pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
             message,
             &[("name", obj(py, name)), ("example", obj(py, example)), ("count", obj(py, count))],
         ),
+        Error::Usd(_) => raise(py, Kind::Usd, message, &[]),
+        Error::FeatureDisabled { feature, .. } => {
+            raise(py, Kind::FeatureDisabled, message, &[("feature", obj(py, &feature.to_string()))])
+        }
         // `Error` is not exhaustive across branches of the kernel: any new variant is at
         // least a `TesseraError` with the kernel's message.
         #[allow(unreachable_patterns)]

@@ -183,6 +183,12 @@ fn naming_file(path: &std::path::Path, error: Error) -> Error {
     }
 }
 
+/// Whether this build can write USD (`.usda`, `.usdc`): the wheel is built with it.
+#[pyfunction]
+fn usd_available() -> bool {
+    tessera_core::export::usd::available().is_ok()
+}
+
 /// The module `tessera._tessera`, re-exported by the `tessera` package.
 #[pymodule]
 #[pyo3(name = "_tessera")]
@@ -196,6 +202,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(from_curves, m)?)?;
     m.add_function(wrap_pyfunction!(from_sites, m)?)?;
+    m.add_function(wrap_pyfunction!(usd_available, m)?)?;
     m.add_class::<CancelToken>()?;
     m.add_class::<preset::PresetSpec>()?;
     m.add_class::<preset::ParamSpec>()?;
@@ -220,6 +227,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "generate",
         "from_curves",
         "from_sites",
+        "usd_available",
         "CancelToken",
         "PresetSpec",
         "ParamSpec",

@@ -59,7 +59,7 @@ class CoincidentSitesError(InputError):
     distance: float
 
 class FormatError(InputError):
-    """An export path whose extension is not .obj, .stl, .ply or .3mf."""
+    """An export path whose extension is not .obj, .stl, .ply, .3mf, .usda or .usdc."""
 
 class ParameterError(TesseraError, ValueError):
     """A preset parameter that does not exist, is not finite, out of range, not whole for an
@@ -124,6 +124,19 @@ class UnknownTileError(InterlockError):
     example: str
     #: How many instances there are.
     count: int
+
+class UsdError(TesseraError, RuntimeError):
+    """A USD stage that could not be encoded (a malformed prim path, an index past int32)."""
+
+class FeatureDisabledError(TesseraError, RuntimeError):
+    """A capability this build of the module leaves out (USD without the `usd` feature)."""
+
+    #: The cargo feature that provides it.
+    feature: str
+
+def usd_available() -> bool:
+    """Whether this build writes USD (`Assembly.export("x.usda" | "x.usdc")`); the wheel of
+    `build_wheel.sh` does."""
 
 # ----------------------------------------------------------------------------- presets
 
@@ -537,8 +550,17 @@ class Assembly:
         path: str | os.PathLike[str],
         *,
         clearance: float | None = None,
+        usd_layout: Literal["instancer", "instanceable", "flat"] | None = None,
+        units: Literal["mm", "cm", "m", "in", "ft"] | None = None,
     ) -> None:
         """Write every placed tile (one object each, named as `instance_names()`) to `path`,
-        format by extension (.obj, .stl, .ply, .3mf), atomically: on any error nothing is
-        left at `path` (an existing file stays untouched). `clearance`: shrink every tile
-        by this gap between neighbours (printing clearance, domain units, >= 0)."""
+        format by extension (.obj, .stl, .ply, .3mf, .usda, .usdc), atomically: on any error
+        nothing is left at `path` (an existing file stays untouched). `clearance`: shrink
+        every tile by this gap between neighbours (printing clearance, domain units, >= 0).
+
+        USD (README, "USD export"): a Z-up stage with `/World` as default prim, one Mesh per
+        unique shape placed by a PointInstancer (`usd_layout="instancer"`, default), by
+        instanceable references (`"instanceable"`), or one Mesh per tile (`"flat"`);
+        `units` sets `metersPerUnit` (default `"mm"`); the recipe is recorded on `/World`.
+        `usd_layout`/`units` on a non-USD path are an `InputError`; a build without USD
+        raises `FeatureDisabledError`."""
