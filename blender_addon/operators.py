@@ -19,6 +19,24 @@ EXPORT_FORMATS = [
     ("STL", "STL (.stl)", "Binary STL of every placed tile", ".stl"),
     ("OBJ", "OBJ (.obj)", "Wavefront OBJ, one object per placed tile", ".obj"),
     ("PLY", "PLY (.ply)", "Binary PLY of every placed tile", ".ply"),
+    ("USDA", "USDA (.usda)", "USD text layer: one prototype per unique shape, instanced", ".usda"),
+    ("USDC", "USDC (.usdc)", "USD binary (crate) layer: one prototype per unique shape, instanced", ".usdc"),
+]
+_USD = {"USDA", "USDC"}
+# `tessera.Assembly.export(usd_layout=)`.
+USD_LAYOUTS = [
+    ("instancer", "Point Instancer", "One UsdGeom.PointInstancer over the prototypes (smallest file)"),
+    ("instanceable", "Instanceable References", "One instanceable Xform per tile referencing its prototype "
+     "(exact placement in every reader)"),
+    ("flat", "Flat", "Every tile its own Mesh, no instancing"),
+]
+# `tessera.Assembly.export(units=)`: the length one Blender unit stands for (metersPerUnit).
+USD_UNITS = [
+    ("m", "Metres", "1 unit = 1 m (Blender's default: re-imports at the same size)"),
+    ("cm", "Centimetres", "1 unit = 1 cm"),
+    ("mm", "Millimetres", "1 unit = 1 mm (3D printing, CAD)"),
+    ("in", "Inches", "1 unit = 1 in"),
+    ("ft", "Feet", "1 unit = 1 ft"),
 ]
 _EXTENSION = {ident: ext for ident, _, _, ext in EXPORT_FORMATS}
 
@@ -185,8 +203,8 @@ class TESSERA_OT_rebuild(Operator):
         return {"FINISHED"}
 
 
-def _sync_extension(op: Any) -> None:
-    """Give the file path the extension of the chosen format."""
+def _sync_extension(op: Any, context: bpy.types.Context | None = None) -> None:
+    """Give the file path the extension of the chosen format (update of `file_format`)."""
     if op.filepath:
         op.filepath = os.path.splitext(op.filepath)[0] + _EXTENSION[op.file_format]
 
@@ -200,12 +218,14 @@ class TESSERA_OT_export(Operator, ExportHelper):
     bl_options = {"REGISTER"}
 
     filename_ext = ".3mf"
-    filter_glob: StringProperty(default="*.3mf;*.stl;*.obj;*.ply", options={"HIDDEN"})  # type: ignore[valid-type]
+    filter_glob: StringProperty(  # type: ignore[valid-type]
+        default="*.3mf;*.stl;*.obj;*.ply;*.usda;*.usdc", options={"HIDDEN"}
+    )
     file_format: EnumProperty(  # type: ignore[valid-type]
         name="Format",
         items=[(ident, label, doc) for ident, label, doc, _ in EXPORT_FORMATS],
         default="3MF",
-        update=lambda self, context: _sync_extension(self),
+        update=_sync_extension,
     )
     clearance: FloatProperty(  # type: ignore[valid-type]
         name="Clearance",
@@ -215,6 +235,21 @@ class TESSERA_OT_export(Operator, ExportHelper):
         soft_max=0.1,
         precision=4,
     )
+    usd_layout: EnumProperty(  # type: ignore[valid-type]
+        name="USD Layout", description="How the tiles are placed in the USD stage", items=USD_LAYOUTS
+    )
+    units: EnumProperty(  # type: ignore[valid-type]
+        name="Units", description="The length one Blender unit stands for (USD metersPerUnit)", items=USD_UNITS
+    )
+
+    def draw(self, context: bpy.types.Context) -> None:
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(self, "file_format")
+        layout.prop(self, "clearance")
+        if self.file_format in _USD:
+            layout.prop(self, "usd_layout")
+            layout.prop(self, "units")
 
     def check(self, context: bpy.types.Context) -> bool:
         self.filename_ext = _EXTENSION[self.file_format]
@@ -245,7 +280,8 @@ class TESSERA_OT_export(Operator, ExportHelper):
             with assembly._Progress(wm) as progress:
                 plan = assembly.current_plan(root, progress)
                 progress(0.5)
-                plan.assembly.export(path, clearance=gap if gap > 0.0 else None)
+                usd = {"usd_layout": self.usd_layout, "units": self.units} if self.file_format in _USD else {}
+                plan.assembly.export(path, clearance=gap if gap > 0.0 else None, **usd)
         except tessera.TesseraError as e:
             self.report({"ERROR"}, assembly.error_text(e))
             return {"CANCELLED"}

@@ -42,7 +42,7 @@ def draw_add_menu(self: Menu, context: bpy.types.Context) -> None:
 
 
 def draw_export_menu(self: Menu, context: bpy.types.Context) -> None:
-    self.layout.operator("export_mesh.tessera", text="Tessera Tiles (.3mf/.stl/.obj/.ply)")
+    self.layout.operator("export_mesh.tessera", text="Tessera Tiles (.3mf/.stl/.obj/.ply/.usd)")
 
 
 class _SidebarPanel:

@@ -72,3 +72,46 @@ def test_export_after_a_rejected_change_writes_the_tiles_shown(scene, tmp_path: 
     assert bpy.ops.export_mesh.tessera(filepath=str(path), file_format="OBJ") == {"FINISHED"}
     names = [line.split()[1] for line in path.read_text().splitlines() if line.startswith("o ")]
     assert len(names) == 16
+
+
+@pytest.mark.parametrize(("fmt", "layout"), [("USDC", "instancer"), ("USDA", "instanceable")])
+def test_usd_export_reimports_with_every_tile(scene, tmp_path: Path, fmt: str, layout: str) -> None:
+    root = add_preset("scutoid")
+    root.tessera.grid = (2, 2)
+    placed = root.tessera.report.instances
+    assert placed == 4 * root.tessera.report.tile_count
+    w, h, t = root.tessera.report.domain
+    path = tmp_path / f"tiles.{fmt.lower()}"
+    result = bpy.ops.export_mesh.tessera(filepath=str(path), file_format=fmt, usd_layout=layout, units="m")
+    assert result == {"FINISHED"} and path.is_file()
+    # Blender's own USD importer, into an empty scene: one mesh instance per placed tile.
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert bpy.ops.wm.usd_import(filepath=str(path)) == {"FINISHED"}
+    import bmesh
+
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    meshes, volume = 0, 0.0
+    # Instances are only valid while iterated: measure each one there.
+    for instance in depsgraph.object_instances:
+        if instance.object.type != "MESH":
+            continue
+        meshes += 1
+        bm = bmesh.new()
+        bm.from_mesh(instance.object.data)
+        matrix = instance.matrix_world.copy()
+        bm.transform(matrix)
+        sign = 1.0 if matrix.to_3x3().determinant() > 0 else -1.0
+        volume += sign * bm.calc_volume(signed=True)
+        bm.free()
+    assert meshes == placed
+    # Metres per unit = 1: the tiles come back at their size (the domain's volume).
+    # Half-precision PointInstancer orientations in Blender 5.0 (README, USD export): 1e-3.
+    assert volume == pytest.approx(4 * w * h * t, rel=1e-3)
+
+
+def test_usd_options_do_not_apply_to_mesh_formats(scene, tmp_path: Path) -> None:
+    root = add_preset("hex-quad-hex")
+    path = tmp_path / "tiles.obj"
+    assert bpy.ops.export_mesh.tessera(filepath=str(path), file_format="OBJ", usd_layout="flat") == {"FINISHED"}
+    names = [line.split()[1] for line in path.read_text().splitlines() if line.startswith("o ")]
+    assert len(names) == root.tessera.report.instances
