@@ -76,8 +76,9 @@ class Export:
     def GetResources(self):
         return {
             "Pixmap": icon("tessera_export"),
-            "MenuText": "Export tiles (OBJ, STL, PLY, 3MF)",
-            "ToolTip": "Write one mesh object per placed tile of the selected Tessera object "
+            "MenuText": "Export tiles (OBJ, STL, PLY, 3MF, USD)",
+            "ToolTip": "Write one mesh object per placed tile of the selected Tessera object; USD "
+            "(.usda, .usdc): one prototype per unique shape, instanced, in millimetres "
             "(STEP: use File > Export on the object itself)",
         }
 
@@ -88,16 +89,19 @@ class Export:
     def Activated(self) -> None:
         from PySide import QtGui
 
+        from . import feature
+
         obj = Gui.Selection.getSelection()[0]
         path, _ = QtGui.QFileDialog.getSaveFileName(
-            Gui.getMainWindow(), "Export tiles", obj.Label + ".3mf", "Meshes (*.3mf *.obj *.stl *.ply)"
+            Gui.getMainWindow(),
+            "Export tiles",
+            obj.Label + ".3mf",
+            "Meshes (*.3mf *.obj *.stl *.ply);;USD (*.usda *.usdc)",
         )
         if not path:
             return
         try:
-            assembly = obj.Proxy.assembly(obj)
-            assembly.set_grid(int(obj.GridX), int(obj.GridY))
-            assembly.export(path, clearance=float(obj.Clearance) or None)
+            feature.export(obj, path)
         except Exception as error:  # noqa: BLE001 - shown to the user
             App.Console.PrintError(f"Tessera export: {error}\n")
             QtGui.QMessageBox.critical(Gui.getMainWindow(), "Tessera export", str(error))

@@ -21,6 +21,7 @@ and have no state of their own, so save / reopen restores them from the properti
 from __future__ import annotations
 
 import hashlib
+import os
 import time
 
 import FreeCAD as App
@@ -378,6 +379,25 @@ def _digest(assembly: tessera.Assembly, clearance: float) -> bytes:
 def shrunk_tiles(assembly: tessera.Assembly, gap: float) -> list[tuple[np.ndarray, np.ndarray]]:
     """The domain's tiles shrunk by the kernel's clearance offset (`Assembly.shrunk`)."""
     return [(t.vertices, t.triangles) for t in assembly.shrunk(gap).tiles]
+
+
+# ----------------------------------------------------------------------------- export
+
+#: The extensions of the kernel's USD exporter.
+USD_EXTENSIONS = (".usda", ".usdc")
+
+
+def export(obj, path: str, usd_layout: str | None = None, units: str | None = None) -> None:
+    """Write the placed tiles of the Tessera object `obj` (its recipe, grid and clearance)
+    to `path` with the kernel's exporter, format by extension (.obj, .stl, .ply, .3mf, .usda,
+    .usdc), atomically. USD: `usd_layout` (instancer, instanceable, flat) and `units`
+    (default "mm", FreeCAD's length unit) as `tessera.Assembly.export` takes them."""
+    assembly = obj.Proxy.assembly(obj)
+    assembly.set_grid(int(obj.GridX), int(obj.GridY))
+    options = {}
+    if os.path.splitext(path)[1].lower() in USD_EXTENSIONS:
+        options = {"usd_layout": usd_layout or "instancer", "units": units or "mm"}
+    assembly.export(path, clearance=float(obj.Clearance) or None, **options)
 
 
 # ----------------------------------------------------------------------------- creation

@@ -392,6 +392,26 @@ def clearance_shrinks_every_tile():
     App.closeDocument(doc.Name)
 
 
+@test
+def usd_export_has_a_prototype_per_shape_and_an_instance_per_solid():
+    doc = new_doc("usd")
+    obj = feature.make_preset(doc, "scutoid")
+    obj.GridX, obj.GridY = 2, 2
+    doc.recompute()
+    path = os.path.join(TMP, "tiles.usda")
+    feature.export(obj, path, usd_layout="instanceable")
+    text = open(path, encoding="utf-8").read()
+    assembly = tessera.generate("scutoid", (2, 2))
+    # FreeCAD's Python has no pxr: the text layer is read for its prims.
+    assert text.count("instanceable = true") == len(obj.Shape.Solids) == len(assembly.instances())
+    assert text.count('def Mesh "mesh"') == len(assembly.shape_classes())
+    assert "metersPerUnit = 0.001" in text and 'upAxis = "Z"' in text
+    binary = os.path.join(TMP, "tiles.usdc")
+    feature.export(obj, binary)
+    assert open(binary, "rb").read(8) == b"PXR-USDC"
+    App.closeDocument(doc.Name)
+
+
 # ----------------------------------------------------------------------------- interlocking
 
 
