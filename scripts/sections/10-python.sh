@@ -1,7 +1,8 @@
 # shellcheck shell=bash
 # The `tessera` Python module: build the abi3 wheel with maturin, install it into the shared
-# venv, run tests/python with pytest. Cost on 2 cores: ~1 min to build the wheel from a warm
-# target/ (~3 min cold), ~20 s of tests.
+# venv, run tests/python with pytest (usd-core for the USD tests). Cost on 2 cores: ~1 min to
+# build the wheel from a warm target/ (~8 min cold: the `usd` feature compiles openusd),
+# ~20 s of tests.
 
 SECTIONS+=(python)
 
