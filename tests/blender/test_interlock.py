@@ -124,3 +124,20 @@ def test_no_free_tile_leaves_the_scene_unchanged(scene) -> None:
     assert "no free tile" in state.error
     assert not state.analysed
     assert scene_state(root) == before
+
+
+def test_collection_instances_are_marked_and_moved_too(scene) -> None:
+    root = add_preset("scutoid")
+    root.tessera.placement = "INSTANCES"
+    root.tessera.grid = (3, 3)
+    assert all(ob.type == "EMPTY" for ob in tiles(root))
+    assert bpy.ops.object.tessera_interlock() == {"FINISHED"}
+    expected = tessera.generate("scutoid", (3, 3)).interlock()
+    by_name = kernel_names(root)
+    assert {n for n, ob in by_name.items() if ob.tessera.moving} == set(expected.moving)
+    name = expected.moving[0]
+    rest = by_name[name].matrix_basis.copy()
+    root.tessera.interlock.motion = 1.0
+    assert by_name[name].matrix_basis != rest
+    root.tessera.interlock.motion = 0.0
+    assert np.allclose(np.array(by_name[name].matrix_basis), np.array(rest), atol=1e-6)
