@@ -1,5 +1,5 @@
 """GUI commands of the workbench: add a preset object, add a loft of the selected curves,
-export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
+analyse the selected object's interlocking, export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
 
 from __future__ import annotations
 
@@ -76,8 +76,9 @@ class Export:
     def GetResources(self):
         return {
             "Pixmap": icon("tessera_export"),
-            "MenuText": "Export tiles (OBJ, STL, PLY, 3MF)",
-            "ToolTip": "Write one mesh object per placed tile of the selected Tessera object "
+            "MenuText": "Export tiles (OBJ, STL, PLY, 3MF, USD)",
+            "ToolTip": "Write one mesh object per placed tile of the selected Tessera object; USD "
+            "(.usda, .usdc): one prototype per unique shape, instanced, in millimetres "
             "(STEP: use File > Export on the object itself)",
         }
 
@@ -88,16 +89,19 @@ class Export:
     def Activated(self) -> None:
         from PySide import QtGui
 
+        from . import feature
+
         obj = Gui.Selection.getSelection()[0]
         path, _ = QtGui.QFileDialog.getSaveFileName(
-            Gui.getMainWindow(), "Export tiles", obj.Label + ".3mf", "Meshes (*.3mf *.obj *.stl *.ply)"
+            Gui.getMainWindow(),
+            "Export tiles",
+            obj.Label + ".3mf",
+            "Meshes (*.3mf *.obj *.stl *.ply);;USD (*.usda *.usdc)",
         )
         if not path:
             return
         try:
-            assembly = obj.Proxy.assembly(obj)
-            assembly.set_grid(int(obj.GridX), int(obj.GridY))
-            assembly.export(path, clearance=float(obj.Clearance) or None)
+            feature.export(obj, path)
         except Exception as error:  # noqa: BLE001 - shown to the user
             App.Console.PrintError(f"Tessera export: {error}\n")
             QtGui.QMessageBox.critical(Gui.getMainWindow(), "Tessera export", str(error))
@@ -105,7 +109,49 @@ class Export:
         App.Console.PrintMessage(f"Tessera: wrote {path}\n")
 
 
-COMMANDS = {"Tessera_AddPreset": AddPreset(), "Tessera_AddCurves": AddCurves(), "Tessera_Export": Export()}
+class Interlock:
+    """Analyse whether the selected Tessera object interlocks with its frame held."""
+
+    def GetResources(self):
+        return {
+            "Pixmap": icon("tessera_interlock"),
+            "MenuText": "Analyse interlocking",
+            "ToolTip": "Rigid-block interlocking analysis of the selected Tessera object with its frame "
+            "(InterlockFixed: ring or boundary) held; the verdict goes to its Interlocking properties and "
+            "the report view, the tiles that can move are shown in red",
+        }
+
+    def IsActive(self) -> bool:
+        sel = Gui.Selection.getSelection()
+        return len(sel) == 1 and hasattr(getattr(sel[0], "Proxy", None), "assembly")
+
+    def Activated(self) -> None:
+        from PySide import QtGui
+
+        from . import interlock
+
+        obj = Gui.Selection.getSelection()[0]
+        doc = obj.Document
+        doc.openTransaction("Tessera interlocking")
+        try:
+            result = interlock.analyse(obj)
+        except Exception as error:  # noqa: BLE001 - shown to the user
+            doc.abortTransaction()
+            QtGui.QMessageBox.critical(Gui.getMainWindow(), "Tessera interlocking", str(error))
+            return
+        doc.commitTransaction()
+        if not result.interlocked:
+            App.Console.PrintWarning(
+                f"Tessera: {obj.Label} is not interlocked: {len(result.moving)} tiles can move (shown in red)\n"
+            )
+
+
+COMMANDS = {
+    "Tessera_AddPreset": AddPreset(),
+    "Tessera_AddCurves": AddCurves(),
+    "Tessera_Interlock": Interlock(),
+    "Tessera_Export": Export(),
+}
 
 
 def register() -> list[str]:

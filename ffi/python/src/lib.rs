@@ -10,6 +10,7 @@
 
 mod assembly;
 mod error;
+mod interlock;
 mod job;
 mod preset;
 
@@ -182,6 +183,12 @@ fn naming_file(path: &std::path::Path, error: Error) -> Error {
     }
 }
 
+/// Whether this build can write USD (`.usda`, `.usdc`): the wheel is built with it.
+#[pyfunction]
+fn usd_available() -> bool {
+    tessera_core::export::usd::available().is_ok()
+}
+
 /// The module `tessera._tessera`, re-exported by the `tessera` package.
 #[pymodule]
 #[pyo3(name = "_tessera")]
@@ -195,6 +202,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(generate, m)?)?;
     m.add_function(wrap_pyfunction!(from_curves, m)?)?;
     m.add_function(wrap_pyfunction!(from_sites, m)?)?;
+    m.add_function(wrap_pyfunction!(usd_available, m)?)?;
     m.add_class::<CancelToken>()?;
     m.add_class::<preset::PresetSpec>()?;
     m.add_class::<preset::ParamSpec>()?;
@@ -205,6 +213,11 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<assembly::ShapeClass>()?;
     m.add_class::<assembly::ShapeMember>()?;
     m.add_class::<assembly::TopologyEvent>()?;
+    m.add_class::<interlock::Interlock>()?;
+    m.add_class::<interlock::Witness>()?;
+    m.add_class::<interlock::Motion>()?;
+    m.add_class::<interlock::Opening>()?;
+    m.add_class::<interlock::TileFreedom>()?;
     let mut all: Vec<&str> = vec![
         "__version__",
         "BOTTOM",
@@ -214,6 +227,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "generate",
         "from_curves",
         "from_sites",
+        "usd_available",
         "CancelToken",
         "PresetSpec",
         "ParamSpec",
@@ -224,6 +238,11 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "ShapeClass",
         "ShapeMember",
         "TopologyEvent",
+        "Interlock",
+        "Witness",
+        "Motion",
+        "Opening",
+        "TileFreedom",
     ];
     all.extend(error::NAMES);
     m.add("__all__", all)?;
