@@ -20,7 +20,12 @@ def test_registry_is_not_empty_and_names_are_unique() -> None:
 def test_preset_description(spec: tessera.PresetSpec) -> None:
     assert spec.description and isinstance(spec.tiling, bool)
     keys = [p.key for p in spec.params]
-    assert "tolerance" in keys and "layers" in keys and len(keys) == len(set(keys))
+    assert len(keys) == len(set(keys))
+    assert spec.engine in ("loft", "gat")
+    if spec.engine == "loft":
+        assert "tolerance" in keys and "layers" in keys
+    else:
+        assert "tolerance" not in keys and "layers" not in keys
     for p in spec.params:
         assert p.min <= p.default <= p.max
         assert isinstance(p.integer, bool) and p.doc
@@ -29,19 +34,22 @@ def test_preset_description(spec: tessera.PresetSpec) -> None:
     d = spec.to_dict()
     assert d["name"] == spec.name and len(d["params"]) == len(keys)
     assert set(d["params"][0]) == {"key", "default", "min", "max", "integer", "doc"}
+    assert d["engine"] == spec.engine
     assert spec.defaults() == {p.key: p.default for p in spec.params}
     assert tessera.preset(spec.name).name == spec.name
 
 
 @pytest.mark.parametrize("spec", PRESETS, ids=lambda s: s.name)
 def test_preset_builds_a_valid_assembly(spec: tessera.PresetSpec) -> None:
-    a = tessera.generate(spec.name, (2, 1), layers=2)
+    # Lofts: the fewest initial layers, so every preset stays fast.
+    small = {"layers": 2} if spec.engine == "loft" else {}
+    a = tessera.generate(spec.name, (2, 1), **small)
     report = a.report()
     assert report["valid"], report
     assert a.tiling == spec.tiling == report["tiling"]
     assert a.recipe is not None and a.recipe["preset"] == spec.name
     assert set(a.recipe["params"]) == {p.key for p in spec.params}
-    assert a.recipe["params"]["layers"] == 2
+    assert all(a.recipe["params"][k] == v for k, v in small.items())
     assert all(t.check().valid or not spec.tiling for t in a.tiles)
     w, h, t = a.domain
     volume = sum(tile.volume for tile in a.tiles)

@@ -95,7 +95,14 @@ impl PresetSpec {
         self.0.tiling
     }
 
-    /// The parameters, the preset's own first, then `tolerance` and `layers`.
+    /// The engine that builds it: `"loft"` (Delaunay Lofts; parameters end with `tolerance`
+    /// and `layers`) or `"gat"` (Generalized Abeille Tiles and the flat vault).
+    #[getter]
+    fn engine(&self) -> &'static str {
+        engine_name(self.0.engine)
+    }
+
+    /// The parameters: for lofts the preset's own first, then `tolerance` and `layers`.
     #[getter]
     fn params(&self) -> Vec<ParamSpec> {
         self.0.params.iter().copied().map(ParamSpec).collect()
@@ -124,6 +131,7 @@ impl PresetSpec {
         d.set_item("name", self.0.name)?;
         d.set_item("description", self.0.description)?;
         d.set_item("tiling", self.0.tiling)?;
+        d.set_item("engine", engine_name(self.0.engine))?;
         let params = self.params().iter().map(|p| p.to_dict(py)).collect::<PyResult<Vec<_>>>()?;
         d.set_item("params", params)?;
         Ok(d)
@@ -155,4 +163,11 @@ pub fn spec(name: &str) -> Result<CoreSpec, Error> {
     all.into_iter()
         .find(|p| p.name == name)
         .ok_or_else(|| Error::UnknownPreset { name: name.to_string(), known })
+}
+
+fn engine_name(engine: tessera_core::preset::Engine) -> &'static str {
+    match engine {
+        tessera_core::preset::Engine::Loft => "loft",
+        tessera_core::preset::Engine::Gat => "gat",
+    }
 }

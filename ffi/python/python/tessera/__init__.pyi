@@ -170,14 +170,18 @@ class PresetSpec:
     def tiling(self) -> bool:
         """Whether the result fills space (False e.g. for `metamaterial`)."""
     @property
+    def engine(self) -> Literal["loft", "gat"]:
+        """`"loft"` (Delaunay Lofts) or `"gat"` (Generalized Abeille Tiles, flat vault)."""
+    @property
     def params(self) -> list[ParamSpec]:
-        """The preset's own parameters first, then `tolerance` and `layers`."""
+        """Lofts: the preset's own parameters first, then `tolerance` and `layers`; GATs:
+        their own, with the sampling `spacing`."""
     def param(self, key: str) -> ParamSpec:
         """The parameter `key`; `ParameterError` if the preset has none of that name."""
     def defaults(self) -> dict[str, float]:
         """Every parameter's default value."""
     def to_dict(self) -> dict[str, Any]:
-        """`{"name", "description", "tiling", "params": [{"key", "default", "min", "max",
+        """`{"name", "description", "tiling", "engine", "params": [{"key", "default", "min", "max",
         "integer", "doc"}, ...]}`."""
 
 def presets() -> list[PresetSpec]:
