@@ -37,6 +37,7 @@ import numpy.typing as npt
 from mathutils import Matrix
 
 from . import interlock, transfer
+from .properties import decimal_value
 
 # The material every tile mesh uses: base colour from the object's colour (Object Info).
 MATERIAL_NAME = "Tessera Tile"
@@ -89,7 +90,7 @@ def kernel_call(props: Any, progress: Progress | None = None) -> Any:
             curves,
             tuple(data["domain"]),
             grid=grid,
-            tolerance=props.tolerance if props.tolerance > 0.0 else None,
+            tolerance=decimal_value(props.tolerance) if props.tolerance > 0.0 else None,
             layers=int(props.layers),
             interpolation="hermite" if props.hermite else "linear",
             progress=progress,
@@ -113,8 +114,8 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
     shape_of = assembly.shape_of()
     tiles = assembly.tiles
     if props.clearance > 0.0:
-        arrays = _shrunk_tiles(assembly, float(props.clearance))
-        report["clearance"] = float(props.clearance)
+        arrays = _shrunk_tiles(assembly, decimal_value(props.clearance))
+        report["clearance"] = decimal_value(props.clearance)
     else:
         arrays = [(t.vertices, t.triangles) for t in tiles]
 

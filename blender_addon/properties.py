@@ -19,6 +19,7 @@ import math
 from typing import Any
 
 import bpy
+import numpy as np
 from bpy.props import (
     BoolProperty,
     CollectionProperty,
@@ -434,7 +435,17 @@ class TesseraObject(PropertyGroup):
         group = self.preset_params()
         if group is None:
             return {}
-        return {key: float(getattr(group, key)) for key in param_keys(self.preset)}
+        return {key: decimal_value(getattr(group, key)) for key in param_keys(self.preset)}
+
+
+def decimal_value(value: float) -> float:
+    """A float property's value as the decimal the user typed and sees: Blender stores
+    float properties in 32 bits, so 0.05 reads back as 0.05000000074505806; the shortest
+    decimal that rounds to the same 32-bit float gives the kernel 0.05, the value the CLI and
+    the Python module get for the same input (symmetric weaves are exactly symmetric again)."""
+    if isinstance(value, int) or not math.isfinite(value):
+        return float(value)
+    return float(np.format_float_positional(np.float32(value), unique=True, trim="-"))
 
 
 _classes = (TesseraEvent, TesseraReport, TesseraInterlock, TesseraCurveRef)
