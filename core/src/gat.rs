@@ -110,9 +110,35 @@ pub fn build_with(
 
     // Weld every kept vertex to a canonical position (in cell order).
     let mut weld = Weld::new(&vbox, WELD * h);
-    let keys: Vec<Vec<(u32, [i32; 3])>> =
+    let mut keys: Vec<Vec<(u32, [i32; 3])>> =
         cells.iter().map(|c| c.verts.iter().map(|&v| weld.key(v)).collect()).collect();
     let mut canon = weld.positions;
+
+    // A face smaller than COLLAPSE·h is a degenerate Voronoi vertex split by rounding (inputs
+    // symmetric only up to rounding): collapse it to one vertex, in every cell that has it,
+    // so no tile keeps a hole where the face was dropped.
+    let mut collapse = Collapse::new(canon.len());
+    let at = |canon: &[DVec3], (g, k): (u32, [i32; 3])| canon[g as usize] + period(k, domain.size);
+    for (i, cell) in cells.iter().enumerate() {
+        for w in cell.faces.windows(2) {
+            let polygon = &keys[i][w[0].1 as usize..w[1].1 as usize];
+            let Some(&first) = polygon.first() else { continue };
+            let p0 = at(&canon, first);
+            if polygon.iter().all(|&v| (at(&canon, v) - p0).length() <= COLLAPSE * h) {
+                for &v in &polygon[1..] {
+                    collapse.union(first, v);
+                }
+            }
+        }
+    }
+    if collapse.merged {
+        for list in &mut keys {
+            for key in list.iter_mut() {
+                let (root, offset) = collapse.find(key.0);
+                *key = (root, add(key.1, offset));
+            }
+        }
+    }
 
     // Triangulate each kept face once and hand it to its tiles.
     let size = domain.size;
@@ -412,6 +438,55 @@ fn newell(pts: &[DVec3]) -> DVec3 {
         n += (pts[k] - o).cross(pts[k + 1] - o);
     }
     n
+}
+
+/// Faces of a smaller diameter than this (relative to `h`) collapse to one vertex.
+pub const COLLAPSE: f64 = 1e-6;
+
+/// Union-find over welded vertices, with the lattice offset of each vertex from its root:
+/// vertex `g` sits at `root + offset * size`.
+struct Collapse {
+    parent: Vec<u32>,
+    offset: Vec<[i32; 3]>,
+    merged: bool,
+}
+
+impl Collapse {
+    fn new(n: usize) -> Collapse {
+        Collapse { parent: (0..n as u32).collect(), offset: vec![[0; 3]; n], merged: false }
+    }
+
+    /// The root of `g` and the offset of `g` from it.
+    fn find(&mut self, g: u32) -> (u32, [i32; 3]) {
+        let p = self.parent[g as usize];
+        if p == g {
+            return (g, [0; 3]);
+        }
+        let (root, up) = self.find(p);
+        let offset = add(self.offset[g as usize], up);
+        self.parent[g as usize] = root;
+        self.offset[g as usize] = offset;
+        (root, offset)
+    }
+
+    /// Merge the vertices `(ga, ka)` and `(gb, kb)`, which are the same point.
+    fn union(&mut self, (ga, ka): (u32, [i32; 3]), (gb, kb): (u32, [i32; 3])) {
+        let (ra, oa) = self.find(ga);
+        let (rb, ob) = self.find(gb);
+        if ra == rb {
+            return;
+        }
+        // rb = ra + (oa + ka - kb - ob) periods; the smaller index stays the root.
+        let rel = sub(sub(add(oa, ka), kb), ob);
+        if ra < rb {
+            self.parent[rb as usize] = ra;
+            self.offset[rb as usize] = rel;
+        } else {
+            self.parent[ra as usize] = rb;
+            self.offset[ra as usize] = rel.map(|o| -o);
+        }
+        self.merged = true;
+    }
 }
 
 /// Canonical positions of welded vertices: a hash grid over the periodic box with buckets of

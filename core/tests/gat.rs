@@ -44,6 +44,21 @@ fn every_gat_preset_is_a_tiling_for_one_and_two_threads() {
 }
 
 #[test]
+fn parameters_rounded_to_32_bit_floats_still_tile() {
+    // Hosts store parameters in 32 bits (Blender's float properties): a symmetric weave is
+    // then symmetric only up to ~1e-8 h, its degenerate Voronoi vertices split into clusters
+    // of tiny faces, and dropping those must not leave holes.
+    for spec in preset::presets().into_iter().filter(|p| p.engine == Engine::Gat && p.tiling) {
+        let rounded: Params =
+            spec.params.iter().map(|p| (p.key.to_string(), f64::from(p.default as f32))).collect();
+        let (a, _) = preset::generate(spec.name, &rounded, Control::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", spec.name));
+        let rel = common::assert_tiling(&a);
+        assert!(rel <= 1e-9, "{}: {rel}", spec.name);
+    }
+}
+
+#[test]
 fn weave_presets_have_one_tile_per_crossing_with_caps_and_neighbours() {
     for (name, crossings) in [("pa2d", 4), ("tw2d", 16), ("pa3d", 4), ("satin", 25)] {
         let (a, _) = preset::generate(name, &Params::new(), Control::default()).expect("defaults");
