@@ -7,6 +7,9 @@
 
 use glam::{DMat3, DVec2, DVec3};
 
+use rayon::prelude::*;
+
+use crate::assembly::Assembly;
 use crate::error::{Error, Result};
 use crate::mesh::Tile;
 
@@ -18,6 +21,23 @@ const PSEUDO_INVERSE_CUTOFF: f64 = 1e-3;
 /// Largest vertex displacement, in gaps: bounds needle-sharp vertices (a cone apex of
 /// half-angle below about 7 degrees would otherwise move by more than `4 * gap`).
 const MAX_DISPLACEMENT_GAPS: f64 = 4.0;
+
+/// `assembly` with every tile [`shrink`]ed by `gap` (the CLI's `--clearance`, the front ends'
+/// clearance option); errors name the tile.
+pub fn shrink_assembly(assembly: &Assembly, gap: f64) -> Result<Assembly> {
+    let tiles = assembly
+        .tiles
+        .par_iter()
+        .enumerate()
+        .map(|(i, tile)| {
+            shrink(tile, gap).map_err(|e| match e {
+                Error::Input(reason) => Error::Input(format!("clearance of tile {i}: {reason}")),
+                other => other,
+            })
+        })
+        .collect::<Result<Vec<Tile>>>()?;
+    Ok(Assembly { tiles, ..assembly.clone() })
+}
 
 /// `tile` with every face offset inward by `gap / 2`, so that two tiles sharing an interface
 /// end `gap` apart (clearance for 3D printing an interlocking assembly).

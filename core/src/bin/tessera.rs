@@ -22,7 +22,6 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use rayon::prelude::*;
 use tessera_core::export::usd::{self, Layout, Origin, Units, UsdOptions};
 use tessera_core::export::{self, Format};
 use tessera_core::interlock::{self, Fixed};
@@ -498,7 +497,7 @@ fn build(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Assembly, Ori
     let shapes = assembly.shape_classes();
     let mut report = report::report(&assembly, &shapes, recipe.as_ref(), tiling);
     report.clearance = gap;
-    let assembly = if gap > 0.0 { shrunk(&assembly, gap)? } else { assembly };
+    let assembly = if gap > 0.0 { clearance::shrink_assembly(&assembly, gap)? } else { assembly };
     Ok((report, assembly, origin))
 }
 
@@ -521,22 +520,6 @@ fn domain_assembly(source: &Source) -> Result<(Assembly, Option<preset::Recipe>,
             (assembly, None, true, origin)
         }
     })
-}
-
-/// The assembly with every tile shrunk by the clearance `gap`.
-fn shrunk(assembly: &Assembly, gap: f64) -> Result<Assembly> {
-    let tiles = assembly
-        .tiles
-        .par_iter()
-        .enumerate()
-        .map(|(i, tile)| {
-            clearance::shrink(tile, gap).map_err(|e| match e {
-                Error::Input(reason) => Error::Input(format!("clearance of tile {i}: {reason}")),
-                other => other,
-            })
-        })
-        .collect::<Result<Vec<Tile>>>()?;
-    Ok(Assembly { tiles, ..assembly.clone() })
 }
 
 /// A schema error of a sites file, with the file's name in front.

@@ -620,19 +620,7 @@ impl Assembly {
             let path = Path::new(path);
             export::Format::from_path(path)?;
             let meshes = if gap > 0.0 {
-                let tiles = self
-                    .core
-                    .tiles
-                    .iter()
-                    .enumerate()
-                    .map(|(i, tile)| {
-                        clearance::shrink(tile, gap).map_err(|e| match e {
-                            Error::Input(reason) => Error::Input(format!("clearance of tile {i}: {reason}")),
-                            other => other,
-                        })
-                    })
-                    .collect::<Result<Vec<Tile>, Error>>()?;
-                tessera_core::Assembly { tiles, ..self.core.clone() }.placed_tiles()
+                clearance::shrink_assembly(&self.core, gap)?.placed_tiles()
             } else {
                 self.core.placed_tiles()
             };

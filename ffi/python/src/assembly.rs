@@ -10,7 +10,6 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::sync::GILOnceCell;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
 use tessera_core::export::usd::{self, Layout, Origin, Units, UsdOptions};
 use tessera_core::interlock::{self, Fixed};
 use tessera_core::mesh::{MeshCheck as CoreCheck, Neighbor, Tile as CoreTile};
@@ -256,7 +255,7 @@ impl Assembly {
             return Err(error::input(py, format!("clearance {gap} must be a finite gap >= 0")));
         }
         let core = self.core();
-        let next = job::run(py, &Options::default(), move |_| shrunk(&core, gap))?;
+        let next = job::run(py, &Options::default(), move |_| clearance::shrink_assembly(&core, gap))?;
         let mut assembly = Assembly::new(py, next, self.recipe.clone(), self.tiling && gap == 0.0)?;
         assembly.clearance = self.clearance + gap;
         Ok(assembly)
@@ -320,31 +319,20 @@ impl Assembly {
                 clearance: self.clearance + gap,
             };
             return job::run(py, &Options::default(), move |_| {
-                let shrunk_core = if gap > 0.0 { Some(shrunk(&core, gap)?) } else { None };
+                let shrunk_core =
+                    if gap > 0.0 { Some(clearance::shrink_assembly(&core, gap)?) } else { None };
                 usd::write(&path, shrunk_core.as_ref().unwrap_or(&core), &options)
             });
         }
         job::run(py, &Options::default(), move |_| {
-            let meshes = if gap > 0.0 { shrunk(&core, gap)?.placed_tiles() } else { core.placed_tiles() };
+            let meshes = if gap > 0.0 {
+                clearance::shrink_assembly(&core, gap)?.placed_tiles()
+            } else {
+                core.placed_tiles()
+            };
             export::write_meshes(&path, &meshes)
         })
     }
-}
-
-/// The assembly with every tile shrunk by the clearance `gap` (as the CLI's `--clearance`).
-fn shrunk(assembly: &CoreAssembly, gap: f64) -> tessera_core::Result<CoreAssembly> {
-    let tiles = assembly
-        .tiles
-        .par_iter()
-        .enumerate()
-        .map(|(i, tile)| {
-            clearance::shrink(tile, gap).map_err(|e| match e {
-                Error::Input(reason) => Error::Input(format!("clearance of tile {i}: {reason}")),
-                other => other,
-            })
-        })
-        .collect::<tessera_core::Result<Vec<CoreTile>>>()?;
-    Ok(CoreAssembly { tiles, ..assembly.clone() })
 }
 
 /// Grid counts from Python integers: both at least 1 (the kernel checks the budget).
