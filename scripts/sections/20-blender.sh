@@ -14,6 +14,9 @@ section_blender() {
         echo "blender: 0 passed, 1 failed (scripts/build_addon.sh)"
         return 1
     fi
+    # The add-on must run on the wheel bundled in its zip, not on a `tessera` that the python
+    # section installed into the same venv (it comes first on sys.path).
+    "$VENV/bin/python" -m pip uninstall --quiet --yes tessera >/dev/null 2>&1 || true
     say "pytest tests/blender ($zip)"
     local log status=0
     log=$(mktemp)

@@ -21,7 +21,10 @@ def test_installed_from_the_zip_with_its_wheel(scene) -> None:
     repo = next(r for r in bpy.context.preferences.extensions.repos if r.module == "user_default")
     package = Path(repo.directory) / "tessera"
     assert (package / "blender_manifest.toml").is_file()
-    assert not (Path(tessera.__file__).is_relative_to(blender_env.ROOT))  # the wheel, not the tree
+    # The wheel bundled in the zip, as Blender installed it: not the source tree, not a
+    # `tessera` installed into the Python that runs bpy.
+    module = Path(tessera.__file__).resolve()
+    assert module.is_relative_to(Path(os.environ["BLENDER_USER_RESOURCES"]).resolve()), module
     assert tessera.presets()
 
 
