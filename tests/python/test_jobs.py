@@ -3,6 +3,7 @@ CancelToken, an exception in the progress callback or Ctrl-C stops the job; resu
 depend on the thread count."""
 
 import _thread
+import signal
 import threading
 import time
 
@@ -106,6 +107,17 @@ def test_an_exception_in_the_callback_stops_the_job_and_propagates() -> None:
 
 
 def test_keyboard_interrupt_stops_the_job() -> None:
+    # Python turns SIGINT into KeyboardInterrupt only if its parent left SIGINT at the
+    # default; a shell's background job (`cmd &`) inherits it ignored. Ctrl-C is what is
+    # tested here, so install Python's own handler for the test.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _interrupt_during_a_job()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _interrupt_during_a_job() -> None:
     calls: list[float] = []
 
     def progress(f: float) -> None:
