@@ -173,9 +173,12 @@ pub fn wrap_points(points: &[DVec3], domain: &VoronoiBox) -> Result<(Vec<DVec3>,
 struct Grid {
     blocks: [usize; 3],
     block_size: DVec3,
-    /// Block `b` holds `order[start[b]..start[b + 1]]`.
+    /// Block `b` holds the samples `order[start[b]..start[b + 1]]`, at the positions
+    /// `sorted[start[b]..start[b + 1]]` (a copy in block order: a block's samples are read
+    /// from one run of memory).
     start: Vec<u32>,
     order: Vec<u32>,
+    sorted: Vec<DVec3>,
 }
 
 impl Grid {
@@ -206,7 +209,13 @@ impl Grid {
             order[fill[b] as usize] = i as u32;
             fill[b] += 1;
         }
-        Grid { blocks, block_size, start, order }
+        let sorted = order.iter().map(|&i| points[i as usize]).collect();
+        Grid { blocks, block_size, start, order, sorted }
+    }
+
+    fn block_id(&self, p: DVec3) -> usize {
+        let c = Self::coord_of(p, self.block_size, self.blocks);
+        (c[2] * self.blocks[1] + c[1]) * self.blocks[0] + c[0]
     }
 
     fn coord_of(p: DVec3, block_size: DVec3, blocks: [usize; 3]) -> [usize; 3] {
@@ -214,9 +223,11 @@ impl Grid {
         [c(0), c(1), c(2)]
     }
 
-    fn block(&self, c: [usize; 3]) -> &[u32] {
+    /// The samples of block `c` and their positions.
+    fn block(&self, c: [usize; 3]) -> (&[u32], &[DVec3]) {
         let b = (c[2] * self.blocks[1] + c[1]) * self.blocks[0] + c[0];
-        &self.order[self.start[b] as usize..self.start[b + 1] as usize]
+        let range = self.start[b] as usize..self.start[b + 1] as usize;
+        (&self.order[range.clone()], &self.sorted[range])
     }
 }
 
@@ -347,7 +358,7 @@ fn clip(s: &mut Scratch, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip 
         let m = face.len();
         for k in 0..m {
             let a = face[k] as usize;
-            let b = face[(k + 1) % m] as usize;
+            let b = face[if k + 1 == m { 0 } else { k + 1 }] as usize;
             if s.side[a] <= 0 {
                 s.face_tmp.push(s.remap[a]);
             }
@@ -375,7 +386,7 @@ fn clip(s: &mut Scratch, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip 
             continue;
         }
         for k in 0..m {
-            let (u, v) = (s.face_tmp[k], s.face_tmp[(k + 1) % m]);
+            let (u, v) = (s.face_tmp[k], s.face_tmp[if k + 1 == m { 0 } else { k + 1 }]);
             if s.on_plane[u as usize] && s.on_plane[v as usize] {
                 s.cut_edges.push((v, u));
             }
@@ -496,20 +507,34 @@ impl<'a> Diagram<'a> {
     ) -> Result<Vec<T>> {
         let eps = PLANE_TOLERANCE * self.spacing;
         let cancel = control.cancel;
-        let chunk = 2048;
         let (first, end) = (range.start, range.end.min(self.points.len()));
-        let chunks = end.saturating_sub(first).div_ceil(chunk);
+        if first >= end {
+            return Ok(Vec::new());
+        }
+        // Cells are built in block order, so consecutive cells read the same blocks (cache),
+        // and put back in sample order.
+        let order: Vec<u32> = if first == 0 && end == self.points.len() {
+            self.grid.order.clone()
+        } else {
+            let mut order: Vec<u32> = (first as u32..end as u32).collect();
+            let block = |i: u32| self.grid.block_id(self.points[i as usize]);
+            order.sort_unstable_by_key(|&i| (block(i), i));
+            order
+        };
+        let chunk = 2048;
+        let chunks = order.len().div_ceil(chunk);
         let done = std::sync::atomic::AtomicUsize::new(0);
-        let results: Vec<Result<Vec<T>>> = (0..chunks)
-            .into_par_iter()
+        let results: Vec<Result<Vec<T>>> = order
+            .par_chunks(chunk)
             .map_init(
                 || (Scratch::default(), Cell::default()),
-                |(scratch, cell), c| {
+                |(scratch, cell), samples| {
                     if cancel.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed)) {
                         return Err(Error::Cancelled);
                     }
-                    let mut out = Vec::with_capacity(chunk);
-                    for i in first + c * chunk..(first + (c + 1) * chunk).min(end) {
+                    let mut out = Vec::with_capacity(samples.len());
+                    for &i in samples {
+                        let i = i as usize;
                         build_cell(i, self.points, &self.domain, &self.grid, eps, self.spacing, scratch)?;
                         export_cell(self.points[i], &scratch.poly, cell);
                         out.push(f(i, cell));
@@ -522,11 +547,13 @@ impl<'a> Diagram<'a> {
                 },
             )
             .collect();
-        let mut all = Vec::with_capacity(end.saturating_sub(first));
-        for r in results {
-            all.extend(r?);
+        let mut slots: Vec<Option<T>> = std::iter::repeat_with(|| None).take(end - first).collect();
+        for (samples, r) in order.chunks(chunk).zip(results) {
+            for (&i, value) in samples.iter().zip(r?) {
+                slots[i as usize - first] = Some(value);
+            }
         }
-        Ok(all)
+        Ok(slots.into_iter().map(|v| v.expect("every sample of the range has its cell")).collect())
     }
 }
 
@@ -606,7 +633,7 @@ fn build_cell(
                 break;
             }
         }
-        gather_ring(s, points, grid, domain, home, k, p, i, 4.0 * r2 * (1.0 + 1e-12));
+        gather_ring(s, grid, domain, home, k, p, i, 4.0 * r2 * (1.0 + 1e-12));
         // Distances are >= 0, so their bits sort like the numbers.
         s.ring.sort_unstable_by_key(|e| (e.0.to_bits(), e.1, e.2));
         let ring = std::mem::take(&mut s.ring);
@@ -642,7 +669,6 @@ fn build_cell(
 #[allow(clippy::too_many_arguments)]
 fn gather_ring(
     s: &mut Scratch,
-    points: &[DVec3],
     grid: &Grid,
     domain: &VoronoiBox,
     home: [usize; 3],
@@ -675,11 +701,12 @@ fn gather_ring(
                 let gap = (lo - p).max(p - (lo + grid.block_size)).max(DVec3::ZERO);
                 if gap.length_squared() <= limit2 {
                     let shift = DVec3::new(ix as f64 * size.x, iy as f64 * size.y, iz as f64 * size.z) - p;
-                    for &j in grid.block([bx as usize, by as usize, bz as usize]) {
+                    let (ids, positions) = grid.block([bx as usize, by as usize, bz as usize]);
+                    for (&j, &q) in ids.iter().zip(positions) {
                         if j as usize == me && image == [0, 0, 0] {
                             continue;
                         }
-                        let d2 = (points[j as usize] + shift).length_squared();
+                        let d2 = (q + shift).length_squared();
                         if d2 <= limit2 {
                             s.ring.push((d2, j, image));
                         }
