@@ -119,6 +119,13 @@ def interlock_command_colours_the_moving_solids():
     obj = feature.make_preset(doc, "scutoid")
     obj.GridX, obj.GridY = 3, 3
     doc.recompute()
+    # Commands read the selection of the active document. The previous test's reopened
+    # document activates its window when Qt gets to it (the recompute's progress bar runs
+    # the event loop), so bring this one to the front as a user clicking its tab would.
+    QtGui.QApplication.processEvents()
+    Gui.getMainWindow().setActiveWindow(Gui.getDocument(doc.Name).activeView())
+    QtGui.QApplication.processEvents()
+    assert Gui.activeDocument().Document.Name == doc.Name, Gui.activeDocument().Document.Name
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(obj)
     assert commands.COMMANDS["Tessera_Interlock"].IsActive()
