@@ -213,11 +213,6 @@ impl Grid {
         Grid { blocks, block_size, start, order, sorted }
     }
 
-    fn block_id(&self, p: DVec3) -> usize {
-        let c = Self::coord_of(p, self.block_size, self.blocks);
-        (c[2] * self.blocks[1] + c[1]) * self.blocks[0] + c[0]
-    }
-
     fn coord_of(p: DVec3, block_size: DVec3, blocks: [usize; 3]) -> [usize; 3] {
         let c = |a: usize| ((p[a] / block_size[a]).floor().max(0.0) as usize).min(blocks[a] - 1);
         [c(0), c(1), c(2)]
@@ -513,14 +508,8 @@ impl<'a> Diagram<'a> {
         }
         // Cells are built in block order, so consecutive cells read the same blocks (cache),
         // and put back in sample order.
-        let order: Vec<u32> = if first == 0 && end == self.points.len() {
-            self.grid.order.clone()
-        } else {
-            let mut order: Vec<u32> = (first as u32..end as u32).collect();
-            let block = |i: u32| self.grid.block_id(self.points[i as usize]);
-            order.sort_unstable_by_key(|&i| (block(i), i));
-            order
-        };
+        let order: Vec<u32> =
+            self.grid.order.iter().copied().filter(|&i| (first..end).contains(&(i as usize))).collect();
         let chunk = 2048;
         let chunks = order.len().div_ceil(chunk);
         let done = std::sync::atomic::AtomicUsize::new(0);
