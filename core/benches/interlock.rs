@@ -7,8 +7,8 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use tessera_core::interlock::{analyse, Fixed, Options};
-use tessera_core::loft::Control;
+use tessera_core::analysis::interlock::{analyse, Fixed, Options};
+use tessera_core::job::Control;
 use tessera_core::preset::{self, Params};
 use tessera_core::Assembly;
 

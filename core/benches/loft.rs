@@ -7,9 +7,12 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::DVec2;
 use spade::{DelaunayTriangulation, Point2, Triangulation};
-use tessera_core::curve::ControlCurve;
-use tessera_core::loft::{build, Control, LoftOptions};
+use tessera_core::input::ControlCurve;
 use tessera_core::Domain;
+use tessera_core::{
+    job::Control,
+    loft::{build, LoftOptions},
+};
 
 /// The hex-quad-hex curves of PRESETS.md (`n` per row, `rows` rows, spacing 1, T = 1), or
 /// one sheared line for a single site.

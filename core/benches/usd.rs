@@ -10,7 +10,7 @@ use std::io::Write;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use tessera_core::export;
 use tessera_core::export::usd::{self, Layout, Origin, UsdOptions};
-use tessera_core::loft::Control;
+use tessera_core::job::Control;
 use tessera_core::preset::{self, Params};
 
 fn export_8x8(c: &mut Criterion) {

@@ -13,9 +13,9 @@
 use std::time::Instant;
 
 use glam::DVec3;
-use tessera_core::loft::Control;
+use tessera_core::gat::voronoi::{self, VoronoiBox};
+use tessera_core::job::Control;
 use tessera_core::preset::{self, Params};
-use tessera_core::voronoi3d::{self, VoronoiBox};
 
 fn arg(args: &[String], key: &str) -> Option<String> {
     args.iter().position(|a| a == key).and_then(|i| args.get(i + 1).cloned())
@@ -41,10 +41,10 @@ fn time_diagram(points: &[DVec3], l: f64, threads: usize, repeat: usize) -> (f64
     let mut totals = (0.0, 0);
     for _ in 0..repeat.max(1) {
         let start = Instant::now();
-        let (wrapped, _) = voronoi3d::wrap_points(points, &vbox).expect("points in the box");
+        let (wrapped, _) = voronoi::wrap_points(points, &vbox).expect("points in the box");
         let cells = pool
             .install(|| {
-                voronoi3d::map_cells(&wrapped, &vbox, Control::default(), |_, c| {
+                voronoi::map_cells(&wrapped, &vbox, Control::default(), |_, c| {
                     (c.volume(), c.face_vertices.len() + c.vertices.len())
                 })
             })
@@ -65,7 +65,7 @@ fn main() {
         let l: f64 = arg(&args, "--size").and_then(|t| t.parse().ok()).expect("--size L");
         let start = Instant::now();
         let text = std::fs::read_to_string(&path).expect("points file");
-        let points = voronoi3d::parse_points(&text).expect("points");
+        let points = voronoi::parse_points(&text).expect("points");
         let read = start.elapsed().as_secs_f64();
         let (secs, volume, refs) = time_diagram(&points, l, threads, repeat);
         println!(

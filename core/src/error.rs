@@ -157,3 +157,115 @@ pub enum Error {
         hint: String,
     },
 }
+
+impl Error {
+    /// This error with the file `path` named in front, for an input error about the file's
+    /// content that does not name it yet (a schema violation, a malformed point list).
+    pub fn in_file(self, path: &std::path::Path) -> Error {
+        let name = path.display().to_string();
+        match self {
+            Error::Input(reason) if !reason.contains(&name) => Error::Input(format!("{name}: {reason}")),
+            other => other,
+        }
+    }
+}
+
+impl Error {
+    /// The variant's name (`"Curve"`, `"CoincidentSites"`...): what front ends map to their
+    /// own error classes. The match has no catch-all, so a new variant needs a name here.
+    pub fn variant(&self) -> &'static str {
+        match self {
+            Error::Domain(_) => "Domain",
+            Error::Curve { .. } => "Curve",
+            Error::EmptySites => "EmptySites",
+            Error::CoincidentSites { .. } => "CoincidentSites",
+            Error::Skeleton { .. } => "Skeleton",
+            Error::Weave(_) => "Weave",
+            Error::CoincidentSamples { .. } => "CoincidentSamples",
+            Error::Layer { .. } => "Layer",
+            Error::UnknownGroup(_) => "UnknownGroup",
+            Error::UnknownPreset { .. } => "UnknownPreset",
+            Error::Parameter { .. } => "Parameter",
+            Error::Budget { .. } => "Budget",
+            Error::Input(_) => "Input",
+            Error::Geometry(_) => "Geometry",
+            Error::Cancelled => "Cancelled",
+            Error::Write { .. } => "Write",
+            Error::NoTiles => "NoTiles",
+            Error::NoFixedTile(_) => "NoFixedTile",
+            Error::NoFreeTile(_) => "NoFreeTile",
+            Error::NoContact { .. } => "NoContact",
+            Error::UnknownTile { .. } => "UnknownTile",
+            Error::Format(_) => "Format",
+            Error::Usd(_) => "Usd",
+            Error::FeatureDisabled { .. } => "FeatureDisabled",
+        }
+    }
+
+    /// One example of every variant, with distinct field values, for the front ends' tests
+    /// that each reaches the host as its own error with its fields (some variants, such as
+    /// [`Error::UnknownGroup`] inside a layer or [`Error::Write`], are hard to provoke on
+    /// purpose).
+    #[doc(hidden)]
+    pub fn examples() -> Vec<Error> {
+        let io = || std::io::Error::from_raw_os_error(13);
+        vec![
+            Error::Domain("width 0 must be > 0".into()),
+            Error::Curve { index: 3, reason: "turns back".into() },
+            Error::EmptySites,
+            Error::CoincidentSites { a: 1, b: 2, z: 0.5, distance: 1e-12 },
+            Error::Skeleton { index: 4, reason: "outside the domain".into() },
+            Error::Weave("entry (0, 1) = 2 is not 0 or 1".into()),
+            Error::CoincidentSamples { a: 5, b: 6, point: [0.1, 0.2, 0.3], distance: 1e-9 },
+            Error::Layer { index: 7, reason: "empty".into() },
+            Error::UnknownGroup("p7".into()),
+            Error::UnknownPreset { name: "nope".into(), known: "hex-quad-hex".into() },
+            Error::Parameter { preset: "hex-quad-hex".into(), key: "rows".into(), reason: "odd".into() },
+            Error::Budget { what: "tiles".into(), requested: 9, limit: 8 },
+            Error::Input("bad".into()),
+            Error::Geometry("lost an invariant".into()),
+            Error::Cancelled,
+            Error::Write { path: PathBuf::from("/nowhere/x.obj"), source: io() },
+            Error::NoTiles,
+            Error::NoFixedTile("ring of a 1x1 grid".into()),
+            Error::NoFreeTile("all fixed".into()),
+            Error::NoContact { tile: "tile_0".into() },
+            Error::UnknownTile { name: "tile_99".into(), example: "tile_0_0_0".into(), count: 9 },
+            Error::Format(PathBuf::from("x.dwg")),
+            Error::Usd("bad prim path".into()),
+            Error::FeatureDisabled {
+                what: "USD export".into(),
+                feature: "usd",
+                hint: "build with it".into(),
+            },
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn examples_cover_every_variant_once() {
+        let names: Vec<&str> = Error::examples().iter().map(Error::variant).collect();
+        let mut unique = names.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), names.len(), "{names:?}");
+        // Every variant named in this file's enum has an example.
+        let source = include_str!("error.rs");
+        let body = &source[source.find("pub enum Error {").expect("enum")..];
+        let body = &body[..body.find("\n}\n").expect("end of enum")];
+        let declared: Vec<&str> = body
+            .lines()
+            .filter_map(|l| l.strip_prefix("    "))
+            .filter(|l| l.starts_with(|c: char| c.is_ascii_uppercase()))
+            .filter_map(|l| l.split(|c: char| !c.is_ascii_alphanumeric()).next())
+            .collect();
+        assert_eq!(declared.len(), names.len(), "{declared:?}");
+        for name in declared {
+            assert!(names.contains(&name), "no example of Error::{name}");
+        }
+    }
+}

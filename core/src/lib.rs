@@ -1,41 +1,39 @@
 //! `tessera-core`: the geometry kernel of Tessera.
 //!
-//! The pipeline, one module per noun: control [`curve`]s (or a [`layer`] stack of
-//! [`wallpaper`] point sets) → periodic Delaunay diagrams per layer ([`voronoi2d`]) →
-//! Delaunay Lofts with exact topology events ([`loft`]) → [`mesh`] tiles → an
-//! [`assembly`] with its [`congruence`] classes → [`report`] and [`export`]; the
-//! [`interlock`] analysis asks whether the assembly locks.
-//! Named [`preset`]s reproduce the figures of the thesis (chapter 3).
+//! The pipeline, one module per stage (`ARCHITECTURE.md` at the repository root draws it):
 //!
-//! Generalized Abeille Tiles (chapter 4): [`skeleton`]s (or the crossings of a [`weave`])
-//! → periodic 3D Voronoi of their samples ([`voronoi3d`]) → union per skeleton ([`gat`]);
-//! the flat Abeille vault they are compared with is in [`abeille`].
+//! 1. [`input`]: what tiles grow from: a periodic [`Domain`] with control curves, layer
+//!    stacks of wallpaper orbits, skeletons or weaves, and the sites JSON that carries them;
+//!    named [`preset`]s build these from a few parameters (the figures of the thesis).
+//! 2. Engines: [`loft`] (Delaunay Lofts, thesis ch. 3: a periodic Delaunay triangulation
+//!    followed through the thickness, exact topology events) and [`gat`] (Generalized
+//!    Abeille Tiles, ch. 4: a periodic 3D Voronoi diagram of skeleton samples, cells united
+//!    per skeleton; the flat Abeille vault).
+//! 3. [`tiles`]: the [`Tile`] meshes and the [`Assembly`] every engine produces, their
+//!    congruence classes, the host placement plan ([`tiles::scene`]), clearance and
+//!    tile operations.
+//! 4. [`analysis`] (validation report, interlocking) and [`export`] (OBJ, STL, PLY, 3MF, USD).
+//!
+//! [`build`] is the one entry point from a [`Source`] (preset, sites file, host curves) to a
+//! [`Design`]; [`job`] is the job control (threads, progress, cancellation) of every front
+//! end. Errors are one [`Error`] enum whose variants name the offending item.
 #![deny(clippy::all)]
 #![warn(missing_docs)]
 
-pub mod abeille;
-pub mod assembly;
-pub mod clearance;
-pub mod congruence;
-pub mod curve;
-pub mod domain;
-pub mod error;
+pub mod analysis;
+mod design;
+mod error;
 pub mod export;
 pub mod gat;
-pub mod interlock;
-pub mod layer;
+pub mod input;
+pub mod job;
 pub mod loft;
-pub mod mesh;
 pub mod preset;
-pub mod report;
-pub mod sites;
-pub mod skeleton;
-pub mod voronoi2d;
-pub mod voronoi3d;
-pub mod wallpaper;
-pub mod weave;
+pub mod tiles;
 
-pub use assembly::{Assembly, Instance, RigidMap, ShapeClass, ShapeClasses, TopologyEvent};
-pub use domain::Domain;
+pub use design::{assemble, build, CurveSet, Design, Source};
 pub use error::{Error, Result};
-pub use mesh::{MeshCheck, Neighbor, Tile};
+pub use input::Domain;
+pub use tiles::{
+    Assembly, Instance, MeshCheck, Neighbor, RigidMap, ShapeClass, ShapeClasses, Tile, TopologyEvent,
+};

@@ -6,10 +6,10 @@ mod common;
 
 use glam::DVec3;
 use proptest::prelude::*;
-use tessera_core::loft::Control;
+use tessera_core::input::weave::{self, Crossing, Join, WeaveMatrix};
+use tessera_core::input::Skeleton;
+use tessera_core::job::Control;
 use tessera_core::preset::{self, Engine, Params};
-use tessera_core::skeleton::Skeleton;
-use tessera_core::weave::{self, Crossing, Join, WeaveMatrix};
 use tessera_core::{gat, Assembly, Domain, Error, Neighbor};
 
 fn params(pairs: &[(&str, f64)]) -> Params {
@@ -242,22 +242,22 @@ const SKELETONS: &str = r#"{"domain": {"size": [2.0, 2.0, 1.0]},
 
 #[test]
 fn sites_files_with_skeletons_and_weaves_build_tilings() {
-    let input = tessera_core::sites::parse(SKELETONS).expect("valid file");
-    let a = tessera_core::sites::build(&input, Control::default()).expect("tiles");
+    let input = tessera_core::input::sites::parse(SKELETONS).expect("valid file");
+    let a = tessera_core::assemble(&input, Control::default()).expect("tiles");
     assert_eq!(a.tiles.len(), 2);
     common::assert_tiling(&a);
     let weave = r#"{"domain": {"size": [3.0, 2.0, 1.0]},
         "weave": {"matrix": [[1, 0, 0], [0, 1, 1]], "join": "V", "angle": 60}, "spacing": 0.1,
         "refine": true}"#;
-    let input = tessera_core::sites::parse(weave).expect("valid file");
-    let a = tessera_core::sites::build(&input, Control::default()).expect("tiles");
+    let input = tessera_core::input::sites::parse(weave).expect("valid file");
+    let a = tessera_core::assemble(&input, Control::default()).expect("tiles");
     assert_eq!(a.tiles.len(), 6);
     common::assert_tiling(&a);
 }
 
 #[test]
 fn bad_skeleton_files_are_named_errors() {
-    let err = |json: &str| tessera_core::sites::parse(json).expect_err("invalid");
+    let err = |json: &str| tessera_core::input::sites::parse(json).expect_err("invalid");
     let no_spacing =
         SKELETONS.replace(", \n \"spacing\": 0.05", "").replace("\"spacing\": 0.05", "\"min_layers\": 2");
     assert!(matches!(err(&no_spacing), Error::Input(m) if m.contains("min_layers")));

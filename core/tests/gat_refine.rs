@@ -5,8 +5,8 @@
 mod common;
 
 use glam::DVec3;
-use tessera_core::loft::Control;
-use tessera_core::skeleton::Skeleton;
+use tessera_core::input::Skeleton;
+use tessera_core::job::Control;
 use tessera_core::{gat, Assembly, Domain, Neighbor};
 
 const A: f64 = 0.6;

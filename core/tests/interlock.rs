@@ -4,8 +4,8 @@
 //! single-block tests agree with the verdict.
 
 use glam::DVec3;
-use tessera_core::interlock::{self, Analysis, Fixed, Options, WitnessKind};
-use tessera_core::loft::Control;
+use tessera_core::analysis::interlock::{self, Analysis, Fixed, Options, WitnessKind};
+use tessera_core::job::Control;
 use tessera_core::preset::{self, Params};
 use tessera_core::{Assembly, Domain, Error, Neighbor, Tile};
 
@@ -416,7 +416,7 @@ fn loft_presets_hex_and_pent_are_analysed_with_both_frames() {
 /// contains the common line direction.
 fn sheared_hexagonal_prisms(n: usize, rows: usize, shift: f64) -> Assembly {
     use glam::DVec2;
-    use tessera_core::curve::ControlCurve;
+    use tessera_core::input::ControlCurve;
     use tessera_core::loft::{self, LoftOptions};
     let h = 3f64.sqrt() / 2.0;
     let domain = Domain::new(n as f64, rows as f64 * h, 1.0).expect("domain");

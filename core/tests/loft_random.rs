@@ -4,9 +4,12 @@ mod common;
 use glam::{DVec2, DVec3};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
-use tessera_core::curve::{ControlCurve, Interpolation};
-use tessera_core::loft::{build, Control, LoftOptions};
+use tessera_core::input::{ControlCurve, Interpolation};
 use tessera_core::Domain;
+use tessera_core::{
+    job::Control,
+    loft::{build, LoftOptions},
+};
 
 fn curves_strategy() -> impl Strategy<Value = (Domain, Vec<ControlCurve>)> {
     (2usize..200, 0.5f64..2.0, 0.5f64..2.0, 0.2f64..2.0, any::<u64>(), 0usize..3).prop_map(

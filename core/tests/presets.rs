@@ -5,9 +5,9 @@ mod common;
 use std::collections::{HashMap, HashSet};
 
 use glam::DVec2;
-use tessera_core::clearance;
-use tessera_core::loft::{self, Control};
 use tessera_core::preset::{self, Params};
+use tessera_core::tiles::clearance;
+use tessera_core::{job::Control, loft};
 use tessera_core::{Assembly, Error, Neighbor, Tile};
 
 fn params(pairs: &[(&str, f64)]) -> Params {
@@ -320,7 +320,7 @@ fn grouped_merges_row_neighbours_into_one_solid() {
 fn merge_tiles_rejects_bad_groups() {
     let a = generate("hex-quad-hex", &[]);
     let all: Vec<Vec<usize>> = (0..a.tiles.len()).map(|i| vec![i]).collect();
-    let same = preset::merge_tiles(&a, &all).expect("singletons");
+    let same = tessera_core::tiles::ops::merge_tiles(&a, &all).expect("singletons");
     assert_eq!(same.tiles.len(), a.tiles.len());
     common::assert_tiling(&same);
     let mut missing = all.clone();
@@ -338,12 +338,12 @@ fn merge_tiles_rejects_bad_groups() {
         (vec![vec![]], "empty"),
         (vec![vec![99]], "does not exist"),
     ] {
-        match preset::merge_tiles(&a, &groups) {
+        match tessera_core::tiles::ops::merge_tiles(&a, &groups) {
             Err(Error::Input(m)) => assert!(m.contains(text), "{m}"),
             other => panic!("expected an input error, got {:?}", other.map(|a| a.tiles.len())),
         }
     }
-    match preset::merge_tiles(&a, &apart) {
+    match tessera_core::tiles::ops::merge_tiles(&a, &apart) {
         Err(Error::Input(m)) => assert!(m.contains("does not touch"), "{m}"),
         other => panic!("expected an input error, got {:?}", other.map(|a| a.tiles.len())),
     }

@@ -2,9 +2,9 @@
 //! input is a named error, never a panic.
 mod common;
 
-use tessera_core::loft::{build, Control};
-use tessera_core::sites::{self, SiteInput};
+use tessera_core::input::sites::{self, SiteInput};
 use tessera_core::Error;
+use tessera_core::{job::Control, loft::build};
 
 const SQRT3: f64 = 1.732_050_807_568_877_2;
 
@@ -273,6 +273,24 @@ fn parsing_never_panics_on_mangled_files() {
                 mangled.replace_range(k..k + 1, &c.to_string());
                 let _ = sites::parse(&mangled);
             }
+        }
+    }
+}
+
+#[test]
+fn an_empty_layer_is_named_not_a_panic() {
+    // Regression: the point-count check divided by the empty layer's count.
+    for (layers, index) in [
+        (r#"[{"z": 0, "points": [[0.5, 0.5]]}, {"z": 1, "points": []}]"#, 1),
+        (r#"[{"z": 0, "points": []}, {"z": 1, "points": [[0.5, 0.5]]}]"#, 0),
+    ] {
+        let json = format!(r#"{{"domain": {{"size": [1, 1, 1]}}, "layers": {layers}}}"#);
+        match sites::parse(&json) {
+            Err(Error::Layer { index: i, reason }) => {
+                assert_eq!(i, index, "{reason}");
+                assert!(reason.contains("no points"), "{reason}");
+            }
+            other => panic!("expected a layer error, got {other:?}"),
         }
     }
 }

@@ -3,8 +3,8 @@
 
 use glam::DVec3;
 use proptest::prelude::*;
-use tessera_core::loft::Control;
-use tessera_core::voronoi3d::{self, Cell, FaceNeighbor, VoronoiBox};
+use tessera_core::gat::voronoi::{self, Cell, FaceNeighbor, VoronoiBox};
+use tessera_core::job::Control;
 use tessera_core::Error;
 
 fn lcg_points(n: usize, size: DVec3, seed: u64) -> Vec<DVec3> {
@@ -17,8 +17,8 @@ fn lcg_points(n: usize, size: DVec3, seed: u64) -> Vec<DVec3> {
 }
 
 fn diagram(points: &[DVec3], domain: &VoronoiBox) -> Vec<Cell> {
-    let (wrapped, _) = voronoi3d::wrap_points(points, domain).expect("valid points");
-    voronoi3d::cells(&wrapped, domain, Control::default()).expect("diagram")
+    let (wrapped, _) = voronoi::wrap_points(points, domain).expect("valid points");
+    voronoi::cells(&wrapped, domain, Control::default()).expect("diagram")
 }
 
 /// Volumes add up to the box, every face is a polygon, and i sees j through `image` exactly
@@ -46,10 +46,14 @@ fn assert_partition(cells: &[Cell], domain: &VoronoiBox) {
             }
         }
     }
+    // Both sides of a face are computed apart, so their areas differ by rounding: relative to
+    // the area for ordinary faces, and for slivers (area ~1e-12) by a floor relative to the
+    // typical face area (cells.len() cells of the box), far below any face a bug could lose.
+    let typical = (volume / cells.len() as f64).powf(2.0 / 3.0);
     for (&(i, j, image), &area) in &faces {
         let back = faces.get(&(j, i, image.map(|v| -v)));
         let back = back.unwrap_or_else(|| panic!("cell {i} sees {j} {image:?}, not the other way"));
-        assert!((back - area).abs() <= 1e-9 * area.max(1e-12), "face {i}-{j}: areas {area} vs {back}");
+        assert!((back - area).abs() <= 1e-9 * area + 1e-15 * typical, "face {i}-{j}: areas {area} vs {back}");
     }
 }
 
@@ -147,14 +151,14 @@ fn few_points_see_their_own_images() {
 #[test]
 fn bad_points_are_named_errors() {
     let domain = VoronoiBox::new(DVec3::splat(1.0), false).expect("box");
-    let nan = voronoi3d::wrap_points(&[DVec3::new(f64::NAN, 0.0, 0.0)], &domain);
+    let nan = voronoi::wrap_points(&[DVec3::new(f64::NAN, 0.0, 0.0)], &domain);
     assert!(matches!(nan, Err(Error::Input(m)) if m.contains("point 0")));
-    let out = voronoi3d::wrap_points(&[DVec3::new(0.5, 0.5, 1.5)], &domain);
+    let out = voronoi::wrap_points(&[DVec3::new(0.5, 0.5, 1.5)], &domain);
     assert!(matches!(out, Err(Error::Input(m)) if m.contains("outside")));
-    assert!(matches!(voronoi3d::wrap_points(&[], &domain), Err(Error::EmptySites)));
+    assert!(matches!(voronoi::wrap_points(&[], &domain), Err(Error::EmptySites)));
     let twice = [DVec3::splat(0.5), DVec3::new(0.2, 0.2, 0.2), DVec3::splat(0.5)];
-    let (wrapped, _) = voronoi3d::wrap_points(&twice, &domain).expect("finite");
-    let err = voronoi3d::cells(&wrapped, &domain, Control::default());
+    let (wrapped, _) = voronoi::wrap_points(&twice, &domain).expect("finite");
+    let err = voronoi::cells(&wrapped, &domain, Control::default());
     assert!(matches!(err, Err(Error::Input(m)) if m.contains("samples 0 and 2") && m.contains("coincide")),);
     assert!(VoronoiBox::new(DVec3::new(1.0, 0.0, 1.0), true).is_err());
 }

@@ -4,8 +4,8 @@
 
 use glam::DVec2;
 use libfuzzer_sys::fuzz_target;
-use tessera_core::curve::ControlCurve;
-use tessera_core::loft::{build, Control, LoftOptions};
+use tessera_core::input::ControlCurve;
+use tessera_core::{job::Control, loft::{build, LoftOptions}};
 use tessera_core::Domain;
 
 fuzz_target!(|data: &[u8]| {

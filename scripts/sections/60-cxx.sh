@@ -1,7 +1,9 @@
 # shellcheck shell=bash
 # C++: build the static library and generated header of ffi/cxx (`cargo build --release -p
 # tessera-cxx`), compile the sample host (ffi/cxx/examples/host.cpp) and the error-path test
-# (ffi/cxx/tests/errors.cpp) with g++ using the README's exact line, and run both.
+# (ffi/cxx/tests/errors.cpp) and the sites-file test (ffi/cxx/tests/sites.cpp: the C++ API
+# gives the CLI's tiles for tests/data/*.json) with g++ using the README's exact line, and
+# run them.
 # Cost: the crate's release build (the kernel is shared with the rust section) plus ~20 s.
 
 section_cxx() {
@@ -10,12 +12,19 @@ section_cxx() {
         say "apt-get install g++"
         if [[ $(id -u) -eq 0 ]]; then apt-get update -qq && apt-get install -y -qq --no-install-recommends g++; else sudo apt-get update -qq && sudo apt-get install -y -qq --no-install-recommends g++; fi
     fi
-    say "cargo build --release -p tessera-cxx"
-    cargo build --release -p tessera-cxx
+    say "cargo build --release -p tessera-cxx (and the CLI, the reference of tests/sites)"
+    cargo build --release -p tessera-cxx -p tessera-core --bin tessera
     local out status=0 log
     out=$(mktemp -d)
     log=$(mktemp)
-    for program in examples/host tests/errors; do
+    # The CLI's tiles of the shared sites files, which the C++ API must reproduce.
+    local sites=(tests/data/skeletons.json tests/data/weave.json) file
+    for file in "${sites[@]}"; do
+        local stem
+        stem=$(basename "$file" .json)
+        target/release/tessera generate --sites "$file" -o "$out/cli-$stem.obj" --report "$out/cli-$stem.json" >/dev/null
+    done
+    for program in examples/host tests/errors tests/sites; do
         local name
         name=$(basename "$program")
         say "g++ ffi/cxx/$program.cpp"
@@ -27,7 +36,9 @@ section_cxx() {
             continue
         fi
         say "target/cxx_$name $out"
-        "target/cxx_$name" "$out" 2>&1 | tee -a "$log" || status=1
+        local extra=()
+        [[ $name == sites ]] && extra=("${sites[@]}")
+        "target/cxx_$name" "$out" "${extra[@]}" 2>&1 | tee -a "$log" || status=1
     done
     local passed failed
     passed=$(grep -c '^ok ' "$log" || true)

@@ -22,14 +22,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use tessera_core::export::usd::{self, Layout, Origin, Units, UsdOptions};
-use tessera_core::export::{self, Format};
-use tessera_core::interlock::{self, Fixed};
-use tessera_core::loft::Control;
-use tessera_core::mesh::Tile;
+use tessera_core::analysis::interlock::{self, Fixed};
+use tessera_core::export::usd::{self, Layout, Units};
+use tessera_core::export::{self, ExportOptions};
+use tessera_core::job::{with_threads, Control};
 use tessera_core::preset::{self, Params};
-use tessera_core::report::{self, Report};
-use tessera_core::{clearance, sites, Assembly, Error, Result};
+use tessera_core::{Assembly, Error, Result, Source};
 
 /// The preset and grid of `tessera demo`.
 const DEMO_PRESET: &str = "hex-quad-hex";
@@ -258,16 +256,16 @@ fn print(text: &str) -> Result<()> {
     }
 }
 
-/// Where the tiles come from.
-enum Source<'a> {
-    Preset { name: &'a str, params: Params },
-    Sites(&'a Path),
-}
-
 /// `tessera generate`.
 fn generate(args: &GenerateArgs) -> Result<()> {
     // Cheap checks first, so a long job does not end in a rejected path or option.
-    Format::from_path(&args.output)?;
+    let mut options = ExportOptions {
+        clearance: args.clearance,
+        usd_layout: args.usd_layout,
+        units: args.units,
+        ..ExportOptions::default()
+    };
+    options.check(&args.output)?;
     check_destination(&args.output)?;
     if let Some(report) = &args.report {
         check_destination(report)?;
@@ -275,45 +273,18 @@ fn generate(args: &GenerateArgs) -> Result<()> {
             return Err(Error::Input(format!("the report and the mesh are both {}", report.display())));
         }
     }
-    check_clearance(args.clearance)?;
-    let is_usd = usd::is_usd(Format::from_path(&args.output)?);
-    if is_usd {
-        usd::available()?;
-    }
-    if !is_usd && (args.usd_layout.is_some() || args.units.is_some()) {
-        let option = if args.usd_layout.is_some() { "--usd-layout" } else { "--units" };
-        return Err(Error::Input(format!(
-            "{option} applies to .usda / .usdc outputs, not {}",
-            args.output.display()
-        )));
-    }
-    let source = match (&args.preset, &args.sites) {
-        (_, Some(path)) => Source::Sites(path),
-        (Some(name), None) => Source::Preset { name, params: parse_params(name, &args.set)? },
-        (None, None) => return Err(Error::Input("give a preset name or --sites".into())),
-    };
+    let source = source(&args.preset, &args.sites, &args.set)?;
 
     with_threads(args.threads, || {
-        let (report, objects, staged) = if is_usd {
-            let (report, assembly, origin) = build(&source, args.grid, args.clearance)?;
-            let options = UsdOptions {
-                units: args.units.unwrap_or_default(),
-                layout: args.usd_layout.unwrap_or_default(),
-                origin,
-                clearance: args.clearance,
-            };
-            let staged = Staged::usd(&args.output, &assembly, &options)?;
-            (report, assembly.instances().len(), staged)
-        } else {
-            let (report, meshes) = produce(&source, args.grid, args.clearance)?;
-            let staged = Staged::meshes(&args.output, &meshes)?;
-            (report, meshes.len(), staged)
-        };
-        let mut staged = vec![staged];
+        let design = tessera_core::build(&source, [args.grid.nx, args.grid.ny], Control::default())?;
+        let report = design.report(args.clearance);
+        options.origin = design.origin.clone();
+        let mut staged = vec![Staged::export(&args.output, &design.assembly, &options)?];
         if let Some(path) = &args.report {
             staged.push(Staged::bytes(path, report.to_json().as_bytes())?);
         }
         commit(staged)?;
+        let objects = design.assembly.instances().len();
         let mut text = format!("wrote {} ({objects} objects)\n", args.output.display());
         if let Some(path) = &args.report {
             text.push_str(&format!("wrote {}\n", path.display()));
@@ -329,14 +300,10 @@ fn interlock_command(args: &InterlockArgs) -> Result<()> {
     if let Some(report) = &args.report {
         check_destination(report)?;
     }
-    let source = match (&args.preset, &args.sites) {
-        (_, Some(path)) => Source::Sites(path),
-        (Some(name), None) => Source::Preset { name, params: parse_params(name, &args.set)? },
-        (None, None) => return Err(Error::Input("give a preset name or --sites".into())),
-    };
+    let source = source(&args.preset, &args.sites, &args.set)?;
     with_threads(args.threads, || {
-        let mut assembly = domain_assembly(&source)?.0;
-        assembly.set_grid(args.grid.nx, args.grid.ny)?;
+        let assembly =
+            tessera_core::build(&source, [args.grid.nx, args.grid.ny], Control::default())?.assembly;
         let options = interlock::Options { fixed: args.fixed.clone(), single: !args.no_single };
         let analysis = interlock::analyse(&assembly, &options, Control::default())?;
         let mut text = String::new();
@@ -358,15 +325,15 @@ const VORONOI_BATCH: usize = 1 << 16;
 /// "image", "vertices"}]}]}`; a face's `neighbor` is a cell id, `"bottom"` or `"top"`.
 fn voronoi(args: &VoronoiArgs) -> Result<()> {
     use std::fmt::Write as _;
-    use tessera_core::voronoi3d::{self, Cell, Diagram, FaceNeighbor, VoronoiBox};
+    use tessera_core::gat::voronoi::{self, Cell, Diagram, FaceNeighbor, VoronoiBox};
 
     check_destination(&args.output)?;
     let [w, h, t] = args.domain;
     let vbox = VoronoiBox::new(glam::DVec3::new(w, h, t), args.periodic == "xyz")?;
     let text = std::fs::read_to_string(&args.points)
         .map_err(|e| Error::Input(format!("cannot read {}: {e}", args.points.display())))?;
-    let points = voronoi3d::parse_points(&text).map_err(|e| naming_file(&args.points, e))?;
-    let (wrapped, _) = voronoi3d::wrap_points(&points, &vbox)?;
+    let points = voronoi::parse_points(&text).map_err(|e| e.in_file(&args.points))?;
+    let (wrapped, _) = voronoi::wrap_points(&points, &vbox)?;
     let cell_json = |i: usize, c: &Cell| -> String {
         let mut s = String::with_capacity(2048);
         let mut neighbors: Vec<u32> = c
@@ -441,20 +408,20 @@ fn voronoi(args: &VoronoiArgs) -> Result<()> {
 /// `tessera demo`: the demo assembly in every mesh format plus its report, in `dir`.
 fn demo(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| Error::Write { path: dir.to_path_buf(), source })?;
-    let source = Source::Preset { name: DEMO_PRESET, params: Params::new() };
-    let (report, assembly, origin) = build(&source, DEMO_GRID, 0.0)?;
-    let meshes = assembly.placed_tiles();
-    let mut staged = Vec::new();
-    for extension in DEMO_FORMATS {
-        staged.push(Staged::meshes(&dir.join(format!("{DEMO_PRESET}.{extension}")), &meshes)?);
-    }
+    let design =
+        tessera_core::build(&Source::preset(DEMO_PRESET), [DEMO_GRID.nx, DEMO_GRID.ny], Control::default())?;
+    let report = design.report(0.0);
+    let options = ExportOptions { origin: design.origin.clone(), ..ExportOptions::default() };
+    let mut extensions = DEMO_FORMATS.to_vec();
     // USD (prototypes + PointInstancer) when this build has the `usd` feature, as
     // scripts/demo.sh builds it.
     if usd::available().is_ok() {
-        let options = UsdOptions { origin, ..UsdOptions::default() };
-        for extension in ["usda", "usdc"] {
-            staged.push(Staged::usd(&dir.join(format!("{DEMO_PRESET}.{extension}")), &assembly, &options)?);
-        }
+        extensions.extend(["usda", "usdc"]);
+    }
+    let mut staged = Vec::new();
+    for extension in extensions {
+        let path = dir.join(format!("{DEMO_PRESET}.{extension}"));
+        staged.push(Staged::export(&path, &design.assembly, &options)?);
     }
     staged.push(Staged::bytes(&dir.join("report.json"), report.to_json().as_bytes())?);
     let written: Vec<PathBuf> = staged.iter().map(|s| s.dest.clone()).collect();
@@ -464,7 +431,7 @@ fn demo(dir: &Path) -> Result<()> {
         "demo: preset {DEMO_PRESET}, grid {}x{}, {} objects per file\n",
         DEMO_GRID.nx,
         DEMO_GRID.ny,
-        meshes.len()
+        design.assembly.instances().len()
     );
     for path in &written {
         let bytes = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
@@ -483,89 +450,28 @@ fn demo(dir: &Path) -> Result<()> {
     }
 }
 
-/// Build the assembly, repeat it, check it, and place (and shrink) its tiles for export.
-fn produce(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Vec<(String, Tile)>)> {
-    let (report, assembly, _) = build(source, grid, gap)?;
-    Ok((report, assembly.placed_tiles()))
-}
-
-/// Build the assembly, repeat it, check it, and shrink its tiles by `gap`; with where it came
-/// from (the resolved recipe, or the sites file and its text) for the USD recipe attributes.
-fn build(source: &Source, grid: Grid, gap: f64) -> Result<(Report, Assembly, Origin)> {
-    let (mut assembly, recipe, tiling, origin) = domain_assembly(source)?;
-    assembly.set_grid(grid.nx, grid.ny)?;
-    let shapes = assembly.shape_classes();
-    let mut report = report::report(&assembly, &shapes, recipe.as_ref(), tiling);
-    report.clearance = gap;
-    let assembly = if gap > 0.0 { clearance::shrink_assembly(&assembly, gap)? } else { assembly };
-    Ok((report, assembly, origin))
-}
-
-/// The assembly of one domain, its recipe (for presets), whether it is a tiling, and where it
-/// came from.
-fn domain_assembly(source: &Source) -> Result<(Assembly, Option<preset::Recipe>, bool, Origin)> {
-    Ok(match source {
-        Source::Preset { name, params } => {
-            let (assembly, recipe) = preset::generate(name, params, Control::default())?;
-            let tiling = preset::presets().iter().find(|p| p.name == recipe.preset).is_none_or(|p| p.tiling);
-            let origin = Origin::Preset(recipe.clone());
-            (assembly, Some(recipe), tiling, origin)
-        }
-        Source::Sites(path) => {
-            let input = sites::load(path).map_err(|e| naming_file(path, e))?;
-            let assembly = sites::build(&input, Control::default())?;
-            let json = std::fs::read_to_string(path)
-                .map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
-            let origin = Origin::Sites { file: path.display().to_string(), json };
-            (assembly, None, true, origin)
-        }
-    })
-}
-
-/// A schema error of a sites file, with the file's name in front.
-fn naming_file(path: &Path, error: Error) -> Error {
-    let name = path.display().to_string();
-    match error {
-        Error::Input(reason) if !reason.contains(&name) => Error::Input(format!("{name}: {reason}")),
-        other => other,
+/// What `generate` and `interlock` build: a preset with `--set` parameters or a sites file.
+fn source(preset: &Option<String>, sites: &Option<PathBuf>, set: &[(String, String)]) -> Result<Source> {
+    match (preset, sites) {
+        (_, Some(path)) => Ok(Source::SitesFile(path.clone())),
+        (Some(name), None) => Ok(Source::Preset { name: name.clone(), params: parse_params(name, set)? }),
+        (None, None) => Err(Error::Input("give a preset name or --sites".into())),
     }
 }
 
-fn check_clearance(gap: f64) -> Result<()> {
-    if gap.is_finite() && gap >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::Input(format!("--clearance {gap} must be a finite gap >= 0")))
-    }
-}
-
-/// The `--set` pairs as parameters: finite numbers, each key once (the preset checks the
-/// keys and ranges).
+/// The `--set` pairs as parameters (the kernel checks them: finite, each key once; the
+/// preset checks keys and ranges).
 fn parse_params(preset: &str, settings: &[(String, String)]) -> Result<Params> {
-    let bad = |key: &str, reason: String| Error::Parameter { preset: preset.into(), key: key.into(), reason };
-    let mut params = Params::new();
+    let mut pairs = Vec::with_capacity(settings.len());
     for (key, text) in settings {
-        let value: f64 = text.parse().map_err(|_| bad(key, format!("value '{text}' is not a number")))?;
-        if !value.is_finite() {
-            return Err(bad(key, format!("value '{text}' is not a finite number")));
-        }
-        if params.insert(key.clone(), value).is_some() {
-            return Err(bad(key, "set more than once".into()));
-        }
+        let value: f64 = text.parse().map_err(|_| Error::Parameter {
+            preset: preset.into(),
+            key: key.clone(),
+            reason: format!("value '{text}' is not a number"),
+        })?;
+        pairs.push((key.clone(), value));
     }
-    Ok(params)
-}
-
-/// Run `job` on a pool of `threads` workers, or on the global pool.
-fn with_threads<T: Send>(threads: Option<NonZeroUsize>, job: impl FnOnce() -> Result<T> + Send) -> Result<T> {
-    match threads {
-        None => job(),
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.get())
-            .build()
-            .map_err(|e| Error::Input(format!("cannot start {n} worker threads: {e}")))?
-            .install(job),
-    }
+    preset::params_from(preset, pairs)
 }
 
 /// Fail early when `path`'s directory does not exist.
@@ -612,15 +518,9 @@ impl Staged {
         Staged { temp, dest: dest.to_path_buf(), committed: false }
     }
 
-    fn meshes(dest: &Path, meshes: &[(String, Tile)]) -> Result<Staged> {
+    fn export(dest: &Path, assembly: &Assembly, options: &ExportOptions) -> Result<Staged> {
         let staged = Staged::new(dest);
-        export::write_meshes(&staged.temp, meshes).map_err(|e| staged.rename_error(e))?;
-        Ok(staged)
-    }
-
-    fn usd(dest: &Path, assembly: &Assembly, options: &UsdOptions) -> Result<Staged> {
-        let staged = Staged::new(dest);
-        usd::write(&staged.temp, assembly, options).map_err(|e| staged.rename_error(e))?;
+        export::export(&staged.temp, assembly, options).map_err(|e| staged.rename_error(e))?;
         Ok(staged)
     }
 

@@ -15,7 +15,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::error::{Error, Result};
-use crate::mesh::Tile;
+use crate::tiles::{clearance, Assembly, Tile};
+use usd::{Layout, Origin, Units, UsdOptions};
 
 /// A mesh file format, chosen by the extension of the output path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -48,6 +49,68 @@ impl Format {
             Some("usdc") => Ok(Format::Usdc),
             _ => Err(Error::Format(path.to_path_buf())),
         }
+    }
+}
+
+/// How [`export`] writes an assembly: the one set of export options of every front end.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ExportOptions {
+    /// Shrink every tile by this gap between neighbours first (0: none; printing clearance).
+    pub clearance: f64,
+    /// USD only: how tiles are placed (default: a PointInstancer).
+    pub usd_layout: Option<Layout>,
+    /// USD only: the length of one model unit (default: millimetres).
+    pub units: Option<Units>,
+    /// USD only: the recipe recorded in the file.
+    pub origin: Origin,
+    /// USD only: a clearance the assembly's tiles were already shrunk by, recorded with
+    /// `clearance` in the file.
+    pub shrunk_by: f64,
+}
+
+impl ExportOptions {
+    /// Check the options against `path` before any work (front ends call it before a long
+    /// job): a known extension, a finite clearance `>= 0`, USD options only for USD paths and
+    /// a build that can write USD. Returns the format.
+    pub fn check(&self, path: &Path) -> Result<Format> {
+        let format = Format::from_path(path)?;
+        clearance::check_gap(self.clearance)?;
+        if usd::is_usd(format) {
+            usd::available()?;
+        } else if self.usd_layout.is_some() || self.units.is_some() {
+            let option = if self.usd_layout.is_some() {
+                "the USD layout (usd_layout, --usd-layout)"
+            } else {
+                "the USD units (units, --units)"
+            };
+            return Err(Error::Input(format!(
+                "{option} applies to .usda / .usdc outputs, not {}",
+                path.display()
+            )));
+        }
+        Ok(format)
+    }
+}
+
+/// Write every placed tile of `assembly` to `path`, format by extension, atomically: meshes
+/// (OBJ, STL, PLY, 3MF: one object per placed tile, named as [`Assembly::instance_name`]) or
+/// a USD stage (one prototype per unique shape, instanced). Tiles are shrunk by
+/// `options.clearance` first. On error nothing is left at `path`.
+pub fn export(path: &Path, assembly: &Assembly, options: &ExportOptions) -> Result<()> {
+    let format = options.check(path)?;
+    let gap = options.clearance;
+    let shrunk = if gap > 0.0 { Some(clearance::shrink_assembly(assembly, gap)?) } else { None };
+    let assembly = shrunk.as_ref().unwrap_or(assembly);
+    if usd::is_usd(format) {
+        let usd_options = UsdOptions {
+            units: options.units.unwrap_or_default(),
+            layout: options.usd_layout.unwrap_or_default(),
+            origin: options.origin.clone(),
+            clearance: options.shrunk_by + gap,
+        };
+        usd::write(path, assembly, &usd_options)
+    } else {
+        write_meshes(path, &assembly.placed_tiles())
     }
 }
 
@@ -244,7 +307,7 @@ fn clean_name(name: &str, index: usize) -> Cow<'_, str> {
 pub(crate) mod fixtures {
     use glam::DVec3;
 
-    use crate::mesh::{Neighbor, Tile};
+    use crate::tiles::{Neighbor, Tile};
 
     /// The axis-aligned box `[min, max]` as 12 outward triangles; neighbour tags say which
     /// side each face is on (`Bottom`/`Top` for -z/+z, tile `k` for the k-th other side).

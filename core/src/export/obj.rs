@@ -4,7 +4,7 @@
 use std::io::{self, Write};
 
 use super::clean_name;
-use crate::mesh::Tile;
+use crate::tiles::Tile;
 
 /// Write `meshes` as OBJ text (validated by the caller: indices in range, finite vertices).
 pub(super) fn write(out: &mut dyn Write, meshes: &[(String, Tile)]) -> io::Result<()> {
@@ -31,7 +31,7 @@ mod tests {
     use super::*;
     use crate::export::fixtures::cube_and_box;
     use crate::export::write_meshes;
-    use crate::mesh::signed_volume;
+    use crate::tiles::signed_volume;
 
     /// One parsed `o` object: its name, vertices and triangles with indices local to it.
     struct Object {

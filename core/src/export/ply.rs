@@ -5,7 +5,7 @@
 use std::io::{self, Write};
 
 use super::clean_name;
-use crate::mesh::Tile;
+use crate::tiles::Tile;
 
 /// Write `meshes` as one binary PLY (validated by the caller: indices in range, at most
 /// `u32::MAX` vertices and `i32::MAX` meshes).

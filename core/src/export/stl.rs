@@ -3,7 +3,7 @@
 
 use std::io::{self, Write};
 
-use crate::mesh::Tile;
+use crate::tiles::Tile;
 
 /// The header; it must not begin with `solid`, which readers take for ASCII STL.
 const HEADER: &[u8] = b"tessera binary STL";

@@ -8,7 +8,7 @@ use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, ZipWriter};
 
 use super::clean_name;
-use crate::mesh::Tile;
+use crate::tiles::Tile;
 
 /// Namespace of the 3MF core model (`http://schemas.microsoft.com/3dmanufacturing/core/2015/02`).
 const CORE_NAMESPACE: &str = "http://schemas.microsoft.com/3dmanufacturing/core/2015/02";
@@ -113,7 +113,7 @@ mod tests {
     use super::*;
     use crate::export::fixtures::cube_and_box;
     use crate::export::write_meshes;
-    use crate::mesh::signed_volume;
+    use crate::tiles::signed_volume;
 
     /// The value of attribute `name` in the tag text `tag`.
     fn attribute<'a>(tag: &'a str, name: &str) -> &'a str {

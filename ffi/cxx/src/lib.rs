@@ -14,13 +14,12 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use glam::DVec3;
-use tessera_core::curve::{ControlCurve, Interpolation};
-use tessera_core::loft::{self, Control, LoftOptions};
-use tessera_core::preset::{self, Params, Recipe};
-use tessera_core::{clearance, export, report, sites, Domain, Error, Neighbor, Tile};
+use tessera_core::export::{self, ExportOptions};
+use tessera_core::input::Interpolation;
+use tessera_core::preset;
+use tessera_core::{CurveSet, Design, Error, Neighbor, Source, Tile};
 
 /// The types and functions C++ sees (namespace `tessera`). The only unsafe code of the
 /// crate is what `cxx` generates here.
@@ -207,8 +206,11 @@ pub mod ffi {
             ny: usize,
             job: &Job,
         ) -> Result<Box<Assembly>>;
-        /// A Delaunay Loft from the kernel's sites JSON text (README, "Sites files").
+        /// Tiles from the kernel's sites JSON text (README, "Sites files"): control curves, a
+        /// layer stack, skeletons or a weave.
         fn from_sites_json(json: &str, nx: usize, ny: usize) -> Result<Box<Assembly>>;
+        /// `from_sites_json` with the threads and cancellation of `job`.
+        fn from_sites_json_job(json: &str, nx: usize, ny: usize, job: &Job) -> Result<Box<Assembly>>;
 
         /// `[W, H, T]` of the periodic domain.
         fn domain(self: &Assembly) -> [f64; 3];
@@ -252,55 +254,34 @@ pub mod ffi {
     }
 }
 
-/// A kernel assembly with what the C++ side asks about it.
+/// A kernel assembly with what the C++ side asks about it: what the kernel's `build` made.
 pub struct Assembly {
-    core: tessera_core::Assembly,
-    recipe: Option<Recipe>,
-    tiling: bool,
+    design: Design,
 }
 
-/// Worker threads, cancellation flag and progress of kernel calls.
-pub struct Job {
-    threads: usize,
-    stop: AtomicBool,
-    done: AtomicU64,
-}
+/// Worker threads, cancellation flag and progress of kernel calls (the kernel's own job
+/// control, `tessera_core::job::Job`).
+pub struct Job(tessera_core::job::Job);
 
 fn new_job(threads: usize) -> Box<Job> {
-    Box::new(Job { threads, stop: AtomicBool::new(false), done: AtomicU64::new(0f64.to_bits()) })
+    // `Job::new` only refuses more than `MAX_THREADS`; such a job runs on the global pool
+    // rather than failing in a function that cannot throw.
+    let job = tessera_core::job::Job::new(Some(threads))
+        .unwrap_or_else(|_| tessera_core::job::Job::new(None).unwrap_or_default());
+    Box::new(Job(job))
 }
 
 impl Job {
     fn cancel(&self) {
-        self.stop.store(true, Ordering::SeqCst);
+        self.0.cancel();
     }
 
     fn cancelled(&self) -> bool {
-        self.stop.load(Ordering::SeqCst)
+        self.0.cancelled()
     }
 
     fn progress(&self) -> f64 {
-        f64::from_bits(self.done.load(Ordering::Relaxed))
-    }
-
-    /// Run `work` with this job's control, in a pool of `threads` workers if asked for.
-    fn run<T: Send>(&self, work: impl FnOnce(Control<'_>) -> Result<T, Error> + Send) -> Result<T, Error> {
-        // Non-negative f64s order like their bit patterns, so `fetch_max` keeps the largest.
-        let report = |fraction: f64| {
-            if fraction.is_finite() && fraction >= 0.0 {
-                self.done.fetch_max(fraction.min(1.0).to_bits(), Ordering::Relaxed);
-            }
-        };
-        let control = Control { cancel: Some(&self.stop), progress: Some(&report) };
-        if self.threads == 0 {
-            return work(control);
-        }
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(self.threads)
-            .thread_name(|i| format!("tessera-{i}"))
-            .build()
-            .map_err(|e| Error::Input(format!("cannot start {} worker threads: {e}", self.threads)))?;
-        pool.install(|| work(control))
+        self.0.progress()
     }
 }
 
@@ -356,13 +337,10 @@ fn presets() -> Result<Vec<ffi::PresetSpec>, Error> {
     })
 }
 
-/// Reject an empty grid before the loft is computed (`Assembly::set_grid` checks the budget
-/// once the tiles exist).
-fn grid_counts(nx: usize, ny: usize) -> Result<(usize, usize), Error> {
-    if nx == 0 || ny == 0 {
-        return Err(Error::Input(format!("grid {nx}x{ny}: both counts must be at least 1")));
-    }
-    Ok((nx, ny))
+/// The kernel's `build` of `source` with `job`, as a boxed `Assembly`.
+fn build(source: &Source, nx: usize, ny: usize, job: &Job) -> Result<Box<Assembly>, Error> {
+    let design = job.0.run(|control| tessera_core::build(source, [nx, ny], control))?;
+    Ok(Box::new(Assembly { design }))
 }
 
 fn generate(name: &str, params: &[ffi::Param], nx: usize, ny: usize) -> Result<Box<Assembly>, Error> {
@@ -377,22 +355,8 @@ fn generate_job(
     job: &Job,
 ) -> Result<Box<Assembly>, Error> {
     guarded(|| {
-        let (nx, ny) = grid_counts(nx, ny)?;
-        let spec = preset::presets().into_iter().find(|p| p.name == name);
-        let mut given = Params::new();
-        for p in params {
-            if given.insert(p.key.clone(), p.value).is_some() {
-                return Err(Error::Parameter {
-                    preset: name.into(),
-                    key: p.key.clone(),
-                    reason: "given twice".into(),
-                });
-            }
-        }
-        let (mut core, recipe) = job.run(|control| preset::generate(name, &given, control))?;
-        core.set_grid(nx, ny)?;
-        let tiling = spec.is_none_or(|s| s.tiling);
-        Ok(Box::new(Assembly { core, recipe: Some(recipe), tiling }))
+        let params = preset::params_from(name, params.iter().map(|p| (p.key.clone(), p.value)))?;
+        build(&Source::Preset { name: name.into(), params }, nx, ny, job)
     })
 }
 
@@ -420,10 +384,7 @@ fn from_curves_job(
     job: &Job,
 ) -> Result<Box<Assembly>, Error> {
     guarded(|| {
-        let domain = Domain::new(w, h, t)?;
-        let (nx, ny) = grid_counts(nx, ny)?;
-        let interpolation = if options.hermite { Interpolation::Hermite } else { Interpolation::Linear };
-        let mut control = Vec::with_capacity(curves.len());
+        let mut points = Vec::with_capacity(curves.len());
         for (index, curve) in curves.iter().enumerate() {
             if curve.points.len() % 3 != 0 {
                 return Err(Error::Curve {
@@ -431,71 +392,63 @@ fn from_curves_job(
                     reason: format!("{} numbers are not x, y, z triples", curve.points.len()),
                 });
             }
-            let points = curve.points.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect();
-            control.push(ControlCurve::through(points, interpolation));
+            points.push(curve.points.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect());
         }
-        let tolerance = match options.tolerance {
-            0.0 => None,
-            t if t.is_finite() && t > 0.0 => Some(t),
-            t => return Err(Error::Input(format!("tolerance {t} must be finite and > 0 (0: default)"))),
+        let set = CurveSet {
+            domain: [w, h, t],
+            curves: points,
+            interpolation: if options.hermite { Interpolation::Hermite } else { Interpolation::Linear },
+            // 0 asks for the kernel's default.
+            tolerance: (options.tolerance != 0.0).then_some(options.tolerance),
+            layers: options.layers as usize,
         };
-        if options.layers < 1 {
-            return Err(Error::Input("layers = 0: give at least 1 initial layer".into()));
-        }
-        let loft_options =
-            LoftOptions { tolerance, min_layers: options.layers as usize, ..LoftOptions::default() };
-        sites::check_separation(&control, &domain)?;
-        let mut core = job.run(|c| loft::build(domain, &control, &loft_options, c))?;
-        core.set_grid(nx, ny)?;
-        Ok(Box::new(Assembly { core, recipe: None, tiling: true }))
+        build(&Source::Curves(set), nx, ny, job)
     })
 }
 
 fn from_sites_json(json: &str, nx: usize, ny: usize) -> Result<Box<Assembly>, Error> {
-    guarded(|| {
-        let (nx, ny) = grid_counts(nx, ny)?;
-        let input = sites::parse(json)?;
-        let mut core = loft::build(input.domain, &input.curves, &input.options, Control::default())?;
-        core.set_grid(nx, ny)?;
-        Ok(Box::new(Assembly { core, recipe: None, tiling: true }))
-    })
+    from_sites_json_job(json, nx, ny, &new_job(0))
+}
+
+fn from_sites_json_job(json: &str, nx: usize, ny: usize, job: &Job) -> Result<Box<Assembly>, Error> {
+    guarded(|| build(&Source::SitesJson(json.into()), nx, ny, job))
 }
 
 impl Assembly {
     fn domain(&self) -> [f64; 3] {
-        self.core.domain.size.to_array()
+        self.design.assembly.domain.size.to_array()
     }
 
     fn grid(&self) -> [usize; 2] {
-        self.core.grid
+        self.design.assembly.grid
     }
 
     fn set_grid(&mut self, nx: usize, ny: usize) -> Result<(), Error> {
-        guarded(|| self.core.set_grid(nx, ny))
+        guarded(|| self.design.assembly.set_grid(nx, ny))
     }
 
     fn tiling(&self) -> bool {
-        self.tiling
+        self.design.tiling
     }
 
     fn tile_count(&self) -> usize {
-        self.core.tiles.len()
+        self.design.assembly.tiles.len()
     }
 
     fn triangle_count(&self) -> u64 {
-        infallible(0, || self.core.triangle_count())
+        infallible(0, || self.design.assembly.triangle_count())
     }
 
     fn volume(&self) -> f64 {
-        infallible(f64::NAN, || self.core.volume())
+        infallible(f64::NAN, || self.design.assembly.volume())
     }
 
     /// Tile `index`, or an error naming it and the number of tiles.
     fn tile(&self, index: usize) -> Result<&Tile, Error> {
-        self.core.tiles.get(index).ok_or_else(|| {
+        self.design.assembly.tiles.get(index).ok_or_else(|| {
             Error::Input(format!(
                 "tile {index} does not exist (the domain has {} tiles)",
-                self.core.tiles.len()
+                self.design.assembly.tiles.len()
             ))
         })
     }
@@ -550,7 +503,8 @@ impl Assembly {
     fn shape_classes(&self) -> Result<Vec<ffi::ShapeClass>, Error> {
         guarded(|| {
             Ok(self
-                .core
+                .design
+                .assembly
                 .shape_classes()
                 .classes
                 .iter()
@@ -579,7 +533,8 @@ impl Assembly {
 
     fn events(&self) -> Vec<ffi::TopologyEvent> {
         infallible(Vec::new(), || {
-            self.core
+            self.design
+                .assembly
                 .events
                 .iter()
                 .map(|e| ffi::TopologyEvent { z: e.z, valence: e.valence, sites: e.sites.clone() })
@@ -589,7 +544,8 @@ impl Assembly {
 
     fn instances(&self) -> Vec<ffi::Instance> {
         infallible(Vec::new(), || {
-            self.core
+            self.design
+                .assembly
                 .instances()
                 .iter()
                 .map(|i| ffi::Instance {
@@ -599,32 +555,24 @@ impl Assembly {
                     tx: i.translation.x,
                     ty: i.translation.y,
                     tz: i.translation.z,
-                    name: self.core.instance_name(i),
+                    name: self.design.assembly.instance_name(i),
                 })
                 .collect()
         })
     }
 
     fn report_json(&self) -> Result<String, Error> {
-        guarded(|| {
-            let shapes = self.core.shape_classes();
-            Ok(report::report(&self.core, &shapes, self.recipe.as_ref(), self.tiling).to_json())
-        })
+        guarded(|| Ok(self.design.report(0.0).to_json()))
     }
 
     fn export_to(&self, path: &str, gap: f64) -> Result<(), Error> {
         guarded(|| {
-            if !(gap.is_finite() && gap >= 0.0) {
-                return Err(Error::Input(format!("clearance {gap} must be a finite gap >= 0")));
-            }
-            let path = Path::new(path);
-            export::Format::from_path(path)?;
-            let meshes = if gap > 0.0 {
-                clearance::shrink_assembly(&self.core, gap)?.placed_tiles()
-            } else {
-                self.core.placed_tiles()
+            let options = ExportOptions {
+                clearance: gap,
+                origin: self.design.origin.clone(),
+                ..ExportOptions::default()
             };
-            export::write_meshes(path, &meshes)
+            export::export(Path::new(path), &self.design.assembly, &options)
         })
     }
 }

@@ -5,7 +5,7 @@
 
 use std::time::Instant;
 
-use tessera_core::loft::Control;
+use tessera_core::job::Control;
 use tessera_core::preset::{self, Params};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

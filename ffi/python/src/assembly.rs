@@ -10,11 +10,15 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::sync::GILOnceCell;
 use pyo3::types::{PyDict, PyList};
-use tessera_core::export::usd::{self, Layout, Origin, Units, UsdOptions};
-use tessera_core::interlock::{self, Fixed};
-use tessera_core::mesh::{MeshCheck as CoreCheck, Neighbor, Tile as CoreTile};
+use tessera_core::analysis::interlock::{self, Fixed};
+use tessera_core::analysis::report;
+use tessera_core::export::usd::{Layout, Origin, Units};
+use tessera_core::export::ExportOptions;
 use tessera_core::preset::Recipe;
-use tessera_core::{clearance, export, report, Assembly as CoreAssembly, Error, ShapeClasses};
+use tessera_core::tiles::scene::Scene;
+use tessera_core::tiles::{check_grid, clearance};
+use tessera_core::tiles::{MeshCheck as CoreCheck, Neighbor, Tile as CoreTile};
+use tessera_core::{export, Assembly as CoreAssembly, Design, Error, ShapeClasses};
 
 use crate::error;
 use crate::interlock::{fixed_from_py, Interlock};
@@ -37,6 +41,8 @@ pub struct Assembly {
     state: Mutex<State>,
     recipe: Option<Recipe>,
     tiling: bool,
+    /// Where the assembly came from, recorded by the USD exporter.
+    origin: Origin,
     /// The clearance gap the tiles were shrunk by (`shrunk`), 0 for the kernel's tiles.
     clearance: f64,
     tiles: Vec<Py<Tile>>,
@@ -44,6 +50,13 @@ pub struct Assembly {
 }
 
 impl Assembly {
+    /// Wrap what the kernel's `build` made.
+    pub fn from_design(py: Python<'_>, design: Design) -> PyResult<Self> {
+        let mut assembly = Assembly::new(py, design.assembly, design.recipe, design.tiling)?;
+        assembly.origin = design.origin;
+        Ok(assembly)
+    }
+
     /// Wrap a kernel assembly; `recipe` and `tiling` as the preset made it.
     pub fn new(py: Python<'_>, core: CoreAssembly, recipe: Option<Recipe>, tiling: bool) -> PyResult<Self> {
         let core = Arc::new(core);
@@ -52,6 +65,7 @@ impl Assembly {
             .collect::<PyResult<Vec<_>>>()?;
         Ok(Assembly {
             state: Mutex::new(State { core }),
+            origin: recipe.clone().map_or(Origin::Unknown, Origin::Preset),
             recipe,
             tiling,
             clearance: 0.0,
@@ -167,7 +181,7 @@ impl Assembly {
 
     /// Repeat the domain `nx x ny` times; unchanged on error.
     fn set_grid(&self, py: Python<'_>, nx: i64, ny: i64) -> PyResult<()> {
-        let (nx, ny) = grid_counts(py, (nx, ny))?;
+        let [nx, ny] = grid_counts(py, (nx, ny))?;
         let mut state = self.lock();
         let mut next = (*state.core).clone();
         job::guard(py, || next.set_grid(nx, ny))?;
@@ -228,6 +242,27 @@ impl Assembly {
             .collect())
     }
 
+    /// The kernel's placement plan: one centred prototype mesh per unique shape (and its
+    /// mirror image) and per placed tile the rigid motion onto it, the transform convention
+    /// and colours of every host. `clearance > 0`: the prototypes are shrunk by that gap
+    /// (the shape classes of the unshrunk tiles carry over).
+    #[pyo3(signature = (*, clearance = 0.0))]
+    fn scene(&self, py: Python<'_>, clearance: f64) -> PyResult<crate::scene::Scene> {
+        self.classes(py)?;
+        let core = self.core();
+        let shapes = self.shapes.get();
+        let plan = job::run(py, &Options::default(), move |_| {
+            let shapes = shapes.ok_or_else(|| Error::Geometry("shape classes missing".into()))?;
+            if clearance != 0.0 {
+                let shrunk = clearance::shrink_assembly(&core, clearance)?;
+                Scene::plan_with(&shrunk, shapes)
+            } else {
+                Scene::plan_with(&core, shapes)
+            }
+        })?;
+        crate::scene::Scene::new(py, &plan)
+    }
+
     /// For each tile, the index of its class in `shape_classes()`.
     fn shape_of(&self, py: Python<'_>) -> PyResult<Vec<usize>> {
         Ok(self.classes(py)?.class_of.clone())
@@ -251,12 +286,10 @@ impl Assembly {
     /// A new assembly (same grid and recipe) whose tiles are shrunk by the printing clearance
     /// `gap` between neighbours (`clearance::shrink`); not a tiling any more.
     fn shrunk(&self, py: Python<'_>, gap: f64) -> PyResult<Assembly> {
-        if !(gap.is_finite() && gap >= 0.0) {
-            return Err(error::input(py, format!("clearance {gap} must be a finite gap >= 0")));
-        }
         let core = self.core();
         let next = job::run(py, &Options::default(), move |_| clearance::shrink_assembly(&core, gap))?;
         let mut assembly = Assembly::new(py, next, self.recipe.clone(), self.tiling && gap == 0.0)?;
+        assembly.origin = self.origin.clone();
         assembly.clearance = self.clearance + gap;
         Ok(assembly)
     }
@@ -296,51 +329,27 @@ impl Assembly {
         usd_layout: Option<&str>,
         units: Option<&str>,
     ) -> PyResult<()> {
-        let gap = clearance.unwrap_or(0.0);
-        if !(gap.is_finite() && gap >= 0.0) {
-            return Err(error::input(py, format!("clearance {gap} must be a finite gap >= 0")));
-        }
         let to_py = |e| error::to_py(py, e);
-        let is_usd = usd::is_usd(export::Format::from_path(&path).map_err(to_py)?);
-        if !is_usd && (usd_layout.is_some() || units.is_some()) {
-            let option = if usd_layout.is_some() { "usd_layout" } else { "units" };
-            return Err(error::input(
-                py,
-                format!("{option} applies to .usda / .usdc paths, not {}", path.display()),
-            ));
-        }
+        let options = ExportOptions {
+            clearance: clearance.unwrap_or(0.0),
+            usd_layout: usd_layout.map(Layout::from_name).transpose().map_err(to_py)?,
+            units: units.map(Units::from_name).transpose().map_err(to_py)?,
+            origin: self.origin.clone(),
+            shrunk_by: self.clearance,
+        };
+        options.check(&path).map_err(to_py)?;
         let core = self.core();
-        if is_usd {
-            usd::available().map_err(to_py)?;
-            let options = UsdOptions {
-                units: units.map(Units::from_name).transpose().map_err(to_py)?.unwrap_or_default(),
-                layout: usd_layout.map(Layout::from_name).transpose().map_err(to_py)?.unwrap_or_default(),
-                origin: self.recipe.clone().map_or(Origin::Unknown, Origin::Preset),
-                clearance: self.clearance + gap,
-            };
-            return job::run(py, &Options::default(), move |_| {
-                let shrunk_core =
-                    if gap > 0.0 { Some(clearance::shrink_assembly(&core, gap)?) } else { None };
-                usd::write(&path, shrunk_core.as_ref().unwrap_or(&core), &options)
-            });
-        }
-        job::run(py, &Options::default(), move |_| {
-            let meshes = if gap > 0.0 {
-                clearance::shrink_assembly(&core, gap)?.placed_tiles()
-            } else {
-                core.placed_tiles()
-            };
-            export::write_meshes(&path, &meshes)
-        })
+        job::run(py, &Options::default(), move |_| export::export(&path, &core, &options))
     }
 }
 
-/// Grid counts from Python integers: both at least 1 (the kernel checks the budget).
-pub fn grid_counts(py: Python<'_>, (nx, ny): (i64, i64)) -> PyResult<(usize, usize)> {
-    if nx < 1 || ny < 1 {
-        return Err(error::input(py, format!("grid ({nx}, {ny}): both counts must be at least 1")));
-    }
-    Ok((nx as usize, ny as usize))
+/// Grid counts from Python integers (a negative count is an empty grid for the kernel's
+/// check, which names it, as the budget).
+pub fn grid_counts(py: Python<'_>, (nx, ny): (i64, i64)) -> PyResult<[usize; 2]> {
+    let count = |n: i64| usize::try_from(n).unwrap_or(0);
+    let grid = [count(nx), count(ny)];
+    check_grid(grid).map_err(|e| error::to_py(py, e))?;
+    Ok(grid)
 }
 
 /// One tile: a closed, outward-oriented triangle mesh in unwrapped coordinates.
@@ -372,7 +381,7 @@ impl Tile {
 }
 
 /// A read-only (n, k) numpy array owning `flat`.
-fn frozen_array<T: numpy::Element>(
+pub fn frozen_array<T: numpy::Element>(
     py: Python<'_>,
     rows: usize,
     cols: usize,

@@ -72,10 +72,31 @@ class UsdError(TesseraError, RuntimeError):
 
 class FeatureDisabledError(TesseraError, RuntimeError):
     """A capability this build of the module leaves out: `feature` names the cargo feature."""
+
+class DomainError(InputError):
+    """A domain with a non-positive or non-finite extent."""
+
+class EmptySitesError(InputError):
+    """An input without any site (no curve, no skeleton)."""
+
+class LayerError(InputError):
+    """A malformed layer of a layer stack; `index` names it."""
+
+class UnknownGroupError(InputError):
+    """A wallpaper group name that does not exist; `name`."""
+
+class SkeletonError(InputError):
+    """A malformed skeleton or one outside the domain; `index` names it."""
+
+class WeaveError(InputError):
+    """A weave matrix that is empty, ragged or not binary."""
+
+class CoincidentSamplesError(InputError):
+    """Samples of skeletons `a` and `b` at one `point` (their distance is `distance`)."""
 "#;
 
 /// Names of the classes in [`CLASSES`], in the order of [`Kind`].
-pub const NAMES: [&str; 20] = [
+pub const NAMES: [&str; 27] = [
     "TesseraError",
     "InputError",
     "CurveError",
@@ -96,6 +117,13 @@ pub const NAMES: [&str; 20] = [
     "UnknownTileError",
     "UsdError",
     "FeatureDisabledError",
+    "DomainError",
+    "EmptySitesError",
+    "LayerError",
+    "UnknownGroupError",
+    "SkeletonError",
+    "WeaveError",
+    "CoincidentSamplesError",
 ];
 
 /// One exception class of [`NAMES`].
@@ -120,6 +148,13 @@ enum Kind {
     UnknownTile,
     Usd,
     FeatureDisabled,
+    Domain,
+    EmptySites,
+    Layer,
+    UnknownGroup,
+    Skeleton,
+    Weave,
+    CoincidentSamples,
 }
 
 static TYPES: GILOnceCell<Vec<Py<PyType>>> = GILOnceCell::new();
@@ -172,11 +207,24 @@ pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
             message,
             &[("a", obj(py, a)), ("b", obj(py, b)), ("z", obj(py, z)), ("distance", obj(py, distance))],
         ),
-        Error::Domain(_)
-        | Error::EmptySites
-        | Error::Layer { .. }
-        | Error::UnknownGroup(_)
-        | Error::Input(_) => raise(py, Kind::Input, message, &[]),
+        Error::Domain(_) => raise(py, Kind::Domain, message, &[]),
+        Error::EmptySites => raise(py, Kind::EmptySites, message, &[]),
+        Error::Layer { index, .. } => raise(py, Kind::Layer, message, &[("index", obj(py, index))]),
+        Error::UnknownGroup(name) => raise(py, Kind::UnknownGroup, message, &[("name", obj(py, name))]),
+        Error::Skeleton { index, .. } => raise(py, Kind::Skeleton, message, &[("index", obj(py, index))]),
+        Error::Weave(_) => raise(py, Kind::Weave, message, &[]),
+        Error::CoincidentSamples { a, b, point, distance } => raise(
+            py,
+            Kind::CoincidentSamples,
+            message,
+            &[
+                ("a", obj(py, a)),
+                ("b", obj(py, b)),
+                ("point", obj(py, &(point[0], point[1], point[2]))),
+                ("distance", obj(py, distance)),
+            ],
+        ),
+        Error::Input(_) => raise(py, Kind::Input, message, &[]),
         Error::Format(_) => raise(py, Kind::Format, message, &[]),
         Error::UnknownPreset { name, .. } => {
             raise(py, Kind::UnknownPreset, message, &[("name", obj(py, name))])
@@ -218,11 +266,7 @@ pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
         Error::Usd(_) => raise(py, Kind::Usd, message, &[]),
         Error::FeatureDisabled { feature, .. } => {
             raise(py, Kind::FeatureDisabled, message, &[("feature", obj(py, &feature.to_string()))])
-        }
-        // `Error` is not exhaustive across branches of the kernel: any new variant is at
-        // least a `TesseraError` with the kernel's message.
-        #[allow(unreachable_patterns)]
-        _ => raise(py, Kind::Input, message, &[]),
+        } // No catch-all arm: a new kernel variant does not compile until it has its class.
     }
 }
 

@@ -1,13 +1,15 @@
 //! `tessera.Interlock` and what it holds: the kernel's interlocking analysis
-//! (`tessera_core::interlock::Analysis`) as Python objects, and the frame argument.
+//! (`tessera_core::analysis::interlock::Analysis`) as Python objects, and the frame argument.
 
 use glam::{DMat3, DVec3};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
-use tessera_core::interlock::{Analysis, Fixed, Motion as CoreMotion, TileFreedom as CoreFreedom, Twist};
-use tessera_core::interlock::{Witness as CoreWitness, WitnessKind};
+use tessera_core::analysis::interlock::{
+    Analysis, Fixed, Motion as CoreMotion, TileFreedom as CoreFreedom, Twist,
+};
+use tessera_core::analysis::interlock::{Witness as CoreWitness, WitnessKind};
 
 use crate::error;
 

@@ -3,16 +3,17 @@
 //! takes the GIL back for a moment to look at the `CancelToken`, at Ctrl-C
 //! (`PyErr_CheckSignals`, which only the main thread can see), and to call the progress
 //! callback, so the callback always runs on the caller's thread (Blender's UI thread, say).
-//! Whatever stops the job is mapped onto the one flag of `loft::Control`. A panic in the
-//! job is caught and becomes `tessera.InternalError`.
+//! The kernel's `job::Job` holds the worker threads, the stop flag and the fraction done;
+//! whatever stops the job (the token, Ctrl-C, an exception of the callback) cancels it. A
+//! panic in the job is caught and becomes `tessera.InternalError`.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex, PoisonError};
 use std::time::Duration;
 
 use pyo3::prelude::*;
-use tessera_core::loft::Control;
+use tessera_core::job::{Control, Job, MAX_THREADS};
 use tessera_core::{Error, Result};
 
 use crate::error;
@@ -22,9 +23,6 @@ const TICK: Duration = Duration::from_millis(20);
 
 /// Shortest time between two calls of the progress callback (unless the job ends).
 const PROGRESS_INTERVAL: Duration = Duration::from_millis(50);
-
-/// Most worker threads one job may ask for.
-const MAX_THREADS: i64 = 1024;
 
 /// A cancellation flag shared between Python threads and running jobs.
 #[pyclass(name = "CancelToken", module = "tessera", frozen)]
@@ -77,7 +75,7 @@ impl<'py> Options<'py> {
     ) -> PyResult<Self> {
         let threads = match threads {
             None => None,
-            Some(n) if (1..=MAX_THREADS).contains(&n) => Some(n as usize),
+            Some(n) if n >= 1 => Some(usize::try_from(n).unwrap_or(MAX_THREADS + 1)),
             Some(n) => {
                 return Err(error::input(
                     py,
@@ -85,6 +83,8 @@ impl<'py> Options<'py> {
                 ))
             }
         };
+        // The kernel checks the upper bound (`Job::new`).
+        Job::new(threads).map_err(|e| error::to_py(py, e))?;
         if let Some(p) = &progress {
             if !p.is_callable() {
                 return Err(error::input(py, "progress must be callable with one float".into()));
@@ -103,38 +103,20 @@ where
     T: Send,
     F: for<'c> FnOnce(Control<'c>) -> Result<T> + Send,
 {
-    let pool = match options.threads {
-        None => None,
-        Some(n) => Some(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .thread_name(|i| format!("tessera-{i}"))
-                .build()
-                .map_err(|e| error::input(py, format!("cannot start {n} worker threads: {e}")))?,
-        ),
-    };
-    let stop = AtomicBool::new(options.cancel.as_ref().is_some_and(|c| c.load(Ordering::SeqCst)));
-    // Non-negative f64s order like their bit patterns, so `fetch_max` keeps the largest.
-    let done = AtomicU64::new(0f64.to_bits());
+    let job = Job::new(options.threads).map_err(|e| error::to_py(py, e))?;
+    if options.cancel.as_ref().is_some_and(|c| c.load(Ordering::SeqCst)) {
+        job.cancel();
+    }
     let (sender, receiver) = mpsc::channel();
     // `allow_threads` needs a `Sync` view of the receiver; only this thread ever locks it.
     let receiver = Mutex::new(receiver);
 
     std::thread::scope(|scope| {
-        let (stop, done, pool) = (&stop, &done, &pool);
+        let job = &job;
         std::thread::Builder::new()
             .name("tessera-job".into())
             .spawn_scoped(scope, move || {
-                let report = |fraction: f64| {
-                    if fraction.is_finite() && fraction >= 0.0 {
-                        done.fetch_max(fraction.min(1.0).to_bits(), Ordering::Relaxed);
-                    }
-                };
-                let control = Control { cancel: Some(stop), progress: Some(&report) };
-                let outcome = catch_unwind(AssertUnwindSafe(|| match pool {
-                    Some(pool) => pool.install(|| work(control)),
-                    None => work(control),
-                }));
+                let outcome = catch_unwind(AssertUnwindSafe(|| job.run(work)));
                 // The receiver outlives this thread (the scope joins it first).
                 let _ = sender.send(outcome);
             })
@@ -159,22 +141,22 @@ where
                 continue;
             }
             if options.cancel.as_ref().is_some_and(|c| c.load(Ordering::SeqCst)) {
-                stop.store(true, Ordering::SeqCst);
+                job.cancel();
             }
             if let Err(e) = py.check_signals() {
                 stopped_by = Some(e);
-                stop.store(true, Ordering::SeqCst);
+                job.cancel();
                 continue;
             }
             if let Some(callback) = &options.progress {
-                let fraction = f64::from_bits(done.load(Ordering::Relaxed));
+                let fraction = job.progress();
                 let due = last_call.is_none_or(|t| t.elapsed() >= PROGRESS_INTERVAL);
                 if fraction > reported && due {
                     reported = fraction;
                     last_call = Some(std::time::Instant::now());
                     if let Err(e) = callback.call1((fraction,)) {
                         stopped_by = Some(e);
-                        stop.store(true, Ordering::SeqCst);
+                        job.cancel();
                     }
                 }
             }

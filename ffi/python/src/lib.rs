@@ -13,6 +13,7 @@ mod error;
 mod interlock;
 mod job;
 mod preset;
+mod scene;
 
 use std::path::PathBuf;
 
@@ -20,10 +21,9 @@ use glam::DVec3;
 use numpy::{AllowTypeChange, PyArrayLike2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
-use tessera_core::curve::{ControlCurve, Interpolation};
-use tessera_core::loft::{self, LoftOptions};
-use tessera_core::preset::Params;
-use tessera_core::{sites, Domain, Error};
+use tessera_core::input::{ControlCurve, Interpolation};
+
+use tessera_core::{CurveSet, Error, Source};
 
 use crate::assembly::{grid_counts, Assembly};
 use crate::job::{CancelToken, Options};
@@ -40,8 +40,7 @@ fn generate<'py>(
     threads: Option<i64>,
     params: Option<Bound<'py, PyDict>>,
 ) -> PyResult<Assembly> {
-    let spec = preset::spec(preset).map_err(|e| error::to_py(py, e))?;
-    let mut given = Params::new();
+    let mut pairs = Vec::new();
     for (key, value) in params.iter().flat_map(|d| d.iter()) {
         let key: String = key.extract()?;
         let number: f64 = match value.extract::<f64>() {
@@ -51,17 +50,10 @@ fn generate<'py>(
                 return Err(error::parameter(py, preset, &key, format!("value {shown} is not a number")));
             }
         };
-        given.insert(key, number);
+        pairs.push((key, number));
     }
-    let (nx, ny) = grid_counts(py, grid)?;
-    let options = Options::new(py, progress, cancel.as_ref(), threads)?;
-    let name = spec.name;
-    let (core, recipe) = job::run(py, &options, move |control| {
-        let (mut assembly, recipe) = tessera_core::preset::generate(name, &given, control)?;
-        assembly.set_grid(nx, ny)?;
-        Ok((assembly, recipe))
-    })?;
-    Assembly::new(py, core, Some(recipe), spec.tiling)
+    let params = tessera_core::preset::params_from(preset, pairs).map_err(|e| error::to_py(py, e))?;
+    build(py, Source::Preset { name: preset.into(), params }, grid, progress, cancel, threads)
 }
 
 /// A Delaunay Loft of control curves, each a (k x 3) array-like of points through z in 0..T.
@@ -83,8 +75,6 @@ fn from_curves<'py>(
     cancel: Option<Bound<'py, CancelToken>>,
     threads: Option<i64>,
 ) -> PyResult<Assembly> {
-    let to_py = |e| error::to_py(py, e);
-    let domain = Domain::new(domain.0, domain.1, domain.2).map_err(to_py)?;
     let interpolation = match interpolation {
         "linear" => Interpolation::Linear,
         "hermite" => Interpolation::Hermite,
@@ -95,29 +85,34 @@ fn from_curves<'py>(
             ))
         }
     };
-    let mut control_curves = Vec::with_capacity(curves.len());
-    for (index, curve) in curves.iter().enumerate() {
-        let points = curve_points(py, index, curve)?;
-        control_curves.push(ControlCurve::through(points, interpolation));
-    }
-    if let Some(t) = tolerance {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(error::input(py, format!("tolerance {t} must be finite and > 0")));
-        }
-    }
-    if layers < 1 {
-        return Err(error::input(py, format!("layers = {layers}: give at least 1 initial layer")));
-    }
-    let (nx, ny) = grid_counts(py, grid)?;
-    let options = Options::new(py, progress, cancel.as_ref(), threads)?;
-    let loft_options = LoftOptions { tolerance, min_layers: layers as usize, ..LoftOptions::default() };
-    let core = job::run(py, &options, move |control| {
-        sites::check_separation(&control_curves, &domain)?;
-        let mut assembly = loft::build(domain, &control_curves, &loft_options, control)?;
-        assembly.set_grid(nx, ny)?;
-        Ok(assembly)
-    })?;
-    Assembly::new(py, core, None, true)
+    let points =
+        curves.iter().enumerate().map(|(i, c)| curve_points(py, i, c)).collect::<PyResult<Vec<_>>>()?;
+    let set = CurveSet {
+        domain: [domain.0, domain.1, domain.2],
+        curves: points,
+        interpolation,
+        tolerance,
+        layers: usize::try_from(layers).unwrap_or(0),
+    };
+    build(py, Source::Curves(set), grid, progress, cancel, threads)
+}
+
+/// The control points of a curve sampled by a host (oriented by z, cut to `0..thickness`):
+/// the kernel's `ControlCurve::from_samples`.
+#[pyfunction]
+#[pyo3(signature = (points, thickness, *, index = 0))]
+fn curve_from_samples<'py>(
+    py: Python<'py>,
+    points: Bound<'py, PyAny>,
+    thickness: f64,
+    index: usize,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let samples = curve_points(py, index, &points)?;
+    let pts = ControlCurve::from_samples(index, &samples, thickness).map_err(|e| error::to_py(py, e))?;
+    let flat: Vec<f64> = pts.iter().flat_map(|p| p.to_array()).collect();
+    let array = numpy::ndarray::Array2::from_shape_vec((pts.len(), 3), flat)
+        .map_err(|e| error::input(py, format!("curve {index}: {e}")))?;
+    Ok(numpy::IntoPyArray::into_pyarray(array, py))
 }
 
 /// The points of curve `index`: a (k x 3) array of floats.
@@ -132,7 +127,8 @@ fn curve_points(py: Python<'_>, index: usize, curve: &Bound<'_, PyAny>) -> PyRes
     Ok(view.rows().into_iter().map(|r| DVec3::new(r[0], r[1], r[2])).collect())
 }
 
-/// A Delaunay Loft from the kernel's sites JSON: the text itself or a file path.
+/// Tiles from the kernel's sites JSON (curves, a layer stack, skeletons or a weave): the
+/// text itself or a file path.
 #[pyfunction]
 #[pyo3(signature = (sites, *, grid = (1, 1), progress = None, cancel = None, threads = None))]
 fn from_sites<'py>(
@@ -143,50 +139,62 @@ fn from_sites<'py>(
     cancel: Option<Bound<'py, CancelToken>>,
     threads: Option<i64>,
 ) -> PyResult<Assembly> {
-    enum Source {
-        Text(String),
-        File(PathBuf),
-    }
     let source = match sites.downcast::<PyString>() {
         Ok(text) => {
             let text = text.to_str()?.to_string();
             if text.trim_start().starts_with('{') {
-                Source::Text(text)
+                Source::SitesJson(text)
             } else {
-                Source::File(PathBuf::from(text))
+                Source::SitesFile(PathBuf::from(text))
             }
         }
-        Err(_) => Source::File(sites.extract::<PathBuf>().map_err(|_| {
+        Err(_) => Source::SitesFile(sites.extract::<PathBuf>().map_err(|_| {
             error::input(py, "sites must be JSON text (a str starting with '{') or a path".into())
         })?),
     };
-    let (nx, ny) = grid_counts(py, grid)?;
-    let options = Options::new(py, progress, cancel.as_ref(), threads)?;
-    let core = job::run(py, &options, move |control| {
-        let input = match &source {
-            Source::Text(text) => sites::parse(text)?,
-            Source::File(path) => sites::load(path).map_err(|e| naming_file(path, e))?,
-        };
-        let mut assembly = loft::build(input.domain, &input.curves, &input.options, control)?;
-        assembly.set_grid(nx, ny)?;
-        Ok(assembly)
-    })?;
-    Assembly::new(py, core, None, true)
+    build(py, source, grid, progress, cancel, threads)
 }
 
-/// A schema error of a sites file, with the file's name in front (as the CLI reports it).
-fn naming_file(path: &std::path::Path, error: Error) -> Error {
-    let name = path.display().to_string();
-    match error {
-        Error::Input(reason) if !reason.contains(&name) => Error::Input(format!("{name}: {reason}")),
-        other => other,
-    }
+/// The kernel's `build` of `source` as a job (GIL released, progress, cancellation).
+fn build<'py>(
+    py: Python<'py>,
+    source: Source,
+    grid: (i64, i64),
+    progress: Option<Bound<'py, PyAny>>,
+    cancel: Option<Bound<'py, CancelToken>>,
+    threads: Option<i64>,
+) -> PyResult<Assembly> {
+    let grid = grid_counts(py, grid)?;
+    let options = Options::new(py, progress, cancel.as_ref(), threads)?;
+    let design = job::run(py, &options, move |control| tessera_core::build(&source, grid, control))?;
+    Assembly::from_design(py, design)
+}
+
+/// The kernel's colour for index `k` (a shape class, tile or placed tile): `(r, g, b)`
+/// linear in `[0, 1]`, the palette of every host.
+#[pyfunction]
+fn palette(k: usize) -> (f32, f32, f32) {
+    let [r, g, b] = tessera_core::tiles::scene::palette(k);
+    (r, g, b)
 }
 
 /// Whether this build can write USD (`.usda`, `.usdc`): the wheel is built with it.
 #[pyfunction]
 fn usd_available() -> bool {
     tessera_core::export::usd::available().is_ok()
+}
+
+/// One exception per kernel error variant, `(variant, exception)`: for the tests that every
+/// variant reaches Python as its own class with its fields (not part of the API).
+#[pyfunction]
+fn _kernel_error_examples(py: Python<'_>) -> Vec<(&'static str, PyObject)> {
+    Error::examples()
+        .into_iter()
+        .map(|e| {
+            let name = e.variant();
+            (name, error::to_py(py, e).into_value(py).into_any())
+        })
+        .collect()
 }
 
 /// The module `tessera._tessera`, re-exported by the `tessera` package.
@@ -203,6 +211,9 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(from_curves, m)?)?;
     m.add_function(wrap_pyfunction!(from_sites, m)?)?;
     m.add_function(wrap_pyfunction!(usd_available, m)?)?;
+    m.add_function(wrap_pyfunction!(curve_from_samples, m)?)?;
+    m.add_function(wrap_pyfunction!(palette, m)?)?;
+    m.add_function(wrap_pyfunction!(_kernel_error_examples, m)?)?;
     m.add_class::<CancelToken>()?;
     m.add_class::<preset::PresetSpec>()?;
     m.add_class::<preset::ParamSpec>()?;
@@ -213,6 +224,9 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<assembly::ShapeClass>()?;
     m.add_class::<assembly::ShapeMember>()?;
     m.add_class::<assembly::TopologyEvent>()?;
+    m.add_class::<scene::Scene>()?;
+    m.add_class::<scene::Prototype>()?;
+    m.add_class::<scene::Placement>()?;
     m.add_class::<interlock::Interlock>()?;
     m.add_class::<interlock::Witness>()?;
     m.add_class::<interlock::Motion>()?;
@@ -228,6 +242,8 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "from_curves",
         "from_sites",
         "usd_available",
+        "curve_from_samples",
+        "palette",
         "CancelToken",
         "PresetSpec",
         "ParamSpec",
@@ -238,6 +254,9 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "ShapeClass",
         "ShapeMember",
         "TopologyEvent",
+        "Scene",
+        "Prototype",
+        "Placement",
         "Interlock",
         "Witness",
         "Motion",

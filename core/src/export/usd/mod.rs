@@ -19,7 +19,7 @@
 //!   /Tiles/tile_<i>_<gx>_<gy>     [Flat] Mesh with the tile's own world-space points
 //! ```
 //!
-//! The geometry plan ([`Scene`]) is plain Rust and always built; writing the file needs the
+//! The geometry plan ([`crate::tiles::scene::Scene`], shared with every host) is plain Rust and always built; writing the file needs the
 //! `usd` cargo feature (the `openusd` crate), without which [`write()`] returns
 //! [`Error::FeatureDisabled`].
 
@@ -28,14 +28,14 @@ mod stage;
 
 use std::path::Path;
 
-use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::Format;
-use crate::assembly::{Assembly, RigidMap};
 use crate::error::{Error, Result};
-use crate::mesh::Tile;
 use crate::preset::Recipe;
+use crate::tiles::scene::Scene;
+use crate::tiles::Assembly;
+use crate::tiles::Tile;
 
 /// The length one model unit stands for, written as the stage's `metersPerUnit`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -154,169 +154,6 @@ pub struct UsdOptions {
     pub clearance: f64,
 }
 
-/// One unique tile shape: the mesh of its congruence class's prototype, centred.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Prototype {
-    /// Prim name, `shape_<k>` for class `k`.
-    pub name: String,
-    /// Index of the prototype tile in the domain.
-    pub tile: usize,
-    /// Where the local origin of `mesh` lies in the prototype tile's coordinates (its centroid).
-    pub centre: DVec3,
-    /// The prototype tile moved by `-centre`.
-    pub mesh: Tile,
-    /// Display colour (linear RGB in `[0, 1]`), one per shape.
-    pub color: [f32; 3],
-}
-
-/// One placed tile: its prototype and the transform `position + orientation * (scale * p)`
-/// that takes the prototype's local points onto the tile's own world-space points, in the
-/// order in which a PointInstancer applies it (scale, then orientation, then translation).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Placement {
-    /// Prim / instance name, as [`Assembly::instance_name`].
-    pub name: String,
-    /// Index into [`Scene::prototypes`].
-    pub prototype: usize,
-    /// Translation.
-    pub position: DVec3,
-    /// Proper rotation (unit quaternion, `w >= 0`).
-    pub orientation: DQuat,
-    /// `(1, 1, 1)`, or `(1, 1, -1)` for a mirror image.
-    pub scale: DVec3,
-}
-
-impl Placement {
-    /// The placed position of a local prototype point.
-    pub fn apply(&self, p: DVec3) -> DVec3 {
-        self.position + self.orientation * (self.scale * p)
-    }
-
-    /// The linear part of the transform (`orientation * diag(scale)`), determinant +-1.
-    pub fn linear(&self) -> DMat3 {
-        DMat3::from_quat(self.orientation) * DMat3::from_diagonal(self.scale)
-    }
-
-    /// Whether the placement mirrors the prototype (negative scale).
-    pub fn is_mirror(&self) -> bool {
-        self.scale.z < 0.0
-    }
-}
-
-/// What the stage holds, independent of the file format: prototypes and their placements.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Scene {
-    /// One per congruence class, in class order.
-    pub prototypes: Vec<Prototype>,
-    /// One per placed tile, in [`Assembly::instances`] order.
-    pub placements: Vec<Placement>,
-}
-
-impl Scene {
-    /// Plan the stage of `assembly`: its congruence classes as centred prototypes and every
-    /// placed tile as a prototype index with a scale-orient-translate transform.
-    pub fn plan(assembly: &Assembly) -> Result<Scene> {
-        let shapes = assembly.shape_classes();
-        let mut prototypes = Vec::with_capacity(shapes.classes.len());
-        // For each domain tile: (class, map from the prototype onto it).
-        let mut tile_map: Vec<Option<(usize, RigidMap)>> = vec![None; assembly.tiles.len()];
-        for (k, class) in shapes.classes.iter().enumerate() {
-            let tile = assembly.tiles.get(class.prototype).ok_or_else(|| {
-                Error::Geometry(format!(
-                    "shape class {k} names tile {} which does not exist",
-                    class.prototype
-                ))
-            })?;
-            let centre = tile.centroid();
-            prototypes.push(Prototype {
-                name: format!("shape_{k}"),
-                tile: class.prototype,
-                centre,
-                mesh: tile.translated(-centre),
-                color: palette(k),
-            });
-            for &(member, map) in &class.members {
-                if let Some(slot) = tile_map.get_mut(member) {
-                    *slot = Some((k, map));
-                }
-            }
-        }
-        let mut placements = Vec::with_capacity(assembly.tiles.len() * assembly.grid[0] * assembly.grid[1]);
-        for instance in assembly.instances() {
-            let (k, map) = tile_map[instance.tile].ok_or_else(|| {
-                Error::Geometry(format!("tile {} belongs to no shape class", instance.tile))
-            })?;
-            let (orientation, scale) = decompose(&map.rotation).ok_or_else(|| {
-                Error::Geometry(format!(
-                    "the map of shape class {k} onto tile {} is not a rigid motion",
-                    instance.tile
-                ))
-            })?;
-            let position = map.apply(prototypes[k].centre) + instance.translation;
-            placements.push(Placement {
-                name: assembly.instance_name(&instance),
-                prototype: k,
-                position: snap(position, ROUNDING * assembly.domain.size.length()),
-                orientation,
-                scale,
-            });
-        }
-        Ok(Scene { prototypes, placements })
-    }
-}
-
-/// Largest deviation from orthogonality (`|M^T M - I|`, entrywise) accepted for a map's
-/// rotation: congruence maps come from unit quaternions, so they are orthogonal to rounding.
-const ORTHOGONALITY: f64 = 1e-9;
-
-/// Split an orthogonal matrix into a proper rotation and a scale applied first:
-/// `m = rotation * diag(1, 1, +-1)`. `None` when `m` is not orthogonal.
-fn decompose(m: &DMat3) -> Option<(DQuat, DVec3)> {
-    let gram = m.transpose() * *m - DMat3::IDENTITY;
-    let off = gram
-        .x_axis
-        .abs()
-        .max_element()
-        .max(gram.y_axis.abs().max_element())
-        .max(gram.z_axis.abs().max_element());
-    if !off.is_finite() || off > ORTHOGONALITY {
-        return None;
-    }
-    let scale = if m.determinant() < 0.0 { DVec3::new(1.0, 1.0, -1.0) } else { DVec3::ONE };
-    let rotation = *m * DMat3::from_diagonal(scale);
-    let q = DQuat::from_mat3(&rotation).normalize();
-    let q = DQuat::from_array(q.to_array().map(|c| if c.abs() < ROUNDING { 0.0 } else { c })).normalize();
-    Some((if q.w < 0.0 { -q } else { q }, scale))
-}
-
-/// Rounding noise below which a coordinate is written as zero, relative to the magnitude it
-/// is compared with (a rotation's unit quaternion; a position's domain diagonal).
-const ROUNDING: f64 = 1e-12;
-
-/// `v` with the components of magnitude below `epsilon` set to zero (`-2.8e-16` -> `0`).
-fn snap(v: DVec3, epsilon: f64) -> DVec3 {
-    DVec3::select(v.abs().cmplt(DVec3::splat(epsilon)), DVec3::ZERO, v)
-}
-
-/// A distinct, stable colour for shape `k`: hues a golden angle apart, moderate saturation.
-fn palette(k: usize) -> [f32; 3] {
-    const GOLDEN: f64 = 0.381_966_011_250_105_1;
-    let hue = (0.58 + GOLDEN * k as f64).fract() * 6.0;
-    let (s, v) = (0.55, 0.9);
-    let c = v * s;
-    let x = c * (1.0 - ((hue % 2.0) - 1.0).abs());
-    let (r, g, b) = match hue as usize {
-        0 => (c, x, 0.0),
-        1 => (x, c, 0.0),
-        2 => (0.0, c, x),
-        3 => (0.0, x, c),
-        4 => (x, 0.0, c),
-        _ => (c, 0.0, x),
-    };
-    let m = v - c;
-    [(r + m) as f32, (g + m) as f32, (b + m) as f32]
-}
-
 /// Whether this build can write USD (the `usd` cargo feature): `Ok`, or the
 /// [`Error::FeatureDisabled`] that [`write()`] would return, for callers that check before a
 /// long job (the CLI) or hide a menu entry (the host add-ons).
@@ -407,7 +244,7 @@ fn encode(_format: Format, _content: &Content, _options: &UsdOptions) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::loft::Control;
+    use crate::job::Control;
     use crate::preset::{self, Params};
 
     fn preset_assembly(name: &str, grid: usize) -> Assembly {
@@ -415,67 +252,6 @@ mod tests {
             preset::generate(name, &Params::new(), Control::default()).expect("preset builds");
         assembly.set_grid(grid, grid).expect("small grid");
         assembly
-    }
-
-    /// Largest distance from a placed point to the nearest vertex of `tile`.
-    fn set_distance(points: &[DVec3], tile: &Tile) -> f64 {
-        points
-            .iter()
-            .map(|p| tile.vertices.iter().map(|v| v.distance(*p)).fold(f64::INFINITY, f64::min))
-            .fold(0.0, f64::max)
-    }
-
-    #[test]
-    fn placements_take_prototype_points_onto_every_tile() {
-        for name in preset::presets().iter().map(|p| p.name).take(6) {
-            let assembly = preset_assembly(name, 2);
-            let scene = Scene::plan(&assembly).expect("plan");
-            let placed = assembly.placed_tiles();
-            assert_eq!(scene.placements.len(), placed.len(), "{name}");
-            let tolerance = 1e-6 * assembly.domain.size.length();
-            for (placement, (tile_name, tile)) in scene.placements.iter().zip(&placed) {
-                assert_eq!(&placement.name, tile_name);
-                let proto = &scene.prototypes[placement.prototype];
-                let points: Vec<DVec3> = proto.mesh.vertices.iter().map(|&p| placement.apply(p)).collect();
-                let distance = set_distance(&points, tile);
-                assert!(distance < tolerance, "{name} {tile_name}: {distance}");
-                assert_eq!(points.len(), tile.vertices.len());
-                let det = placement.linear().determinant();
-                assert!((det.abs() - 1.0).abs() < 1e-9, "{name} {tile_name}: det {det}");
-                // The prototype's triangles keep their winding under a proper map, flip under a mirror.
-                let volume = crate::mesh::signed_volume(&points, &proto.mesh.triangles) * det.signum();
-                assert!((volume - tile.volume()).abs() < 1e-6 * tile.volume(), "{name} {tile_name}");
-            }
-        }
-    }
-
-    #[test]
-    fn prototypes_are_centred_with_one_colour_each() {
-        let scene = Scene::plan(&preset_assembly("hex-quad-hex", 1)).expect("plan");
-        assert!(!scene.prototypes.is_empty());
-        for proto in &scene.prototypes {
-            assert!(proto.mesh.centroid().length() < 1e-9, "{}", proto.name);
-            assert!(proto.color.iter().all(|c| (0.0..=1.0).contains(c)));
-        }
-        let mut colors: Vec<[u32; 3]> = scene.prototypes.iter().map(|p| p.color.map(f32::to_bits)).collect();
-        colors.sort();
-        colors.dedup();
-        assert_eq!(colors.len(), scene.prototypes.len());
-    }
-
-    #[test]
-    fn decompose_splits_mirrors_into_rotation_and_negative_z_scale() {
-        let rotation = DMat3::from_quat(DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), 0.7));
-        let mirror = rotation * DMat3::from_diagonal(DVec3::new(-1.0, 1.0, 1.0));
-        for m in [rotation, mirror, -DMat3::IDENTITY] {
-            let (q, s) = decompose(&m).expect("orthogonal");
-            let back = DMat3::from_quat(q) * DMat3::from_diagonal(s);
-            assert!((back - m).to_cols_array().iter().all(|d| d.abs() < 1e-12), "{m:?}");
-            assert!(q.w >= 0.0);
-            assert_eq!(s.z < 0.0, m.determinant() < 0.0);
-        }
-        assert!(decompose(&DMat3::from_diagonal(DVec3::new(2.0, 1.0, 1.0))).is_none());
-        assert!(decompose(&DMat3::from_diagonal(DVec3::splat(f64::NAN))).is_none());
     }
 
     #[test]

@@ -12,10 +12,11 @@ use openusd::sdf::{
 use openusd::usda::TextWriter;
 use openusd::usdc::CrateWriter;
 
-use super::{Content, Layout, Origin, Placement, Scene, UsdOptions};
+use super::{Content, Layout, Origin, UsdOptions};
 use crate::error::{Error, Result};
 use crate::export::{clean_name, Format};
-use crate::mesh::Tile;
+use crate::tiles::scene::{self, Placement, Scene};
+use crate::tiles::Tile;
 
 /// Serialise `content` as `format`.
 pub(super) fn encode(format: Format, content: &Content, options: &UsdOptions) -> Result<Vec<u8>> {
@@ -168,7 +169,7 @@ fn build(content: &Content, options: &UsdOptions) -> Result<LayerBuilder> {
             let tiles = layer.prim(&world, "Tiles", Specifier::Def, "Xform")?;
             for (i, (name, tile)) in meshes.iter().enumerate() {
                 let prim = layer.prim(&tiles, &identifier(name, i), Specifier::Def, "Mesh")?;
-                mesh(&mut layer, &prim, tile, super::palette(i))?;
+                mesh(&mut layer, &prim, tile, scene::palette(i))?;
             }
         }
     }
@@ -441,6 +442,8 @@ mod tests {
     fn matrix_puts_translation_in_the_last_row_and_columns_as_rows() {
         let placement = Placement {
             name: "t".into(),
+            tile: 0,
+            cell: [0, 0],
             prototype: 0,
             position: DVec3::new(1.0, 2.0, 3.0),
             orientation: glam::DQuat::from_rotation_z(std::f64::consts::FRAC_PI_2),

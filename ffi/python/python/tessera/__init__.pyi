@@ -134,6 +134,46 @@ class FeatureDisabledError(TesseraError, RuntimeError):
     #: The cargo feature that provides it.
     feature: str
 
+class DomainError(InputError):
+    """A domain with a non-positive or non-finite extent (`Error::Domain`)."""
+
+class EmptySitesError(InputError):
+    """An input without any site: no curve, no skeleton (`Error::EmptySites`)."""
+
+class LayerError(InputError):
+    """A malformed layer of a layer stack (`Error::Layer`)."""
+
+    #: Index of the layer in the stack.
+    index: int
+
+class UnknownGroupError(InputError):
+    """A wallpaper group name that does not exist (`Error::UnknownGroup`)."""
+
+    #: The name given.
+    name: str
+
+class SkeletonError(InputError):
+    """A malformed skeleton, or one outside the domain (`Error::Skeleton`)."""
+
+    #: Index of the skeleton in the input.
+    index: int
+
+class WeaveError(InputError):
+    """A weave matrix that is empty, ragged or not binary (`Error::Weave`)."""
+
+class CoincidentSamplesError(InputError):
+    """Samples of two skeletons at one point: the interface between them is undefined
+    (`Error::CoincidentSamples`)."""
+
+    #: First skeleton.
+    a: int
+    #: Second skeleton.
+    b: int
+    #: Where they meet (x, y, z).
+    point: tuple[float, float, float]
+    #: Distance of the two samples in the periodic domain.
+    distance: float
+
 def usd_available() -> bool:
     """Whether this build writes USD (`Assembly.export("x.usda" | "x.usdc")`); the wheel of
     `build_wheel.sh` does."""
@@ -248,9 +288,27 @@ def from_sites(
     cancel: CancelToken | None = None,
     threads: int | None = None,
 ) -> Assembly:
-    """A Delaunay Loft from the kernel's sites JSON (schema: README, "Sites files"): a str
-    whose first non-blank character is `{` is the JSON text itself, any other str or a
-    PathLike is a file path. Schema errors are `InputError` with the JSON path of the value."""
+    """Tiles from the kernel's sites JSON (schema: README, "Sites files"): a Delaunay Loft of
+    its `curves` or `layers`, or the Generalized Abeille Tiles of its `skeletons` or `weave`,
+    exactly as `tessera generate --sites`. A str whose first non-blank character is `{` is
+    the JSON text itself, any other str or a PathLike is a file path. Schema errors are
+    `InputError` with the JSON path of the value (and the file name); content errors are
+    their own classes (`CurveError`, `LayerError`, `SkeletonError`, `WeaveError`,
+    `CoincidentSamplesError`...)."""
+
+def curve_from_samples(
+    points: npt.ArrayLike, thickness: float, *, index: int = 0
+) -> npt.NDArray[np.float64]:
+    """The control points of a curve a host sampled (an evaluated spline in domain
+    coordinates, (k x 3)): ordered by increasing z (a curve drawn downwards is reversed),
+    repeated samples dropped, cut to `0..thickness` by linear interpolation (ends within
+    1e-6 of the thickness snap onto the caps). `CurveError` (with `index`) when it turns
+    back in z, does not reach both caps, or has fewer than two points."""
+
+def palette(k: int) -> tuple[float, float, float]:
+    """The kernel's colour for index `k` (a unique shape, a tile or a placed tile): linear
+    RGB in [0, 1]. Every host (the Blender add-on, the FreeCAD workbench, the USD exporter's
+    displayColor) colours with it, so one tile has one colour everywhere."""
 
 # ----------------------------------------------------------------------------- results
 
@@ -350,6 +408,76 @@ class ShapeClass:
     @property
     def members(self) -> list[ShapeMember]:
         """Every member, the prototype included (with the identity map)."""
+
+class Prototype:
+    """One unique shape of `Assembly.scene()`: its prototype tile's mesh, centred on the
+    tile's centroid, and the mesh's mirror image (z negated, the kernel's one mirror
+    convention)."""
+
+    @property
+    def tile(self) -> int:
+        """Index of the prototype tile in the domain."""
+    @property
+    def centre(self) -> tuple[float, float, float]:
+        """The prototype tile's centroid: the local origin of `vertices`."""
+    @property
+    def color(self) -> tuple[float, float, float]:
+        """The shape's colour, `palette(shape)`."""
+    @property
+    def vertices(self) -> npt.NDArray[np.float64]:
+        """(n, 3) local vertices, read-only."""
+    @property
+    def triangles(self) -> npt.NDArray[np.uint32]:
+        """(m, 3) triangles, counter-clockwise from outside, read-only."""
+    @property
+    def mirrored_vertices(self) -> npt.NDArray[np.float64]:
+        """The mirror image: `vertices` with z negated."""
+    @property
+    def mirrored_triangles(self) -> npt.NDArray[np.uint32]:
+        """The mirror image's triangles (reversed, still facing outward)."""
+
+class Placement:
+    """One placed tile of `Assembly.scene()`."""
+
+    @property
+    def name(self) -> str:
+        """Instance name, as the exporters write it."""
+    @property
+    def tile(self) -> int:
+        """Index of the placed tile in the domain."""
+    @property
+    def cell(self) -> tuple[int, int]:
+        """Grid cell (gx, gy)."""
+    @property
+    def shape(self) -> int:
+        """Index of its prototype in `Scene.prototypes`."""
+    @property
+    def mirror(self) -> bool:
+        """Whether to place the prototype's `mirrored_vertices`."""
+    @property
+    def matrix(self) -> npt.NDArray[np.float64]:
+        """(4, 4) proper rigid motion (determinant +1): `p_world = matrix @ [p, 1]` for the
+        prototype's `vertices` (or `mirrored_vertices` when `mirror`)."""
+    @property
+    def position(self) -> tuple[float, float, float]:
+        """Translation (the tile's centroid)."""
+    @property
+    def orientation(self) -> tuple[float, float, float, float]:
+        """Rotation as a unit quaternion (w, x, y, z), w >= 0."""
+    @property
+    def scale(self) -> tuple[float, float, float]:
+        """(1, 1, 1), or (1, 1, -1) for a mirror image (for formats that scale the unmirrored
+        prototype, as USD's PointInstancer does)."""
+
+class Scene:
+    """The kernel's placement plan of an assembly: what every host puts in its scene."""
+
+    @property
+    def prototypes(self) -> list[Prototype]:
+        """One per unique shape, in `shape_classes()` order."""
+    @property
+    def placements(self) -> list[Placement]:
+        """One per placed tile, in `instances()` order."""
 
 class TopologyEvent:
     """A height where the Delaunay structure changes (thesis 3.2.3.2)."""
@@ -522,6 +650,10 @@ class Assembly:
         """Every placed tile as (name, translated tile), in `instances()` order."""
     def shape_classes(self) -> list[ShapeClass]:
         """Congruence classes of the domain's tiles (computed once, then cached)."""
+    def scene(self, *, clearance: float = 0.0) -> Scene:
+        """The kernel's placement plan (`tessera_core::tiles::scene`): one centred prototype
+        per unique shape and per placed tile the rigid motion onto it, so that every host
+        places and colours a tile the same way. `clearance > 0` shrinks the prototypes."""
     def shape_of(self) -> list[int]:
         """For each tile, the index of its class in `shape_classes()`."""
     def report(self) -> dict[str, Any]:

@@ -20,9 +20,9 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::domain::Domain;
 use crate::error::{Error, Result};
-use crate::skeleton::Skeleton;
+use crate::input::Domain;
+use crate::input::Skeleton;
 
 /// Largest weave matrix side (rows or columns).
 pub const MAX_SIDE: usize = 256;

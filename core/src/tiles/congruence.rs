@@ -17,8 +17,53 @@ use std::collections::HashMap;
 use glam::{DMat3, DQuat, DVec3};
 use rayon::prelude::*;
 
-use crate::assembly::{RigidMap, ShapeClass, ShapeClasses};
-use crate::mesh::Tile;
+use serde::{Deserialize, Serialize};
+
+use crate::tiles::Tile;
+
+/// A rigid motion `q = rotation * p + translation`; `rotation` is orthogonal, with
+/// determinant -1 when the map is a mirror image.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RigidMap {
+    /// Orthogonal 3x3 matrix.
+    pub rotation: DMat3,
+    /// Translation applied after the rotation.
+    pub translation: DVec3,
+}
+
+impl RigidMap {
+    /// The identity map.
+    pub const IDENTITY: RigidMap = RigidMap { rotation: DMat3::IDENTITY, translation: DVec3::ZERO };
+
+    /// Apply to a point.
+    pub fn apply(&self, p: DVec3) -> DVec3 {
+        self.rotation * p + self.translation
+    }
+
+    /// Whether the map reverses orientation (a mirror image).
+    pub fn is_mirror(&self) -> bool {
+        self.rotation.determinant() < 0.0
+    }
+}
+
+/// One congruence class of tiles.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShapeClass {
+    /// Index of the tile whose mesh is the prototype.
+    pub prototype: usize,
+    /// Every member tile (the prototype included, with the identity) and the map that
+    /// takes the prototype's vertices onto it.
+    pub members: Vec<(usize, RigidMap)>,
+}
+
+/// Tiles grouped by congruence.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ShapeClasses {
+    /// For each tile, the index of its class in `classes`.
+    pub class_of: Vec<usize>,
+    /// The classes, ordered by their prototype's index.
+    pub classes: Vec<ShapeClass>,
+}
 
 /// Slack for floating-point rounding, relative to the largest coordinate magnitude of the
 /// input (tiles live in unwrapped coordinates, possibly far from the origin).
@@ -468,7 +513,7 @@ mod tests {
     use proptest::prelude::*;
 
     use super::*;
-    use crate::mesh::Neighbor;
+    use crate::tiles::Neighbor;
 
     /// Absolute tolerance of the tests: ~1e-7 of a domain diagonal of ~10.
     const TOL: f64 = 1e-6;

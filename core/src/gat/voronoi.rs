@@ -17,7 +17,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::loft::Control;
+use crate::job::Control;
 
 /// Distance, relative to the mean sample spacing `(volume / n)^(1/3)`, within which a cell
 /// vertex counts as lying on a bisector plane: far above the rounding of coordinates
@@ -501,7 +501,6 @@ impl<'a> Diagram<'a> {
         f: impl Fn(usize, &Cell) -> T + Sync,
     ) -> Result<Vec<T>> {
         let eps = PLANE_TOLERANCE * self.spacing;
-        let cancel = control.cancel;
         let (first, end) = (range.start, range.end.min(self.points.len()));
         if first >= end {
             return Ok(Vec::new());
@@ -518,7 +517,7 @@ impl<'a> Diagram<'a> {
             .map_init(
                 || (Scratch::default(), Cell::default()),
                 |(scratch, cell), samples| {
-                    if cancel.is_some_and(|flag| flag.load(std::sync::atomic::Ordering::Relaxed)) {
+                    if control.cancelled() {
                         return Err(Error::Cancelled);
                     }
                     let mut out = Vec::with_capacity(samples.len());
@@ -528,9 +527,9 @@ impl<'a> Diagram<'a> {
                         export_cell(self.points[i], &scratch.poly, cell);
                         out.push(f(i, cell));
                     }
-                    if let Some(progress) = control.progress {
+                    if control.progress.is_some() {
                         let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                        progress(d as f64 / chunks as f64);
+                        control.report(d as f64 / chunks as f64);
                     }
                     Ok(out)
                 },

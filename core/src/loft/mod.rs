@@ -13,19 +13,21 @@
 //!    slab sweeps one side face, used by both neighbouring tiles with opposite orientation:
 //!    the tiles are conforming and fill the domain exactly.
 
+mod delaunay;
+
 use rustc_hash::FxHashMap as HashMap;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 
-use crate::assembly::{Assembly, TopologyEvent};
-use crate::curve::ControlCurve;
-use crate::domain::Domain;
 use crate::error::{Error, Result};
-use crate::mesh::{Neighbor, Tile};
-use crate::voronoi2d::{add, sub, Diagram, EdgeKey, Layer, PeriodicTriangulation, VRef};
+use crate::input::ControlCurve;
+use crate::input::Domain;
+use crate::job::Control;
+use crate::tiles::{Assembly, TopologyEvent};
+use crate::tiles::{Neighbor, Tile};
+use delaunay::{add, sub, Diagram, EdgeKey, Layer, PeriodicTriangulation, VRef};
 
 /// Options of the loft engine.
 #[derive(Clone, Debug, PartialEq)]
@@ -53,27 +55,6 @@ impl Default for LoftOptions {
             max_layers: 20_000,
             max_triangles: 50_000_000,
         }
-    }
-}
-
-/// Progress reporting and cancellation for long jobs.
-#[derive(Clone, Copy, Default)]
-pub struct Control<'a> {
-    /// Set to `true` from another thread to stop the job with [`Error::Cancelled`].
-    pub cancel: Option<&'a AtomicBool>,
-    /// Called with a fraction in `0..=1` as the job advances.
-    pub progress: Option<&'a (dyn Fn(f64) + Sync)>,
-}
-
-impl Control<'_> {
-    fn step(&self, fraction: f64) -> Result<()> {
-        if self.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-            return Err(Error::Cancelled);
-        }
-        if let Some(p) = self.progress {
-            p(fraction);
-        }
-        Ok(())
     }
 }
 
@@ -115,7 +96,7 @@ impl Sites<'_> {
     }
 
     fn incircle(&self, q: [VRef; 4], z: f64) -> f64 {
-        crate::voronoi2d::incircle(crate::voronoi2d::canonical_frame(q).map(|v| self.pos(v, z)))
+        delaunay::incircle(delaunay::canonical_frame(q).map(|v| self.pos(v, z)))
     }
 
     fn period(&self) -> DVec2 {
@@ -165,13 +146,13 @@ pub fn build(
     if let Some(last) = zs.last_mut() {
         *last = t;
     }
-    control.step(0.0)?;
+    control.checkpoint(0.0)?;
 
     // Sweep every initial slab for topology events.
     let swept: Vec<Result<Vec<Slab>>> = zs
         .par_windows(2)
         .map(|w| {
-            control.step(0.0)?;
+            control.checkpoint(0.0)?;
             sweep(&sites, w[0], w[1], eps)
         })
         .collect();
@@ -179,7 +160,7 @@ pub fn build(
     for s in swept {
         slabs.extend(s?);
     }
-    control.step(0.3)?;
+    control.checkpoint(0.3)?;
 
     // Refine slabs whose Voronoi vertex paths leave their chords.
     let refined: Vec<Vec<Slab>> = slabs
@@ -206,10 +187,10 @@ pub fn build(
             limit: options.max_triangles,
         });
     }
-    control.step(0.5)?;
+    control.checkpoint(0.5)?;
 
     let layers = LayerDiagrams::new(&sites, &slabs, eps)?;
-    control.step(0.7)?;
+    control.checkpoint(0.7)?;
     let events = layers.events(&sites, &slabs, eps)?;
 
     let keep = decimate(&slabs, &layers, tolerance);
@@ -217,12 +198,12 @@ pub fn build(
     let tiles: Vec<Result<Tile>> = (0..n)
         .into_par_iter()
         .map(|a| {
-            control.step(0.7)?;
+            control.checkpoint(0.7)?;
             tile(&sites, &slabs, &layers, &keep, &corners, a as u32)
         })
         .collect();
     let tiles = tiles.into_iter().collect::<Result<Vec<_>>>()?;
-    control.step(1.0)?;
+    control.checkpoint(1.0)?;
     Ok(Assembly { domain, tiles, grid: [1, 1], events, layers: layers.z.clone() })
 }
 
@@ -304,7 +285,7 @@ fn sweep_with(sites: &Sites, z0: f64, z1: f64, eps: f64, fineness: usize) -> Res
             }
             let Some((q, _)) = tri.quad(t, k) else { continue };
             if tri.edge_length(&top_layer, t, k) >= -eps
-                && crate::voronoi2d::voronoi_edge_length(q.map(|v| sites.pos(v, lo_start))).abs() <= eps
+                && delaunay::voronoi_edge_length(q.map(|v| sites.pos(v, lo_start))).abs() <= eps
             {
                 continue;
             }
@@ -402,7 +383,7 @@ fn refine(sites: &Sites, slab: Slab, tolerance: f64, eps: f64, depth: u32, out: 
 
 /// A layer's diagram faces, the map of the slab below onto them (inner layers), and the map
 /// of the slab above (or, for the top layer, below).
-type LayerMaps = (Vec<crate::voronoi2d::DiagramFace>, Option<Vec<(u32, [i32; 2])>>, Vec<(u32, [i32; 2])>);
+type LayerMaps = (Vec<delaunay::DiagramFace>, Option<Vec<(u32, [i32; 2])>>, Vec<(u32, [i32; 2])>);
 
 /// A mesh vertex as a tile sees it: layer, diagram face, lattice shift into the tile's frame.
 type Corner = (u32, u32, [i32; 2]);
@@ -411,7 +392,7 @@ type Corner = (u32, u32, [i32; 2]);
 /// triangles maps to at its bottom and its top.
 struct LayerDiagrams {
     z: Vec<f64>,
-    faces: Vec<Vec<crate::voronoi2d::DiagramFace>>,
+    faces: Vec<Vec<delaunay::DiagramFace>>,
     /// Per slab: per triangle, `(face, shift)` at the bottom layer.
     bottom: Vec<Vec<(u32, [i32; 2])>>,
     /// Per slab: per triangle, `(face, shift)` at the top layer.

@@ -1,13 +1,13 @@
 //! Assemblies: the tiles of one fundamental domain repeated `nx x ny` times, with the
 //! congruence classes that let exporters instance one prototype per unique shape.
 
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::congruence;
-use crate::domain::Domain;
 use crate::error::{Error, Result};
-use crate::mesh::Tile;
+use crate::input::Domain;
+use crate::tiles::congruence::{self, ShapeClasses};
+use crate::tiles::Tile;
 
 /// Most placed tiles an assembly may have (`nx * ny * tiles`): the memory budget of a grid.
 pub const MAX_INSTANCES: u64 = 1_000_000;
@@ -31,48 +31,13 @@ pub struct TopologyEvent {
     pub sites: Vec<usize>,
 }
 
-/// A rigid motion `q = rotation * p + translation`; `rotation` is orthogonal, with
-/// determinant -1 when the map is a mirror image.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RigidMap {
-    /// Orthogonal 3x3 matrix.
-    pub rotation: DMat3,
-    /// Translation applied after the rotation.
-    pub translation: DVec3,
-}
-
-impl RigidMap {
-    /// The identity map.
-    pub const IDENTITY: RigidMap = RigidMap { rotation: DMat3::IDENTITY, translation: DVec3::ZERO };
-
-    /// Apply to a point.
-    pub fn apply(&self, p: DVec3) -> DVec3 {
-        self.rotation * p + self.translation
+/// Reject a grid with a zero count ([`Error::Input`]); the budget is checked by
+/// [`Assembly::set_grid`] once the tiles exist. Front ends call it before a long build.
+pub fn check_grid([nx, ny]: [usize; 2]) -> Result<()> {
+    if nx == 0 || ny == 0 {
+        return Err(Error::Input(format!("grid {nx}x{ny}: both counts must be at least 1")));
     }
-
-    /// Whether the map reverses orientation (a mirror image).
-    pub fn is_mirror(&self) -> bool {
-        self.rotation.determinant() < 0.0
-    }
-}
-
-/// One congruence class of tiles.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ShapeClass {
-    /// Index of the tile whose mesh is the prototype.
-    pub prototype: usize,
-    /// Every member tile (the prototype included, with the identity) and the map that
-    /// takes the prototype's vertices onto it.
-    pub members: Vec<(usize, RigidMap)>,
-}
-
-/// Tiles grouped by congruence.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ShapeClasses {
-    /// For each tile, the index of its class in `classes`.
-    pub class_of: Vec<usize>,
-    /// The classes, ordered by their prototype's index.
-    pub classes: Vec<ShapeClass>,
+    Ok(())
 }
 
 /// The tiles of one domain and how often the domain repeats.
@@ -153,9 +118,7 @@ impl Assembly {
     /// Repeat the domain `nx x ny` times, within the memory budget ([`MAX_INSTANCES`] placed
     /// tiles, [`MAX_TRIANGLES`] triangles); the grid is unchanged on error.
     pub fn set_grid(&mut self, nx: usize, ny: usize) -> Result<()> {
-        if nx == 0 || ny == 0 {
-            return Err(Error::Input(format!("grid {nx}x{ny}: both counts must be at least 1")));
-        }
+        check_grid([nx, ny])?;
         let cells = (nx as u64).saturating_mul(ny as u64);
         let instances = cells.saturating_mul(self.tiles.len() as u64);
         if instances > MAX_INSTANCES {

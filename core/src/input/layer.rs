@@ -9,10 +9,10 @@
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::curve::{ControlCurve, Interpolation};
-use crate::domain::Domain;
 use crate::error::{Error, Result};
-use crate::wallpaper::{self, Group};
+use crate::input::wallpaper::{self, Group};
+use crate::input::Domain;
+use crate::input::{ControlCurve, Interpolation};
 
 /// Relative tolerance (of `T`) for the bottom and top layers to count as `z = 0` and `z = T`.
 const END_TOLERANCE: f64 = 1e-9;
@@ -93,7 +93,7 @@ impl LayerStack {
                 ControlCurve::Points { points, interpolation: self.interpolation, tangents: None }
             })
             .collect();
-        crate::sites::check_separation(&curves, domain)?;
+        crate::input::check_separation(&curves, domain)?;
         Ok(curves)
     }
 }
@@ -196,6 +196,11 @@ pub(crate) fn count_mismatch(
     origin: Origin,
     first_origin: Origin,
 ) -> Error {
+    // An empty layer has no least common multiple with anything (and would divide by zero).
+    if count == 0 || first == 0 {
+        let empty = if first == 0 { 0 } else { index };
+        return Error::Layer { index: empty, reason: "has no points".into() };
+    }
     let lcm = count / gcd(count, first) * first;
     let advice = |layer: usize, n: usize, origin: Origin| -> Option<String> {
         let factor = lcm / n;

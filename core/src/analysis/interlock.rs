@@ -33,8 +33,6 @@
 //! diagonal (`θ = ℓ ω`), so a unit of rotation moves a tile's farthest point by about one unit
 //! like a unit of translation; every tolerance below is relative to that scaling.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use glam::DVec3;
@@ -42,10 +40,10 @@ use nalgebra::{DMatrix, Matrix6, SymmetricEigen};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::assembly::{Assembly, Instance};
 use crate::error::{Error, Result};
-use crate::loft::Control;
-use crate::mesh::{Neighbor, Tile};
+use crate::job::Control;
+use crate::tiles::{Assembly, Instance};
+use crate::tiles::{Neighbor, Tile};
 
 /// Largest distance (relative to `ℓ`) of a triangle's vertices from a contact polygon's plane
 /// for the triangle to join it: far above the rounding of unwrapped coordinates, far below
@@ -308,16 +306,7 @@ struct Contacts {
 /// holds nothing or everything; [`Error::NoContact`] for a tile that touches no other tile;
 /// [`Error::Cancelled`]; [`Error::Geometry`] when the solver fails.
 pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Result<Analysis> {
-    let cancelled = || control.cancel.is_some_and(|c: &AtomicBool| c.load(Ordering::Relaxed));
-    let step = |fraction: f64| -> Result<()> {
-        if cancelled() {
-            return Err(Error::Cancelled);
-        }
-        if let Some(p) = control.progress {
-            p(fraction);
-        }
-        Ok(())
-    };
+    let step = |fraction: f64| control.checkpoint(fraction);
     step(0.0)?;
     let all = contacts(assembly)?;
     let count = all.instances.len();

@@ -14,11 +14,11 @@
 
 use glam::DVec3;
 
-use crate::assembly::Assembly;
-use crate::domain::Domain;
 use crate::error::{Error, Result};
 use crate::gat::triangulate;
-use crate::mesh::{Neighbor, Tile};
+use crate::input::Domain;
+use crate::tiles::Assembly;
+use crate::tiles::{Neighbor, Tile};
 
 /// The flat vault of `n x n` blocks on cells of side `a`, thickness `t`, top face width
 /// `top * a` (`0 < top < 1`).

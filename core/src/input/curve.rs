@@ -4,11 +4,16 @@
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
-use crate::domain::Domain;
 use crate::error::{Error, Result};
+use crate::input::Domain;
 
 /// Relative tolerance (of `T`) for a curve's end heights to count as `0` and `T`.
 const SPAN_TOLERANCE: f64 = 1e-9;
+/// Ends of a sampled host curve within this distance (relative to `T`) of `z = 0` or
+/// `z = T` count as reaching it ([`ControlCurve::from_samples`]).
+pub const END_SNAP: f64 = 1e-6;
+/// Consecutive samples of a host curve closer than this (relative to `T`) are one point.
+const DUPLICATE_SAMPLE: f64 = 1e-12;
 
 /// How a curve interpolates its control points.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -67,6 +72,58 @@ impl ControlCurve {
             interpolation: Interpolation::Linear,
             tangents: None,
         }
+    }
+
+    /// The control points of a curve sampled by a host (Blender, FreeCAD: an evaluated spline
+    /// in domain coordinates), ready for [`ControlCurve::through`]: ordered by increasing z
+    /// (a curve drawn from the top down is reversed), repeated samples dropped, and cut to
+    /// `0..T` by linear interpolation, ends within [`END_SNAP`] `T` snapped onto the caps.
+    ///
+    /// Errors: [`Error::Curve`] (with `index`) for fewer than two distinct points, a point
+    /// that is not finite, a curve that turns back in z, or one that does not reach both
+    /// `z = 0` and `z = T`.
+    pub fn from_samples(index: usize, samples: &[DVec3], thickness: f64) -> Result<Vec<DVec3>> {
+        let bad = |reason: String| Error::Curve { index, reason };
+        if let Some((k, p)) = samples.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+            return Err(bad(format!("point {k} = {p} is not finite")));
+        }
+        let mut pts: Vec<DVec3> = Vec::with_capacity(samples.len());
+        for &p in samples {
+            if pts.last().is_none_or(|q: &DVec3| q.distance(p) > DUPLICATE_SAMPLE * thickness) {
+                pts.push(p);
+            }
+        }
+        if pts.len() < 2 {
+            return Err(bad(format!("has {} distinct points, needs at least 2", pts.len())));
+        }
+        if pts[pts.len() - 1].z < pts[0].z {
+            pts.reverse();
+        }
+        if let Some(k) = (1..pts.len()).find(|&k| pts[k].z <= pts[k - 1].z) {
+            return Err(bad(format!(
+                "turns back in z near z = {:.4} (a control curve must cross every height of the domain exactly once)",
+                pts[k - 1].z
+            )));
+        }
+        let snap = END_SNAP * thickness;
+        let (z0, z1) = (pts[0].z, pts[pts.len() - 1].z);
+        if z0 > snap || z1 < thickness - snap {
+            return Err(bad(format!(
+                "spans z {z0:.4}..{z1:.4} of the domain, needs 0..{thickness:.4} (the full thickness of the domain)"
+            )));
+        }
+        let at = |z: f64| -> DVec3 {
+            let k = pts.partition_point(|p| p.z < z).clamp(1, pts.len() - 1);
+            let (a, b) = (pts[k - 1], pts[k]);
+            let s = ((z - a.z) / (b.z - a.z)).clamp(0.0, 1.0);
+            let p = a.lerp(b, s);
+            DVec3::new(p.x, p.y, z)
+        };
+        let mut out = Vec::with_capacity(pts.len());
+        out.push(at(0.0));
+        out.extend(pts.iter().copied().filter(|p| p.z > snap && p.z < thickness - snap));
+        out.push(at(thickness));
+        Ok(out)
     }
 
     /// A curve through `points` with the given interpolation.
@@ -197,6 +254,30 @@ fn tangent(points: &[DVec3], tangents: Option<&[DVec2]>, k: usize) -> DVec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn host_samples_are_oriented_and_cut_to_the_thickness() {
+        let down = [DVec3::new(1.0, 1.0, 2.5), DVec3::new(0.5, 0.5, 1.0), DVec3::new(0.0, 0.0, -0.5)];
+        let pts = ControlCurve::from_samples(3, &down, 2.0).expect("valid");
+        assert_eq!(pts.first().map(|p| p.z), Some(0.0));
+        assert_eq!(pts.last().map(|p| p.z), Some(2.0));
+        assert_eq!(pts.len(), 3);
+        // Linear between (0, 0, -0.5) and (0.5, 0.5, 1): z = 0 at a third of the way.
+        assert!((pts[0].x - 0.5 / 3.0).abs() < 1e-15, "{:?}", pts[0]);
+        let back =
+            [DVec3::ZERO, DVec3::new(0.0, 0.0, 1.0), DVec3::new(0.0, 0.0, 0.5), DVec3::new(0.0, 0.0, 2.0)];
+        assert!(
+            matches!(ControlCurve::from_samples(1, &back, 2.0), Err(Error::Curve { index: 1, reason }) if reason.contains("turns back"))
+        );
+        let short = [DVec3::ZERO, DVec3::new(0.0, 0.0, 1.0)];
+        assert!(
+            matches!(ControlCurve::from_samples(0, &short, 2.0), Err(Error::Curve { reason, .. }) if reason.contains("spans"))
+        );
+        let nan = [DVec3::ZERO, DVec3::splat(f64::NAN)];
+        assert!(
+            matches!(ControlCurve::from_samples(0, &nan, 2.0), Err(Error::Curve { reason, .. }) if reason.contains("finite"))
+        );
+    }
 
     fn domain() -> Domain {
         Domain::new(1.0, 1.0, 2.0).expect("valid domain")

@@ -2,7 +2,7 @@
 //! Voronoi cells of its samples (the "3D Boolean Voronoi algorithm", thesis 4.1).
 //!
 //! 1. Every skeleton is sampled at spacing `h` ([`Skeleton::sample`]).
-//! 2. The periodic Voronoi diagram of all samples ([`voronoi3d`]), walls at `z = 0` and `T`.
+//! 2. The periodic Voronoi diagram of all samples ([`voronoi`]), walls at `z = 0` and `T`.
 //! 3. Every cell vertex is welded, across all cells and periodic images, to one canonical
 //!    position within [`WELD`] `h` (in cell order: deterministic). A tile vertex is that
 //!    position plus a whole number of periods, so both sides of an interface use the same
@@ -12,18 +12,21 @@
 //!    tiles with opposite orientation: the tiles are conforming, their interfaces mirror
 //!    exactly, and their volumes add up to `W*H*T` up to rounding (the cells are exact).
 
+pub mod abeille;
+pub mod voronoi;
+
 use std::collections::HashMap;
 
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::assembly::Assembly;
-use crate::domain::Domain;
 use crate::error::{Error, Result};
-use crate::loft::Control;
-use crate::mesh::{Neighbor, Tile};
-use crate::skeleton::Skeleton;
-use crate::voronoi3d::{self, FaceNeighbor, VoronoiBox};
+use crate::input::Domain;
+use crate::input::Skeleton;
+use crate::job::Control;
+use crate::tiles::Assembly;
+use crate::tiles::{Neighbor, Tile};
+use voronoi::{FaceNeighbor, VoronoiBox};
 
 /// Distance, relative to the spacing `h`, within which cell vertices are welded into one: far
 /// above the plane tolerance of the engine (1e-10 of the mean spacing) and the rounding of
@@ -81,12 +84,12 @@ pub fn build_with(
         site.extend(std::iter::repeat_n(i as u32, samples.len()));
     }
     let vbox = VoronoiBox::new(domain.size, false)?;
-    let (wrapped, images) = voronoi3d::wrap_points(&points, &vbox)?;
+    let (wrapped, images) = voronoi::wrap_points(&points, &vbox)?;
     check_coincident(&points, &wrapped, &site, &vbox, COINCIDENT * h)?;
 
     // Cells, keeping only what the tiles need: faces to other skeletons or other periods,
     // and walls.
-    let cells = voronoi3d::map_cells(&wrapped, &vbox, control, |i, cell| {
+    let cells = voronoi::map_cells(&wrapped, &vbox, control, |i, cell| {
         let mut kept = KeptCell::default();
         for k in 0..cell.face_count() {
             let neighbor = cell.neighbors[k];

@@ -9,9 +9,9 @@ use glam::{DMat3, DVec2, DVec3};
 
 use rayon::prelude::*;
 
-use crate::assembly::Assembly;
 use crate::error::{Error, Result};
-use crate::mesh::Tile;
+use crate::tiles::Assembly;
+use crate::tiles::Tile;
 
 /// Eigenvalues of a vertex's normal matrix, normalised to trace 1 by the fan's area, below
 /// which a direction counts as unconstrained (pseudo-inverse): a fan whose normals spread by
@@ -22,9 +22,19 @@ const PSEUDO_INVERSE_CUTOFF: f64 = 1e-3;
 /// half-angle below about 7 degrees would otherwise move by more than `4 * gap`).
 const MAX_DISPLACEMENT_GAPS: f64 = 4.0;
 
+/// A printing clearance must be finite and `>= 0` ([`Error::Input`] naming it otherwise).
+pub fn check_gap(gap: f64) -> Result<()> {
+    if gap.is_finite() && gap >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Input(format!("clearance {gap} must be a finite gap >= 0")))
+    }
+}
+
 /// `assembly` with every tile [`shrink`]ed by `gap` (the CLI's `--clearance`, the front ends'
 /// clearance option); errors name the tile.
 pub fn shrink_assembly(assembly: &Assembly, gap: f64) -> Result<Assembly> {
+    check_gap(gap)?;
     let tiles = assembly
         .tiles
         .par_iter()
@@ -389,7 +399,8 @@ fn rotate_columns(m: &mut [[f64; 3]; 3], p: usize, q: usize, c: f64, s: f64) {
 mod tests {
     use super::*;
     use crate::export::fixtures::{box_tile, unit_cube};
-    use crate::mesh::Neighbor;
+    use crate::job::Control;
+    use crate::tiles::Neighbor;
 
     fn assert_valid(tile: &Tile) {
         let check = tile.check();
@@ -547,9 +558,9 @@ mod tests {
 
     #[test]
     fn shrink_sides_of_a_hexagonal_prism_loft() {
-        use crate::curve::ControlCurve;
-        use crate::domain::Domain;
-        use crate::loft::{build, Control, LoftOptions};
+        use crate::input::ControlCurve;
+        use crate::input::Domain;
+        use crate::loft::{build, LoftOptions};
         let h = 3f64.sqrt() / 2.0;
         let domain = Domain::new(2.0, 2.0 * h, 1.0).expect("valid domain");
         let sites = [DVec2::new(0.0, 0.0), DVec2::new(1.0, 0.0), DVec2::new(0.5, h), DVec2::new(1.5, h)];

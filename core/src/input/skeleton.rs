@@ -5,8 +5,8 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::domain::Domain;
 use crate::error::{Error, Result};
+use crate::input::Domain;
 
 /// One site: segments and triangles that together form one connected shape (a T, a V, two
 /// triangles...). Its tile is the union of the Voronoi cells of its samples.

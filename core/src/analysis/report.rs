@@ -4,9 +4,9 @@
 
 use serde::Serialize;
 
-use crate::assembly::{Assembly, ShapeClasses, TopologyEvent};
-use crate::mesh::Neighbor;
 use crate::preset::Recipe;
+use crate::tiles::Neighbor;
+use crate::tiles::{Assembly, ShapeClasses, TopologyEvent};
 
 /// Largest relative difference between the tile volumes of one domain and `W*H*T` for a
 /// tiling to be valid (DESIGN.md, invariants for lofts).
@@ -176,8 +176,8 @@ impl Report {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::domain::Domain;
     use crate::export::fixtures::box_tile;
+    use crate::input::Domain;
     use glam::DVec3;
 
     fn two_boxes() -> Assembly {

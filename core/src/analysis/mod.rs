@@ -1,0 +1,5 @@
+//! Analyses of an assembly: the validation [`report`] (mesh invariants, volumes, congruence
+//! classes, topology events) and the [`interlock`]ing analysis (can any block move?).
+
+pub mod interlock;
+pub mod report;

@@ -1,0 +1,330 @@
+//! Placing an assembly in a host scene: one prototype mesh per congruence class, centred on
+//! its centroid, and per placed tile the transform that takes the prototype onto it. Every
+//! host (USD, Blender, FreeCAD, C++) uses this one plan, so a tile lands at the same place
+//! with the same colour everywhere.
+//!
+//! The convention: a placed tile is `position + orientation * (scale * p)` of its
+//! prototype's local points `p`, with `scale = (1, 1, -1)` for a mirror image and
+//! `(1, 1, 1)` otherwise. A host that must not use a negative scale (rigid-body physics,
+//! CAD solids) instances [`Prototype::mirrored`] (the mesh reflected in local `z = 0`) with
+//! the proper motion [`Placement::rigid`] instead; both give the same world points.
+
+use glam::{DMat3, DMat4, DQuat, DVec3};
+
+use crate::error::{Error, Result};
+use crate::tiles::{Assembly, RigidMap, ShapeClasses, Tile};
+
+/// One unique tile shape: the mesh of its congruence class's prototype, centred.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Prototype {
+    /// Prim name, `shape_<k>` for class `k`.
+    pub name: String,
+    /// Index of the prototype tile in the domain.
+    pub tile: usize,
+    /// Where the local origin of `mesh` lies in the prototype tile's coordinates (its centroid).
+    pub centre: DVec3,
+    /// The prototype tile moved by `-centre`.
+    pub mesh: Tile,
+    /// Display colour (linear RGB in `[0, 1]`), one per shape: [`palette`] of the class.
+    pub color: [f32; 3],
+}
+
+impl Prototype {
+    /// The prototype's mesh reflected in its local plane `z = 0` (`z -> -z`, triangles
+    /// reversed so they still face outward): the mesh a host places by [`Placement::rigid`]
+    /// for a mirror image, since `rigid * mirrored(p) = position + orientation * (scale * p)`.
+    pub fn mirrored(&self) -> Tile {
+        let mut mesh = self.mesh.clone();
+        for v in &mut mesh.vertices {
+            v.z = -v.z;
+        }
+        for t in &mut mesh.triangles {
+            t.swap(1, 2);
+        }
+        mesh
+    }
+}
+
+/// One placed tile: its prototype and the transform `position + orientation * (scale * p)`
+/// that takes the prototype's local points onto the tile's own world-space points, in the
+/// order in which a PointInstancer applies it (scale, then orientation, then translation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Placement {
+    /// Prim / instance name, as [`Assembly::instance_name`].
+    pub name: String,
+    /// Index of the placed tile in the domain.
+    pub tile: usize,
+    /// Grid cell `[gx, gy]` of the placed tile.
+    pub cell: [usize; 2],
+    /// Index into [`Scene::prototypes`].
+    pub prototype: usize,
+    /// Translation.
+    pub position: DVec3,
+    /// Proper rotation (unit quaternion, `w >= 0`).
+    pub orientation: DQuat,
+    /// `(1, 1, 1)`, or `(1, 1, -1)` for a mirror image.
+    pub scale: DVec3,
+}
+
+impl Placement {
+    /// The placed position of a local prototype point.
+    pub fn apply(&self, p: DVec3) -> DVec3 {
+        self.position + self.orientation * (self.scale * p)
+    }
+
+    /// The linear part of the transform (`orientation * diag(scale)`), determinant +-1.
+    pub fn linear(&self) -> DMat3 {
+        DMat3::from_quat(self.orientation) * DMat3::from_diagonal(self.scale)
+    }
+
+    /// Whether the placement mirrors the prototype (negative scale).
+    pub fn is_mirror(&self) -> bool {
+        self.scale.z < 0.0
+    }
+
+    /// The proper rigid motion (rotation, then translation) that takes the prototype's mesh,
+    /// or its [`Prototype::mirrored`] mesh for a mirror image, onto the placed tile: the
+    /// transform of a host object that must not carry a negative scale. Column-major, column
+    /// vectors (`p' = M p`), as [`DMat4`] stores it.
+    pub fn rigid(&self) -> DMat4 {
+        DMat4::from_rotation_translation(self.orientation, self.position)
+    }
+
+    /// [`Placement::rigid`] as 16 numbers, row-major (`m[4 * row + column]`), the layout of
+    /// numpy, FreeCAD's `App.Matrix(*m)` and C++ row-major arrays.
+    pub fn rigid_row_major(&self) -> [f64; 16] {
+        self.rigid().transpose().to_cols_array()
+    }
+}
+
+/// What the stage holds, independent of the file format: prototypes and their placements.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// One per congruence class, in class order.
+    pub prototypes: Vec<Prototype>,
+    /// One per placed tile, in [`Assembly::instances`] order.
+    pub placements: Vec<Placement>,
+}
+
+impl Scene {
+    /// Plan the stage of `assembly`: its congruence classes as centred prototypes and every
+    /// placed tile as a prototype index with a scale-orient-translate transform.
+    pub fn plan(assembly: &Assembly) -> Result<Scene> {
+        Scene::plan_with(assembly, &assembly.shape_classes())
+    }
+
+    /// [`Scene::plan`] with the congruence classes given: those of the unshrunk tiles for a
+    /// shrunk assembly (shrinking commutes with rigid motions, so the classes carry over and
+    /// need not be searched again). Errors: [`Error::Geometry`] when `shapes` does not fit
+    /// the assembly.
+    pub fn plan_with(assembly: &Assembly, shapes: &ShapeClasses) -> Result<Scene> {
+        let mut prototypes = Vec::with_capacity(shapes.classes.len());
+        // For each domain tile: (class, map from the prototype onto it).
+        let mut tile_map: Vec<Option<(usize, RigidMap)>> = vec![None; assembly.tiles.len()];
+        for (k, class) in shapes.classes.iter().enumerate() {
+            let tile = assembly.tiles.get(class.prototype).ok_or_else(|| {
+                Error::Geometry(format!(
+                    "shape class {k} names tile {} which does not exist",
+                    class.prototype
+                ))
+            })?;
+            let centre = tile.centroid();
+            prototypes.push(Prototype {
+                name: format!("shape_{k}"),
+                tile: class.prototype,
+                centre,
+                mesh: tile.translated(-centre),
+                color: palette(k),
+            });
+            for &(member, map) in &class.members {
+                if let Some(slot) = tile_map.get_mut(member) {
+                    *slot = Some((k, map));
+                }
+            }
+        }
+        let mut placements = Vec::with_capacity(assembly.tiles.len() * assembly.grid[0] * assembly.grid[1]);
+        for instance in assembly.instances() {
+            let (k, map) = tile_map[instance.tile].ok_or_else(|| {
+                Error::Geometry(format!("tile {} belongs to no shape class", instance.tile))
+            })?;
+            let (orientation, scale) = decompose(&map.rotation).ok_or_else(|| {
+                Error::Geometry(format!(
+                    "the map of shape class {k} onto tile {} is not a rigid motion",
+                    instance.tile
+                ))
+            })?;
+            let position = map.apply(prototypes[k].centre) + instance.translation;
+            placements.push(Placement {
+                name: assembly.instance_name(&instance),
+                tile: instance.tile,
+                cell: instance.cell,
+                prototype: k,
+                position: snap(position, ROUNDING * assembly.domain.size.length()),
+                orientation,
+                scale,
+            });
+        }
+        Ok(Scene { prototypes, placements })
+    }
+}
+
+/// Largest deviation from orthogonality (`|M^T M - I|`, entrywise) accepted for a map's
+/// rotation: congruence maps come from unit quaternions, so they are orthogonal to rounding.
+const ORTHOGONALITY: f64 = 1e-9;
+
+/// Split an orthogonal matrix into a proper rotation and a scale applied first:
+/// `m = rotation * diag(1, 1, +-1)`. `None` when `m` is not orthogonal.
+fn decompose(m: &DMat3) -> Option<(DQuat, DVec3)> {
+    let gram = m.transpose() * *m - DMat3::IDENTITY;
+    let off = gram
+        .x_axis
+        .abs()
+        .max_element()
+        .max(gram.y_axis.abs().max_element())
+        .max(gram.z_axis.abs().max_element());
+    if !off.is_finite() || off > ORTHOGONALITY {
+        return None;
+    }
+    let scale = if m.determinant() < 0.0 { DVec3::new(1.0, 1.0, -1.0) } else { DVec3::ONE };
+    let rotation = *m * DMat3::from_diagonal(scale);
+    let q = DQuat::from_mat3(&rotation).normalize();
+    let q = DQuat::from_array(q.to_array().map(|c| if c.abs() < ROUNDING { 0.0 } else { c })).normalize();
+    Some((if q.w < 0.0 { -q } else { q }, scale))
+}
+
+/// Rounding noise below which a coordinate is written as zero, relative to the magnitude it
+/// is compared with (a rotation's unit quaternion; a position's domain diagonal).
+const ROUNDING: f64 = 1e-12;
+
+/// `v` with the components of magnitude below `epsilon` set to zero (`-2.8e-16` -> `0`).
+fn snap(v: DVec3, epsilon: f64) -> DVec3 {
+    DVec3::select(v.abs().cmplt(DVec3::splat(epsilon)), DVec3::ZERO, v)
+}
+
+/// The one palette of every host: a distinct, stable colour for index `k` (a shape class,
+/// a tile or a placed tile, as the host colours them), linear RGB in `[0, 1]` as `f32`
+/// (what Blender stores and USD writes): hues a golden angle apart, saturation 0.55,
+/// value 0.9.
+pub fn palette(k: usize) -> [f32; 3] {
+    const GOLDEN: f64 = 0.381_966_011_250_105_1;
+    let hue = (0.58 + GOLDEN * k as f64).fract() * 6.0;
+    let (s, v) = (0.55, 0.9);
+    let c = v * s;
+    let x = c * (1.0 - ((hue % 2.0) - 1.0).abs());
+    let (r, g, b) = match hue as usize {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    [(r + m) as f32, (g + m) as f32, (b + m) as f32]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::job::Control;
+    use crate::preset::{self, Params};
+
+    fn preset_assembly(name: &str, grid: usize) -> Assembly {
+        let (mut assembly, _) =
+            preset::generate(name, &Params::new(), Control::default()).expect("preset builds");
+        assembly.set_grid(grid, grid).expect("small grid");
+        assembly
+    }
+
+    /// Largest distance from a placed point to the nearest vertex of `tile`.
+    fn set_distance(points: &[DVec3], tile: &Tile) -> f64 {
+        points
+            .iter()
+            .map(|p| tile.vertices.iter().map(|v| v.distance(*p)).fold(f64::INFINITY, f64::min))
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn placements_take_prototype_points_onto_every_tile() {
+        for name in preset::presets().iter().map(|p| p.name).take(6) {
+            let assembly = preset_assembly(name, 2);
+            let scene = Scene::plan(&assembly).expect("plan");
+            let placed = assembly.placed_tiles();
+            assert_eq!(scene.placements.len(), placed.len(), "{name}");
+            let tolerance = 1e-6 * assembly.domain.size.length();
+            for (placement, (tile_name, tile)) in scene.placements.iter().zip(&placed) {
+                assert_eq!(&placement.name, tile_name);
+                let proto = &scene.prototypes[placement.prototype];
+                let points: Vec<DVec3> = proto.mesh.vertices.iter().map(|&p| placement.apply(p)).collect();
+                let distance = set_distance(&points, tile);
+                assert!(distance < tolerance, "{name} {tile_name}: {distance}");
+                assert_eq!(points.len(), tile.vertices.len());
+                let det = placement.linear().determinant();
+                assert!((det.abs() - 1.0).abs() < 1e-9, "{name} {tile_name}: det {det}");
+                // The prototype's triangles keep their winding under a proper map, flip under a mirror.
+                let volume = crate::tiles::signed_volume(&points, &proto.mesh.triangles) * det.signum();
+                assert!((volume - tile.volume()).abs() < 1e-6 * tile.volume(), "{name} {tile_name}");
+            }
+        }
+    }
+
+    #[test]
+    fn prototypes_are_centred_with_one_colour_each() {
+        let scene = Scene::plan(&preset_assembly("hex-quad-hex", 1)).expect("plan");
+        assert!(!scene.prototypes.is_empty());
+        for proto in &scene.prototypes {
+            assert!(proto.mesh.centroid().length() < 1e-9, "{}", proto.name);
+            assert!(proto.color.iter().all(|c| (0.0..=1.0).contains(c)));
+        }
+        let mut colors: Vec<[u32; 3]> = scene.prototypes.iter().map(|p| p.color.map(f32::to_bits)).collect();
+        colors.sort();
+        colors.dedup();
+        assert_eq!(colors.len(), scene.prototypes.len());
+    }
+
+    #[test]
+    fn decompose_splits_mirrors_into_rotation_and_negative_z_scale() {
+        let rotation = DMat3::from_quat(DQuat::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), 0.7));
+        let mirror = rotation * DMat3::from_diagonal(DVec3::new(-1.0, 1.0, 1.0));
+        for m in [rotation, mirror, -DMat3::IDENTITY] {
+            let (q, s) = decompose(&m).expect("orthogonal");
+            let back = DMat3::from_quat(q) * DMat3::from_diagonal(s);
+            assert!((back - m).to_cols_array().iter().all(|d| d.abs() < 1e-12), "{m:?}");
+            assert!(q.w >= 0.0);
+            assert_eq!(s.z < 0.0, m.determinant() < 0.0);
+        }
+        assert!(decompose(&DMat3::from_diagonal(DVec3::new(2.0, 1.0, 1.0))).is_none());
+        assert!(decompose(&DMat3::from_diagonal(DVec3::splat(f64::NAN))).is_none());
+    }
+
+    #[test]
+    fn mirrored_prototypes_placed_rigidly_give_the_tile() {
+        // scutoid and pent-quad-pent have mirror-image members.
+        let mut mirrors = 0;
+        for name in ["pent-quad-pent", "scutoid", "p4g"] {
+            let assembly = preset_assembly(name, 1);
+            let scene = Scene::plan(&assembly).expect("plan");
+            for placement in &scene.placements {
+                let proto = &scene.prototypes[placement.prototype];
+                let mesh = if placement.is_mirror() { proto.mirrored() } else { proto.mesh.clone() };
+                mirrors += usize::from(placement.is_mirror());
+                let m = placement.rigid();
+                assert!((m.determinant() - 1.0).abs() < 1e-12);
+                let points: Vec<DVec3> = mesh.vertices.iter().map(|&p| m.transform_point3(p)).collect();
+                let tile = &assembly.tiles[placement.tile];
+                assert!(set_distance(&points, tile) < 1e-9, "{name} {}", placement.name);
+                let volume = crate::tiles::signed_volume(&points, &mesh.triangles);
+                assert!((volume - tile.volume()).abs() < 1e-9, "{name} {}: {volume}", placement.name);
+                let r = placement.rigid_row_major();
+                let q = DVec3::new(0.3, -0.2, 0.1);
+                let by_rows = DVec3::new(
+                    r[0] * q.x + r[1] * q.y + r[2] * q.z + r[3],
+                    r[4] * q.x + r[5] * q.y + r[6] * q.z + r[7],
+                    r[8] * q.x + r[9] * q.y + r[10] * q.z + r[11],
+                );
+                assert!((by_rows - m.transform_point3(q)).length() < 1e-12);
+            }
+        }
+        assert!(mirrors > 0, "no preset of the test has a mirror image");
+    }
+}

@@ -1,0 +1,161 @@
+"""The kernel's one entry point: every input the CLI reads, Python reads the same way, and gets
+the same tiles (the CLI is the reference: another front end over the same `build`)."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tessera
+
+ROOT = Path(__file__).resolve().parents[2]
+
+DATA = ROOT / "tests" / "data"
+#: The shared sites files of the cross-language tests (C++ builds the same ones).
+SKELETONS = json.loads((DATA / "skeletons.json").read_text())
+WEAVE = json.loads((DATA / "weave.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def cli() -> Path:
+    """The `tessera` CLI of this checkout (built if missing; cargo is on every test machine)."""
+    exe = ROOT / "target" / "release" / "tessera"
+    cargo = shutil.which("cargo")
+    if cargo is not None:
+        subprocess.run(
+            [cargo, "build", "--release", "--quiet", "-p", "tessera-core", "--bin", "tessera"],
+            cwd=ROOT,
+            check=True,
+        )
+    assert exe.is_file(), f"no CLI at {exe}"
+    return exe
+
+
+@pytest.mark.parametrize("sites", [SKELETONS, WEAVE], ids=["skeletons", "weave"])
+def test_gat_sites_files_give_the_cli_tiles(tmp_path: Path, cli: Path, sites: dict) -> None:
+    path = tmp_path / "sites.json"
+    path.write_text(json.dumps(sites))
+    out = subprocess.run(
+        [str(cli), "generate", "--sites", str(path), "-o", str(tmp_path / "cli.obj"), "--report", str(tmp_path / "cli.json")],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    report = json.loads((tmp_path / "cli.json").read_text())
+    expected = len(sites["skeletons"]) if "skeletons" in sites else sum(map(len, sites["weave"]["matrix"]))
+    assert report["tile_count"] == expected, out.stdout
+
+    for given in (path, str(path), path.read_text()):
+        a = tessera.from_sites(given)
+        assert len(a) == report["tile_count"]
+        volumes = [t.volume for t in a.tiles]
+        assert volumes == [t["volume"] for t in report["tiles"]]
+        assert sum(volumes) == pytest.approx(float(np.prod(sites["domain"]["size"])), rel=1e-9)
+        a.export(tmp_path / "py.obj")
+        assert (tmp_path / "py.obj").read_bytes() == (tmp_path / "cli.obj").read_bytes()
+    # The report differs only by the origin: the CLI and Python build the same assembly.
+    assert tessera.from_sites(path).report() == report
+
+
+def test_sites_errors_are_their_own_classes(tmp_path: Path) -> None:
+    bad_weave = dict(WEAVE, weave=dict(WEAVE["weave"], matrix=[[1, 2], [0, 1]]))
+    with pytest.raises(tessera.WeaveError, match=r"\(0, 1\) = 2"):
+        tessera.from_sites(json.dumps(bad_weave))
+    outside = json.loads(json.dumps(SKELETONS))
+    outside["skeletons"][1]["triangles"][0][0][2] = 1.5
+    with pytest.raises(tessera.SkeletonError, match="outside") as info:
+        tessera.from_sites(json.dumps(outside))
+    assert info.value.index == 1
+    same = json.loads(json.dumps(SKELETONS))
+    same["skeletons"][1] = same["skeletons"][0]
+    with pytest.raises(tessera.CoincidentSamplesError) as meet:
+        tessera.from_sites(json.dumps(same))
+    assert (meet.value.a, meet.value.b) == (0, 1)
+    assert len(meet.value.point) == 3 and meet.value.distance >= 0.0
+    with pytest.raises(tessera.DomainError, match="domain"):
+        tessera.from_curves([[[0, 0, 0], [0, 0, 1]]], (0.0, 1.0, 1.0))
+    with pytest.raises(tessera.EmptySitesError):
+        tessera.from_curves([], (1.0, 1.0, 1.0))
+    layers = {"domain": {"size": [1, 1, 1]}, "layers": [{"z": 0, "points": [[0.5, 0.5]]}, {"z": 1, "points": []}]}
+    with pytest.raises(tessera.LayerError) as layer:
+        tessera.from_sites(json.dumps(layers))
+    assert layer.value.index == 1
+
+
+def kernel_variants() -> list[str]:
+    """The variants of `tessera_core::Error`, read from its source (an oracle apart from the
+    binding's own table)."""
+    source = (ROOT / "core" / "src" / "error.rs").read_text()
+    body = source[source.index("pub enum Error {") : source.index("\n}\n", source.index("pub enum Error {"))]
+    return re.findall(r"^    ([A-Z]\w*)\b", body, flags=re.M)
+
+
+def test_every_kernel_error_variant_has_its_own_class_and_fields() -> None:
+    examples = dict(tessera._tessera._kernel_error_examples())
+    variants = kernel_variants()
+    assert sorted(examples) == sorted(variants)
+    classes = {name: type(exc) for name, exc in examples.items()}
+    # One class per variant; the catch-all InputError only for Error::Input.
+    assert len(set(classes.values())) == len(variants)
+    for name, exc in examples.items():
+        assert isinstance(exc, tessera.TesseraError), name
+        assert type(exc).__name__ == f"{name}Error", name
+        assert type(exc).__module__ == "tessera"
+        assert str(exc), name
+    fields = {
+        "Curve": {"index": 3},
+        "CoincidentSites": {"a": 1, "b": 2, "z": 0.5},
+        "Skeleton": {"index": 4},
+        "CoincidentSamples": {"a": 5, "b": 6, "point": (0.1, 0.2, 0.3)},
+        "Layer": {"index": 7},
+        "UnknownGroup": {"name": "p7"},
+        "UnknownPreset": {"name": "nope"},
+        "Parameter": {"preset": "hex-quad-hex", "key": "rows"},
+        "Budget": {"what": "tiles", "requested": 9, "limit": 8},
+        "Write": {"filename": "/nowhere/x.obj", "errno": 13},
+        "NoContact": {"tile": "tile_0"},
+        "UnknownTile": {"name": "tile_99", "example": "tile_0_0_0", "count": 9},
+        "FeatureDisabled": {"feature": "usd"},
+    }
+    for name, expected in fields.items():
+        for key, value in expected.items():
+            assert getattr(examples[name], key) == value, (name, key)
+
+
+def test_host_curves_are_checked_by_the_kernel() -> None:
+    down = np.array([[1.0, 1.0, 2.5], [0.5, 0.5, 1.0], [0.0, 0.0, -0.5]])
+    pts = tessera.curve_from_samples(down, 2.0, index=4)
+    assert pts[0, 2] == 0.0 and pts[-1, 2] == 2.0
+    assert np.all(np.diff(pts[:, 2]) > 0)
+    with pytest.raises(tessera.CurveError, match="turns back") as info:
+        tessera.curve_from_samples([[0, 0, 0], [0, 0, 1.5], [0, 0, 1.0], [0, 0, 2]], 2.0, index=4)
+    assert info.value.index == 4
+    with pytest.raises(tessera.CurveError, match="spans"):
+        tessera.curve_from_samples([[0, 0, 0], [0, 0, 1.0]], 2.0)
+
+
+def test_scene_places_every_tile_with_one_convention() -> None:
+    a = tessera.generate("scutoid", (2, 1))
+    scene = a.scene()
+    assert len(scene.prototypes) == len(a.shape_classes())
+    placed = dict(a.placed_tiles())
+    mirrors = 0
+    for p in scene.placements:
+        proto = scene.prototypes[p.shape]
+        verts = proto.mirrored_vertices if p.mirror else proto.vertices
+        m = p.matrix
+        assert np.linalg.det(m[:3, :3]) == pytest.approx(1.0, abs=1e-12)
+        world = verts @ m[:3, :3].T + m[:3, 3]
+        tile = placed[p.name].vertices
+        # Same vertex sets (the kernel's congruence maps are exact to rounding).
+        d = np.linalg.norm(world[:, None, :] - tile[None, :, :], axis=2).min(axis=1)
+        assert d.max() < 1e-9, p.name
+        assert proto.color == tessera.palette(p.shape)
+        mirrors += p.mirror
+    assert mirrors > 0, "the scutoid has mirror images"
