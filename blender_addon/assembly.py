@@ -22,8 +22,6 @@ failed build changes nothing but the assembly's `error` text.
 
 from __future__ import annotations
 
-import colorsys
-import functools
 import json
 import time
 import traceback
@@ -36,13 +34,11 @@ import numpy as np
 import numpy.typing as npt
 from mathutils import Matrix
 
-from . import interlock, transfer
-from .properties import decimal_value
+from . import scene, transfer
+from .scene import decimal_value
 
 # The material every tile mesh uses: base colour from the object's colour (Object Info).
 MATERIAL_NAME = "Tessera Tile"
-# Golden-ratio hue steps give neighbouring tile indices well separated colours.
-_GOLDEN = 0.618033988749895
 
 Progress = Callable[[float], object]
 
@@ -65,7 +61,7 @@ class Plan:
 
     assembly: Any
     report: dict[str, Any]
-    # (prototype tile, mirrored) -> (vertices, triangles)
+    # (unique shape, mirrored) -> (vertices, triangles) of the kernel's prototype mesh
     meshes: dict[tuple[int, bool], tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]]
     placements: list[Placement] = field(default_factory=list)
     shape_of: list[int] = field(default_factory=list)
@@ -98,74 +94,45 @@ def kernel_call(props: Any, progress: Progress | None = None) -> Any:
     return tessera.generate(props.preset, grid, progress=progress, **props.param_values())
 
 
-def _shrunk_tiles(assembly: Any, gap: float) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]]:
-    """The domain's tiles shrunk by the kernel's clearance offset (`Assembly.shrunk`)."""
-    return [(t.vertices, t.triangles) for t in assembly.shrunk(gap).tiles]
-
-
 def build_plan(props: Any, progress: Progress | None = None) -> Plan:
     """Everything the scene needs, computed in memory; raises `tessera.TesseraError` (or an
-    `InputError` of the add-on's own checks) without touching the scene."""
+    `InputError` of the add-on's own checks) without touching the scene.
+
+    Meshes and placements are the kernel's placement plan (`Assembly.scene()`): one centred
+    mesh per unique shape and one for its mirror image (the kernel's convention: reflected in
+    the local plane z = 0), each tile placed by a proper rigid motion."""
     start = time.perf_counter()
     assembly = kernel_call(props, progress)
     kernel_done = time.perf_counter()
     report = assembly.report()
-    classes = assembly.shape_classes()
-    shape_of = assembly.shape_of()
-    tiles = assembly.tiles
-    if props.clearance > 0.0:
-        arrays = _shrunk_tiles(assembly, decimal_value(props.clearance))
-        report["clearance"] = decimal_value(props.clearance)
-    else:
-        arrays = [(t.vertices, t.triangles) for t in tiles]
-
-    # Per tile of the domain: its mesh (class prototype, mirrored?) and local matrix.
-    local: dict[int, tuple[tuple[int, bool], Matrix, int]] = {}
+    gap = decimal_value(props.clearance) if props.clearance > 0.0 else 0.0
+    plan_scene = assembly.scene(clearance=gap)
+    if gap > 0.0:
+        report["clearance"] = gap
+    prototypes = plan_scene.prototypes
     meshes: dict[tuple[int, bool], tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]] = {}
-    for shape, cls in enumerate(classes):
-        for member in cls.members:
-            m = np.array(member.matrix, dtype=np.float64)
-            if member.mirror:
-                # rotation @ diag(-1, 1, 1): a proper rotation of the mirrored prototype.
-                m[:3, 0] *= -1.0
-            key = (cls.prototype, bool(member.mirror))
-            meshes[key] = arrays[cls.prototype]
-            local[member.tile] = (key, Matrix(m.tolist()), shape)
-
     placements = []
-    for instance, name in zip(assembly.instances(), assembly.instance_names(), strict=True):
-        key, matrix, shape = local[instance.tile]
-        placed = Matrix.Translation(instance.translation) @ matrix
-        placements.append(Placement(name, instance.tile, tuple(instance.cell), shape, key, placed))
+    for p in plan_scene.placements:
+        key = (p.shape, bool(p.mirror))
+        if key not in meshes:
+            proto = prototypes[p.shape]
+            meshes[key] = (
+                (proto.mirrored_vertices, proto.mirrored_triangles) if p.mirror else (proto.vertices, proto.triangles)
+            )
+        placements.append(Placement(p.name, p.tile, tuple(p.cell), p.shape, key, Matrix(p.matrix.tolist())))
     end = time.perf_counter()
     return Plan(
         assembly=assembly,
         report=report,
         meshes=meshes,
         placements=placements,
-        shape_of=list(shape_of),
+        shape_of=list(assembly.shape_of()),
         seconds=end - start,
         timings={"kernel": kernel_done - start, "analysis": end - kernel_done},
     )
 
 
 # ----------------------------------------------------------------------------- scene
-
-
-def tile_objects(root: bpy.types.Object) -> list[bpy.types.Object]:
-    """The tile objects of an assembly."""
-    return [c for c in root.children if c.tessera.role == "TILE"]
-
-
-def assembly_of(ob: bpy.types.Object | None) -> bpy.types.Object | None:
-    """The assembly object of `ob` (itself, or the parent of a tile), or None."""
-    if ob is None:
-        return None
-    if ob.tessera.role == "ASSEMBLY":
-        return ob
-    if ob.tessera.role == "TILE" and ob.parent is not None and ob.parent.tessera.role == "ASSEMBLY":
-        return ob.parent
-    return None
 
 
 def tile_material() -> bpy.types.Material:
@@ -190,16 +157,6 @@ def tile_material() -> bpy.types.Material:
     return mat
 
 
-@functools.lru_cache(maxsize=4096)
-def tile_colour(index: int) -> tuple[float, float, float, float]:
-    """A distinct, saturated colour for tile or class `index` (float32 values, as Blender
-    stores them, so a colour read back compares equal)."""
-    hue = (0.08 + index * _GOLDEN) % 1.0
-    rgb = colorsys.hsv_to_rgb(hue, 0.65, 0.8)
-    r, g, b = (float(np.float32(c)) for c in rgb)
-    return (r, g, b, 1.0)
-
-
 def _mesh_name(root: bpy.types.Object, shape: int, mirror: bool) -> str:
     return f"{root.name}.shape_{shape}" + (".mirror" if mirror else "")
 
@@ -208,6 +165,11 @@ def _mesh_name(root: bpy.types.Object, shape: int, mirror: bool) -> str:
 # and shape classes), transfer (arrays into meshes), objects (finding the existing tiles,
 # placing the tile objects, report, colours).
 last_timings: dict[str, float] = {}
+
+
+tile_objects = scene.tile_objects
+assembly_of = scene.assembly_of
+recolour = scene.recolour
 
 
 def tile_mesh(ob: bpy.types.Object) -> bpy.types.Mesh | None:
@@ -261,18 +223,15 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
 
     material = tile_material()
     scanned = time.perf_counter()
-    shape_index = {}
-    for p in plan.placements:
-        shape_index.setdefault(p.mesh, p.shape)
     target: dict[tuple[int, bool], bpy.types.ID] = {}
     spare = list(old_meshes)
     spare_prototypes = list(old_prototypes)
     for key in sorted(plan.meshes):
         vertices, triangles = plan.meshes[key]
-        name = _mesh_name(root, shape_index.get(key, key[0]), key[1])
+        name = _mesh_name(root, key[0], key[1])
         me = spare.pop(0) if spare else bpy.data.meshes.new(name)
         me.name = name
-        transfer.fill_mesh(me, vertices, triangles, mirror=key[1])
+        transfer.fill_mesh(me, vertices, triangles)
         if me.materials.get(material.name) is None:
             me.materials.clear()
             me.materials.append(material)
@@ -312,7 +271,7 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
         if tp.shape != p.shape or tp.mirrored != p.mesh[1]:
             tp.shape = p.shape
             tp.mirrored = p.mesh[1]
-        colour = tile_colour(_colour_index(colour_by, p.tile, p.shape, number))
+        colour = scene.tile_colour(scene.colour_index(colour_by, p.tile, p.shape, number))
         if tuple(ob.color) != colour:
             ob.color = colour
     for ob in [*by_key.values(), *dropped]:
@@ -327,7 +286,7 @@ def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
 
     props.report.fill(plan.report, plan.seconds)
     props.error = ""
-    interlock.forget(root)
+    scene.forget_analysis(root)
     _remember(root, plan)
     last_timings.clear()
     last_timings.update(plan.timings)
@@ -352,22 +311,6 @@ def _prototype(
     proto.name = name
     coll["tessera_prototype"] = root.name
     return coll
-
-
-def _colour_index(colour_by: str, tile: int, shape: int, placed: int) -> int:
-    return {"SHAPE": shape, "PLACED": placed}.get(colour_by, tile)
-
-
-def recolour(root: bpy.types.Object) -> None:
-    """Object colours of the tiles by tile index, shape class or placed tile."""
-    colour_by = root.tessera.colour_by
-    objects = tile_objects(root)
-    # Placed tiles are numbered in the kernel's instance order: cell by cell, x fastest.
-    objects.sort(key=lambda o: (o.tessera.cell[1], o.tessera.cell[0], o.tessera.tile))
-    for number, ob in enumerate(objects):
-        tp = ob.tessera
-        ob.color = tile_colour(_colour_index(colour_by, tp.tile, tp.shape, number))
-    interlock.mark_colours(root)
 
 
 # The last plan of each assembly (by the object's session id), for export without a rebuild.
@@ -410,55 +353,20 @@ def current_plan(root: bpy.types.Object, progress: Progress | None = None) -> Pl
 # ----------------------------------------------------------------------------- rebuilding
 
 
-class _Progress:
-    """The window manager's progress indicator, driven by the kernel's progress callback."""
-
-    def __init__(self, wm: bpy.types.WindowManager | None) -> None:
-        self.wm = wm
-
-    def __enter__(self) -> _Progress:
-        if self.wm is not None:
-            self.wm.progress_begin(0, 1000)
-        return self
-
-    def __call__(self, fraction: float) -> None:
-        if self.wm is not None:
-            self.wm.progress_update(int(1000 * min(max(fraction, 0.0), 1.0)))
-
-    def __exit__(self, *exc: object) -> None:
-        if self.wm is not None:
-            self.wm.progress_end()
-
-
-def window_manager() -> bpy.types.WindowManager | None:
-    """The window manager, if there is one."""
-    wms = bpy.data.window_managers
-    return wms[0] if len(wms) else None
-
-
-def error_text(error: BaseException) -> str:
-    """What the panel shows for a failed build."""
-    import tessera
-
-    if isinstance(error, tessera.TesseraError):
-        return str(error)
-    return f"{type(error).__name__}: {error}"
-
-
 def rebuild(root: bpy.types.Object) -> BaseException | None:
     """Regenerate the assembly `root` from its recipe. On failure the scene stays as it was,
     the message goes to `root.tessera.error` and the error is returned; None on success."""
     import tessera
 
     try:
-        with _Progress(window_manager()) as progress:
+        with scene.ProgressBar() as progress:
             plan = build_plan(root.tessera, progress)
     except tessera.TesseraError as e:
-        root.tessera.error = error_text(e)
+        root.tessera.error = scene.error_text(e)
         return e
     except Exception as e:  # a bug of the add-on: report it, never break the scene
         traceback.print_exc()
-        root.tessera.error = error_text(e)
+        root.tessera.error = scene.error_text(e)
         return e
     apply_plan(root, plan)
     return None
@@ -495,7 +403,7 @@ def create(
     root = bpy.data.objects.new(name, None)
     try:
         setup(root.tessera)
-        with _Progress(window_manager()) as progress:
+        with scene.ProgressBar() as progress:
             plan = build_plan(root.tessera, progress)
     except BaseException:
         bpy.data.objects.remove(root)

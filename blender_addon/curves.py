@@ -4,8 +4,9 @@ The domain is an axis-aligned box in world space: the bounds of an empty (its di
 scaled) or of any other object (its evaluated bounding box). Its lower corner is the origin
 of the kernel's coordinates; W x H is the periodic rectangle, T the thickness. Each curve
 is the polyline of its evaluated points (Blender's own tessellation of the spline, modifiers
-included) in world space, relative to that corner, oriented so z increases, and cut to
-0 <= z <= T. Everything else (coincident sites, degenerate input) is checked by the kernel.
+included) in world space, relative to that corner; the kernel orients it so z increases,
+cuts it to 0 <= z <= T (`tessera.curve_from_samples`) and checks everything else (turning
+back in z, coincident sites, degenerate input).
 """
 
 from __future__ import annotations
@@ -17,10 +18,6 @@ import bpy
 import numpy as np
 import numpy.typing as npt
 from mathutils import Vector
-
-# Relative to T: ends of a curve this close to z = 0 or z = T are snapped onto them.
-END_SNAP = 1e-6
-
 
 class CurveInputError(ValueError):
     """A selection or curve that cannot be a set of control curves; names the object."""
@@ -67,32 +64,15 @@ def sample(
         )
     m = np.array(ob.matrix_world, dtype=np.float64)
     pts = co.reshape(-1, 3) @ m[:3, :3].T + m[:3, 3] - np.array(origin, dtype=np.float64)
-    if pts[-1, 2] < pts[0, 2]:
-        pts = pts[::-1]
-    dz = np.diff(pts[:, 2])
-    if np.any(dz <= 0.0):
-        k = int(np.argmax(dz <= 0.0))
-        raise CurveInputError(
-            f"curve '{ob.name}' turns back in z near z = {pts[k, 2]:.4g} (a control curve must cross "
-            "every height of the domain exactly once)"
-        )
-    return _clip(ob.name, pts, thickness)
+    # The kernel orients the points by z, drops repeats, cuts them to 0..T and names what is
+    # wrong; the message names the object instead of the curve's index.
+    import tessera
 
-
-def _clip(name: str, pts: npt.NDArray[np.float64], thickness: float) -> npt.NDArray[np.float64]:
-    """`pts` (z increasing) cut to 0..T by linear interpolation; ends within END_SNAP snap."""
-    snap = END_SNAP * thickness
-    z0, z1 = pts[0, 2], pts[-1, 2]
-    if z0 > snap or z1 < thickness - snap:
-        raise CurveInputError(
-            f"curve '{name}' spans z {z0:.4g}..{z1:.4g} of the domain, needs 0..{thickness:.4g} "
-            "(the full thickness of the domain box)"
-        )
-    z = pts[:, 2]
-    inside = (z > snap) & (z < thickness - snap)
-    bottom = np.array([np.interp(0.0, z, pts[:, 0]), np.interp(0.0, z, pts[:, 1]), 0.0])
-    top = np.array([np.interp(thickness, z, pts[:, 0]), np.interp(thickness, z, pts[:, 1]), thickness])
-    return np.vstack([bottom, pts[inside], top])
+    try:
+        return tessera.curve_from_samples(pts, thickness)
+    except tessera.CurveError as e:
+        reason = str(e).split(": ", 1)[-1]
+        raise CurveInputError(f"curve '{ob.name}' {reason}") from e
 
 
 def selection(context: bpy.types.Context) -> tuple[list[bpy.types.Object], bpy.types.Object]:

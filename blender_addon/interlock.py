@@ -22,12 +22,10 @@ from typing import Any
 import bpy
 from mathutils import Euler, Matrix, Vector
 
-from . import assembly
+from . import assembly, scene
 
-#: Object colour of the tiles a witness moves (the Tessera material shows object colours).
-MOVING_COLOUR = (1.0, 0.08, 0.02, 1.0)
-#: Object colour of the frame of fixed tiles while an analysis is shown.
-FIXED_COLOUR = (0.35, 0.35, 0.38, 1.0)
+MOVING_COLOUR = scene.MOVING_COLOUR
+FIXED_COLOUR = scene.FIXED_COLOUR
 #: Slider value 1 follows the witness for this many length units of time.
 MOTION_SCALE = 0.5
 
@@ -38,7 +36,7 @@ def _is_tile(ob: bpy.types.Object) -> bool:
 
 def _by_instance_name(root: bpy.types.Object, kernel: Any) -> dict[str, bpy.types.Object]:
     """The tile objects of `root` by the kernel's instance name (`Instance.name`)."""
-    by_key = {(ob.tessera.tile, *ob.tessera.cell): ob for ob in assembly.tile_objects(root)}
+    by_key = {(ob.tessera.tile, *ob.tessera.cell): ob for ob in scene.tile_objects(root)}
     out = {}
     for instance in kernel.instances():
         ob = by_key.get((instance.tile, *instance.cell))
@@ -62,7 +60,7 @@ def motion_matrix(reference: Vector, velocity: Vector, angular: Vector, t: float
     return Matrix.Translation(ref + Vector(velocity) * t) @ rotation @ Matrix.Translation(-ref)
 
 
-def analyse(root: bpy.types.Object, progress: assembly.Progress | None = None) -> tuple[Any, Any]:
+def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -> tuple[Any, Any]:
     """The kernel assembly of the tiles `root` shows and its analysis with the assembly's
     frame setting; raises `tessera.TesseraError` without touching the scene."""
     plan = assembly.current_plan(root, progress)
@@ -120,10 +118,10 @@ def run(root: bpy.types.Object) -> BaseException | None:
 
     start = time.perf_counter()
     try:
-        with assembly._Progress(assembly.window_manager()) as progress:
+        with scene.ProgressBar() as progress:
             kernel, result = analyse(root, progress)
     except tessera.TesseraError as e:
-        root.tessera.interlock.error = assembly.error_text(e)
+        root.tessera.interlock.error = scene.error_text(e)
         return e
     apply(root, kernel, result, time.perf_counter() - start)
     return None
@@ -134,7 +132,7 @@ def clear(root: bpy.types.Object) -> None:
     state = root.tessera.interlock
     if state.motion != 0.0:
         state.motion = 0.0  # its update moves the tiles back to rest
-    for ob in assembly.tile_objects(root):
+    for ob in scene.tile_objects(root):
         tp = ob.tessera
         if tp.moving:
             tp.moving = False
@@ -144,33 +142,14 @@ def clear(root: bpy.types.Object) -> None:
     state.moving_tiles = 0
     state.summary = ""
     state.witness = ""
-    assembly.recolour(root)
-
-
-def forget(root: bpy.types.Object) -> None:
-    """After a rebuild (the tiles were replaced, moved back and recoloured): only the state."""
-    state = root.tessera.interlock
-    if not state.analysed:
-        return
-    for ob in assembly.tile_objects(root):
-        tp = ob.tessera
-        if tp.moving:
-            tp.moving = False
-        if tp.held:
-            tp.held = False
-    state.analysed = False
-    state.moving_tiles = 0
-    state.summary = ""
-    state.witness = ""
-    if state.motion != 0.0:
-        state["motion"] = 0.0  # no update: the tiles are at rest already
+    scene.recolour(root)
 
 
 def show_motion(root: bpy.types.Object) -> None:
     """Move every marked tile to its place at the slider value (update of `motion`)."""
     state = root.tessera.interlock
     t = float(state.motion) * MOTION_SCALE * float(state.length_unit)
-    for ob in assembly.tile_objects(root):
+    for ob in scene.tile_objects(root):
         tp = ob.tessera
         if not tp.moving:
             continue
@@ -183,16 +162,3 @@ def show_motion(root: bpy.types.Object) -> None:
             Vector(tp.rest_location), Euler(tp.rest_rotation, _euler_order(ob)), Vector(tp.rest_scale)
         )
         ob.matrix_basis = motion_matrix(tp.reference, tp.velocity, tp.angular, t) @ rest
-
-
-def mark_colours(root: bpy.types.Object) -> None:
-    """After a recolour: the analysis colours again, if an analysis is shown."""
-    state = root.tessera.interlock
-    if not state.analysed:
-        return
-    for ob in assembly.tile_objects(root):
-        tp = ob.tessera
-        if tp.moving:
-            ob.color = MOVING_COLOUR
-        elif tp.held:
-            ob.color = FIXED_COLOUR

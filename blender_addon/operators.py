@@ -11,7 +11,7 @@ from bpy.props import EnumProperty, FloatProperty, StringProperty
 from bpy.types import Operator
 from bpy_extras.io_utils import ExportHelper
 
-from . import assembly, curves, interlock
+from . import assembly, curves, interlock, scene
 
 # The kernel's export formats (`tessera.Assembly.export` picks the format by extension).
 EXPORT_FORMATS = [
@@ -52,7 +52,7 @@ def _curve_error_text(error: BaseException, names: list[str]) -> str:
     """The kernel's message with curve indices translated to the user's object names."""
     import tessera
 
-    text = assembly.error_text(error)
+    text = scene.error_text(error)
     if isinstance(error, tessera.CoincidentSitesError) and max(error.a, error.b) < len(names):
         text += f" (objects '{names[error.a]}' and '{names[error.b]}')"
     elif isinstance(error, tessera.CurveError) and error.index < len(names):
@@ -95,7 +95,7 @@ class TESSERA_OT_add_preset(Operator):
         try:
             root = assembly.create(context, spec.name, setup)
         except tessera.TesseraError as e:
-            return _fail(self, context, assembly.error_text(e))
+            return _fail(self, context, scene.error_text(e))
         context.window_manager.tessera_error = ""
         report = root.tessera.report
         self.report({"INFO"}, f"{root.name}: {report.instances} tiles, {report.unique_shapes} unique shapes")
@@ -139,7 +139,7 @@ curves); the domain is the active empty or mesh (its bounds)"""
 
 
 def _active_assembly(context: bpy.types.Context) -> bpy.types.Object | None:
-    return assembly.assembly_of(context.active_object)
+    return scene.assembly_of(context.active_object)
 
 
 class TESSERA_OT_update_from_curves(Operator):
@@ -277,13 +277,13 @@ class TESSERA_OT_export(Operator, ExportHelper):
         gap = root.tessera.clearance if self.clearance < 0.0 else self.clearance
         wm = context.window_manager
         try:
-            with assembly._Progress(wm) as progress:
+            with scene.ProgressBar(wm) as progress:
                 plan = assembly.current_plan(root, progress)
                 progress(0.5)
                 usd = {"usd_layout": self.usd_layout, "units": self.units} if self.file_format in _USD else {}
                 plan.assembly.export(path, clearance=gap if gap > 0.0 else None, **usd)
         except tessera.TesseraError as e:
-            self.report({"ERROR"}, assembly.error_text(e))
+            self.report({"ERROR"}, scene.error_text(e))
             return {"CANCELLED"}
         if root.tessera.error:
             self.report({"WARNING"}, f"exported the tiles of the last valid build: {root.tessera.error}")
@@ -309,7 +309,7 @@ class TESSERA_OT_copy_report(Operator):
         try:
             plan = assembly.current_plan(root)
         except tessera.TesseraError as e:
-            self.report({"ERROR"}, assembly.error_text(e))
+            self.report({"ERROR"}, scene.error_text(e))
             return {"CANCELLED"}
         context.window_manager.clipboard = json.dumps(plan.report, indent=2)
         self.report({"INFO"}, "report copied")

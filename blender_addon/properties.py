@@ -19,7 +19,6 @@ import math
 from typing import Any
 
 import bpy
-import numpy as np
 from bpy.props import (
     BoolProperty,
     CollectionProperty,
@@ -32,6 +31,9 @@ from bpy.props import (
     StringProperty,
 )
 from bpy.types import PropertyGroup
+
+from . import assembly, interlock, scene
+from .scene import decimal_value
 
 # Largest magnitude Blender's float properties hold (single precision).
 FLOAT_LIMIT = 3.0e38
@@ -46,7 +48,6 @@ def preset_id(name: str) -> str:
 
 def _on_recipe_change(self: PropertyGroup, context: bpy.types.Context) -> None:
     """Update callback of every recipe property: regenerate the owning assembly in place."""
-    from . import assembly
 
     owner = self.id_data
     if isinstance(owner, bpy.types.Object):
@@ -54,11 +55,10 @@ def _on_recipe_change(self: PropertyGroup, context: bpy.types.Context) -> None:
 
 
 def _on_colour_change(self: PropertyGroup, context: bpy.types.Context) -> None:
-    from . import assembly
 
     owner = self.id_data
     if isinstance(owner, bpy.types.Object):
-        assembly.recolour(owner)
+        scene.recolour(owner)
 
 
 # ----------------------------------------------------------------------------- report
@@ -115,7 +115,6 @@ class TesseraReport(PropertyGroup):
 
 
 def _on_motion_change(self: PropertyGroup, context: bpy.types.Context) -> None:
-    from . import interlock
 
     owner = self.id_data
     if isinstance(owner, bpy.types.Object):
@@ -436,16 +435,6 @@ class TesseraObject(PropertyGroup):
         if group is None:
             return {}
         return {key: decimal_value(getattr(group, key)) for key in param_keys(self.preset)}
-
-
-def decimal_value(value: float) -> float:
-    """A float property's value as the decimal the user typed and sees: Blender stores
-    float properties in 32 bits, so 0.05 reads back as 0.05000000074505806; the shortest
-    decimal that rounds to the same 32-bit float gives the kernel 0.05, the value the CLI and
-    the Python module get for the same input (symmetric weaves are exactly symmetric again)."""
-    if isinstance(value, int) or not math.isfinite(value):
-        return float(value)
-    return float(np.format_float_positional(np.float32(value), unique=True, trim="-"))
 
 
 _classes = (TesseraEvent, TesseraReport, TesseraInterlock, TesseraCurveRef)

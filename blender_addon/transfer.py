@@ -23,17 +23,12 @@ def fill_mesh(
     mesh: bpy.types.Mesh,
     vertices: npt.NDArray[np.float64],
     triangles: npt.NDArray[np.uint32],
-    *,
-    mirror: bool = False,
 ) -> None:
     """Replace the geometry of `mesh` by the triangle mesh (`vertices` (n, 3), `triangles`
-    (m, 3), counter-clockwise seen from outside). `mirror`: store the mirror image in x
-    (x -> -x, winding reversed so the faces still point outward)."""
+    (m, 3), counter-clockwise seen from outside; a mirror image comes mirrored from the
+    kernel)."""
     co = np.array(vertices, dtype=np.float32, order="C")
     corners = np.array(triangles, dtype=np.int32, order="C")
-    if mirror:
-        co[:, 0] *= -1.0
-        corners = corners[:, ::-1].copy()
     n_tri = len(corners)
 
     mesh.clear_geometry()

@@ -7,7 +7,7 @@ import textwrap
 import bpy
 from bpy.types import Menu, Panel, UILayout
 
-from . import assembly, properties
+from . import properties, scene
 from .operators import EXPORT_FORMATS
 
 
@@ -60,7 +60,7 @@ class VIEW3D_PT_tessera(_SidebarPanel, Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.use_property_decorate = False
-        root = assembly.assembly_of(context.active_object)
+        root = scene.assembly_of(context.active_object)
         if root is None:
             col = layout.column()
             col.label(text="No Tessera assembly is active.")
@@ -114,10 +114,10 @@ class VIEW3D_PT_tessera_report(_SidebarPanel, Panel):
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
-        return assembly.assembly_of(context.active_object) is not None
+        return scene.assembly_of(context.active_object) is not None
 
     def draw(self, context: bpy.types.Context) -> None:
-        root = assembly.assembly_of(context.active_object)
+        root = scene.assembly_of(context.active_object)
         assert root is not None
         report = root.tessera.report
         layout = self.layout
@@ -167,10 +167,10 @@ class VIEW3D_PT_tessera_interlock(_SidebarPanel, Panel):
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
-        return assembly.assembly_of(context.active_object) is not None
+        return scene.assembly_of(context.active_object) is not None
 
     def draw(self, context: bpy.types.Context) -> None:
-        root = assembly.assembly_of(context.active_object)
+        root = scene.assembly_of(context.active_object)
         assert root is not None
         state = root.tessera.interlock
         layout = self.layout
@@ -219,7 +219,7 @@ class VIEW3D_PT_tessera_export(_SidebarPanel, Panel):
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
-        return assembly.assembly_of(context.active_object) is not None
+        return scene.assembly_of(context.active_object) is not None
 
     def draw(self, context: bpy.types.Context) -> None:
         row = self.layout.row(align=True)

@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
-SECTIONS=(rust benches fuzz)
+SECTIONS=(lint rust benches fuzz)
 
 say() { printf '\n==> %s\n' "$*"; }
 
@@ -17,6 +17,37 @@ need_cargo() {
         echo "cargo not found: install Rust from https://rustup.rs (rust-version in Cargo.toml)" >&2
         exit 1
     fi
+}
+
+# Formatting, lints and the module graph: `cargo fmt --check`, clippy with warnings as
+# errors on every target (and once more with the `usd` feature, whose stage encoder only
+# compiles with it), and scripts/module_graph.py (the kernel's modules depend on each other
+# without a cycle, per stage and per file).
+section_lint() {
+    need_cargo
+    local failed=0 checks=0
+    if ! cargo clippy --version >/dev/null 2>&1 || ! cargo fmt --version >/dev/null 2>&1; then
+        say "rustup component add clippy rustfmt"
+        rustup component add clippy rustfmt
+    fi
+    say "cargo fmt --all --check"
+    checks=$((checks + 1))
+    cargo fmt --all --check || failed=$((failed + 1))
+    say "cargo clippy --workspace --all-targets -- -D warnings"
+    checks=$((checks + 1))
+    cargo clippy --workspace --all-targets -- -D warnings || failed=$((failed + 1))
+    say "cargo clippy (usd feature) -- -D warnings"
+    checks=$((checks + 1))
+    cargo clippy -p tessera-core -p tessera-python --features tessera-core/usd --ignore-rust-version \
+        --all-targets -- -D warnings || failed=$((failed + 1))
+    local level
+    for level in stage module; do
+        say "scripts/module_graph.py --level $level"
+        checks=$((checks + 1))
+        python3 scripts/module_graph.py --level "$level" || failed=$((failed + 1))
+    done
+    echo "lint: $((checks - failed)) passed, ${failed} failed"
+    [[ $failed -eq 0 ]]
 }
 
 # Unit, property, integration and CLI tests of every workspace crate.

@@ -14,7 +14,7 @@ use tessera_core::{
     loft::{build, LoftOptions},
 };
 
-/// The hex-quad-hex curves of PRESETS.md (`n` per row, `rows` rows, spacing 1, T = 1), or
+/// The hex-quad-hex curves of docs/presets.md (`n` per row, `rows` rows, spacing 1, T = 1), or
 /// one sheared line for a single site.
 fn hex_quad_hex(n: usize, rows: usize) -> (Domain, Vec<ControlCurve>) {
     if n * rows == 1 {

@@ -1,5 +1,5 @@
 //! Named presets reproducing the Delaunay Lofts of the thesis (chapter 3, and the
-//! metamaterials of 5.3.3), from the verified definitions of `PRESETS.md`.
+//! metamaterials of 5.3.3), from the definitions in `docs/presets.md`.
 //!
 //! A preset is a name and a set of real parameters with defaults and ranges
 //! ([`presets`]); [`resolve`] checks a user's parameters and fills in the defaults, giving a
@@ -571,6 +571,22 @@ fn even_reason(kind: Kind) -> &'static str {
 ///
 /// Errors: those of [`resolve`], of the loft engine ([`loft::build`]), and of the grouping
 /// and wall construction.
+///
+/// ```
+/// use tessera_core::job::Control;
+/// use tessera_core::preset::{self, Params};
+///
+/// let mut params = Params::new();
+/// params.insert("n".into(), 6.0);
+/// let (assembly, recipe) = preset::generate("hex-quad-hex", &params, Control::default())?;
+/// assert_eq!(assembly.tiles.len(), 6 * 4); // n sites per row, 4 rows by default
+/// assert_eq!(recipe.params["n"], 6.0);
+/// assert_eq!(recipe.params["rows"], 4.0); // defaults are filled in
+/// // A tiling: the tiles fill the domain.
+/// let volume: f64 = assembly.tiles.iter().map(|t| t.volume()).sum();
+/// assert!((volume - assembly.domain.volume()).abs() < 1e-9 * assembly.domain.volume());
+/// # Ok::<(), tessera_core::Error>(())
+/// ```
 pub fn generate(name: &str, given: &Params, control: Control) -> Result<(Assembly, Recipe)> {
     let recipe = resolve(name, given)?;
     let kind = Kind::from_name(&recipe.preset)?;
@@ -670,7 +686,7 @@ fn row_spacing(a: f64) -> f64 {
     a * 3f64.sqrt() / 2.0
 }
 
-/// `n` sites per row, `rows` rows of a hexagonal lattice of spacing `a` (PRESETS.md,
+/// `n` sites per row, `rows` rows of a hexagonal lattice of spacing `a` (docs/presets.md,
 /// hex-quad-hex): site `i` of row `r` is site `r n + i`, on the straight line
 /// `x(z) = i a + s_r a z / T` (even `r`) or `x(z) = i a + a/2 - s_r a z / T` (odd `r`),
 /// `y = r a sqrt(3)/2`, where `s_r = shift(r)` (`0.5`: hex-quad-hex).
@@ -696,7 +712,7 @@ fn hex_rows(
     Ok((domain, curves))
 }
 
-/// The four snub square tiling vertices of the unit cell (PRESETS.md, pent-quad-pent): the
+/// The four snub square tiling vertices of the unit cell (docs/presets.md, pent-quad-pent): the
 /// corners of a square of circumradius `(sqrt(3) - 1) / 2` about the origin at 60, 150, 240
 /// and 330 degrees, wrapped into the cell.
 fn snub_square_vertices() -> [DVec2; 4] {
@@ -711,7 +727,7 @@ fn snub_square_vertices() -> [DVec2; 4] {
 const GRID: [DVec2; 4] =
     [DVec2::new(0.25, 0.25), DVec2::new(0.75, 0.25), DVec2::new(0.75, 0.75), DVec2::new(0.25, 0.75)];
 
-/// Cairo pent-quad-pent (PRESETS.md): per unit cell of side `cell`, each snub square vertex
+/// Cairo pent-quad-pent (docs/presets.md): per unit cell of side `cell`, each snub square vertex
 /// matched to its nearest grid point `g` (offset `d`) moves on `p(z) = g + d (1 - 2 z / T)`.
 /// Cells `nx x ny`, row by row, four sites each.
 fn pent_quad_pent(nx: usize, ny: usize, cell: f64, t: f64) -> Result<(Domain, Vec<ControlCurve>)> {
@@ -748,7 +764,7 @@ fn scutoid_sites(n: usize, rows: usize) -> [usize; 4] {
     [r0 * n + k, r0 * n + k + 1, (r0 + 1) * n + k, (r0 - 1) * n + k]
 }
 
-/// A static hexagonal lattice (PRESETS.md, scutoid) except for one T1 transition: `i` and `j`
+/// A static hexagonal lattice (docs/presets.md, scutoid) except for one T1 transition: `i` and `j`
 /// move `pull a` apart along their row and `l`, `m` `pull a` towards each other, linearly in z.
 fn scutoid(n: usize, rows: usize, a: f64, pull: f64, t: f64) -> Result<(Domain, Vec<ControlCurve>)> {
     let (domain, mut curves) = hex_rows(n, rows, a, t, |_| 0.0)?;

@@ -1,4 +1,4 @@
-//! Random control curves (proptest): every invariant of DESIGN.md holds for every seed.
+//! Random control curves (proptest): every invariant of ARCHITECTURE.md ("Invariants") holds for every seed.
 mod common;
 
 use glam::{DVec2, DVec3};

@@ -1,5 +1,5 @@
 //! The named presets (thesis chapter 3, 5.3.3): every tiling preset keeps the invariants of
-//! DESIGN.md, and each reproduces the polygon and valence structure of its thesis figure.
+//! ARCHITECTURE.md ("Invariants"), and each reproduces the polygon and valence structure of its thesis figure.
 mod common;
 
 use std::collections::{HashMap, HashSet};
@@ -171,7 +171,7 @@ fn pent_quad_pent_has_pentagon_caps_and_a_square_layer() {
     }
 }
 
-/// PRESETS.md: the Cairo lofts change topology at `T/2` only. The Voronoi vertices at the
+/// docs/presets.md: the Cairo lofts change topology at `T/2` only. The Voronoi vertices at the
 /// 4-fold rotation centres stay 4-valent at every height: they are no event.
 #[test]
 fn cairo_lofts_change_topology_at_mid_height_only() {

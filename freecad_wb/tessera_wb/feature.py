@@ -43,6 +43,10 @@ GROUP_RESULT = "Result"
 #: touch the object).
 READ_ONLY, OUTPUT = 1, 8
 
+#: The colourings of `ColourBy` (the Blender add-on's `colour_by`), all from the kernel's
+#: palette (`tessera.palette`).
+COLOUR_BY = ("Tile", "Shape", "Placed tile")
+
 #: The largest value an App::PropertyIntegerConstraint holds.
 INT_LIMIT = 2**31 - 1
 
@@ -88,6 +92,14 @@ class TesseraFeature:
               READ_ONLY | OUTPUT)
         _prop(obj, "App::PropertyFloat", "ShapeSeconds", GROUP_RESULT, "Time of the Part shape building, last recompute",
               READ_ONLY | OUTPUT)
+        _prop(obj, "App::PropertyIntegerList", "ShapeOfSolid", GROUP_RESULT,
+              "Unique shape (congruence class) of each solid, in solid order", READ_ONLY | OUTPUT)
+        _prop(obj, "App::PropertyIntegerList", "TileOfSolid", GROUP_RESULT,
+              "Tile of the domain of each solid, in solid order", READ_ONLY | OUTPUT)
+        if _prop(obj, "App::PropertyEnumeration", "ColourBy", GROUP_ASSEMBLY,
+                 "What the solids' colours show: the tile of the domain, its unique shape, or the placed tile"):
+            obj.ColourBy = list(COLOUR_BY)
+            obj.ColourBy = "Tile"
         interlock.setup(obj)
 
     # ----------------------------------------------------------------- to override
@@ -114,13 +126,15 @@ class TesseraFeature:
             report = assembly.report()
             kernel = time.perf_counter() - start
             start = time.perf_counter()
-            shape = build_shape(assembly, int(obj.GridX), int(obj.GridY), float(obj.Clearance), self._cache())
+            shape, shapes, tiles = build_shape(assembly, float(obj.Clearance), self._cache())
             shaping = time.perf_counter() - start
         except Exception as error:  # noqa: BLE001 - every failure becomes the object's error
             message = f"{type(error).__name__}: {error}"
             obj.Status = message
             raise RuntimeError(f"{obj.Label}: {message}") from error
         shape.Placement = obj.Placement  # keep where the user put the object
+        obj.ShapeOfSolid = shapes
+        obj.TileOfSolid = tiles
         obj.Shape = shape
         interlock.forget(obj)
         obj.TileCount = len(shape.Solids)
@@ -229,7 +243,8 @@ def _param_property(obj, key: str) -> str:
     property of FreeCAD or of the workbench."""
     reserved = {"Label", "Label2", "Shape", "Placement", "Preset", "ParamKeys", "Description", "GridX", "GridY",
                 "Clearance", "Status", "TileCount", "UniqueShapes", "VolumeError", "KernelSeconds",
-                "ShapeSeconds", "Visibility", "ExpressionEngine", "Proxy", *interlock.NAMES}
+                "ShapeSeconds", "ShapeOfSolid", "TileOfSolid", "ColourBy", "Visibility", "ExpressionEngine", "Proxy",
+                *interlock.NAMES}
     return f"Param_{key}" if key in reserved else key
 
 
@@ -271,7 +286,14 @@ class TesseraCurves(TesseraFeature):
     def assembly(self, obj) -> tessera.Assembly:
         if not obj.Curves:
             raise ValueError("no control curves: link wires, sketches or edges in the Curves property")
-        points = [curve_points(o, float(obj.Deflection)) for o in obj.Curves]
+        thickness = float(obj.Thickness)
+        points = []
+        for index, curve in enumerate(obj.Curves):
+            try:
+                points.append(tessera.curve_from_samples(curve_points(curve, float(obj.Deflection)), thickness,
+                                                         index=index))
+            except tessera.CurveError as error:
+                raise tessera.CurveError(f"control curve {curve.Label!r}: {error}") from error
         tolerance = float(obj.Tolerance) or None
         return tessera.from_curves(
             points,
@@ -283,8 +305,8 @@ class TesseraCurves(TesseraFeature):
 
 
 def curve_points(source, deflection: float) -> np.ndarray:
-    """The (k, 3) points of a curve object, ordered by increasing z (global coordinates):
-    the vertices of straight edges, curved edges sampled within `deflection`."""
+    """The (k, 3) points of a curve object along its wire (global coordinates): the vertices
+    of straight edges, curved edges sampled within `deflection`."""
     shape = getattr(source, "Shape", None)
     if shape is None or shape.isNull() or not shape.Edges:
         raise ValueError(f"control curve {source.Label!r} has no edges")
@@ -300,85 +322,58 @@ def curve_points(source, deflection: float) -> np.ndarray:
                 pts.reverse()
         else:
             pts = edge.discretize(Deflection=deflection)
-        for p in pts:
-            if not points or (p - points[-1]).Length > 1e-12:
-                points.append(p)
-    array = np.array([(p.x, p.y, p.z) for p in points], dtype=float)
-    if len(array) >= 2 and array[-1, 2] < array[0, 2]:
-        array = array[::-1].copy()
-    return array
+        points.extend(pts)
+    # The kernel orders the points by z, drops repeats and cuts them to 0..T.
+    return np.array([(p.x, p.y, p.z) for p in points], dtype=float)
 
 
 # ----------------------------------------------------------------------------- shapes
 
-def build_shape(assembly: tessera.Assembly, nx: int, ny: int, clearance: float, cache: dict | None = None):
-    """The compound of one `Part.Solid` per placed tile, in `instances()` order.
+def build_shape(assembly: tessera.Assembly, clearance: float, cache: dict | None = None):
+    """The compound of one `Part.Solid` per placed tile, in `instances()` order, from the
+    kernel's placement plan (`Assembly.scene()`): one solid per unique shape (and one for
+    its mirror image, the prototype reflected in its local plane z = 0), each placed tile a
+    located copy by its proper rigid motion. Returns the compound and, per solid, the index
+    of its unique shape and of its tile in the domain (for the colours).
 
-    `cache` (a dict kept by the caller) holds the last domain's solids under a digest of the
-    kernel's meshes: a recompute whose geometry did not change (the grid, say) reuses them."""
-    key = _digest(assembly, clearance)
+    `cache` (a dict kept by the caller) holds the last prototype solids under a digest of
+    the kernel's prototype meshes: a recompute whose shapes did not change (the grid, say)
+    only places them again."""
+    scene = assembly.scene(clearance=clearance)
+    prototypes = scene.prototypes
+    key = _digest(prototypes, clearance)
     if cache is not None and cache.get("key") == key:
         solids = cache["solids"]
     else:
-        solids = domain_solids(assembly, clearance)
+        solids = {}
         if cache is not None:
             cache.clear()
             cache.update(key=key, solids=solids)
-    w, h, _t = assembly.domain
+    tiles = assembly.tiles
     placed = []
-    for gy in range(ny):
-        for gx in range(nx):
-            shift = App.Vector(gx * w, gy * h, 0.0)
-            placed.extend(solids if gx == 0 and gy == 0 else [s.translated(shift) for s in solids])
-    return Part.Compound(placed)
+    for p in scene.placements:
+        solid = solids.get((p.shape, p.mirror))
+        if solid is None:
+            proto = prototypes[p.shape]
+            # Faces merge by neighbour tag; a shrunk tile keeps the triangle order of its tile.
+            tags = tiles[proto.tile].neighbors
+            if p.mirror:
+                solid = solid_mod.tile_solid(proto.mirrored_vertices, proto.mirrored_triangles, tags, proto.tile)
+            else:
+                solid = solid_mod.tile_solid(proto.vertices, proto.triangles, tags, proto.tile)
+            solids[(p.shape, p.mirror)] = solid
+        placed.append(solid.transformed(App.Matrix(*p.matrix.ravel().tolist())))
+    return Part.Compound(placed), [p.shape for p in scene.placements], [p.tile for p in scene.placements]
 
 
-def domain_solids(assembly: tessera.Assembly, clearance: float) -> list:
-    """One `Part.Solid` per tile of the domain.
-
-    Only the prototype of each congruence class (`Assembly.shape_classes()`) is built and
-    checked; its members are placed copies (a location on the shared geometry, plus one
-    mirrored copy per class with mirrored members)."""
-    if clearance > 0:
-        meshes = [(v, f, None) for v, f in shrunk_tiles(assembly, clearance)]
-    else:
-        meshes = [(t.vertices, t.triangles, t.neighbors) for t in assembly.tiles]
-    tiles: list = [None] * len(meshes)
-    for shape_class in assembly.shape_classes():
-        proto = shape_class.prototype
-        base = solid_mod.tile_solid(*meshes[proto], proto)
-        mirrored = None
-        for member in shape_class.members:
-            m = np.array(member.matrix, dtype=float)
-            if member.tile == proto and np.allclose(m, np.eye(4), rtol=0.0, atol=1e-15):
-                tiles[member.tile] = base
-                continue
-            source = base
-            if member.mirror:
-                # p = M q with det M < 0: M = (M diag(1, 1, -1)) diag(1, 1, -1), a rigid
-                # motion of the prototype mirrored in the plane z = 0.
-                if mirrored is None:
-                    mirrored = base.mirror(App.Vector(0, 0, 0), App.Vector(0, 0, 1))
-                source = mirrored
-                m = m @ np.diag([1.0, 1.0, -1.0, 1.0])
-            tiles[member.tile] = source.transformed(App.Matrix(*m.ravel().tolist()))
-    return tiles
-
-
-def _digest(assembly: tessera.Assembly, clearance: float) -> bytes:
-    """A digest of the domain's meshes (and the clearance applied to them)."""
+def _digest(prototypes, clearance: float) -> bytes:
+    """A digest of the prototype meshes (and the clearance applied to them)."""
     h = hashlib.blake2b(digest_size=20)
-    h.update(np.array([clearance, *assembly.domain], dtype=float).tobytes())
-    for t in assembly.tiles:
-        h.update(t.vertices.tobytes())
-        h.update(t.triangles.tobytes())
-        h.update(t.neighbors.tobytes())
+    h.update(np.array([clearance], dtype=float).tobytes())
+    for proto in prototypes:
+        h.update(proto.vertices.tobytes())
+        h.update(proto.triangles.tobytes())
     return h.digest()
-
-
-def shrunk_tiles(assembly: tessera.Assembly, gap: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The domain's tiles shrunk by the kernel's clearance offset (`Assembly.shrunk`)."""
-    return [(t.vertices, t.triangles) for t in assembly.shrunk(gap).tiles]
 
 
 # ----------------------------------------------------------------------------- export

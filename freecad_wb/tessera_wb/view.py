@@ -3,14 +3,23 @@ interlocking witness moves in red), and the curves of a `TesseraCurves` object s
 
 from __future__ import annotations
 
-import colorsys
+import tessera
 
 from . import icon
 
 
-def tile_colours(count: int) -> list[tuple[float, float, float, float]]:
-    """Distinct, saturated colours, one per tile (golden-ratio hue walk)."""
-    return [(*colorsys.hsv_to_rgb((0.13 + 0.618034 * i) % 1.0, 0.55, 0.95), 0.0) for i in range(count)]
+def solid_colours(obj) -> list[tuple[float, float, float, float]]:
+    """One colour per solid of `obj`, from the kernel's palette (`tessera.palette`, the one of
+    every host) indexed as `obj.ColourBy` says: the tile of the domain, its unique shape, or
+    the placed tile. FreeCAD's fourth component is the transparency (0: opaque)."""
+    solids = len(obj.Shape.Solids)
+    by = getattr(obj, "ColourBy", "Tile")
+    index = {"Shape": "ShapeOfSolid", "Tile": "TileOfSolid"}.get(by)
+    keys = list(getattr(obj, index, []) or []) if index else []
+    if len(keys) != solids:  # "Placed tile", or a document saved before these properties
+        keys = list(range(solids))
+    colours = [(*tessera.palette(k), 0.0) for k in keys]
+    return colours
 
 
 #: Colour of the solids an interlocking witness moves (`MovingSolids`).
@@ -31,9 +40,9 @@ class ViewProviderTessera:
         return icon(f"tessera_{kind}")
 
     def updateData(self, obj, prop: str) -> None:
-        if prop in ("Shape", "MovingSolids") and obj.Shape.Solids and hasattr(obj, "ViewObject"):
+        if prop in ("Shape", "MovingSolids", "ColourBy") and obj.Shape.Solids and hasattr(obj, "ViewObject"):
             solids = obj.Shape.Solids
-            colours = tile_colours(len(solids))
+            colours = solid_colours(obj)
             for i in getattr(obj, "MovingSolids", []) or []:
                 if 0 <= i < len(colours):
                     colours[i] = MOVING_COLOUR

@@ -10,11 +10,11 @@ section_usd() {
     need_cargo
     say "cargo build ${USD_CARGO_FLAGS[*]} --bin tessera"
     cargo build "${USD_CARGO_FLAGS[@]}" --bin tessera
-    say "cargo test ${USD_CARGO_FLAGS[*]} --lib export::usd"
+    say "cargo test ${USD_CARGO_FLAGS[*]} --lib -- export::usd tiles::scene"
     local log
     log=$(mktemp)
     local rust_status=0
-    cargo test "${USD_CARGO_FLAGS[@]}" --lib export::usd 2>&1 | tee "$log" || rust_status=$?
+    cargo test "${USD_CARGO_FLAGS[@]}" --lib -- export::usd tiles::scene 2>&1 | tee "$log" || rust_status=$?
     local rust_passed rust_failed
     rust_passed=$(awk '/^test result:/ { p += $4 } END { print p + 0 }' "$log")
     rust_failed=$(awk '/^test result:/ { f += $6 } END { print f + 0 }' "$log")

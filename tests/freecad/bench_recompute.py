@@ -36,7 +36,7 @@ doc = App.newDocument("bench")
 obj = feature.make_preset(doc, PRESET)
 obj.GridX, obj.GridY = GRID
 doc.recompute()
-assembly = tessera.generate(PRESET)
+assembly = tessera.generate(PRESET, GRID)
 tiles = assembly.tiles
 print(f"{PRESET} {GRID[0]}x{GRID[1]}: {len(tiles)} tiles per domain, {len(obj.Shape.Solids)} solids, "
       f"{assembly.triangle_count} triangles per domain, {sum(len(s.Faces) for s in obj.Shape.Solids[:len(tiles)])} "
@@ -59,7 +59,7 @@ def classes():
 
 
 report = median_time(classes) - kernel
-part = median_time(lambda: feature.build_shape(assembly, *GRID, 0.0))
+part = median_time(lambda: feature.build_shape(assembly, 0.0))
 row("doc.recompute() (everything)", total)
 row("kernel: tessera.generate", kernel)
 row("kernel: report + shape classes", report)

@@ -150,6 +150,37 @@ def interlock_command_colours_the_moving_solids():
     assert all(tuple(round(c, 3) for c in f[:3]) != red for f in obj.ViewObject.DiffuseColor)
 
 
+@test
+def colours_come_from_the_kernel_palette_by_tile_or_shape():
+    """The solids' colours are the kernel's palette (`tessera.palette`, the colours Blender and
+    the USD exporter give the same tiles): by tile of the domain by default, by unique shape
+    with ColourBy = Shape, mirror images included. FreeCAD stores 8-bit colours."""
+    doc = App.newDocument("palette")
+    obj = feature.make_preset(doc, "scutoid")
+    obj.GridX, obj.GridY = 2, 1
+    doc.recompute()
+    plan = tessera.generate("scutoid", (2, 1)).scene()
+
+    def solid_colour(k):
+        first = sum(len(s.Faces) for s in obj.Shape.Solids[:k])
+        faces = obj.ViewObject.DiffuseColor[first:first + len(obj.Shape.Solids[k].Faces)]
+        assert len(set(faces)) == 1, f"solid {k}: {len(set(faces))} colours"
+        return faces[0][:3]
+
+    def near(a, b):
+        return all(abs(x - y) <= 1.0 / 255.0 + 1e-9 for x, y in zip(a, b))
+
+    for k, p in enumerate(plan.placements):
+        assert near(solid_colour(k), tessera.palette(p.tile)), (k, solid_colour(k), tessera.palette(p.tile))
+    obj.ColourBy = "Shape"
+    doc.recompute()
+    mirrored = 0
+    for k, p in enumerate(plan.placements):
+        assert near(solid_colour(k), plan.prototypes[p.shape].color), (k, p.name)
+        mirrored += p.mirror
+    assert mirrored > 0
+
+
 def main() -> int:
     passed = failed = 0
     for fn in TESTS:

@@ -412,6 +412,35 @@ def usd_export_has_a_prototype_per_shape_and_an_instance_per_solid():
     App.closeDocument(doc.Name)
 
 
+@test
+def mirrored_tiles_land_on_the_kernel_tiles():
+    """One placement convention: every solid of the scutoid, mirror images included, sits on
+    the kernel's placed tile (its vertices among the tile's, same volume, not inverted), and
+    `ShapeOfSolid` / `TileOfSolid` follow the kernel's placement plan."""
+    doc = new_doc("mirror")
+    obj = feature.make_preset(doc, "scutoid")
+    obj.GridX, obj.GridY = 2, 1
+    doc.recompute()
+    assembly = tessera.generate("scutoid", (2, 1))
+    plan = assembly.scene()
+    placed = dict(assembly.placed_tiles())
+    w, h, t = assembly.domain
+    tol = 1e-9 * math.sqrt(w * w + h * h + t * t)
+    assert list(obj.ShapeOfSolid) == [p.shape for p in plan.placements]
+    assert list(obj.TileOfSolid) == [p.tile for p in plan.placements]
+    mirrored = 0
+    for p, solid in zip(plan.placements, obj.Shape.Solids):
+        tile = placed[p.name]
+        vertices = tile.vertices
+        for v in solid.Vertexes:
+            d = min(math.dist((v.X, v.Y, v.Z), tuple(q)) for q in vertices)
+            assert d <= tol, f"{p.name}: solid vertex {v.Point} is {d} from the kernel's tile"
+        assert close(solid.Volume, tile.volume), (p.name, solid.Volume, tile.volume)
+        mirrored += p.mirror
+    assert mirrored > 0, "the scutoid has mirror images"
+    App.closeDocument(doc.Name)
+
+
 # ----------------------------------------------------------------------------- interlocking
 
 

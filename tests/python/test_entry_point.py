@@ -159,3 +159,39 @@ def test_scene_places_every_tile_with_one_convention() -> None:
         assert proto.color == tessera.palette(p.shape)
         mirrors += p.mirror
     assert mirrors > 0, "the scutoid has mirror images"
+
+
+def test_palette_is_the_documented_one() -> None:
+    """`tessera.palette` against the documented formula, computed with colorsys (hues a golden
+    angle apart from 0.58, saturation 0.55, value 0.9), as float32."""
+    import colorsys
+    import math
+
+    golden = (3.0 - math.sqrt(5.0)) / 2.0
+    for k in range(40):
+        expected = colorsys.hsv_to_rgb((0.58 + golden * k) % 1.0, 0.55, 0.9)
+        assert tessera.palette(k) == pytest.approx(expected, abs=1e-6), k
+    assert len({tessera.palette(k) for k in range(40)}) == 40
+
+
+def test_mirrored_tiles_in_the_obj_export_are_where_the_scene_puts_them(tmp_path: Path) -> None:
+    a = tessera.generate("scutoid", (2, 1))
+    a.export(tmp_path / "s.obj")
+    objects: dict[str, list[list[float]]] = {}
+    current = None
+    for line in (tmp_path / "s.obj").read_text().splitlines():
+        if line.startswith("o "):
+            current = objects.setdefault(line[2:].strip(), [])
+        elif line.startswith("v ") and current is not None:
+            current.append([float(x) for x in line.split()[1:4]])
+    scene = a.scene()
+    mirrored = [p for p in scene.placements if p.mirror]
+    assert mirrored
+    for p in mirrored:
+        proto = scene.prototypes[p.shape]
+        m = p.matrix
+        world = proto.mirrored_vertices @ m[:3, :3].T + m[:3, 3]
+        obj = np.array(objects[p.name])
+        d = np.linalg.norm(world[:, None, :] - obj[None, :, :], axis=2)
+        # OBJ writes 17 significant digits; the plan is exact to rounding.
+        assert d.min(axis=1).max() < 1e-9 and d.min(axis=0).max() < 1e-9, p.name

@@ -321,3 +321,35 @@ def test_export_is_byte_identical_whatever_the_thread_count(tmp_path, fmt: str):
         run_cli("generate", "scutoid", "--grid", "2x2", "--threads", threads, "-o", str(path))
         files.append(path.read_bytes())
     assert files[0] == files[1] == files[2]
+
+
+def documented_palette(k: int) -> tuple[float, float, float]:
+    """The kernel's palette as documented (ARCHITECTURE.md, "One placement convention"),
+    computed here with the standard library: hues a golden angle apart from 0.58, saturation
+    0.55, value 0.9. An oracle apart from the kernel's own arithmetic."""
+    import colorsys
+
+    golden = (3.0 - math.sqrt(5.0)) / 2.0
+    return colorsys.hsv_to_rgb((0.58 + golden * k) % 1.0, 0.55, 0.9)
+
+
+def test_mirrored_tiles_land_on_the_kernel_tiles_with_their_shape_colour(exports):
+    """The scutoid's mirror images, expanded by pxr, are the kernel's tiles (its OBJ export)
+    point for point, and every prototype carries the palette colour of its shape (the colour
+    the Blender add-on and the FreeCAD workbench give the same tiles, tested there)."""
+    export = exports["scutoid", "instancer", "usda"]
+    stage = open_stage(export)
+    objects = parse_obj(export.obj)
+    mirrored = [t for t in world_tiles(stage) if t.det < 0]
+    assert mirrored, "the scutoid has mirror images"
+    for tile in mirrored:
+        vertices = np.array(objects[tile.name][0])
+        d = np.linalg.norm(tile.points[:, None, :] - vertices[None, :, :], axis=2)
+        assert d.min(axis=1).max() < 1e-5 and d.min(axis=0).max() < 1e-5, tile.name
+        assert tile.volume > 0, tile.name
+    protos = stage.GetPrimAtPath("/World/Tiles/Prototypes").GetChildren()
+    assert protos
+    for prim in protos:
+        k = int(prim.GetName().split("_")[1])
+        colour = UsdGeom.PrimvarsAPI(prim).GetPrimvar("displayColor").Get()[0]
+        assert tuple(colour) == pytest.approx(documented_palette(k), abs=1e-6), prim.GetName()

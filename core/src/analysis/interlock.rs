@@ -305,6 +305,24 @@ struct Contacts {
 /// name that is no instance; [`Error::NoFixedTile`] / [`Error::NoFreeTile`] when the frame
 /// holds nothing or everything; [`Error::NoContact`] for a tile that touches no other tile;
 /// [`Error::Cancelled`]; [`Error::Geometry`] when the solver fails.
+///
+/// ```
+/// use tessera_core::analysis::interlock::{self, Fixed, Options};
+/// use tessera_core::job::Control;
+/// use tessera_core::{build, Source};
+///
+/// // Hexagonal lofts lock when the outer ring of a 3 x 3 grid is held (thesis 3.7.2) ...
+/// let hqh = build(&Source::preset("hex-quad-hex"), [3, 3], Control::default())?.assembly;
+/// let options = Options { fixed: Fixed::Ring, single: false };
+/// let lock = interlock::analyse(&hqh, &options, Control::default())?;
+/// assert!(lock.interlocked && lock.witness.is_none());
+/// assert_eq!(lock.fixed.len() + lock.free.len(), hqh.instances().len());
+/// // ... the scutoid's free tiles can move: the analysis shows how.
+/// let scutoid = build(&Source::preset("scutoid"), [3, 3], Control::default())?.assembly;
+/// let free = interlock::analyse(&scutoid, &options, Control::default())?;
+/// assert!(!free.interlocked && free.witness.is_some_and(|w| !w.moving.is_empty()));
+/// # Ok::<(), tessera_core::Error>(())
+/// ```
 pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Result<Analysis> {
     let step = |fraction: f64| control.checkpoint(fraction);
     step(0.0)?;

@@ -1,6 +1,6 @@
 //! The validation report of an assembly: per tile closed, manifold, outward, volume, counts and
 //! neighbours; per domain the volume sum against `W*H*T`, unique shapes and topology events
-//! (the invariants of DESIGN.md, as JSON for the CLI and the hosts).
+//! (the invariants of ARCHITECTURE.md, as JSON for the CLI and the hosts).
 
 use serde::Serialize;
 
@@ -9,7 +9,7 @@ use crate::tiles::Neighbor;
 use crate::tiles::{Assembly, ShapeClasses, TopologyEvent};
 
 /// Largest relative difference between the tile volumes of one domain and `W*H*T` for a
-/// tiling to be valid (DESIGN.md, invariants for lofts).
+/// tiling to be valid (ARCHITECTURE.md, "Invariants").
 pub const VOLUME_TOLERANCE: f64 = 1e-9;
 
 /// The domain an assembly repeats.

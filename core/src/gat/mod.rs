@@ -4,7 +4,7 @@
 //! 1. Every skeleton is sampled at spacing `h` ([`Skeleton::sample`]).
 //! 2. The periodic Voronoi diagram of all samples ([`voronoi`]), walls at `z = 0` and `T`.
 //! 3. Every cell vertex is welded, across all cells and periodic images, to one canonical
-//!    position within [`WELD`] `h` (in cell order: deterministic). A tile vertex is that
+//!    position within [`CELL_WELD`] `h` (in cell order: deterministic). A tile vertex is that
 //!    position plus a whole number of periods, so both sides of an interface use the same
 //!    numbers.
 //! 4. Faces between samples of one skeleton (in the same period) are dropped. A face between
@@ -31,9 +31,9 @@ use voronoi::{FaceNeighbor, VoronoiBox};
 /// Distance, relative to the spacing `h`, within which cell vertices are welded into one: far
 /// above the plane tolerance of the engine (1e-10 of the mean spacing) and the rounding of
 /// coordinates, far below the finest feature the sampling resolves (`h`).
-pub const WELD: f64 = 1e-8;
+pub const CELL_WELD: f64 = 1e-8;
 /// Samples of two skeletons closer than this (relative to `h`) coincide.
-pub const COINCIDENT: f64 = 1e-6;
+pub const SKELETONS_COINCIDENT: f64 = 1e-6;
 /// Most samples all skeletons may have together (memory budget: ~1 kB per cell).
 pub const MAX_SAMPLES: u64 = 4_000_000;
 
@@ -85,7 +85,7 @@ pub fn build_with(
     }
     let vbox = VoronoiBox::new(domain.size, false)?;
     let (wrapped, images) = voronoi::wrap_points(&points, &vbox)?;
-    check_coincident(&points, &wrapped, &site, &vbox, COINCIDENT * h)?;
+    check_coincident(&points, &wrapped, &site, &vbox, SKELETONS_COINCIDENT * h)?;
 
     // Cells, keeping only what the tiles need: faces to other skeletons or other periods,
     // and walls.
@@ -112,7 +112,7 @@ pub fn build_with(
     })?;
 
     // Weld every kept vertex to a canonical position (in cell order).
-    let mut weld = Weld::new(&vbox, WELD * h);
+    let mut weld = Weld::new(&vbox, CELL_WELD * h);
     let mut keys: Vec<Vec<(u32, [i32; 3])>> =
         cells.iter().map(|c| c.verts.iter().map(|&v| weld.key(v)).collect()).collect();
     let mut canon = weld.positions;
@@ -147,7 +147,7 @@ pub fn build_with(
     let size = domain.size;
     let position = |gid: u32, k: [i32; 3]| canon[gid as usize] + period(k, size);
     let mut faces: Vec<Vec<TileFace>> = vec![Vec::new(); skeletons.len()];
-    let collinear = WELD * h;
+    let collinear = CELL_WELD * h;
     for (i, cell) in cells.iter().enumerate() {
         let a = site[i] as usize;
         for w in cell.faces.windows(2) {

@@ -24,7 +24,7 @@ use crate::job::Control;
 /// (~1e-16 of the box), far below any real feature of a diagram.
 pub const PLANE_TOLERANCE: f64 = 1e-10;
 /// Two samples closer than this (relative to the mean spacing) coincide.
-pub const COINCIDENT: f64 = 1e-9;
+pub const POINTS_COINCIDENT: f64 = 1e-9;
 /// Most samples one diagram may have (memory budget: about 1 kB per cell while it is built).
 pub const MAX_POINTS: usize = 20_000_000;
 /// Mean samples per block of the neighbour grid.
@@ -600,7 +600,7 @@ fn build_cell(
     );
     let mut r2 = s.poly.max_radius2();
     let home = Grid::coord_of(p, grid.block_size, grid.blocks);
-    let coincident2 = (COINCIDENT * spacing).powi(2);
+    let coincident2 = (POINTS_COINCIDENT * spacing).powi(2);
     let max_ring = grid.blocks.iter().copied().max().unwrap_or(1) as i64 * 2 + 2;
     for k in 0..=max_ring {
         // Every sample outside the block cube of rings < k is at least `reach` away.

@@ -11,6 +11,7 @@
 mod curve;
 mod domain;
 pub mod layer;
+mod loft_options;
 mod separation;
 pub mod sites;
 mod skeleton;
@@ -20,6 +21,7 @@ pub mod weave;
 pub use curve::{ControlCurve, Interpolation};
 pub use domain::Domain;
 pub use layer::{ControlLayer, LayerStack, Matching};
+pub use loft_options::LoftOptions;
 pub use separation::check_separation;
 pub use sites::SiteInput;
 pub use skeleton::Skeleton;

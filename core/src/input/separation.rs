@@ -9,7 +9,7 @@ use crate::input::{ControlCurve, Domain};
 
 /// Two curves closer than this (relative to the mean site spacing `sqrt(W H / n)`) at some
 /// height coincide: the cell between them would be empty.
-const COINCIDENT: f64 = 1e-9;
+const CURVES_COINCIDENT: f64 = 1e-9;
 /// Chords per knot interval used to follow curves that are not piecewise linear.
 const CURVED_CHORDS: usize = 32;
 /// Most buckets per axis of the grid that finds close pairs (bounds its memory).
@@ -31,7 +31,7 @@ pub fn check_separation(curves: &[ControlCurve], domain: &Domain) -> Result<()> 
     }
     let t = domain.thickness();
     let period = domain.size.truncate();
-    let eps = COINCIDENT * (period.x * period.y / n as f64).sqrt();
+    let eps = CURVES_COINCIDENT * (period.x * period.y / n as f64).sqrt();
     let mut knots: Vec<f64> = vec![0.0, t];
     knots.extend(curves.iter().flat_map(ControlCurve::knots).filter(|&z| z > 0.0 && z < t));
     knots.sort_by(f64::total_cmp);

@@ -87,9 +87,9 @@ use crate::input::layer::{self, ControlLayer, LayerStack, Matching};
 use crate::input::wallpaper::Group;
 use crate::input::weave::{Crossing, Join, WeaveMatrix};
 use crate::input::Domain;
+use crate::input::LoftOptions;
 use crate::input::Skeleton;
 use crate::input::{ControlCurve, Interpolation};
-use crate::loft::LoftOptions;
 
 /// A sites file as written (see the module docs for the schema).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

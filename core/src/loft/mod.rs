@@ -29,34 +29,7 @@ use crate::tiles::{Assembly, TopologyEvent};
 use crate::tiles::{Neighbor, Tile};
 use delaunay::{add, sub, Diagram, EdgeKey, Layer, PeriodicTriangulation, VRef};
 
-/// Options of the loft engine.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LoftOptions {
-    /// Largest allowed distance (domain units) between a Voronoi vertex path and the chord
-    /// the mesh uses for it; `None` picks `1e-3` times the mean site spacing.
-    pub tolerance: Option<f64>,
-    /// Initial uniform layers (besides the curves' knots), at least 1.
-    pub min_layers: usize,
-    /// Co-circularity tolerance relative to the mean site spacing: triangles whose common
-    /// Voronoi edge is shorter than this share one Voronoi vertex.
-    pub cocircular: f64,
-    /// Most layers the refinement may create.
-    pub max_layers: usize,
-    /// Most triangles all tiles may have together (memory budget).
-    pub max_triangles: u64,
-}
-
-impl Default for LoftOptions {
-    fn default() -> Self {
-        Self {
-            tolerance: None,
-            min_layers: 4,
-            cocircular: 1e-9,
-            max_layers: 20_000,
-            max_triangles: 50_000_000,
-        }
-    }
-}
+pub use crate::input::LoftOptions;
 
 /// Relative (of the slab height) offset used to decide the structure "just after" a height.
 const JUST_AFTER: f64 = 1e-6;

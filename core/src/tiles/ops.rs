@@ -13,7 +13,7 @@ use crate::tiles::{Assembly, Neighbor, Tile, TopologyEvent};
 /// Relative distance (of the domain diagonal) within which [`merge_tiles`] welds the vertices
 /// of two tiles' shared interface: far above the rounding of a lattice translation (~1e-16),
 /// far below the smallest feature the loft engine emits (~1e-9 of the site spacing).
-const WELD: f64 = 1e-11;
+const INTERFACE_WELD: f64 = 1e-11;
 
 /// Merge the tiles of `assembly` into one tile per group (thesis 3.7.4, grouping of lofts).
 ///
@@ -138,7 +138,7 @@ fn merge_group(
         }
     }
     // Weld the seam vertices of different members that coincide.
-    let tolerance = WELD * size.length();
+    let tolerance = INTERFACE_WELD * size.length();
     let mut parent: Vec<u32> = (0..vertices.len() as u32).collect();
     fn root(parent: &mut [u32], mut v: u32) -> u32 {
         while parent[v as usize] != v {

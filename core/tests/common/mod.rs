@@ -3,7 +3,7 @@
 
 use tessera_core::{Assembly, Neighbor, Tile};
 
-/// Relative volume error allowed for lofts (DESIGN.md).
+/// Relative volume error allowed for lofts (ARCHITECTURE.md, "Invariants").
 pub const VOLUME_REL: f64 = 1e-9;
 
 /// Every tile closed, 2-manifold, outward, one piece, positive volume; volumes sum to W*H*T;

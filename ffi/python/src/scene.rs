@@ -20,7 +20,10 @@ pub struct Prototype {
     mirrored_triangles: Py<PyArray2<u32>>,
 }
 
-fn arrays(py: Python<'_>, mesh: &Tile) -> PyResult<(Py<PyArray2<f64>>, Py<PyArray2<u32>>)> {
+/// A mesh as read-only numpy arrays: vertices (n, 3) and triangles (m, 3).
+type MeshArrays = (Py<PyArray2<f64>>, Py<PyArray2<u32>>);
+
+fn arrays(py: Python<'_>, mesh: &Tile) -> PyResult<MeshArrays> {
     let v = mesh.vertices.iter().flat_map(|p| p.to_array()).collect();
     let t = mesh.triangles.iter().flatten().copied().collect();
     Ok((frozen_array(py, mesh.vertices.len(), 3, v)?, frozen_array(py, mesh.triangles.len(), 3, t)?))

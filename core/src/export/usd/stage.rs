@@ -216,7 +216,10 @@ fn recipe(layer: &mut LayerBuilder, world: &str, content: &Content, options: &Us
             }
         }
         Origin::Sites { file, json } => {
-            layer.attr(world, "tessera:sitesFile", "string", text(file), CUSTOM)?;
+            // Sites given as text (not a file) have no file name.
+            if !file.is_empty() {
+                layer.attr(world, "tessera:sitesFile", "string", text(file), CUSTOM)?;
+            }
             layer.attr(world, "tessera:sitesJson", "string", text(json), CUSTOM)?;
         }
     }
