@@ -132,16 +132,7 @@ def clear(root: bpy.types.Object) -> None:
     state = root.tessera.interlock
     if state.motion != 0.0:
         state.motion = 0.0  # its update moves the tiles back to rest
-    for ob in scene.tile_objects(root):
-        tp = ob.tessera
-        if tp.moving:
-            tp.moving = False
-        if tp.held:
-            tp.held = False
-    state.analysed = False
-    state.moving_tiles = 0
-    state.summary = ""
-    state.witness = ""
+    scene.unmark(root)
     scene.recolour(root)
 
 

@@ -81,15 +81,27 @@ def recolour(root: bpy.types.Object) -> None:
 
 def mark_colours(root: bpy.types.Object) -> None:
     """The analysis colours (moving red, held grey), if an analysis is shown."""
-    state = root.tessera.interlock
-    if not state.analysed:
+    if not root.tessera.interlock.analysed:
         return
     for ob in tile_objects(root):
         tp = ob.tessera
+        if tp.moving or tp.held:
+            ob.color = MOVING_COLOUR if tp.moving else FIXED_COLOUR
+
+
+def unmark(root: bpy.types.Object) -> None:
+    """Drop the marks and the verdict of a shown interlocking analysis (not the colours)."""
+    for ob in tile_objects(root):
+        tp = ob.tessera
         if tp.moving:
-            ob.color = MOVING_COLOUR
-        elif tp.held:
-            ob.color = FIXED_COLOUR
+            tp.moving = False
+        if tp.held:
+            tp.held = False
+    state = root.tessera.interlock
+    state.analysed = False
+    state.moving_tiles = 0
+    state.summary = ""
+    state.witness = ""
 
 
 def forget_analysis(root: bpy.types.Object) -> None:
@@ -98,16 +110,7 @@ def forget_analysis(root: bpy.types.Object) -> None:
     state = root.tessera.interlock
     if not state.analysed:
         return
-    for ob in tile_objects(root):
-        tp = ob.tessera
-        if tp.moving:
-            tp.moving = False
-        if tp.held:
-            tp.held = False
-    state.analysed = False
-    state.moving_tiles = 0
-    state.summary = ""
-    state.witness = ""
+    unmark(root)
     if state.motion != 0.0:
         state["motion"] = 0.0  # no update: the tiles are at rest already
 

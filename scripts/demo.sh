@@ -3,7 +3,7 @@
 # (default out/demo): hex-quad-hex, 3x3 grid, as OBJ, STL, PLY, 3MF, USDA, USDC and report.json.
 #
 # USD export uses the `openusd` crate, which declares rust-version 1.96; it builds and is
-# tested on 1.95, hence --ignore-rust-version (see README, "USD export").
+# tested on 1.95, hence --ignore-rust-version (see docs/usd.md).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-/// Relative tolerance of the volume checks (DESIGN.md: lofts fill `W*H*T` to 1e-9).
+/// Relative tolerance of the volume checks (ARCHITECTURE.md, "Invariants": lofts fill `W*H*T` to 1e-9).
 const VOLUME_TOLERANCE: f64 = 1e-9;
 
 /// Welding distance for OBJ vertices, relative to the domain diagonal: vertices shared by
@@ -738,23 +738,35 @@ fn demo_writes_every_format_and_a_valid_report() {
     check_grid_faces("demo", &parse_obj(&out.join("hex-quad-hex.obj")), &report);
 }
 
-/// The README documents what the CLI offers: every preset and every report field.
+/// The README documents what the CLI offers: every preset and the two scripts; the README
+/// with the pages of docs/ (docs/cli.md) every report field.
 #[test]
 fn readme_lists_every_preset_and_report_field() {
-    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md"))
-        .expect("README.md at the repository root");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("README.md at the repository root");
     for (name, _) in presets() {
         assert!(readme.contains(&format!("`{name}`")), "README lists preset {name}");
+    }
+    // The report fields are documented in the README or a page of docs/ (docs/cli.md).
+    let mut pages: Vec<PathBuf> = std::fs::read_dir(root.join("docs"))
+        .expect("docs/ at the repository root")
+        .map(|entry| entry.expect("docs/ entry").path())
+        .filter(|path| path.extension().is_some_and(|ext| ext == "md"))
+        .collect();
+    pages.sort();
+    let mut docs = readme.clone();
+    for page in &pages {
+        docs.push_str(&std::fs::read_to_string(page).expect("readable docs page"));
     }
     let dir = tempfile::tempdir().expect("temp dir");
     let (_, report) = generate(dir.path(), "pent-quad-pent", "r.obj", &[]);
     let fields = report.as_object().expect("report object").keys().cloned();
     let tile_fields = report["tiles"][0].as_object().expect("tile object").keys().cloned();
     for field in fields.chain(tile_fields) {
-        assert!(readme.contains(&format!("`{field}`")), "README documents report field {field}");
+        assert!(docs.contains(&format!("`{field}`")), "README or docs/*.md documents report field {field}");
     }
     for command in ["scripts/demo.sh", "scripts/test.sh"] {
         assert!(readme.contains(command), "README shows {command}");
-        assert!(Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(command).is_file(), "{command} exists");
+        assert!(root.join(command).is_file(), "{command} exists");
     }
 }

@@ -105,7 +105,7 @@ def test_usd_export_reimports_with_every_tile(scene, tmp_path: Path, fmt: str, l
         bm.free()
     assert meshes == placed
     # Metres per unit = 1: the tiles come back at their size (the domain's volume).
-    # Half-precision PointInstancer orientations in Blender 5.0 (README, USD export): 1e-3.
+    # Half-precision PointInstancer orientations in Blender 5.0 (docs/usd.md): 1e-3.
     assert volume == pytest.approx(4 * w * h * t, rel=1e-3)
 
 

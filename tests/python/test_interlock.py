@@ -12,7 +12,7 @@ import pytest
 import tessera
 
 ROOT = Path(__file__).resolve().parents[2]
-#: The keys of `tessera interlock --report` (README, "Interlocking analysis").
+#: The keys of `tessera interlock --report` (docs/interlocking.md).
 REPORT_KEYS = {
     "interlocked",
     "fixed",

@@ -307,7 +307,17 @@ fn clean_name(name: &str, index: usize) -> Cow<'_, str> {
 pub(crate) mod fixtures {
     use glam::DVec3;
 
-    use crate::tiles::{Neighbor, Tile};
+    use crate::job::Control;
+    use crate::preset::{self, Params};
+    use crate::tiles::{Assembly, Neighbor, Tile};
+
+    /// Preset `name` at its defaults, repeated `grid x grid` times.
+    pub fn preset_assembly(name: &str, grid: usize) -> Assembly {
+        let (mut assembly, _) =
+            preset::generate(name, &Params::new(), Control::default()).expect("preset builds");
+        assembly.set_grid(grid, grid).expect("small grid");
+        assembly
+    }
 
     /// The axis-aligned box `[min, max]` as 12 outward triangles; neighbour tags say which
     /// side each face is on (`Bottom`/`Top` for -z/+z, tile `k` for the k-th other side).

@@ -226,15 +226,7 @@ pub fn palette(k: usize) -> [f32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::job::Control;
-    use crate::preset::{self, Params};
-
-    fn preset_assembly(name: &str, grid: usize) -> Assembly {
-        let (mut assembly, _) =
-            preset::generate(name, &Params::new(), Control::default()).expect("preset builds");
-        assembly.set_grid(grid, grid).expect("small grid");
-        assembly
-    }
+    use crate::export::fixtures::preset_assembly;
 
     /// Largest distance from a placed point to the nearest vertex of `tile`.
     fn set_distance(points: &[DVec3], tile: &Tile) -> f64 {
@@ -246,7 +238,7 @@ mod tests {
 
     #[test]
     fn placements_take_prototype_points_onto_every_tile() {
-        for name in preset::presets().iter().map(|p| p.name).take(6) {
+        for name in crate::preset::presets().iter().map(|p| p.name).take(6) {
             let assembly = preset_assembly(name, 2);
             let scene = Scene::plan(&assembly).expect("plan");
             let placed = assembly.placed_tiles();

@@ -8,7 +8,7 @@
 //! `what()` is the kernel's message, naming the offending item).
 //!
 //! C++ sees namespace `tessera` in the generated header
-//! `target/cxxbridge/tessera-cxx/src/lib.rs.h`; the README ("C++") has the build line.
+//! `target/cxxbridge/tessera-cxx/src/lib.rs.h`; README.md ("C++") has the build line.
 #![deny(clippy::all)]
 #![warn(missing_docs)]
 
@@ -206,7 +206,7 @@ pub mod ffi {
             ny: usize,
             job: &Job,
         ) -> Result<Box<Assembly>>;
-        /// Tiles from the kernel's sites JSON text (README, "Sites files"): control curves, a
+        /// Tiles from the kernel's sites JSON text (docs/cli.md, "Sites files"): control curves, a
         /// layer stack, skeletons or a weave.
         fn from_sites_json(json: &str, nx: usize, ny: usize) -> Result<Box<Assembly>>;
         /// `from_sites_json` with the threads and cancellation of `job`.

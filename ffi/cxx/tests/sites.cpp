@@ -7,6 +7,7 @@
 #include "rust/cxx.h"
 #include "tessera-cxx/src/lib.rs.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -17,12 +18,12 @@
 
 namespace {
 
-int failures = 0;
-int passes = 0;
+// Every check, printed as it is made: `ok` or `FAIL` and what it checks.
+std::vector<bool> results;
 
 void expect(bool ok, const std::string &what) {
+    results.push_back(ok);
     std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
-    (ok ? passes : failures)++;
 }
 
 std::string read(const std::string &path) {
@@ -88,6 +89,8 @@ int main(int argc, char **argv) {
             expect(false, name + ": " + e.what());
         }
     }
-    std::printf("cxx sites: %d passed, %d failed\n", passes, failures);
-    return failures == 0 ? 0 : 1;
+    const long passed = std::count(results.begin(), results.end(), true);
+    const long failed = static_cast<long>(results.size()) - passed;
+    std::printf("cxx sites: %ld passed, %ld failed\n", passed, failed);
+    return failed == 0 ? 0 : 1;
 }

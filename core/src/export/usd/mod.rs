@@ -244,15 +244,7 @@ fn encode(_format: Format, _content: &Content, _options: &UsdOptions) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::job::Control;
-    use crate::preset::{self, Params};
-
-    fn preset_assembly(name: &str, grid: usize) -> Assembly {
-        let (mut assembly, _) =
-            preset::generate(name, &Params::new(), Control::default()).expect("preset builds");
-        assembly.set_grid(grid, grid).expect("small grid");
-        assembly
-    }
+    use crate::export::fixtures::preset_assembly;
 
     #[test]
     fn names_round_trip_and_unknown_names_are_input_errors() {

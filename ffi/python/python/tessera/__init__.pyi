@@ -288,7 +288,7 @@ def from_sites(
     cancel: CancelToken | None = None,
     threads: int | None = None,
 ) -> Assembly:
-    """Tiles from the kernel's sites JSON (schema: README, "Sites files"): a Delaunay Loft of
+    """Tiles from the kernel's sites JSON (schema: docs/cli.md, "Sites files"): a Delaunay Loft of
     its `curves` or `layers`, or the Generalized Abeille Tiles of its `skeletons` or `weave`,
     exactly as `tessera generate --sites`. A str whose first non-blank character is `{` is
     the JSON text itself, any other str or a PathLike is a file path. Schema errors are
@@ -694,7 +694,7 @@ class Assembly:
         nothing is left at `path` (an existing file stays untouched). `clearance`: shrink
         every tile by this gap between neighbours (printing clearance, domain units, >= 0).
 
-        USD (README, "USD export"): a Z-up stage with `/World` as default prim, one Mesh per
+        USD (docs/usd.md): a Z-up stage with `/World` as default prim, one Mesh per
         unique shape placed by a PointInstancer (`usd_layout="instancer"`, default), by
         instanceable references (`"instanceable"`), or one Mesh per tile (`"flat"`);
         `units` sets `metersPerUnit` (default `"mm"`); the recipe is recorded on `/World`.
