@@ -25,6 +25,7 @@ mod design;
 mod error;
 pub mod export;
 pub mod gat;
+mod geom;
 pub mod input;
 pub mod job;
 pub mod loft;

@@ -35,12 +35,13 @@
 
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 use nalgebra::{DMatrix, Matrix6, SymmetricEigen};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::geom;
 use crate::job::Control;
 use crate::tiles::{Assembly, Instance};
 use crate::tiles::{Neighbor, Tile};
@@ -446,31 +447,17 @@ fn hull_in_plane(points: &[DVec3], normal: DVec3, length: f64) -> Vec<DVec3> {
         return points.to_vec();
     }
     let (e1, e2) = normal.any_orthonormal_pair();
-    let mut flat: Vec<(f64, f64, usize)> =
-        points.iter().enumerate().map(|(i, p)| (p.dot(e1), p.dot(e2), i)).collect();
-    flat.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.total_cmp(&q.1)));
-    let eps = COLLINEAR * length * length;
-    let turn = |o: (f64, f64, usize), a: (f64, f64, usize), b: (f64, f64, usize)| {
-        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
-    };
-    let mut hull: Vec<(f64, f64, usize)> = Vec::with_capacity(2 * flat.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &(f64, f64, usize)>> =
-            if pass == 0 { Box::new(flat.iter()) } else { Box::new(flat.iter().rev()) };
-        for &p in iter {
-            while hull.len() >= start + 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= eps {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop();
-    }
+    let flat: Vec<DVec2> = points.iter().map(|p| DVec2::new(p.dot(e1), p.dot(e2))).collect();
+    let hull = geom::convex_hull(&flat, COLLINEAR * length * length);
     if hull.len() < 3 {
-        // Degenerate (all collinear): keep the extreme points.
-        return vec![points[flat[0].2], points[flat[flat.len() - 1].2]];
+        // Degenerate (all collinear): keep the extreme points (the first lowest, the last
+        // highest in (x, y) order).
+        let cmp =
+            |a: &usize, b: &usize| flat[*a].x.total_cmp(&flat[*b].x).then(flat[*a].y.total_cmp(&flat[*b].y));
+        let (lo, hi) = ((0..flat.len()).min_by(cmp), (0..flat.len()).max_by(cmp));
+        return [lo, hi].into_iter().flatten().map(|i| points[i]).collect();
     }
-    hull.iter().map(|p| points[p.2]).collect()
+    hull.iter().map(|&i| points[i]).collect()
 }
 
 /// The contact polygons between the placed tiles of `assembly`.

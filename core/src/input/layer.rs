@@ -228,10 +228,7 @@ fn gcd(mut a: usize, mut b: usize) -> usize {
     a.max(1)
 }
 
-/// The periodic image of the displacement `d` that is shortest on the torus of `period`.
-pub(crate) fn nearest_image(d: DVec2, period: DVec2) -> DVec2 {
-    d - period * (d / period).round()
-}
+pub(crate) use crate::geom::nearest_image;
 
 /// For each point of `from`, the index of its partner in `to` (same lengths) under the
 /// assignment minimising the total squared periodic displacement.

@@ -10,6 +10,7 @@ use glam::{DMat3, DVec2, DVec3};
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::geom;
 use crate::tiles::Assembly;
 use crate::tiles::Tile;
 
@@ -116,7 +117,7 @@ fn displacement(normal_matrix: DMat3, normal_sum: DVec3, weight: f64, offset: f6
     if weight <= 0.0 {
         return DVec3::ZERO;
     }
-    let (values, vectors) = symmetric_eigen(normal_matrix * weight.recip());
+    let (values, vectors) = geom::symmetric_eigen(normal_matrix * weight.recip());
     let rhs = normal_sum * (-offset / weight);
     values
         .iter()
@@ -259,21 +260,7 @@ fn convex_hull(mut points: Vec<DVec2>) -> Vec<DVec2> {
     if points.len() < 3 {
         return points;
     }
-    let mut hull: Vec<DVec2> = Vec::with_capacity(2 * points.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let ordered: Box<dyn Iterator<Item = &DVec2>> =
-            if pass == 0 { Box::new(points.iter()) } else { Box::new(points.iter().rev()) };
-        for &p in ordered {
-            while hull.len() >= start + 2
-                && (hull[hull.len() - 1] - hull[hull.len() - 2]).perp_dot(p - hull[hull.len() - 2]) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop();
-    }
+    let mut hull: Vec<DVec2> = geom::convex_hull(&points, 0.0).into_iter().map(|i| points[i]).collect();
     // Corners of a convex polygon turn left by less than half a turn: a tiny sine with the
     // edges pointing the same way is a straight continuation.
     let mut k = 0;
@@ -353,46 +340,6 @@ fn offset_polygon(polygon: &[DVec2], offset: f64) -> Option<Vec<DVec2>> {
     }
     let start_of = |label: usize| clipped.iter().find(|&&(_, l)| l == label).map(|&(p, _)| p);
     (0..m).map(|k| (0..m).find_map(|step| start_of((k + step) % m))).collect::<Option<Vec<DVec2>>>()
-}
-
-/// Eigenvalues and unit eigenvectors of a symmetric 3x3 matrix, by cyclic Jacobi rotations
-/// (Numerical Recipes 11.1): unconditionally stable, and exact enough for a pseudo-inverse.
-fn symmetric_eigen(m: DMat3) -> ([f64; 3], [DVec3; 3]) {
-    let mut a = m.to_cols_array_2d();
-    let mut v = DMat3::IDENTITY.to_cols_array_2d();
-    for _ in 0..32 {
-        let off = a[0][1].powi(2) + a[0][2].powi(2) + a[1][2].powi(2);
-        let diagonal = a[0][0].powi(2) + a[1][1].powi(2) + a[2][2].powi(2);
-        if off <= f64::EPSILON.powi(2) * diagonal {
-            break;
-        }
-        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
-            if a[p][q] == 0.0 {
-                continue;
-            }
-            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-            let t = theta.signum() / (theta.abs() + theta.hypot(1.0));
-            let c = (t * t + 1.0).sqrt().recip();
-            let s = t * c;
-            rotate_columns(&mut a, p, q, c, s);
-            let (row_p, row_q) = (a[p], a[q]);
-            a[p] = std::array::from_fn(|k| c * row_p[k] - s * row_q[k]);
-            a[q] = std::array::from_fn(|k| s * row_p[k] + c * row_q[k]);
-            rotate_columns(&mut v, p, q, c, s);
-        }
-    }
-    let values = [a[0][0], a[1][1], a[2][2]];
-    let vectors = [0, 1, 2].map(|k| DVec3::new(v[0][k], v[1][k], v[2][k]));
-    (values, vectors)
-}
-
-/// `m * J` for the Jacobi rotation `J` in the `(p, q)` plane (`J[p][q] = s`, `J[q][p] = -s`).
-fn rotate_columns(m: &mut [[f64; 3]; 3], p: usize, q: usize, c: f64, s: f64) {
-    for row in m.iter_mut() {
-        let (kp, kq) = (row[p], row[q]);
-        row[p] = c * kp - s * kq;
-        row[q] = s * kp + c * kq;
-    }
 }
 
 #[cfg(test)]
@@ -575,25 +522,6 @@ mod tests {
             assert!((hole.volume() - expected).abs() < 1e-9, "{} vs {expected}", hole.volume());
             let (lo, hi) = hole.bounds();
             assert_eq!((lo.z, hi.z), (0.0, 1.0));
-        }
-    }
-
-    #[test]
-    fn jacobi_eigen_decomposes_symmetric_matrices() {
-        let cases = [
-            DMat3::from_cols_array(&[2.0, 1.0, 0.5, 1.0, 3.0, -0.25, 0.5, -0.25, 1.0]),
-            DMat3::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-            DMat3::from_cols_array(&[1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1e-12]),
-        ];
-        for m in cases {
-            let (values, vectors) = symmetric_eigen(m);
-            let mut rebuilt = DMat3::ZERO;
-            for (value, v) in values.iter().zip(vectors) {
-                assert!((v.length() - 1.0).abs() < 1e-12);
-                assert!((m * v - v * *value).length() < 1e-12, "{m} {v} {value}");
-                rebuilt += DMat3::from_cols(v * v.x, v * v.y, v * v.z) * *value;
-            }
-            assert!(rebuilt.abs_diff_eq(m, 1e-12), "{rebuilt} vs {m}");
         }
     }
 }

@@ -1,0 +1,139 @@
+//! Small geometry shared by the stages, one copy each: the convex hull of planar points, the
+//! eigen-decomposition of a symmetric 3x3 matrix, and the shortest periodic image on a torus.
+
+use glam::{DMat3, DVec2, DVec3};
+
+/// The convex hull of `points` by Andrew's monotone chain, as indices into `points`,
+/// counter-clockwise. A point stays on the hull only if the turn it makes,
+/// `(a - o) x (b - o)` for consecutive hull points `o, a, b`, is above `min_turn` (0: drop
+/// collinear points; a positive area also drops nearly collinear ones). Ties in x are broken
+/// by y; among equal points the first one given is kept. Fewer than 3 points: all of them,
+/// sorted.
+pub fn convex_hull(points: &[DVec2], min_turn: f64) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    order.sort_by(|&a, &b| points[a].x.total_cmp(&points[b].x).then(points[a].y.total_cmp(&points[b].y)));
+    if order.len() < 3 {
+        return order;
+    }
+    let turn = |o: usize, a: usize, b: usize| (points[a] - points[o]).perp_dot(points[b] - points[o]);
+    let mut hull: Vec<usize> = Vec::with_capacity(2 * order.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let ordered: Box<dyn Iterator<Item = &usize>> =
+            if pass == 0 { Box::new(order.iter()) } else { Box::new(order.iter().rev()) };
+        for &p in ordered {
+            while hull.len() >= start + 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= min_turn {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+/// Eigenvalues and unit eigenvectors of a symmetric 3x3 matrix, by cyclic Jacobi rotations
+/// (Numerical Recipes 11.1): unconditionally stable, and exact enough for a pseudo-inverse.
+///
+/// Kept rather than nalgebra's `SymmetricEigen` (used for the larger matrices of the
+/// interlocking analysis): the clearance offset's pseudo-inverse cuts eigenvalues at a
+/// threshold, and swapping the algorithm moved a few `tw2d` clearance vertices by up to half
+/// the gap (same quality: the largest and median face-offset errors are unchanged).
+pub fn symmetric_eigen(m: DMat3) -> ([f64; 3], [DVec3; 3]) {
+    let mut a = m.to_cols_array_2d();
+    let mut v = DMat3::IDENTITY.to_cols_array_2d();
+    for _ in 0..32 {
+        let off = a[0][1].powi(2) + a[0][2].powi(2) + a[1][2].powi(2);
+        let diagonal = a[0][0].powi(2) + a[1][1].powi(2) + a[2][2].powi(2);
+        if off <= f64::EPSILON.powi(2) * diagonal {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            if a[p][q] == 0.0 {
+                continue;
+            }
+            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+            let t = theta.signum() / (theta.abs() + theta.hypot(1.0));
+            let c = (t * t + 1.0).sqrt().recip();
+            let s = t * c;
+            rotate_columns(&mut a, p, q, c, s);
+            let (row_p, row_q) = (a[p], a[q]);
+            a[p] = std::array::from_fn(|k| c * row_p[k] - s * row_q[k]);
+            a[q] = std::array::from_fn(|k| s * row_p[k] + c * row_q[k]);
+            rotate_columns(&mut v, p, q, c, s);
+        }
+    }
+    let values = [a[0][0], a[1][1], a[2][2]];
+    let vectors = [0, 1, 2].map(|k| DVec3::new(v[0][k], v[1][k], v[2][k]));
+    (values, vectors)
+}
+
+/// `m * J` for the Jacobi rotation `J` in the `(p, q)` plane (`J[p][q] = s`, `J[q][p] = -s`).
+fn rotate_columns(m: &mut [[f64; 3]; 3], p: usize, q: usize, c: f64, s: f64) {
+    for row in m.iter_mut() {
+        let (kp, kq) = (row[p], row[q]);
+        row[p] = c * kp - s * kq;
+        row[q] = s * kp + c * kq;
+    }
+}
+
+/// The periodic image of the displacement `d` that is shortest on the torus of `period`.
+pub fn nearest_image(d: DVec2, period: DVec2) -> DVec2 {
+    d - period * (d / period).round()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hull_of_a_square_with_interior_and_edge_points() {
+        let pts = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(1.0, 0.0),
+            DVec2::new(0.5, 0.5),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(0.5, 0.0), // on an edge
+            DVec2::new(0.0, 1.0),
+            DVec2::new(0.0, 0.0), // repeated
+        ];
+        let hull = convex_hull(&pts, 0.0);
+        assert_eq!(hull, vec![0, 1, 3, 5]);
+        let area: f64 = (0..hull.len()).map(|k| pts[hull[k]].perp_dot(pts[hull[(k + 1) % hull.len()]])).sum();
+        assert!((area / 2.0 - 1.0).abs() < 1e-15, "counter-clockwise, area {area}");
+        // A corner that turns by less than min_turn is dropped.
+        let bent = [DVec2::ZERO, DVec2::new(1.0, -1e-9), DVec2::new(2.0, 0.0), DVec2::new(1.0, 1.0)];
+        assert_eq!(convex_hull(&bent, 0.0).len(), 4);
+        assert_eq!(convex_hull(&bent, 1e-6).len(), 3);
+    }
+
+    #[test]
+    fn eigen_decomposes_symmetric_matrices() {
+        let cases = [
+            DMat3::from_cols_array(&[2.0, 1.0, 0.5, 1.0, 3.0, -0.25, 0.5, -0.25, 1.0]),
+            DMat3::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            DMat3::from_cols_array(&[1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1e-12]),
+        ];
+        for m in cases {
+            let (values, vectors) = symmetric_eigen(m);
+            let mut rebuilt = DMat3::ZERO;
+            for (value, v) in values.iter().zip(vectors) {
+                assert!((v.length() - 1.0).abs() < 1e-12);
+                assert!((m * v - v * *value).length() < 1e-12, "{m} {v} {value}");
+                rebuilt += DMat3::from_cols(v * v.x, v * v.y, v * v.z) * *value;
+            }
+            assert!(rebuilt.abs_diff_eq(m, 1e-12), "{rebuilt} vs {m}");
+        }
+    }
+
+    #[test]
+    fn nearest_image_is_within_half_a_period() {
+        let period = DVec2::new(2.0, 3.0);
+        for d in [DVec2::new(1.9, -2.9), DVec2::new(-5.1, 4.4), DVec2::new(0.2, 0.1)] {
+            let e = nearest_image(d, period);
+            assert!(e.x.abs() <= 1.0 && e.y.abs() <= 1.5, "{d} -> {e}");
+            let k = (d - e) / period;
+            assert!((k - k.round()).abs().max_element() < 1e-12, "{d} -> {e}: not a lattice shift");
+        }
+    }
+}
