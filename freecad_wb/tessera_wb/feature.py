@@ -293,7 +293,11 @@ class TesseraCurves(TesseraFeature):
                 points.append(tessera.curve_from_samples(curve_points(curve, float(obj.Deflection)), thickness,
                                                          index=index))
             except tessera.CurveError as error:
-                raise tessera.CurveError(f"control curve {curve.Label!r}: {error}") from error
+                # The kernel names the curve by index; the document knows it by label.
+                reason = str(error).split(": ", 1)[-1]
+                named = tessera.CurveError(f"control curve {curve.Label!r} {reason}")
+                named.index = error.index
+                raise named from error
         tolerance = float(obj.Tolerance) or None
         return tessera.from_curves(
             points,
@@ -341,7 +345,8 @@ def build_shape(assembly: tessera.Assembly, clearance: float, cache: dict | None
     only places them again."""
     scene = assembly.scene(clearance=clearance)
     prototypes = scene.prototypes
-    key = _digest(prototypes, clearance)
+    tiles = assembly.tiles
+    key = _digest(prototypes, tiles, clearance)
     if cache is not None and cache.get("key") == key:
         solids = cache["solids"]
     else:
@@ -349,7 +354,6 @@ def build_shape(assembly: tessera.Assembly, clearance: float, cache: dict | None
         if cache is not None:
             cache.clear()
             cache.update(key=key, solids=solids)
-    tiles = assembly.tiles
     placed = []
     for p in scene.placements:
         solid = solids.get((p.shape, p.mirror))
@@ -366,13 +370,16 @@ def build_shape(assembly: tessera.Assembly, clearance: float, cache: dict | None
     return Part.Compound(placed), [p.shape for p in scene.placements], [p.tile for p in scene.placements]
 
 
-def _digest(prototypes, clearance: float) -> bytes:
-    """A digest of the prototype meshes (and the clearance applied to them)."""
+def _digest(prototypes, tiles, clearance: float) -> bytes:
+    """A digest of what the cached solids are built from: the prototype meshes, their tiles'
+    neighbour tags (which merge triangles into faces) and the clearance."""
     h = hashlib.blake2b(digest_size=20)
     h.update(np.array([clearance], dtype=float).tobytes())
     for proto in prototypes:
+        h.update(np.array([proto.tile], dtype=np.int64).tobytes())
         h.update(proto.vertices.tobytes())
         h.update(proto.triangles.tobytes())
+        h.update(tiles[proto.tile].neighbors.tobytes())
     return h.digest()
 
 

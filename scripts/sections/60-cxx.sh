@@ -18,7 +18,7 @@ section_cxx() {
     out=$(mktemp -d)
     log=$(mktemp)
     # The CLI's tiles of the shared sites files, which the C++ API must reproduce.
-    local sites=(tests/data/skeletons.json tests/data/weave.json) file
+    local sites=(tests/data/skeletons.json tests/data/weave.json tests/data/curves.json tests/data/layers.json) file
     for file in "${sites[@]}"; do
         local stem
         stem=$(basename "$file" .json)

@@ -256,7 +256,8 @@ def bad_curve_puts_the_object_in_error():
     obj.Thickness = 2.0  # the curves end at z = 1
     doc.recompute()
     assert not obj.isValid()
-    assert "curve 0" in obj.Status and "span" in obj.Status, obj.Status
+    # Named by the curve object's label (the kernel's index becomes the document's name).
+    assert f"control curve {curves[0].Label!r}" in obj.Status and "span" in obj.Status, obj.Status
     assert close(volume_sum(obj), good), "the last good shape is kept"
     App.closeDocument(doc.Name)
 

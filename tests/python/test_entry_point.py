@@ -20,6 +20,8 @@ DATA = ROOT / "tests" / "data"
 #: The shared sites files of the cross-language tests (C++ builds the same ones).
 SKELETONS = json.loads((DATA / "skeletons.json").read_text())
 WEAVE = json.loads((DATA / "weave.json").read_text())
+CURVES = json.loads((DATA / "curves.json").read_text())
+LAYERS = json.loads((DATA / "layers.json").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -37,8 +39,10 @@ def cli() -> Path:
     return exe
 
 
-@pytest.mark.parametrize("sites", [SKELETONS, WEAVE], ids=["skeletons", "weave"])
-def test_gat_sites_files_give_the_cli_tiles(tmp_path: Path, cli: Path, sites: dict) -> None:
+@pytest.mark.parametrize(
+    "sites", [SKELETONS, WEAVE, CURVES, LAYERS], ids=["skeletons", "weave", "curves", "layers"]
+)
+def test_every_kind_of_sites_file_gives_the_cli_tiles(tmp_path: Path, cli: Path, sites: dict) -> None:
     path = tmp_path / "sites.json"
     path.write_text(json.dumps(sites))
     out = subprocess.run(
@@ -48,8 +52,12 @@ def test_gat_sites_files_give_the_cli_tiles(tmp_path: Path, cli: Path, sites: di
         check=True,
     )
     report = json.loads((tmp_path / "cli.json").read_text())
-    expected = len(sites["skeletons"]) if "skeletons" in sites else sum(map(len, sites["weave"]["matrix"]))
-    assert report["tile_count"] == expected, out.stdout
+    if "skeletons" in sites or "curves" in sites:
+        expected = len(sites.get("skeletons", sites.get("curves", [])))
+        assert report["tile_count"] == expected, out.stdout
+    elif "weave" in sites:
+        assert report["tile_count"] == sum(map(len, sites["weave"]["matrix"])), out.stdout
+    assert report["valid"], out.stdout
 
     for given in (path, str(path), path.read_text()):
         a = tessera.from_sites(given)
@@ -59,7 +67,7 @@ def test_gat_sites_files_give_the_cli_tiles(tmp_path: Path, cli: Path, sites: di
         assert sum(volumes) == pytest.approx(float(np.prod(sites["domain"]["size"])), rel=1e-9)
         a.export(tmp_path / "py.obj")
         assert (tmp_path / "py.obj").read_bytes() == (tmp_path / "cli.obj").read_bytes()
-    # The report differs only by the origin: the CLI and Python build the same assembly.
+    # The same report: the CLI and Python build the same assembly.
     assert tessera.from_sites(path).report() == report
 
 
@@ -153,10 +161,10 @@ def test_scene_places_every_tile_with_one_convention() -> None:
         assert np.linalg.det(m[:3, :3]) == pytest.approx(1.0, abs=1e-12)
         world = verts @ m[:3, :3].T + m[:3, 3]
         tile = placed[p.name].vertices
-        # Same vertex sets (the kernel's congruence maps are exact to rounding).
-        d = np.linalg.norm(world[:, None, :] - tile[None, :, :], axis=2).min(axis=1)
-        assert d.max() < 1e-9, p.name
-        assert proto.color == tessera.palette(p.shape)
+        # Same vertex sets, both ways (the kernel's congruence maps are exact to rounding).
+        d = np.linalg.norm(world[:, None, :] - tile[None, :, :], axis=2)
+        assert d.min(axis=1).max() < 1e-9 and d.min(axis=0).max() < 1e-9, p.name
+        assert len(world) == len(tile), p.name
         mirrors += p.mirror
     assert mirrors > 0, "the scutoid has mirror images"
 

@@ -84,6 +84,9 @@ impl ControlCurve {
     /// `z = 0` and `z = T`.
     pub fn from_samples(index: usize, samples: &[DVec3], thickness: f64) -> Result<Vec<DVec3>> {
         let bad = |reason: String| Error::Curve { index, reason };
+        if !(thickness.is_finite() && thickness > 0.0) {
+            return Err(bad(format!("the domain's thickness {thickness} must be finite and > 0")));
+        }
         if let Some((k, p)) = samples.iter().enumerate().find(|(_, p)| !p.is_finite()) {
             return Err(bad(format!("point {k} = {p} is not finite")));
         }
@@ -101,7 +104,7 @@ impl ControlCurve {
         }
         if let Some(k) = (1..pts.len()).find(|&k| pts[k].z <= pts[k - 1].z) {
             return Err(bad(format!(
-                "turns back in z near z = {:.4} (a control curve must cross every height of the domain exactly once)",
+                "turns back in z near z = {} (a control curve must cross every height of the domain exactly once)",
                 pts[k - 1].z
             )));
         }
@@ -109,7 +112,7 @@ impl ControlCurve {
         let (z0, z1) = (pts[0].z, pts[pts.len() - 1].z);
         if z0 > snap || z1 < thickness - snap {
             return Err(bad(format!(
-                "spans z {z0:.4}..{z1:.4} of the domain, needs 0..{thickness:.4} (the full thickness of the domain)"
+                "spans z {z0}..{z1} of the domain, needs 0..{thickness} (the full thickness of the domain)"
             )));
         }
         let at = |z: f64| -> DVec3 {

@@ -18,7 +18,7 @@ mod skeleton;
 pub mod wallpaper;
 pub mod weave;
 
-pub use curve::{ControlCurve, Interpolation};
+pub use curve::{ControlCurve, Interpolation, END_SNAP};
 pub use domain::Domain;
 pub use layer::{ControlLayer, LayerStack, Matching};
 pub use loft_options::LoftOptions;

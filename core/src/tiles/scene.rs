@@ -12,7 +12,7 @@
 use glam::{DMat3, DMat4, DQuat, DVec3};
 
 use crate::error::{Error, Result};
-use crate::tiles::{Assembly, RigidMap, ShapeClasses, Tile};
+use crate::tiles::{clearance, Assembly, RigidMap, ShapeClasses, Tile};
 
 /// One unique tile shape: the mesh of its congruence class's prototype, centred.
 #[derive(Clone, Debug, PartialEq)]
@@ -168,6 +168,23 @@ impl Scene {
     }
 }
 
+impl Scene {
+    /// This scene with every prototype shrunk by the printing clearance `gap`
+    /// ([`clearance::shrink`]), placements unchanged: shrinking commutes with rigid motions,
+    /// so one shrink per unique shape gives every placed tile's shrunk mesh. Errors:
+    /// [`Error::Input`] for a bad gap or one too large for a tile (naming the tile).
+    pub fn shrunk(mut self, gap: f64) -> Result<Scene> {
+        clearance::check_gap(gap)?;
+        for proto in &mut self.prototypes {
+            proto.mesh = clearance::shrink(&proto.mesh, gap).map_err(|e| match e {
+                Error::Input(reason) => Error::Input(format!("clearance of tile {}: {reason}", proto.tile)),
+                other => other,
+            })?;
+        }
+        Ok(self)
+    }
+}
+
 /// Largest deviation from orthogonality (`|M^T M - I|`, entrywise) accepted for a map's
 /// rotation: congruence maps come from unit quaternions, so they are orthogonal to rounding.
 const ORTHOGONALITY: f64 = 1e-9;
@@ -287,6 +304,27 @@ mod tests {
         }
         assert!(decompose(&DMat3::from_diagonal(DVec3::new(2.0, 1.0, 1.0))).is_none());
         assert!(decompose(&DMat3::from_diagonal(DVec3::splat(f64::NAN))).is_none());
+    }
+
+    #[test]
+    fn shrunk_prototypes_give_the_shrunk_tiles() {
+        let assembly = preset_assembly("scutoid", 1);
+        let gap = 0.02;
+        let scene = Scene::plan(&assembly).expect("plan").shrunk(gap).expect("shrinks");
+        let shrunk = clearance::shrink_assembly(&assembly, gap).expect("shrinks");
+        for placement in &scene.placements {
+            let proto = &scene.prototypes[placement.prototype];
+            let mesh = if placement.is_mirror() { proto.mirrored() } else { proto.mesh.clone() };
+            let points: Vec<DVec3> =
+                mesh.vertices.iter().map(|&p| placement.rigid().transform_point3(p)).collect();
+            // The offset is not exactly equivariant (its collinearity and pseudo-inverse
+            // thresholds see rotated rounding): on the scutoid 12 of 16 tiles shrunk on their own
+            // match their shrunk prototype placed to 1e-15, 4 differ by 6e-6 to 5.7e-5 (0.3 % of
+            // the gap). Shrinking the prototype keeps every member of a class congruent.
+            let d = set_distance(&points, &shrunk.tiles[placement.tile]);
+            assert!(d < 5e-3 * gap, "{}: {d} (mirror {})", placement.name, placement.is_mirror());
+        }
+        assert!(matches!(Scene::plan(&assembly).expect("plan").shrunk(-1.0), Err(Error::Input(_))));
     }
 
     #[test]

@@ -161,8 +161,8 @@ pub mod ffi {
         type Job;
 
         /// A job with `threads` worker threads (0: one per core); the result does not
-        /// depend on it.
-        fn new_job(threads: usize) -> Box<Job>;
+        /// depend on it. Throws for more than 1024 threads.
+        fn new_job(threads: usize) -> Result<Box<Job>>;
         /// Ask the calls running with this job to stop: they throw "cancelled". A cancelled
         /// job stays cancelled.
         fn cancel(self: &Job);
@@ -263,12 +263,13 @@ pub struct Assembly {
 /// control, `tessera_core::job::Job`).
 pub struct Job(tessera_core::job::Job);
 
-fn new_job(threads: usize) -> Box<Job> {
-    // `Job::new` only refuses more than `MAX_THREADS`; such a job runs on the global pool
-    // rather than failing in a function that cannot throw.
-    let job = tessera_core::job::Job::new(Some(threads))
-        .unwrap_or_else(|_| tessera_core::job::Job::new(None).unwrap_or_default());
-    Box::new(Job(job))
+fn new_job(threads: usize) -> Result<Box<Job>, Error> {
+    guarded(|| Ok(Box::new(Job(tessera_core::job::Job::new(Some(threads))?))))
+}
+
+/// The job of the calls without one: the global pool, never cancelled.
+fn default_job() -> Job {
+    Job(tessera_core::job::Job::default())
 }
 
 impl Job {
@@ -344,7 +345,7 @@ fn build(source: &Source, nx: usize, ny: usize, job: &Job) -> Result<Box<Assembl
 }
 
 fn generate(name: &str, params: &[ffi::Param], nx: usize, ny: usize) -> Result<Box<Assembly>, Error> {
-    generate_job(name, params, nx, ny, &new_job(0))
+    generate_job(name, params, nx, ny, &default_job())
 }
 
 fn generate_job(
@@ -369,7 +370,7 @@ fn from_curves(
     nx: usize,
     ny: usize,
 ) -> Result<Box<Assembly>, Error> {
-    from_curves_job(curves, w, h, t, options, nx, ny, &new_job(0))
+    from_curves_job(curves, w, h, t, options, nx, ny, &default_job())
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -407,7 +408,7 @@ fn from_curves_job(
 }
 
 fn from_sites_json(json: &str, nx: usize, ny: usize) -> Result<Box<Assembly>, Error> {
-    from_sites_json_job(json, nx, ny, &new_job(0))
+    from_sites_json_job(json, nx, ny, &default_job())
 }
 
 fn from_sites_json_job(json: &str, nx: usize, ny: usize, job: &Job) -> Result<Box<Assembly>, Error> {

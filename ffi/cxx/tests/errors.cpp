@@ -108,6 +108,8 @@ int main(int argc, char **argv) {
     }, {"W = -1"});
     expect_error("malformed sites JSON", [] { tessera::from_sites_json("{\"domain\": 3}", 1, 1); }, {"domain"});
 
+    expect_error("too many worker threads", [] { tessera::new_job(5000); }, {"threads = 5000", "1024"});
+
     rust::Box<tessera::Job> job = tessera::new_job(0);
     job->cancel();
     expect_error("cancelled job", [&] {

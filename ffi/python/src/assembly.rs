@@ -253,11 +253,12 @@ impl Assembly {
         let shapes = self.shapes.get();
         let plan = job::run(py, &Options::default(), move |_| {
             let shapes = shapes.ok_or_else(|| Error::Geometry("shape classes missing".into()))?;
+            let plan = Scene::plan_with(&core, shapes)?;
+            // One shrink per unique shape, not per tile.
             if clearance != 0.0 {
-                let shrunk = clearance::shrink_assembly(&core, clearance)?;
-                Scene::plan_with(&shrunk, shapes)
+                plan.shrunk(clearance)
             } else {
-                Scene::plan_with(&core, shapes)
+                Ok(plan)
             }
         })?;
         crate::scene::Scene::new(py, &plan)
@@ -343,13 +344,14 @@ impl Assembly {
     }
 }
 
-/// Grid counts from Python integers (a negative count is an empty grid for the kernel's
-/// check, which names it, as the budget).
+/// Grid counts from Python integers: a negative count cannot be one (named as given); the
+/// kernel checks the rest (zero counts, the budget).
 pub fn grid_counts(py: Python<'_>, (nx, ny): (i64, i64)) -> PyResult<[usize; 2]> {
-    let count = |n: i64| usize::try_from(n).unwrap_or(0);
-    let grid = [count(nx), count(ny)];
-    check_grid(grid).map_err(|e| error::to_py(py, e))?;
-    Ok(grid)
+    let (Ok(gx), Ok(gy)) = (usize::try_from(nx), usize::try_from(ny)) else {
+        return Err(error::input(py, format!("grid ({nx}, {ny}): both counts must be at least 1")));
+    };
+    check_grid([gx, gy]).map_err(|e| error::to_py(py, e))?;
+    Ok([gx, gy])
 }
 
 /// One tile: a closed, outward-oriented triangle mesh in unwrapped coordinates.

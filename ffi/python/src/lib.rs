@@ -92,7 +92,8 @@ fn from_curves<'py>(
         curves: points,
         interpolation,
         tolerance,
-        layers: usize::try_from(layers).unwrap_or(0),
+        layers: usize::try_from(layers)
+            .map_err(|_| error::input(py, format!("layers = {layers}: give at least 1 initial layer")))?,
     };
     build(py, Source::Curves(set), grid, progress, cancel, threads)
 }

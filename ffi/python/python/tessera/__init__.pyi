@@ -37,9 +37,11 @@ class TesseraError(Exception):
     """Base of every error of the kernel; `str(e)` is the kernel's message."""
 
 class InputError(TesseraError, ValueError):
-    """Malformed input: domain, sites file (JSON path in the message), grid, clearance,
-    options (`Error::Input`, `Error::Domain`, `Error::EmptySites`, `Error::Layer`,
-    `Error::UnknownGroup`)."""
+    """Malformed input: sites file schema (JSON path in the message), grid, clearance, options
+    (`Error::Input`); the base of the classes of the other input errors (`DomainError`,
+    `EmptySitesError`, `LayerError`, `UnknownGroupError`, `SkeletonError`, `WeaveError`,
+    `CoincidentSamplesError`, `CurveError`, `CoincidentSitesError`, `FormatError`, the
+    interlocking set-up errors), so `except InputError` catches them all."""
 
 class CurveError(InputError):
     """A malformed control curve (NaN, does not span 0..T, turns back in z)."""
