@@ -770,3 +770,31 @@ fn readme_lists_every_preset_and_report_field() {
         assert!(root.join(command).is_file(), "{command} exists");
     }
 }
+
+/// Usage errors a newcomer makes get a message that says what to give.
+#[test]
+fn zero_threads_and_negative_domains_are_explained() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("x.obj");
+    let zero = tessera(&["generate", "hex-quad-hex", "-o", out.to_str().expect("utf-8"), "--threads", "0"]);
+    assert_eq!(zero.status.code(), Some(2));
+    let text = String::from_utf8_lossy(&zero.stderr);
+    assert!(text.contains("from 1 to 1024") && text.contains("--threads"), "{text}");
+    assert!(!out.exists());
+    let points = dir.path().join("p.txt");
+    std::fs::write(&points, "0.5 0.5 0.5\n").expect("points written");
+    let cells = dir.path().join("c.json");
+    let negative = tessera(&[
+        "voronoi",
+        "--points",
+        points.to_str().expect("utf-8"),
+        "--domain",
+        "-1,1,1",
+        "-o",
+        cells.to_str().expect("utf-8"),
+    ]);
+    assert_eq!(negative.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&negative.stderr);
+    assert!(text.contains("invalid domain") && text.contains("W = -1"), "{text}");
+    assert!(!cells.exists());
+}

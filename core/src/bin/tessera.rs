@@ -89,7 +89,7 @@ struct GenerateArgs {
     #[arg(long, value_name = "GAP", default_value_t = 0.0, allow_negative_numbers = true)]
     clearance: f64,
     /// Worker threads for the job (default: one per core); the output does not depend on it.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
     threads: Option<NonZeroUsize>,
     /// USD only: place tiles by a PointInstancer, by instanceable references, or flat meshes.
     /// [default: instancer]
@@ -134,7 +134,7 @@ struct InterlockArgs {
     #[arg(long, value_name = "R.json")]
     report: Option<PathBuf>,
     /// Worker threads for the job (default: one per core); the output does not depend on it.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
     threads: Option<NonZeroUsize>,
 }
 
@@ -160,7 +160,7 @@ struct VoronoiArgs {
     #[arg(long, value_name = "PTS.txt")]
     points: PathBuf,
     /// The box `W,H,T`: x in [0, W), y in [0, H) periodic, z in [0, T].
-    #[arg(long, value_name = "W,H,T", value_parser = parse_box)]
+    #[arg(long, value_name = "W,H,T", value_parser = parse_box, allow_hyphen_values = true)]
     domain: [f64; 3],
     /// `xy`: walls at z = 0 and z = T; `xyz`: periodic in z too.
     #[arg(long, value_name = "xy|xyz", default_value = "xy", value_parser = ["xy", "xyz"])]
@@ -169,8 +169,20 @@ struct VoronoiArgs {
     #[arg(short, long, value_name = "CELLS.json")]
     output: PathBuf,
     /// Worker threads (default: one per core); the output does not depend on it.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
     threads: Option<NonZeroUsize>,
+}
+
+/// `--threads N`: a whole number from 1 to the kernel's limit (leave it out for one per core).
+fn parse_threads(text: &str) -> std::result::Result<NonZeroUsize, String> {
+    let limit = tessera_core::job::MAX_THREADS;
+    let bad = || {
+        format!("'{text}' worker threads: give a whole number from 1 to {limit}, or leave --threads out for one per core")
+    };
+    match text.trim().parse::<usize>() {
+        Ok(n) if (1..=limit).contains(&n) => NonZeroUsize::new(n).ok_or_else(bad),
+        _ => Err(bad()),
+    }
 }
 
 fn parse_box(text: &str) -> std::result::Result<[f64; 3], String> {
