@@ -118,6 +118,30 @@ pub struct Recipe {
     pub params: Params,
 }
 
+impl Recipe {
+    /// The recipe in `json`: a recipe object `{"preset": ..., "params": {...}}`, or a
+    /// validation report (`--report`, `Assembly.report()`) whose `recipe` it reads, so a
+    /// report regenerates its assembly. Errors: [`Error::Input`] for malformed JSON or a
+    /// report without a recipe (an assembly from a sites file: regenerate it from that file).
+    pub fn from_json(json: &str) -> Result<Recipe> {
+        let value: serde_json::Value =
+            serde_json::from_str(json).map_err(|e| Error::Input(format!("recipe: {e}")))?;
+        let recipe = match value.get("recipe") {
+            Some(serde_json::Value::Null) => {
+                return Err(Error::Input(
+                    "the report has no recipe: its assembly came from a sites file, which regenerates it"
+                        .into(),
+                ))
+            }
+            Some(inner) => inner.clone(),
+            None => value,
+        };
+        serde_json::from_value(recipe).map_err(|e| {
+            Error::Input(format!("recipe: {e} (expected {{\"preset\": NAME, \"params\": {{KEY: VALUE}}}})"))
+        })
+    }
+}
+
 const fn real(key: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> ParamSpec {
     ParamSpec { key, default, min, max, integer: false, doc }
 }

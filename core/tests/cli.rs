@@ -798,3 +798,56 @@ fn zero_threads_and_negative_domains_are_explained() {
     assert!(text.contains("invalid domain") && text.contains("W = -1"), "{text}");
     assert!(!cells.exists());
 }
+
+/// A report (or its recipe) regenerates its assembly byte for byte: `generate --recipe`.
+#[test]
+fn a_report_regenerates_its_assembly() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = |name: &str| dir.path().join(name).to_str().expect("utf-8").to_string();
+    run_ok(&[
+        "generate",
+        "pent-quad-pent",
+        "--set",
+        "nx=2",
+        "-o",
+        &path("a.obj"),
+        "--report",
+        &path("a.json"),
+    ]);
+    run_ok(&["generate", "--recipe", &path("a.json"), "-o", &path("b.obj"), "--report", &path("b.json")]);
+    let read = |name: &str| std::fs::read(dir.path().join(name)).expect("written");
+    assert_eq!(read("a.obj"), read("b.obj"));
+    assert_eq!(read("a.json"), read("b.json"));
+    // The recipe alone, with a parameter overridden.
+    let report: serde_json::Value = serde_json::from_slice(&read("a.json")).expect("json");
+    std::fs::write(dir.path().join("r.json"), report["recipe"].to_string()).expect("recipe written");
+    run_ok(&[
+        "generate",
+        "--recipe",
+        &path("r.json"),
+        "--set",
+        "nx=1",
+        "-o",
+        &path("c.obj"),
+        "--report",
+        &path("c.json"),
+    ]);
+    let c: serde_json::Value = serde_json::from_slice(&read("c.json")).expect("json");
+    assert_eq!(c["recipe"]["params"]["nx"], 1.0);
+    assert_eq!(c["tile_count"].as_u64(), report["tile_count"].as_u64().map(|n| n / 2));
+    // A report of a sites file has no recipe: the error says what regenerates it.
+    run_ok(&[
+        "generate",
+        "--sites",
+        "../tests/data/weave.json",
+        "-o",
+        &path("w.obj"),
+        "--report",
+        &path("w.json"),
+    ]);
+    let out = tessera(&["generate", "--recipe", &path("w.json"), "-o", &path("x.obj")]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(text.contains("w.json") && text.contains("sites file"), "{text}");
+    assert!(!dir.path().join("x.obj").exists());
+}

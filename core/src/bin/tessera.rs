@@ -67,12 +67,15 @@ enum Command {
 #[derive(Args)]
 struct GenerateArgs {
     /// Preset name (see `tessera presets`).
-    #[arg(required_unless_present = "sites", conflicts_with = "sites")]
+    #[arg(required_unless_present_any = ["sites", "recipe"], conflicts_with_all = ["sites", "recipe"])]
     preset: Option<String>,
     /// JSON file of control curves or a layer stack, instead of a preset.
-    #[arg(long, value_name = "SITES.json")]
+    #[arg(long, value_name = "SITES.json", conflicts_with = "recipe")]
     sites: Option<PathBuf>,
-    /// Set a preset parameter (repeatable).
+    /// A recipe `{"preset", "params"}` or a report (`--report`) to regenerate, instead of a preset.
+    #[arg(long, value_name = "RECIPE.json")]
+    recipe: Option<PathBuf>,
+    /// Set a preset parameter (repeatable; with --recipe, overrides its value).
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_setting, conflicts_with = "sites")]
     set: Vec<(String, String)>,
     /// Repeat the domain NX times in x and NY times in y.
@@ -285,7 +288,10 @@ fn generate(args: &GenerateArgs) -> Result<()> {
             return Err(Error::Input(format!("the report and the mesh are both {}", report.display())));
         }
     }
-    let source = source(&args.preset, &args.sites, &args.set)?;
+    let source = match &args.recipe {
+        Some(path) => recipe_source(path, &args.set)?,
+        None => source(&args.preset, &args.sites, &args.set)?,
+    };
 
     with_threads(args.threads, || {
         let design = tessera_core::build(&source, [args.grid.nx, args.grid.ny], Control::default())?;
@@ -460,6 +466,16 @@ fn demo(dir: &Path) -> Result<()> {
             dir.join("report.json").display()
         )))
     }
+}
+
+/// `--recipe FILE`: the preset and parameters of a recipe or a report, `--set` overriding.
+fn recipe_source(path: &Path, set: &[(String, String)]) -> Result<Source> {
+    let json = std::fs::read_to_string(path)
+        .map_err(|e| Error::Input(format!("cannot read {}: {e}", path.display())))?;
+    let recipe = preset::Recipe::from_json(&json).map_err(|e| e.in_file(path))?;
+    let mut params = recipe.params;
+    params.extend(parse_params(&recipe.preset, set)?);
+    Ok(Source::Preset { name: recipe.preset, params })
 }
 
 /// What `generate` and `interlock` build: a preset with `--set` parameters or a sites file.
