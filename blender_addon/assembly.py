@@ -167,11 +167,6 @@ def _mesh_name(root: bpy.types.Object, shape: int, mirror: bool) -> str:
 last_timings: dict[str, float] = {}
 
 
-tile_objects = scene.tile_objects
-assembly_of = scene.assembly_of
-recolour = scene.recolour
-
-
 def tile_mesh(ob: bpy.types.Object) -> bpy.types.Mesh | None:
     """The mesh a tile object shows: its own data, or its instanced prototype's."""
     if ob.type == "MESH":

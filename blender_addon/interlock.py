@@ -24,8 +24,6 @@ from mathutils import Euler, Matrix, Vector
 
 from . import assembly, scene
 
-MOVING_COLOUR = scene.MOVING_COLOUR
-FIXED_COLOUR = scene.FIXED_COLOUR
 #: Slider value 1 follows the witness for this many length units of time.
 MOTION_SCALE = 0.5
 
@@ -90,10 +88,10 @@ def apply(root: bpy.types.Object, kernel: Any, result: Any, seconds: float) -> N
             tp.rest_location = ob.location
             tp.rest_rotation = ob.rotation_euler
             tp.rest_scale = ob.scale
-            ob.color = MOVING_COLOUR
+            ob.color = scene.MOVING_COLOUR
         elif name in fixed:
             tp.held = True
-            ob.color = FIXED_COLOUR
+            ob.color = scene.FIXED_COLOUR
     state.analysed = True
     state.interlocked = bool(result.interlocked)
     state.fixed_tiles = len(result.fixed)

@@ -203,3 +203,21 @@ def test_mirrored_tiles_in_the_obj_export_are_where_the_scene_puts_them(tmp_path
         d = np.linalg.norm(world[:, None, :] - obj[None, :, :], axis=2)
         # OBJ writes 17 significant digits; the plan is exact to rounding.
         assert d.min(axis=1).max() < 1e-9 and d.min(axis=0).max() < 1e-9, p.name
+
+
+def test_scene_and_palette_reject_bad_values() -> None:
+    a = tessera.generate("hex-quad-hex")
+    with pytest.raises(tessera.InputError, match="clearance"):
+        a.scene(clearance=-0.1)
+    with pytest.raises(tessera.InputError, match="clearance"):
+        a.scene(clearance=float("nan"))
+    with pytest.raises(tessera.InputError, match="too large"):
+        a.scene(clearance=10.0)
+    with pytest.raises(OverflowError):
+        tessera.palette(-1)
+    # A good clearance shrinks every prototype: each shrunk shape is smaller than its tile.
+    shrunk = a.scene(clearance=0.02)
+    plain = a.scene()
+    for s, p in zip(shrunk.prototypes, plain.prototypes):
+        span = lambda v: v.max(axis=0) - v.min(axis=0)  # noqa: E731
+        assert np.all(span(s.vertices) < span(p.vertices))
