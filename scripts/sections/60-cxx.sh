@@ -13,7 +13,9 @@ section_cxx() {
         if [[ $(id -u) -eq 0 ]]; then apt-get update -qq && apt-get install -y -qq --no-install-recommends g++; else sudo apt-get update -qq && sudo apt-get install -y -qq --no-install-recommends g++; fi
     fi
     say "cargo build --release -p tessera-cxx (and the CLI, the reference of tests/sites)"
-    cargo build --release -p tessera-cxx -p tessera-core --bin tessera
+    # Two builds: `--bin` would restrict the first one to binaries and skip the static library.
+    cargo build --release -p tessera-cxx
+    cargo build --release -p tessera-core --bin tessera
     local out status=0 log
     out=$(mktemp -d)
     log=$(mktemp)
