@@ -140,6 +140,19 @@ pub enum Error {
         /// How many tiles there are.
         count: usize,
     },
+    /// A block of a user's mesh that the analyses cannot take (not a closed solid, overlapping
+    /// another...).
+    #[error("mesh: {}{reason}", block_named(.block))]
+    Mesh {
+        /// The block's name (empty when the problem is not one block's).
+        block: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An equilibrium analysis whose loads or material cannot be taken (negative friction or
+    /// density, a load on a fixed tile, no gravity...).
+    #[error("equilibrium: {0}")]
+    Load(String),
     /// An output format that the exporters do not know.
     #[error("unknown output format for {0} (expected .obj, .stl, .ply, .3mf, .usda or .usdc)")]
     Format(PathBuf),
@@ -156,6 +169,15 @@ pub enum Error {
         /// How to build with it.
         hint: String,
     },
+}
+
+/// `block 'NAME' ` in front of a mesh error's reason (nothing when no block is named).
+fn block_named(block: &str) -> String {
+    if block.is_empty() {
+        String::new()
+    } else {
+        format!("block '{block}' ")
+    }
 }
 
 impl Error {
@@ -196,6 +218,8 @@ impl Error {
             Error::NoFreeTile(_) => "NoFreeTile",
             Error::NoContact { .. } => "NoContact",
             Error::UnknownTile { .. } => "UnknownTile",
+            Error::Mesh { .. } => "Mesh",
+            Error::Load(_) => "Load",
             Error::Format(_) => "Format",
             Error::Usd(_) => "Usd",
             Error::FeatureDisabled { .. } => "FeatureDisabled",
@@ -231,6 +255,8 @@ impl Error {
             Error::NoFreeTile("all fixed".into()),
             Error::NoContact { tile: "tile_0".into() },
             Error::UnknownTile { name: "tile_99".into(), example: "tile_0_0_0".into(), count: 9 },
+            Error::Mesh { block: "Cube.001".into(), reason: "is not closed".into() },
+            Error::Load("friction -1 must be >= 0".into()),
             Error::Format(PathBuf::from("x.dwg")),
             Error::Usd("bad prim path".into()),
             Error::FeatureDisabled {

@@ -15,12 +15,18 @@ fn interlock_writes_a_report_with_verdict_frame_and_witness() {
         .arg(&report)
         .output()
         .expect("run tessera");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("interlocked:"), "{stdout}");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&report).expect("report written")).expect("JSON");
     let interlocked = json["interlocked"].as_bool().expect("interlocked is a bool");
+    // Exit status: 0 interlocked, 3 not.
+    assert_eq!(
+        out.status.code(),
+        Some(if interlocked { 0 } else { 3 }),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert_eq!(json["fixed"].as_array().expect("fixed").len(), 32);
     assert_eq!(json["free"].as_array().expect("free").len(), 4);
     if interlocked {
@@ -48,4 +54,11 @@ fn interlock_names_an_unknown_fixed_tile_and_writes_nothing() {
     let one = tessera().args(["interlock", "hex-quad-hex", "--grid", "1x1"]).output().expect("run tessera");
     assert_eq!(one.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&one.stderr).contains("no free tile"));
+}
+
+#[test]
+fn interlock_exits_with_3_when_not_interlocked() {
+    let out = tessera().args(["interlock", "scutoid", "--no-single"]).output().expect("run tessera");
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("interlocked: false"));
 }

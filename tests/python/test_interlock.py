@@ -77,12 +77,14 @@ def cli() -> Path | None:
 @pytest.mark.parametrize("preset", ["scutoid", "pent-quad-pent"])
 def test_the_report_equals_the_cli_report(preset: str, tmp_path: Path) -> None:
     out = tmp_path / "lock.json"
-    subprocess.run(
+    run = subprocess.run(
         [str(cli()), "interlock", preset, "--grid", "3x3", "--report", str(out)],
-        check=True,
+        check=False,
         capture_output=True,
     )
     result = tessera.generate(preset, (3, 3)).interlock()
+    # Exit status 0: interlocked, 3: not (1 would be an error).
+    assert run.returncode == (0 if result.interlocked else 3), run.stderr
     assert result.to_json() == out.read_text()
 
 

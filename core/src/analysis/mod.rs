@@ -1,5 +1,7 @@
 //! Analyses of an assembly: the validation [`report`] (mesh invariants, volumes, congruence
 //! classes, topology events) and the [`interlock`]ing analysis (can any block move?).
 
+pub mod blocks;
+pub mod equilibrium;
 pub mod interlock;
 pub mod report;

@@ -8,13 +8,18 @@
 //! tessera generate PRESET -o OUT.usda|OUT.usdc [--usd-layout instancer|instanceable|flat]
 //!                  [--units mm|cm|m|in|ft]
 //! tessera demo [-o DIR]
-//! tessera interlock PRESET|--sites SITES.json [--set key=value]... [--grid NXxNY]
+//! tessera interlock PRESET|--sites SITES.json|--mesh BLOCKS.obj [--set key=value]... [--grid NXxNY]
 //!                   [--fixed ring|boundary|NAME,NAME...] [--report R.json] [--threads N]
+//! tessera equilibrium PRESET|--sites SITES.json|--mesh BLOCKS.obj [--set key=value]... [--grid NXxNY]
+//!                   [--fixed ring|boundary|NAME,NAME...] [--friction MU] [--density RHO]
+//!                   [--gravity GX,GY,GZ] [--load TILE:FX,FY,FZ[@X,Y,Z]]... [--pressure TILE:P]...
+//!                   [--lateral AX[,AY]] [--report R.json] [--threads N]
 //! tessera voronoi --points PTS.txt --domain W,H,T [--periodic xy|xyz] -o CELLS.json [--threads N]
 //! ```
 //!
 //! Errors print `error: <message>` to stderr and exit with 1 (usage errors: 2); a failed
-//! command leaves none of its output files behind.
+//! command leaves none of its output files behind. `interlock` and `equilibrium` exit with 0
+//! when the verdict is yes (interlocked, stands) and 3 when it is no.
 
 use std::io::{self, Write};
 use std::num::NonZeroUsize;
@@ -22,6 +27,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
+use tessera_core::analysis::blocks::Blocks;
+use tessera_core::analysis::equilibrium::{self, Load, Pressure};
 use tessera_core::analysis::interlock::{self, Fixed};
 use tessera_core::export::usd::{self, Layout, Units};
 use tessera_core::export::{self, ExportOptions};
@@ -54,6 +61,9 @@ enum Command {
     Generate(GenerateArgs),
     /// Analyse whether the assembly interlocks with a frame of fixed tiles; print the verdict.
     Interlock(InterlockArgs),
+    /// Rigid-block equilibrium with friction: does the assembly stand under its weight and
+    /// loads, and by what factor can the loads grow? Prints the verdict.
+    Equilibrium(EquilibriumArgs),
     /// The periodic 3D Voronoi diagram of raw points: per cell its volume, neighbours and faces.
     Voronoi(VoronoiArgs),
     /// Write the demo assembly (hex-quad-hex, 3x3 grid) as OBJ, STL, PLY and 3MF with its report.
@@ -112,24 +122,50 @@ fn parse_units(text: &str) -> std::result::Result<Units, String> {
     Units::from_name(text).map_err(|e| e.to_string())
 }
 
+/// The blocks an analysis works on: a preset, a sites file, or a user's meshes.
 #[derive(Args)]
-struct InterlockArgs {
+struct BlocksArgs {
     /// Preset name (see `tessera presets`).
-    #[arg(required_unless_present = "sites", conflicts_with = "sites")]
+    #[arg(required_unless_present_any = ["sites", "mesh"], conflicts_with_all = ["sites", "mesh"])]
     preset: Option<String>,
     /// JSON file of control curves or a layer stack, instead of a preset.
-    #[arg(long, value_name = "SITES.json")]
+    #[arg(long, value_name = "SITES.json", conflicts_with = "mesh")]
     sites: Option<PathBuf>,
+    /// An OBJ file of blocks (one object or group per block), instead of generated tiles:
+    /// contacts are found where faces of two blocks lie in one plane, face each other and
+    /// overlap. Give the fixed blocks by name with --fixed.
+    #[arg(long, value_name = "BLOCKS.obj")]
+    mesh: Option<PathBuf>,
     /// Set a preset parameter (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_setting, conflicts_with = "sites")]
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_setting, conflicts_with_all = ["sites", "mesh"])]
     set: Vec<(String, String)>,
     /// Repeat the domain NX times in x and NY times in y.
     #[arg(long, value_name = "NXxNY", value_parser = parse_grid, default_value = "3x3")]
     grid: Grid,
-    /// The fixed tiles: `ring` (outer ring of grid cells), `boundary` (tiles on the outline),
-    /// or a comma-separated list of tile names (`tile_<i>_<gx>_<gy>`).
+    /// The fixed blocks: `ring` (outer ring of grid cells), `boundary` (tiles on the outline),
+    /// or a comma-separated list of block names (`tile_<i>_<gx>_<gy>`, or a mesh's object
+    /// names).
     #[arg(long, value_name = "ring|boundary|LIST", value_parser = parse_fixed, default_value = "ring")]
     fixed: Fixed,
+}
+
+impl BlocksArgs {
+    /// The blocks (built in the job's thread pool).
+    fn blocks(&self) -> Result<Blocks> {
+        if let Some(path) = &self.mesh {
+            return Blocks::from_obj(path, None);
+        }
+        let source = source(&self.preset, &self.sites, &self.set)?;
+        let assembly =
+            tessera_core::build(&source, [self.grid.nx, self.grid.ny], Control::default())?.assembly;
+        Blocks::from_assembly(&assembly)
+    }
+}
+
+#[derive(Args)]
+struct InterlockArgs {
+    #[command(flatten)]
+    blocks: BlocksArgs,
     /// Skip the single-block test of every free tile.
     #[arg(long)]
     no_single: bool,
@@ -139,6 +175,74 @@ struct InterlockArgs {
     /// Worker threads for the job (default: one per core); the output does not depend on it.
     #[arg(long, value_name = "N", value_parser = parse_threads)]
     threads: Option<NonZeroUsize>,
+}
+
+#[derive(Args)]
+struct EquilibriumArgs {
+    #[command(flatten)]
+    blocks: BlocksArgs,
+    /// Friction coefficient of every contact.
+    #[arg(long, value_name = "MU", default_value_t = 0.6, allow_hyphen_values = true)]
+    friction: f64,
+    /// Density of the blocks (weight = density x volume x |gravity|).
+    #[arg(long, value_name = "RHO", default_value_t = 1.0, allow_hyphen_values = true)]
+    density: f64,
+    /// Gravity, as an acceleration vector.
+    #[arg(long, value_name = "GX,GY,GZ", value_parser = parse_vector, default_value = "0,0,-9.81", allow_hyphen_values = true)]
+    gravity: [f64; 3],
+    /// A point force on a free block (at its centroid unless @X,Y,Z is given); repeatable.
+    #[arg(long = "load", value_name = "TILE:FX,FY,FZ[@X,Y,Z]", value_parser = parse_load, allow_hyphen_values = true)]
+    loads: Vec<Load>,
+    /// A pressure on a free block's free upward faces (pushing in); repeatable.
+    #[arg(long = "pressure", value_name = "TILE:P", value_parser = parse_pressure, allow_hyphen_values = true)]
+    pressures: Vec<Pressure>,
+    /// A horizontal acceleration of every free block as a fraction of g along x (and y).
+    #[arg(long, value_name = "AX[,AY]", value_parser = parse_lateral, allow_hyphen_values = true)]
+    lateral: Option<[f64; 2]>,
+    /// Also write the analysis as JSON.
+    #[arg(long, value_name = "R.json")]
+    report: Option<PathBuf>,
+    /// Worker threads for the job (default: one per core); the output does not depend on it.
+    #[arg(long, value_name = "N", value_parser = parse_threads)]
+    threads: Option<NonZeroUsize>,
+}
+
+fn parse_numbers(text: &str, what: &str) -> std::result::Result<Vec<f64>, String> {
+    text.split(',')
+        .map(|s| s.trim().parse::<f64>().map_err(|_| format!("'{s}' in {what} '{text}' is not a number")))
+        .collect()
+}
+
+fn parse_vector(text: &str) -> std::result::Result<[f64; 3], String> {
+    let v = parse_numbers(text, "the vector")?;
+    <[f64; 3]>::try_from(v).map_err(|v| format!("'{text}' has {} numbers, expected X,Y,Z", v.len()))
+}
+
+fn parse_load(text: &str) -> std::result::Result<Load, String> {
+    let (tile, rest) =
+        text.rsplit_once(':').ok_or_else(|| format!("'{text}' is not of the form TILE:FX,FY,FZ[@X,Y,Z]"))?;
+    let (force, point) = match rest.split_once('@') {
+        Some((f, p)) => (f, Some(p)),
+        None => (rest, None),
+    };
+    let force = parse_vector(force)?;
+    let point = point.map(parse_vector).transpose()?;
+    Ok(Load { tile: tile.trim().to_string(), force: force.into(), point: point.map(Into::into) })
+}
+
+fn parse_pressure(text: &str) -> std::result::Result<Pressure, String> {
+    let (tile, value) = text.rsplit_once(':').ok_or_else(|| format!("'{text}' is not of the form TILE:P"))?;
+    let pressure =
+        value.trim().parse::<f64>().map_err(|_| format!("'{value}' in '{text}' is not a number"))?;
+    Ok(Pressure { tile: tile.trim().to_string(), pressure })
+}
+
+fn parse_lateral(text: &str) -> std::result::Result<[f64; 2], String> {
+    match parse_numbers(text, "the lateral acceleration")?.as_slice() {
+        [x] => Ok([*x, 0.0]),
+        [x, y] => Ok([*x, *y]),
+        v => Err(format!("'{text}' has {} numbers, expected AX or AX,AY", v.len())),
+    }
 }
 
 fn parse_fixed(text: &str) -> std::result::Result<Fixed, String> {
@@ -215,17 +319,22 @@ fn parse_setting(text: &str) -> std::result::Result<(String, String), String> {
     Ok((key.trim().to_string(), value.trim().to_string()))
 }
 
+/// The exit code of a verdict that is no (not interlocked, does not stand).
+const VERDICT_NO: u8 = 3;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let verdict = |yes: bool| if yes { ExitCode::SUCCESS } else { ExitCode::from(VERDICT_NO) };
     let outcome = match cli.command {
-        Command::Presets { params } => list_presets(params),
-        Command::Generate(args) => generate(&args),
-        Command::Voronoi(args) => voronoi(&args),
-        Command::Demo { output } => demo(&output),
-        Command::Interlock(args) => interlock_command(&args),
+        Command::Presets { params } => list_presets(params).map(|()| ExitCode::SUCCESS),
+        Command::Generate(args) => generate(&args).map(|()| ExitCode::SUCCESS),
+        Command::Voronoi(args) => voronoi(&args).map(|()| ExitCode::SUCCESS),
+        Command::Demo { output } => demo(&output).map(|()| ExitCode::SUCCESS),
+        Command::Interlock(args) => interlock_command(&args).map(verdict),
+        Command::Equilibrium(args) => equilibrium_command(&args).map(verdict),
     };
     match outcome {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(error) => {
             eprintln!("error: {error}");
             ExitCode::FAILURE
@@ -313,17 +422,15 @@ fn generate(args: &GenerateArgs) -> Result<()> {
     })
 }
 
-/// `tessera interlock`.
-fn interlock_command(args: &InterlockArgs) -> Result<()> {
+/// `tessera interlock`: whether it is interlocked.
+fn interlock_command(args: &InterlockArgs) -> Result<bool> {
     if let Some(report) = &args.report {
         check_destination(report)?;
     }
-    let source = source(&args.preset, &args.sites, &args.set)?;
     with_threads(args.threads, || {
-        let assembly =
-            tessera_core::build(&source, [args.grid.nx, args.grid.ny], Control::default())?.assembly;
-        let options = interlock::Options { fixed: args.fixed.clone(), single: !args.no_single };
-        let analysis = interlock::analyse(&assembly, &options, Control::default())?;
+        let blocks = args.blocks.blocks()?;
+        let options = interlock::Options { fixed: args.blocks.fixed.clone(), single: !args.no_single };
+        let analysis = interlock::analyse_blocks(&blocks, &options, Control::default())?;
         let mut text = String::new();
         if let Some(path) = &args.report {
             commit(vec![Staged::bytes(path, analysis.to_json().as_bytes())?])?;
@@ -331,7 +438,37 @@ fn interlock_command(args: &InterlockArgs) -> Result<()> {
         }
         text.push_str(&analysis.summary());
         text.push('\n');
-        print(&text)
+        print(&text)?;
+        Ok(analysis.interlocked)
+    })
+}
+
+/// `tessera equilibrium`: whether it stands.
+fn equilibrium_command(args: &EquilibriumArgs) -> Result<bool> {
+    if let Some(report) = &args.report {
+        check_destination(report)?;
+    }
+    let options = equilibrium::Options {
+        fixed: args.blocks.fixed.clone(),
+        friction: args.friction,
+        density: args.density,
+        gravity: args.gravity.into(),
+        loads: args.loads.clone(),
+        pressures: args.pressures.clone(),
+        lateral: args.lateral.unwrap_or([0.0, 0.0]),
+    };
+    with_threads(args.threads, || {
+        let blocks = args.blocks.blocks()?;
+        let analysis = equilibrium::analyse_blocks(&blocks, &options, Control::default())?;
+        let mut text = String::new();
+        if let Some(path) = &args.report {
+            commit(vec![Staged::bytes(path, analysis.to_json().as_bytes())?])?;
+            text.push_str(&format!("wrote {}\n", path.display()));
+        }
+        text.push_str(&analysis.summary());
+        text.push('\n');
+        print(&text)?;
+        Ok(analysis.stands)
     })
 }
 
@@ -478,7 +615,7 @@ fn recipe_source(path: &Path, set: &[(String, String)]) -> Result<Source> {
     Ok(Source::Preset { name: recipe.preset, params })
 }
 
-/// What `generate` and `interlock` build: a preset with `--set` parameters or a sites file.
+/// What `generate`, `interlock` and `equilibrium` build: a preset with `--set` parameters or a sites file.
 fn source(preset: &Option<String>, sites: &Option<PathBuf>, set: &[(String, String)]) -> Result<Source> {
     match (preset, sites) {
         (_, Some(path)) => Ok(Source::SitesFile(path.clone())),

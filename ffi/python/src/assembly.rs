@@ -319,6 +319,40 @@ impl Assembly {
         Ok(Interlock(analysis))
     }
 
+    /// Rigid-block equilibrium with friction (the CLI's `tessera equilibrium`), with the GIL
+    /// released: does the assembly stand under its weight (`density` x volume x `gravity`)
+    /// and the live load (`loads`: `(tile, (fx, fy, fz))` or `(tile, force, (x, y, z))`;
+    /// `pressures`: `{tile: p}` on its free upward faces; `lateral`: a horizontal
+    /// acceleration as a fraction of g, `ax` or `(ax, ay)`), with friction coefficient
+    /// `friction` and the `fixed` tiles held, and by what factor can the live load grow?
+    #[pyo3(signature = (*, fixed = None, friction = 0.6, density = 1.0, gravity = None, loads = None,
+                        pressures = None, lateral = None, progress = None, cancel = None, threads = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn equilibrium<'py>(
+        &self,
+        py: Python<'py>,
+        fixed: Option<Bound<'py, PyAny>>,
+        friction: f64,
+        density: f64,
+        gravity: Option<Bound<'py, PyAny>>,
+        loads: Option<Bound<'py, PyAny>>,
+        pressures: Option<Bound<'py, PyAny>>,
+        lateral: Option<Bound<'py, PyAny>>,
+        progress: Option<Bound<'py, PyAny>>,
+        cancel: Option<Bound<'py, CancelToken>>,
+        threads: Option<i64>,
+    ) -> PyResult<crate::equilibrium::Equilibrium> {
+        let analysis_options = crate::equilibrium::options_from_py(
+            py, fixed, friction, density, gravity, loads, pressures, lateral,
+        )?;
+        let options = Options::new(py, progress, cancel.as_ref(), threads)?;
+        let core = self.core();
+        let analysis = job::run(py, &options, move |control| {
+            tessera_core::analysis::equilibrium::analyse(&core, &analysis_options, control)
+        })?;
+        Ok(crate::equilibrium::Equilibrium(analysis))
+    }
+
     /// Write every placed tile to `path` (format by extension), atomically; USD paths
     /// (`.usda`, `.usdc`) get one prototype per unique shape, instanced as `usd_layout` says.
     #[pyo3(signature = (path, *, clearance = None, usd_layout = None, units = None))]

@@ -93,10 +93,16 @@ class WeaveError(InputError):
 
 class CoincidentSamplesError(InputError):
     """Samples of skeletons `a` and `b` at one `point` (their distance is `distance`)."""
+
+class MeshError(InputError):
+    """A block of a user's mesh that the analyses cannot take (open, overlapping...); `block`."""
+
+class LoadError(InputError):
+    """An equilibrium analysis whose material or loads are wrong (negative friction, a load on a fixed block...)."""
 "#;
 
 /// Names of the classes in [`CLASSES`], in the order of [`Kind`].
-pub const NAMES: [&str; 27] = [
+pub const NAMES: [&str; 29] = [
     "TesseraError",
     "InputError",
     "CurveError",
@@ -124,6 +130,8 @@ pub const NAMES: [&str; 27] = [
     "SkeletonError",
     "WeaveError",
     "CoincidentSamplesError",
+    "MeshError",
+    "LoadError",
 ];
 
 /// One exception class of [`NAMES`].
@@ -155,6 +163,8 @@ enum Kind {
     Skeleton,
     Weave,
     CoincidentSamples,
+    Mesh,
+    Load,
 }
 
 static TYPES: GILOnceCell<Vec<Py<PyType>>> = GILOnceCell::new();
@@ -264,6 +274,8 @@ pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
             &[("name", obj(py, name)), ("example", obj(py, example)), ("count", obj(py, count))],
         ),
         Error::Usd(_) => raise(py, Kind::Usd, message, &[]),
+        Error::Mesh { block, .. } => raise(py, Kind::Mesh, message, &[("block", obj(py, block))]),
+        Error::Load(_) => raise(py, Kind::Load, message, &[]),
         Error::FeatureDisabled { feature, .. } => {
             raise(py, Kind::FeatureDisabled, message, &[("feature", obj(py, &feature.to_string()))])
         } // No catch-all arm: a new kernel variant does not compile until it has its class.

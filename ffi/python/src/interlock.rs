@@ -63,6 +63,11 @@ fn matrix_array<'py>(py: Python<'py>, m: [[f64; 4]; 4]) -> Bound<'py, PyArray2<f
 #[pyclass(name = "Motion", module = "tessera", frozen)]
 pub struct Motion(CoreMotion);
 
+/// A motion of the kernel as a Python `Motion`.
+pub fn motion(m: CoreMotion) -> Motion {
+    Motion(m)
+}
+
 #[pymethods]
 impl Motion {
     /// Instance name of the tile.

@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 mod assembly;
+mod equilibrium;
 mod error;
 mod interlock;
 mod job;
@@ -229,6 +230,8 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scene::Prototype>()?;
     m.add_class::<scene::Placement>()?;
     m.add_class::<interlock::Interlock>()?;
+    m.add_class::<equilibrium::Equilibrium>()?;
+    m.add_class::<equilibrium::Blocks>()?;
     m.add_class::<interlock::Witness>()?;
     m.add_class::<interlock::Motion>()?;
     m.add_class::<interlock::Opening>()?;
@@ -263,6 +266,8 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "Motion",
         "Opening",
         "TileFreedom",
+        "Equilibrium",
+        "Blocks",
     ];
     all.extend(error::NAMES);
     m.add("__all__", all)?;

@@ -33,7 +33,6 @@
 //! diagonal (`θ = ℓ ω`), so a unit of rotation moves a tile's farthest point by about one unit
 //! like a unit of translation; every tolerance below is relative to that scaling.
 
-mod contacts;
 mod opening;
 mod sliding;
 mod system;
@@ -43,11 +42,11 @@ use nalgebra::{Matrix6, SymmetricEigen};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::blocks::Blocks;
+pub use super::blocks::{NORMAL_TOLERANCE, PLANE_TOLERANCE};
 use crate::error::{Error, Result};
 use crate::job::Control;
 use crate::tiles::Assembly;
-use contacts::{contacts, Contacts};
-pub use contacts::{NORMAL_TOLERANCE, PLANE_TOLERANCE};
 use opening::opening_lp;
 use sliding::sliding_modes;
 pub use sliding::{NULL_TOLERANCE, SLIDING_SUBSPACE};
@@ -282,11 +281,18 @@ fn norm(t: &Twist) -> f64 {
 /// # Ok::<(), tessera_core::Error>(())
 /// ```
 pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Result<Analysis> {
+    control.checkpoint(0.0)?;
+    analyse_blocks(&Blocks::from_assembly(assembly)?, options, control)
+}
+
+/// [`analyse`] on any blocks: a generated assembly's or a user's meshes
+/// ([`Blocks::from_obj`]). `Fixed::Ring` and `Fixed::Boundary` need a grid: for meshes, name
+/// the fixed blocks.
+pub fn analyse_blocks(all: &Blocks, options: &Options, control: Control) -> Result<Analysis> {
     let step = |fraction: f64| control.checkpoint(fraction);
     step(0.0)?;
-    let all = contacts(assembly)?;
-    let count = all.instances.len();
-    let fixed = fixed_set(assembly, &all, &options.fixed)?;
+    let count = all.names.len();
+    let fixed = fixed_set(all, &options.fixed)?;
 
     let free_tiles: Vec<usize> = (0..count).filter(|&i| !fixed[i]).collect();
     if free_tiles.is_empty() {
@@ -312,7 +318,7 @@ pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Resu
     }
     step(0.1)?;
 
-    let system = System::build(&all, &column);
+    let system = System::build(all, &column);
     let unknowns = 6 * free_tiles.len();
     let (modes, null, margin) = sliding_modes(&system.rows, unknowns)?;
     step(0.5)?;
@@ -327,11 +333,11 @@ pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Resu
     step(0.8)?;
 
     let witness = if max_opening > OPENING_TOLERANCE {
-        Some(witness(&all, &system, &free_tiles, &lp_x, WitnessKind::Opening))
+        Some(witness(all, &system, &free_tiles, &lp_x, WitnessKind::Opening))
     } else {
-        null.map(|x| witness(&all, &system, &free_tiles, &x, WitnessKind::Sliding))
+        null.map(|x| witness(all, &system, &free_tiles, &x, WitnessKind::Sliding))
     };
-    let single = if options.single { single_block_tests(&all, &free_tiles)? } else { Vec::new() };
+    let single = if options.single { single_block_tests(all, &free_tiles)? } else { Vec::new() };
     step(1.0)?;
 
     Ok(Analysis {
@@ -350,7 +356,7 @@ pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Resu
     })
 }
 
-fn describe(fixed: &Fixed) -> String {
+pub(crate) fn describe(fixed: &Fixed) -> String {
     match fixed {
         Fixed::Ring => "the outer ring of grid cells".into(),
         Fixed::Boundary => "the tiles on the outline".into(),
@@ -358,18 +364,26 @@ fn describe(fixed: &Fixed) -> String {
     }
 }
 
-/// Which instances are fixed.
-fn fixed_set(assembly: &Assembly, all: &Contacts, fixed: &Fixed) -> Result<Vec<bool>> {
-    let [nx, ny] = assembly.grid;
+/// Which blocks are fixed (shared with the equilibrium analysis).
+pub(crate) fn fixed_set(all: &Blocks, fixed: &Fixed) -> Result<Vec<bool>> {
+    let no_grid = || {
+        Error::NoFixedTile(format!(
+            "{} needs a generated assembly's grid; these {} blocks come from meshes: name the fixed ones",
+            describe(fixed),
+            all.names.len()
+        ))
+    };
     Ok(match fixed {
-        Fixed::Ring => all
-            .instances
-            .iter()
-            .map(|i| i.cell[0] == 0 || i.cell[1] == 0 || i.cell[0] + 1 == nx || i.cell[1] + 1 == ny)
-            .collect(),
-        Fixed::Boundary => all.boundary.clone(),
+        Fixed::Ring => {
+            let (cells, [nx, ny]) = all.cells.as_ref().ok_or_else(no_grid)?;
+            cells.iter().map(|c| c[0] == 0 || c[1] == 0 || c[0] + 1 == *nx || c[1] + 1 == *ny).collect()
+        }
+        Fixed::Boundary => {
+            all.cells.as_ref().ok_or_else(no_grid)?;
+            all.boundary.clone()
+        }
         Fixed::List(names) => {
-            let mut out = vec![false; all.instances.len()];
+            let mut out = vec![false; all.names.len()];
             for name in names {
                 let Some(i) = all.names.iter().position(|n| n == name) else {
                     return Err(Error::UnknownTile {
@@ -386,7 +400,7 @@ fn fixed_set(assembly: &Assembly, all: &Contacts, fixed: &Fixed) -> Result<Vec<b
 }
 
 /// The witness of twist `x` (scaled units, free tiles in `free` order).
-fn witness(all: &Contacts, system: &System, free: &[usize], x: &[f64], kind: WitnessKind) -> Witness {
+fn witness(all: &Blocks, system: &System, free: &[usize], x: &[f64], kind: WitnessKind) -> Witness {
     let largest = x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
     // Sign: the component of largest magnitude (first on ties) is positive.
     // An opening witness keeps its sign (its reverse penetrates); a sliding one may flip.
@@ -430,13 +444,13 @@ fn witness(all: &Contacts, system: &System, free: &[usize], x: &[f64], kind: Wit
 }
 
 /// A twist from six scaled components `(v, θ)`.
-fn twist(x: &[f64], length: f64) -> Twist {
+pub(crate) fn twist(x: &[f64], length: f64) -> Twist {
     Twist { velocity: DVec3::new(x[0], x[1], x[2]), angular: DVec3::new(x[3], x[4], x[5]) / length }
 }
 
 /// Every free tile alone, all its neighbours held: sliding basis and an opening motion.
-fn single_block_tests(all: &Contacts, free: &[usize]) -> Result<Vec<TileFreedom>> {
-    let mut of_tile: Vec<Vec<usize>> = vec![Vec::new(); all.instances.len()];
+fn single_block_tests(all: &Blocks, free: &[usize]) -> Result<Vec<TileFreedom>> {
+    let mut of_tile: Vec<Vec<usize>> = vec![Vec::new(); all.names.len()];
     for (k, c) in all.contacts.iter().enumerate() {
         of_tile[c.a].push(k);
         of_tile[c.b].push(k);
@@ -487,8 +501,8 @@ fn single_block_tests(all: &Contacts, free: &[usize]) -> Result<Vec<TileFreedom>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::blocks::hull_in_plane;
     use clarabel::algebra::CscMatrix;
-    use contacts::hull_in_plane;
 
     /// The same LP through clarabel's own interior-point solver (full KKT system).
     fn reference_lp(rows: &[Row], n: usize) -> f64 {

@@ -7,7 +7,7 @@ use glam::DVec3;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
-use super::contacts::Contacts;
+use crate::analysis::blocks::Blocks;
 use crate::error::{Error, Result};
 
 /// One row of the contact matrix: one or two tiles' six coefficients (stored inline: the
@@ -40,7 +40,7 @@ pub(super) struct System {
 impl System {
     /// Rows for every contact point; `column[i]` is the free index of instance `i` (or
     /// `usize::MAX` when fixed). Coefficients act on `(v, θ = ℓ ω)`.
-    pub(super) fn build(all: &Contacts, column: &[usize]) -> System {
+    pub(super) fn build(all: &Blocks, column: &[usize]) -> System {
         let mut rows = Vec::new();
         for (k, c) in all.contacts.iter().enumerate() {
             if column[c.a] == usize::MAX && column[c.b] == usize::MAX {

@@ -163,6 +163,17 @@ class SkeletonError(InputError):
 class WeaveError(InputError):
     """A weave matrix that is empty, ragged or not binary (`Error::Weave`)."""
 
+class MeshError(InputError):
+    """A block of a user's mesh that the analyses cannot take: not a closed, 2-manifold solid,
+    two blocks of one name, or two blocks that overlap (`Error::Mesh`)."""
+
+    #: The block's name ("" when the problem is not one block's).
+    block: str
+
+class LoadError(InputError):
+    """An equilibrium analysis whose material or loads are wrong: negative friction or density,
+    a load on a fixed block, nothing that loads the free blocks (`Error::Load`)."""
+
 class CoincidentSamplesError(InputError):
     """Samples of two skeletons at one point: the interface between them is undefined
     (`Error::CoincidentSamples`)."""
@@ -561,6 +572,95 @@ class TileFreedom:
     def free(self) -> bool:
         """Whether the tile can move on its own."""
 
+class Equilibrium:
+    """The verdict of `Assembly.equilibrium` / `Blocks.equilibrium` and its evidence
+    (rigid blocks, no tension, Coulomb friction as second-order cones)."""
+
+    @property
+    def stands(self) -> bool:
+        """A compressive, friction-admissible force state carries weight + live load."""
+    @property
+    def load_factor(self) -> float | None:
+        """The largest factor on the live load that still stands, or None (see
+        `load_factor_kind`)."""
+    @property
+    def load_factor_kind(self) -> Literal["finite", "unbounded", "no_load", "fails_under_weight"]:
+        """What `load_factor` is: `"unbounded"` when rigid blocks carry the load at any size."""
+    @property
+    def state(self) -> str:
+        """Which state `contacts` shows: "self-weight and loads", "limit" or "none"."""
+    @property
+    def fixed(self) -> list[str]:
+        """Names of the fixed blocks."""
+    @property
+    def free(self) -> list[str]:
+        """Names of the free blocks."""
+    @property
+    def weight(self) -> float:
+        """Total weight of the free blocks."""
+    @property
+    def contacts(self) -> list[dict[str, Any]]:
+        """Per contact polygon with a free block: `a`, `b`, `normal` (out of a), `centre`,
+        `force` (a onto b), `normal_force`, `shear_force`, `pressure_centre`,
+        `eccentricity`, `friction_use` (shear / (mu normal))."""
+    @property
+    def mechanism(self) -> list[Motion]:
+        """The failure mechanism (when it does not stand) or the collapse mechanism at a
+        finite load factor: twists about the blocks' centroids, largest component 1."""
+    @property
+    def solver(self) -> list[dict[str, Any]]:
+        """The solves: `problem`, `status`, `iterations`, `seconds`, `unknowns`."""
+    def to_json(self) -> str:
+        """The analysis as JSON (`tessera equilibrium --report`)."""
+    def summary(self) -> str:
+        """A few lines for a terminal."""
+
+class Blocks:
+    """A user's closed meshes as blocks for the analyses (an OBJ file, one object per block)."""
+
+    @staticmethod
+    def from_obj(path: str | os.PathLike[str], *, tolerance: float | None = None) -> Blocks:
+        """The blocks of an OBJ file: one per object (`o`) or group (`g`); contacts where faces
+        of two blocks lie in one plane (within `tolerance` of the assembly's size, default
+        1e-5), face each other and overlap. `MeshError` for an open, inverted or overlapping
+        block; `InputError` for a malformed file."""
+    @property
+    def names(self) -> list[str]:
+        """Block names, in order."""
+    @property
+    def volumes(self) -> list[float]:
+        """Volume of every block."""
+    @property
+    def contact_count(self) -> int:
+        """How many contact polygons there are."""
+    def interlock(
+        self,
+        *,
+        fixed: Sequence[str],
+        single: bool = True,
+        progress: Progress | None = None,
+        cancel: CancelToken | None = None,
+        threads: int | None = None,
+    ) -> Interlock:
+        """Whether the blocks interlock with the named blocks held (see
+        `Assembly.interlock`)."""
+    def equilibrium(
+        self,
+        *,
+        fixed: Sequence[str],
+        friction: float = 0.6,
+        density: float = 1.0,
+        gravity: tuple[float, float, float] | None = None,
+        loads: Sequence[tuple[str, tuple[float, float, float]] | tuple[str, tuple[float, float, float], tuple[float, float, float]]] | None = None,
+        pressures: dict[str, float] | Sequence[tuple[str, float]] | None = None,
+        lateral: float | tuple[float, float] | None = None,
+        progress: Progress | None = None,
+        cancel: CancelToken | None = None,
+        threads: int | None = None,
+    ) -> Equilibrium:
+        """Rigid-block equilibrium with the named blocks held (see
+        `Assembly.equilibrium`)."""
+
 class Interlock:
     """The verdict of `Assembly.interlock` and its evidence (rigid blocks, first order)."""
 
@@ -683,6 +783,28 @@ class Assembly:
         test every free tile on its own. Runs with the GIL released, progress and cancel as
         `generate`. Errors: `NoTilesError`, `NoFixedTileError`, `NoFreeTileError`,
         `NoContactError`, `UnknownTileError` (all `InterlockError`, an `InputError`)."""
+    def equilibrium(
+        self,
+        *,
+        fixed: Literal["ring", "boundary"] | Sequence[str] = "ring",
+        friction: float = 0.6,
+        density: float = 1.0,
+        gravity: tuple[float, float, float] | None = None,
+        loads: Sequence[tuple[str, tuple[float, float, float]] | tuple[str, tuple[float, float, float], tuple[float, float, float]]] | None = None,
+        pressures: dict[str, float] | Sequence[tuple[str, float]] | None = None,
+        lateral: float | tuple[float, float] | None = None,
+        progress: Progress | None = None,
+        cancel: CancelToken | None = None,
+        threads: int | None = None,
+    ) -> Equilibrium:
+        """Rigid-block equilibrium with friction (`tessera equilibrium`): does the assembly
+        stand under its weight (`density` x volume x `gravity`, default (0, 0, -9.81)) and
+        the live load, with the `fixed` tiles held and friction coefficient `friction`, and
+        by what factor can the live load grow? Live load: `loads` as `(tile, force)` or
+        `(tile, force, point)` (the centroid by default), `pressures` on free upward faces,
+        `lateral` a horizontal acceleration as a fraction of g. GIL released, progress and
+        cancel as `generate`. Errors: `LoadError`, `UnknownTileError`, `NoFixedTileError`,
+        `NoFreeTileError`, `NoContactError`."""
     def export(
         self,
         path: str | os.PathLike[str],

@@ -1,0 +1,811 @@
+//! Rigid-block equilibrium with friction: does an assembly stand under its weight and a
+//! load, how large a load can it carry, and where do the forces go?
+//!
+//! The formulation is the classic one for masonry and block assemblies (Livesley 1978;
+//! Whiting, Ochsendorf and Durand 2009; the same as compas_cra's rigid-block model): the
+//! unknowns are forces at the corners of every contact polygon ([`Blocks`]: the corners
+//! stand for every point of the polygon exactly, see there), each with a normal part
+//! `f_n >= 0` (the blocks push, they do not pull) and a tangential part inside the friction
+//! cone `|f_t| <= μ f_n`, a second-order cone (not a pyramid). Every free block must be in
+//! equilibrium of forces and moments (about its centroid) under its weight `ρ V g` at its
+//! centroid plus the live load: point forces, pressures on its free upward faces, and a
+//! horizontal acceleration as a fraction of `g` (`ρ V a |g|` at its centroid).
+//!
+//! Two second-order cone programs, solved by clarabel's interior-point method:
+//!
+//! - **stands**: is there an admissible force state under weight + live load? Among all of
+//!   them the one of least `Σ |f|²` is reported (a definite choice: the statically
+//!   indeterminate forces are not unique). When there is none, the solver's certificate of
+//!   infeasibility is a virtual motion of the blocks on which the loads do positive work
+//!   while every contact opens or slides along its cone's dual: the failure mechanism.
+//! - **load factor**: the largest `λ >= 0` such that weight + `λ` x live load stands, with the
+//!   limit state's forces; the optimum's multipliers of the equilibrium rows are the collapse
+//!   mechanism. Rigid blocks of unlimited strength carry some loads at any size (a locked
+//!   keystone pushed into its neighbours): then `λ` reaches [`LOAD_FACTOR_CAP`] and the
+//!   report says `unbounded`.
+//!
+//! Scaling: forces are divided by a reference force (weight of the free blocks plus the
+//! magnitude of the live load) and moments also by the length unit `ℓ` (the largest block's
+//! bounding-box diagonal), so every coefficient is of order one.
+
+use std::time::Instant;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
+    SupportedConeT, ZeroConeT,
+};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use super::blocks::Blocks;
+use super::interlock::{self, Fixed, Motion};
+use crate::error::{Error, Result};
+use crate::job::Control;
+use crate::tiles::Assembly;
+
+/// The largest load factor, relative to the ratio of the reference force to the live load:
+/// reaching it means the live load is carried at any size (rigid blocks of unlimited
+/// strength).
+pub const LOAD_FACTOR_CAP: f64 = 1e4;
+/// The capacity fallback's `s` at or above `1 - CAPACITY_TOLERANCE` stands (the solver's
+/// tolerances are 1e-8).
+const CAPACITY_TOLERANCE: f64 = 1e-6;
+/// A block whose mechanism twist (normalised to a largest component of 1) exceeds this moves.
+const MOVING: f64 = 1e-4;
+/// A face whose outward normal is within 60 degrees of up (against gravity) is an upper face
+/// (where a pressure acts).
+const UPWARD: f64 = 0.5;
+
+/// A point force on a free block.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Load {
+    /// Block name (an instance name like `tile_0_1_1`, or a mesh block's name).
+    pub tile: String,
+    /// The force.
+    pub force: DVec3,
+    /// Where it acts (the block's centroid when `None`).
+    pub point: Option<DVec3>,
+}
+
+/// A uniform pressure on the free upward faces of a block (outward normal within 60 degrees
+/// of up, touching no other block), pushing into it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pressure {
+    /// Block name.
+    pub tile: String,
+    /// Force per unit area (negative pulls).
+    pub pressure: f64,
+}
+
+/// What to analyse.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Options {
+    /// The fixed blocks (as for the interlocking analysis).
+    pub fixed: Fixed,
+    /// Friction coefficient `μ >= 0` of every contact.
+    pub friction: f64,
+    /// Density `ρ >= 0` (weight = `ρ V |g|`).
+    pub density: f64,
+    /// Gravity (acceleration vector).
+    pub gravity: DVec3,
+    /// Point forces (live load).
+    pub loads: Vec<Load>,
+    /// Pressures (live load).
+    pub pressures: Vec<Pressure>,
+    /// A horizontal acceleration of every free block, as fractions of `|g|` along x and y
+    /// (projected normal to gravity): live load, so the load factor is the largest one.
+    pub lateral: [f64; 2],
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            fixed: Fixed::Ring,
+            friction: 0.6,
+            density: 1.0,
+            gravity: DVec3::new(0.0, 0.0, -9.81),
+            loads: Vec::new(),
+            pressures: Vec::new(),
+            lateral: [0.0, 0.0],
+        }
+    }
+}
+
+/// The forces on one contact polygon (from the first block onto the second).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactForce {
+    /// The block the contact normal leaves.
+    pub a: String,
+    /// The block on the other side (pushed by `a`).
+    pub b: String,
+    /// Unit normal out of `a`.
+    pub normal: DVec3,
+    /// The polygon's area centroid.
+    pub centre: DVec3,
+    /// The resultant force `a` exerts on `b` (normal and tangential parts).
+    pub force: DVec3,
+    /// Sum of the normal forces (compression, `>= 0`).
+    pub normal_force: f64,
+    /// Magnitude of the resultant tangential force.
+    pub shear_force: f64,
+    /// Where the resultant normal force acts (the centre of pressure; the centroid when the
+    /// contact carries nothing).
+    pub pressure_centre: DVec3,
+    /// Distance from the centroid to the centre of pressure.
+    pub eccentricity: f64,
+    /// `shear / (μ normal)`: 1 where the contact is about to slide (0 when unloaded).
+    pub friction_use: f64,
+}
+
+/// How a solve went.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Solve {
+    /// What was solved: `stands` or `load factor`.
+    pub problem: String,
+    /// clarabel's status (`Solved`, `PrimalInfeasible`...).
+    pub status: String,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Wall time of the solve.
+    pub seconds: f64,
+    /// Unknowns (3 per contact point, plus the load factor).
+    pub unknowns: usize,
+}
+
+/// What the load factor is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoadFactor {
+    /// The live load can grow by `load_factor` before the assembly fails.
+    Finite,
+    /// The live load is carried at any size (rigid blocks of unlimited strength).
+    Unbounded,
+    /// There is no live load.
+    NoLoad,
+    /// Not even `λ = 0` stands (the weight alone is not carried).
+    FailsUnderWeight,
+}
+
+/// The verdict and the evidence.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Equilibrium {
+    /// A compressive, friction-admissible force state carries weight + live load.
+    pub stands: bool,
+    /// The largest factor on the live load that still stands (with weight); `None` unless
+    /// [`LoadFactor::Finite`].
+    pub load_factor: Option<f64>,
+    /// What `load_factor` is.
+    pub load_factor_kind: LoadFactor,
+    /// Which state `contacts` shows: `self-weight and loads` (when it stands), `limit` (at
+    /// the load factor, when it does not stand at factor 1) or `none`.
+    pub state: String,
+    /// Forces on every contact polygon with a free block, in contact order.
+    pub contacts: Vec<ContactForce>,
+    /// The failure mechanism (when it does not stand) or the collapse mechanism at a finite
+    /// load factor: the blocks that move, twists about their centroids, scaled to a largest
+    /// component of 1 (rotations times `ℓ`). Empty otherwise.
+    pub mechanism: Vec<Motion>,
+    /// Names of the fixed blocks.
+    pub fixed: Vec<String>,
+    /// Names of the free blocks.
+    pub free: Vec<String>,
+    /// Total weight of the free blocks.
+    pub weight: f64,
+    /// Contact points (corners of contact polygons with a free block).
+    pub contact_points: usize,
+    /// The length unit `ℓ`.
+    pub length_unit: f64,
+    /// The solves, in order.
+    pub solver: Vec<Solve>,
+}
+
+impl Equilibrium {
+    /// The analysis as pretty JSON (the `tessera equilibrium --report` file).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("the analysis is plain data and always serialises")
+    }
+
+    /// A few lines for a terminal.
+    pub fn summary(&self) -> String {
+        let factor = match (self.load_factor_kind, self.load_factor) {
+            (LoadFactor::Finite, Some(f)) => format!("{f:.6}"),
+            (LoadFactor::Unbounded, _) => format!("unbounded (>= {LOAD_FACTOR_CAP:e} x reference)"),
+            (LoadFactor::NoLoad, _) => "no live load".into(),
+            _ => "none (the weight alone is not carried)".into(),
+        };
+        let mut text = format!(
+            "stands: {}\nload factor: {factor}\nfixed blocks: {}, free blocks: {}, contacts: {} ({} points), weight {:.6e}\n",
+            self.stands,
+            self.fixed.len(),
+            self.free.len(),
+            self.contacts.len(),
+            self.contact_points,
+            self.weight
+        );
+        if let Some(c) = self
+            .contacts
+            .iter()
+            .max_by(|a, b| a.normal_force.total_cmp(&b.normal_force))
+            .filter(|c| c.normal_force > 0.0)
+        {
+            text.push_str(&format!(
+                "largest contact force ({} state): {} -> {}: normal {:.6e}, shear {:.6e}\n",
+                self.state, c.a, c.b, c.normal_force, c.shear_force
+            ));
+        }
+        if !self.mechanism.is_empty() {
+            text.push_str(&format!("mechanism: {} moving blocks\n", self.mechanism.len()));
+        }
+        let seconds: f64 = self.solver.iter().map(|s| s.seconds).sum();
+        let iterations: u32 = self.solver.iter().map(|s| s.iterations).sum();
+        text.push_str(&format!(
+            "solver: {} solves, {iterations} iterations, {seconds:.3} s",
+            self.solver.len()
+        ));
+        text
+    }
+}
+
+/// [`analyse_blocks`] on the placed tiles of a generated assembly.
+///
+/// ```
+/// use tessera_core::analysis::equilibrium::{self, Options};
+/// use tessera_core::job::Control;
+/// use tessera_core::{build, Source};
+///
+/// let hqh = build(&Source::preset("hex-quad-hex"), [3, 3], Control::default())?.assembly;
+/// let result = equilibrium::analyse(&hqh, &Options::default(), Control::default())?;
+/// // Hexagonal lofts interlock: held by the ring, the centre cell carries its weight.
+/// assert!(result.stands);
+/// # Ok::<(), tessera_core::Error>(())
+/// ```
+pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Result<Equilibrium> {
+    control.checkpoint(0.0)?;
+    analyse_blocks(&Blocks::from_assembly(assembly)?, options, control)
+}
+
+/// The equilibrium of `blocks` with the fixed blocks, material and loads of `options`.
+///
+/// Errors: [`Error::Load`] for a negative or non-finite friction, density or load, a load or
+/// pressure on a fixed block, a pressure on a block without an upward free face, or nothing
+/// that loads the free blocks; [`Error::UnknownTile`] for a name that is no block;
+/// [`Error::NoFixedTile`] / [`Error::NoFreeTile`] when the frame holds nothing or everything;
+/// [`Error::NoContact`] for a free block that touches nothing; [`Error::Cancelled`];
+/// [`Error::Geometry`] when the solver stops without an answer.
+pub fn analyse_blocks(blocks: &Blocks, options: &Options, control: Control) -> Result<Equilibrium> {
+    control.checkpoint(0.0)?;
+    check_options(options)?;
+    let count = blocks.names.len();
+    let fixed = interlock::fixed_set(blocks, &options.fixed)?;
+    let free: Vec<usize> = (0..count).filter(|&i| !fixed[i]).collect();
+    if free.is_empty() {
+        return Err(Error::NoFreeTile(format!(
+            "all {count} blocks are fixed ({})",
+            interlock::describe(&options.fixed)
+        )));
+    }
+    if free.len() == count {
+        return Err(Error::NoFixedTile(format!(
+            "{} selects none of the {count} blocks",
+            interlock::describe(&options.fixed)
+        )));
+    }
+    let mut column = vec![usize::MAX; count];
+    for (k, &i) in free.iter().enumerate() {
+        column[i] = k;
+    }
+    let mut touched = vec![false; count];
+    for c in &blocks.contacts {
+        touched[c.a] = true;
+        touched[c.b] = true;
+    }
+    if let Some(&i) = free.iter().find(|&&i| !touched[i]) {
+        return Err(Error::NoContact { tile: blocks.names[i].clone() });
+    }
+    let index_of = |name: &str| {
+        blocks.names.iter().position(|n| n == name).ok_or_else(|| Error::UnknownTile {
+            name: name.to_string(),
+            example: blocks.names.first().cloned().unwrap_or_default(),
+            count,
+        })
+    };
+
+    // Loads as wrenches (force, moment about the centroid) per free block.
+    let g = options.gravity;
+    let up = -g.normalize_or_zero();
+    let mut dead = vec![[DVec3::ZERO; 2]; free.len()];
+    let mut live = vec![[DVec3::ZERO; 2]; free.len()];
+    let mut live_size = 0.0;
+    let lateral = {
+        let a = DVec3::new(options.lateral[0], options.lateral[1], 0.0) * g.length();
+        a - a.dot(up) * up
+    };
+    for (k, &i) in free.iter().enumerate() {
+        let mass = options.density * blocks.volumes[i];
+        dead[k][0] = mass * g;
+        live[k][0] += mass * lateral;
+        live_size += (mass * lateral).length();
+    }
+    let free_block = |name: &str, what: &str| -> Result<usize> {
+        let i = index_of(name)?;
+        if fixed[i] {
+            return Err(Error::Load(format!(
+                "the {what} on {name} acts on a fixed block, which carries it straight to the ground: load a free block"
+            )));
+        }
+        Ok(column[i])
+    };
+    for load in &options.loads {
+        let k = free_block(&load.tile, "load")?;
+        let i = free[k];
+        let point = load.point.unwrap_or(blocks.centroids[i]);
+        live[k][0] += load.force;
+        live[k][1] += (point - blocks.centroids[i]).cross(load.force);
+        live_size += load.force.length();
+    }
+    for pressure in &options.pressures {
+        let k = free_block(&pressure.tile, "pressure")?;
+        let i = free[k];
+        let upper: Vec<_> = blocks.faces[i].iter().filter(|f| f.normal.dot(up) >= UPWARD).collect();
+        if upper.is_empty() {
+            return Err(Error::Load(format!(
+                "{} has no free upper face (outward normal within 60 degrees of up, touching no block) for a pressure",
+                pressure.tile
+            )));
+        }
+        for f in upper {
+            let force = -pressure.pressure * f.area * f.normal;
+            live[k][0] += force;
+            live[k][1] += (f.centroid - blocks.centroids[i]).cross(force);
+            live_size += force.length();
+        }
+    }
+    let weight: f64 = dead.iter().map(|w| w[0].length()).sum();
+    if weight + live_size <= 0.0 {
+        return Err(Error::Load(
+            "nothing loads the free blocks: density or gravity is zero and there is no load".into(),
+        ));
+    }
+    let reference = weight + live_size;
+    control.checkpoint(0.1)?;
+
+    let problem = Problem::new(blocks, &column, &free, options.friction, reference, &dead, &live);
+    let mut solver_log = Vec::new();
+    let has_live = live_size > 0.0;
+
+    // 1. Stands under weight + live load?
+    let stand = problem.solve_stands(&mut solver_log)?;
+    control.checkpoint(0.5)?;
+    // 2. The load factor.
+    let limit = if has_live { Some(problem.solve_factor(&mut solver_log)?) } else { None };
+    control.checkpoint(0.9)?;
+
+    let (stands, mut state, mut forces, mut mechanism) = match stand {
+        Outcome::Solved(f) => (true, "self-weight and loads", Some(f), None),
+        Outcome::Infeasible(m) => (false, "none", None, Some(m)),
+    };
+    let (load_factor, kind) = match limit {
+        None => (None, LoadFactor::NoLoad),
+        Some(Limit::Fails) => (None, LoadFactor::FailsUnderWeight),
+        Some(Limit::Unbounded) => (None, LoadFactor::Unbounded),
+        Some(Limit::Finite { factor, forces: limit_forces, mechanism: collapse }) => {
+            if !stands {
+                state = "limit";
+                forces = Some(limit_forces);
+            }
+            if stands || mechanism.is_none() {
+                mechanism = Some(collapse);
+            }
+            (Some(factor), LoadFactor::Finite)
+        }
+    };
+    let contacts =
+        forces.map(|f| problem.contact_forces(&f, options.friction, reference)).unwrap_or_default();
+    let mechanism = mechanism.map(|m| problem.motions(&m)).unwrap_or_default();
+    control.checkpoint(1.0)?;
+    Ok(Equilibrium {
+        stands,
+        load_factor,
+        load_factor_kind: kind,
+        state: state.into(),
+        contacts,
+        mechanism,
+        fixed: (0..count).filter(|&i| fixed[i]).map(|i| blocks.names[i].clone()).collect(),
+        free: free.iter().map(|&i| blocks.names[i].clone()).collect(),
+        weight,
+        contact_points: problem.points.len(),
+        length_unit: blocks.length,
+        solver: solver_log,
+    })
+}
+
+fn check_options(options: &Options) -> Result<()> {
+    let bad = |what: &str, value: f64, want: &str| Error::Load(format!("{what} {value} must be {want}"));
+    if !(options.friction.is_finite() && options.friction >= 0.0) {
+        return Err(bad("friction", options.friction, "a number >= 0"));
+    }
+    if !(options.density.is_finite() && options.density >= 0.0) {
+        return Err(bad("density", options.density, "a number >= 0"));
+    }
+    if !options.gravity.is_finite() {
+        return Err(Error::Load(format!("gravity {:?} must be finite", options.gravity.to_array())));
+    }
+    if options.gravity == DVec3::ZERO && options.lateral != [0.0, 0.0] {
+        return Err(Error::Load(
+            "a lateral acceleration is a fraction of g: gravity must not be zero".into(),
+        ));
+    }
+    if let Some(a) = options.lateral.iter().find(|a| !a.is_finite()) {
+        return Err(bad("lateral acceleration", *a, "finite"));
+    }
+    for load in &options.loads {
+        if !load.force.is_finite() || !load.point.unwrap_or_default().is_finite() {
+            return Err(Error::Load(format!("the load on {} must be finite", load.tile)));
+        }
+    }
+    for p in &options.pressures {
+        if !p.pressure.is_finite() {
+            return Err(Error::Load(format!("the pressure on {} must be finite", p.tile)));
+        }
+    }
+    Ok(())
+}
+
+/// Sparse triplets `(row, column, value)`, right-hand side and cones of the friction rows.
+type ConeRows = (Vec<(usize, usize, f64)>, Vec<f64>, Vec<SupportedConeT<f64>>);
+
+/// One contact point: its contact, position and frame.
+struct Point {
+    contact: usize,
+    position: DVec3,
+    frame: [DVec3; 3],
+}
+
+enum Outcome {
+    /// The forces (scaled), three per point.
+    Solved(Vec<f64>),
+    /// The mechanism (6 per free block, scaled units).
+    Infeasible(Vec<f64>),
+}
+
+enum Limit {
+    Fails,
+    Unbounded,
+    Finite { factor: f64, forces: Vec<f64>, mechanism: Vec<f64> },
+}
+
+/// The equilibrium rows and cones shared by both programs.
+struct Problem<'a> {
+    blocks: &'a Blocks,
+    free: &'a [usize],
+    points: Vec<Point>,
+    /// Triplets `(row, column, value)` of the equilibrium rows (6 per free block).
+    equilibrium: Vec<(usize, usize, f64)>,
+    dead: Vec<f64>,
+    live: Vec<f64>,
+    friction: f64,
+}
+
+impl<'a> Problem<'a> {
+    fn new(
+        blocks: &'a Blocks,
+        column: &[usize],
+        free: &'a [usize],
+        friction: f64,
+        reference: f64,
+        dead: &[[DVec3; 2]],
+        live: &[[DVec3; 2]],
+    ) -> Problem<'a> {
+        let length = blocks.length;
+        let mut points = Vec::new();
+        let mut equilibrium = Vec::new();
+        for (k, c) in blocks.contacts.iter().enumerate() {
+            if column[c.a] == usize::MAX && column[c.b] == usize::MAX {
+                continue;
+            }
+            let (t1, t2) = c.normal.any_orthonormal_pair();
+            let frame = [c.normal, t1, t2];
+            for &p in &c.points {
+                let var = 3 * points.len();
+                for (block, sign) in [(c.a, -1.0), (c.b, 1.0)] {
+                    let col = column[block];
+                    if col == usize::MAX {
+                        continue;
+                    }
+                    let arm = p - blocks.centroids[block];
+                    for (d, e) in frame.iter().enumerate() {
+                        let force = sign * *e;
+                        let moment = arm.cross(force) / length;
+                        for (r, v) in force.to_array().into_iter().chain(moment.to_array()).enumerate() {
+                            if v != 0.0 {
+                                equilibrium.push((6 * col + r, var + d, v));
+                            }
+                        }
+                    }
+                }
+                points.push(Point { contact: k, position: p, frame });
+            }
+        }
+        let flatten = |w: &[[DVec3; 2]]| -> Vec<f64> {
+            w.iter()
+                .flat_map(|[f, m]| {
+                    let f = *f / reference;
+                    let m = *m / (reference * length);
+                    [f.x, f.y, f.z, m.x, m.y, m.z]
+                })
+                .collect()
+        };
+        Problem { blocks, free, points, equilibrium, dead: flatten(dead), live: flatten(live), friction }
+    }
+
+    /// The cone rows after `first` rows, for the point variables: `(triplets, b, cones)`.
+    fn cone_rows(&self, first: usize) -> ConeRows {
+        let m = self.points.len();
+        let mut t = Vec::with_capacity(3 * m);
+        let mut cones = Vec::new();
+        if self.friction > 0.0 {
+            for j in 0..m {
+                let row = first + 3 * j;
+                t.push((row, 3 * j, -self.friction));
+                t.push((row + 1, 3 * j + 1, -1.0));
+                t.push((row + 2, 3 * j + 2, -1.0));
+                cones.push(SecondOrderConeT(3));
+            }
+            (t, vec![0.0; 3 * m], cones)
+        } else {
+            // No friction: f_n >= 0, tangential parts zero.
+            for j in 0..m {
+                t.push((first + 2 * j, 3 * j + 1, 1.0));
+                t.push((first + 2 * j + 1, 3 * j + 2, 1.0));
+            }
+            cones.push(ZeroConeT(2 * m));
+            for j in 0..m {
+                t.push((first + 2 * m + j, 3 * j, -1.0));
+            }
+            cones.push(NonnegativeConeT(m));
+            (t, vec![0.0; 3 * m], cones)
+        }
+    }
+
+    fn solve_stands(&self, log: &mut Vec<Solve>) -> Result<Outcome> {
+        let n = 3 * self.points.len();
+        let rows = self.dead.len();
+        let (cone_t, cone_b, cones) = self.cone_rows(rows);
+        let mut all_cones = vec![ZeroConeT(rows)];
+        all_cones.extend(cones);
+        let mut triplets = self.equilibrium.clone();
+        triplets.extend(cone_t);
+        let b: Vec<f64> = self.dead.iter().zip(&self.live).map(|(d, l)| -(d + l)).chain(cone_b).collect();
+        let p = CscMatrix::new_from_triplets(n, n, (0..n).collect(), (0..n).collect(), vec![1.0; n]);
+        let q = vec![0.0; n];
+        let solution = solve("stands", &p, &q, &triplets, &b, n, &all_cones, log)?;
+        match solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(Outcome::Solved(solution.x)),
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                Ok(Outcome::Infeasible(self.oriented(solution.z[..rows].to_vec(), true)))
+            }
+            _ => self.solve_capacity(log),
+        }
+    }
+
+    /// The fallback of [`Problem::solve_stands`] when the interior-point method stalls (at
+    /// the brink of failure the admissible set shrinks to a point): the largest `s` in
+    /// `[0, 1]` such that `s` x (weight + live load) stands, a problem that always has a
+    /// solution (`s = 0`). It stands when `s` reaches 1.
+    fn solve_capacity(&self, log: &mut Vec<Solve>) -> Result<Outcome> {
+        let forces = 3 * self.points.len();
+        let n = forces + 1;
+        let rows = self.dead.len();
+        let mut triplets = self.equilibrium.clone();
+        for r in 0..rows {
+            let total = self.dead[r] + self.live[r];
+            if total != 0.0 {
+                triplets.push((r, forces, total));
+            }
+        }
+        triplets.push((rows, forces, -1.0));
+        triplets.push((rows + 1, forces, 1.0));
+        let (cone_t, cone_b, cones) = self.cone_rows(rows + 2);
+        triplets.extend(cone_t);
+        let b: Vec<f64> = std::iter::repeat_n(0.0, rows).chain([0.0, 1.0]).chain(cone_b).collect();
+        let mut all_cones = vec![ZeroConeT(rows), NonnegativeConeT(2)];
+        all_cones.extend(cones);
+        let p = CscMatrix::<f64>::zeros((n, n));
+        let mut q = vec![0.0; n];
+        q[forces] = -1.0;
+        let solution = solve("stands (capacity)", &p, &q, &triplets, &b, n, &all_cones, log)?;
+        match solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                if solution.x[forces] >= 1.0 - CAPACITY_TOLERANCE {
+                    Ok(Outcome::Solved(solution.x[..forces].to_vec()))
+                } else {
+                    Ok(Outcome::Infeasible(self.oriented(solution.z[..rows].to_vec(), true)))
+                }
+            }
+            other => Err(solver_failed("stands", other)),
+        }
+    }
+
+    fn solve_factor(&self, log: &mut Vec<Solve>) -> Result<Limit> {
+        let forces = 3 * self.points.len();
+        let n = forces + 1;
+        let rows = self.dead.len();
+        let mut triplets = self.equilibrium.clone();
+        for (r, &l) in self.live.iter().enumerate() {
+            if l != 0.0 {
+                triplets.push((r, forces, l));
+            }
+        }
+        // 0 <= λ <= cap; the scaled live load's entries are at most 1.
+        let largest = self.live.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let cap = LOAD_FACTOR_CAP / largest.clamp(1e-12, 1.0);
+        triplets.push((rows, forces, -1.0));
+        triplets.push((rows + 1, forces, 1.0));
+        let (cone_t, cone_b, cones) = self.cone_rows(rows + 2);
+        triplets.extend(cone_t);
+        let b: Vec<f64> = self.dead.iter().map(|d| -d).chain([0.0, cap]).chain(cone_b).collect();
+        let mut all_cones = vec![ZeroConeT(rows), NonnegativeConeT(2)];
+        all_cones.extend(cones);
+        let p = CscMatrix::<f64>::zeros((n, n));
+        let mut q = vec![0.0; n];
+        q[forces] = -1.0;
+        let solution = solve("load factor", &p, &q, &triplets, &b, n, &all_cones, log)?;
+        match solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                let factor = solution.x[forces];
+                if factor >= 0.999 * cap {
+                    Ok(Limit::Unbounded)
+                } else {
+                    let mechanism = self.oriented(solution.z[..rows].to_vec(), false);
+                    Ok(Limit::Finite {
+                        factor: factor.max(0.0),
+                        forces: solution.x[..forces].to_vec(),
+                        mechanism,
+                    })
+                }
+            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Ok(Limit::Fails),
+            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => Ok(Limit::Unbounded),
+            other => Err(solver_failed("load factor", other)),
+        }
+    }
+
+    /// A mechanism from equilibrium-row multipliers, signed so that the loads (weight and
+    /// live when `with_dead`, else the live load) do positive work on it.
+    fn oriented(&self, mut z: Vec<f64>, with_dead: bool) -> Vec<f64> {
+        let work: f64 = z
+            .iter()
+            .enumerate()
+            .map(|(r, v)| v * (self.live[r] + if with_dead { self.dead[r] } else { 0.0 }))
+            .sum();
+        if work < 0.0 {
+            z.iter_mut().for_each(|v| *v = -*v);
+        }
+        z
+    }
+
+    fn motions(&self, z: &[f64]) -> Vec<Motion> {
+        let largest = z.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if largest <= 0.0 {
+            return Vec::new();
+        }
+        self.free
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| z[6 * k..6 * k + 6].iter().any(|v| v.abs() > MOVING * largest))
+            .map(|(k, &i)| {
+                let x: Vec<f64> = z[6 * k..6 * k + 6].iter().map(|v| v / largest).collect();
+                Motion {
+                    tile: self.blocks.names[i].clone(),
+                    reference: self.blocks.centroids[i],
+                    twist: interlock::twist(&x, self.blocks.length),
+                }
+            })
+            .collect()
+    }
+
+    fn contact_forces(&self, x: &[f64], friction: f64, reference: f64) -> Vec<ContactForce> {
+        let contacts = &self.blocks.contacts;
+        let mut normal = vec![0.0; contacts.len()];
+        let mut shear = vec![DVec3::ZERO; contacts.len()];
+        let mut moment = vec![DVec3::ZERO; contacts.len()];
+        let mut used = vec![false; contacts.len()];
+        for (j, p) in self.points.iter().enumerate() {
+            let fn_ = x[3 * j].max(0.0) * reference;
+            normal[p.contact] += fn_;
+            shear[p.contact] += (x[3 * j + 1] * p.frame[1] + x[3 * j + 2] * p.frame[2]) * reference;
+            moment[p.contact] += fn_ * p.position;
+            used[p.contact] = true;
+        }
+        contacts
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| used[*k])
+            .map(|(k, c)| {
+                let centre = polygon_centroid(&c.points, c.normal);
+                let pressure_centre = if normal[k] > 0.0 { moment[k] / normal[k] } else { centre };
+                let s = shear[k].length();
+                ContactForce {
+                    a: self.blocks.names[c.a].clone(),
+                    b: self.blocks.names[c.b].clone(),
+                    normal: c.normal,
+                    centre,
+                    force: normal[k] * c.normal + shear[k],
+                    normal_force: normal[k],
+                    shear_force: s,
+                    pressure_centre,
+                    eccentricity: (pressure_centre - centre).length(),
+                    friction_use: if normal[k] > 0.0 && friction > 0.0 {
+                        s / (friction * normal[k])
+                    } else {
+                        0.0
+                    },
+                }
+            })
+            .collect()
+    }
+}
+
+/// Area centroid of a convex polygon (corners in order).
+fn polygon_centroid(points: &[DVec3], normal: DVec3) -> DVec3 {
+    let n = points.len();
+    let mean = points.iter().copied().sum::<DVec3>() / n.max(1) as f64;
+    if n < 3 {
+        return mean;
+    }
+    let (mut area, mut moment) = (0.0, DVec3::ZERO);
+    for k in 0..n {
+        let (p, q) = (points[k] - mean, points[(k + 1) % n] - mean);
+        let a = 0.5 * p.cross(q).dot(normal);
+        area += a;
+        moment += a * (p + q) / 3.0;
+    }
+    if area.abs() > 0.0 {
+        mean + moment / area
+    } else {
+        mean
+    }
+}
+
+fn solver_failed(problem: &str, status: SolverStatus) -> Error {
+    Error::Geometry(format!("equilibrium: the {problem} solve stopped without an answer ({status:?})"))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn solve(
+    problem: &str,
+    p: &CscMatrix<f64>,
+    q: &[f64],
+    triplets: &[(usize, usize, f64)],
+    b: &[f64],
+    n: usize,
+    cones: &[SupportedConeT<f64>],
+    log: &mut Vec<Solve>,
+) -> Result<clarabel::solver::DefaultSolution<f64>> {
+    let (mut ri, mut ci, mut vi) = (Vec::new(), Vec::new(), Vec::new());
+    for &(r, c, v) in triplets {
+        ri.push(r);
+        ci.push(c);
+        vi.push(v);
+    }
+    let a = CscMatrix::new_from_triplets(b.len(), n, ri, ci, vi);
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(200)
+        .build()
+        .map_err(|e| Error::Geometry(format!("equilibrium: solver settings: {e:?}")))?;
+    let start = Instant::now();
+    let mut solver = DefaultSolver::new(p, q, &a, b, cones, settings)
+        .map_err(|e| Error::Geometry(format!("equilibrium: the {problem} problem is malformed: {e:?}")))?;
+    solver.solve();
+    let solution = solver.solution;
+    log.push(Solve {
+        problem: problem.into(),
+        status: format!("{:?}", solution.status),
+        iterations: solution.iterations,
+        seconds: start.elapsed().as_secs_f64(),
+        unknowns: n,
+    });
+    Ok(solution)
+}
