@@ -11,7 +11,7 @@ from bpy.props import EnumProperty, FloatProperty, StringProperty
 from bpy.types import Operator
 from bpy_extras.io_utils import ExportHelper
 
-from . import assembly, curves, interlock, scene
+from . import assembly, curves, equilibrium, interlock, scene
 
 # The kernel's export formats (`tessera.Assembly.export` picks the format by extension).
 EXPORT_FORMATS = [
@@ -367,6 +367,63 @@ restored"""
         return {"FINISHED"}
 
 
+class TESSERA_OT_equilibrium(Operator):
+    """Analyse whether the active assembly stands under its weight (and the load on the \
+selected tiles) with its frame held, friction and no tension (the kernel's rigid-block \
+equilibrium); draws the contact forces and colours the tiles by friction use"""
+
+    bl_idname = "object.tessera_equilibrium"
+    bl_label = "Analyse Equilibrium"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return _active_assembly(context) is not None
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        if equilibrium.run(root) is not None:
+            self.report({"ERROR"}, root.tessera.equilibrium.error)
+            return {"CANCELLED"}
+        state = root.tessera.equilibrium
+        factor = _load_factor_text(state)
+        if state.stands:
+            self.report({"INFO"}, f"{root.name}: stands ({state.free_tiles} free tiles; load factor {factor})")
+        else:
+            self.report({"WARNING"}, f"{root.name}: does not stand (load factor {factor})")
+        return {"FINISHED"}
+
+
+def _load_factor_text(state: bpy.types.PropertyGroup) -> str:
+    kind = state.load_factor_kind
+    if kind == "finite":
+        return f"{state.load_factor:.4g}"
+    return {"unbounded": "unbounded", "no_load": "no load", "fails_under_weight": "fails under its weight"}.get(
+        kind, kind
+    )
+
+
+class TESSERA_OT_equilibrium_clear(Operator):
+    """Clear the equilibrium analysis of the active assembly: arrows removed, colours restored"""
+
+    bl_idname = "object.tessera_equilibrium_clear"
+    bl_label = "Clear Equilibrium"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and root.tessera.equilibrium.analysed
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        equilibrium.clear(root)
+        root.tessera.equilibrium.error = ""
+        return {"FINISHED"}
+
+
 classes = (
     TESSERA_OT_add_preset,
     TESSERA_OT_add_from_curves,
@@ -376,4 +433,6 @@ classes = (
     TESSERA_OT_copy_report,
     TESSERA_OT_interlock,
     TESSERA_OT_interlock_clear,
+    TESSERA_OT_equilibrium,
+    TESSERA_OT_equilibrium_clear,
 )

@@ -283,6 +283,59 @@ def _preset_enum_items(self: Any, context: Any) -> list[tuple[str, str, str, str
     return _preset_items
 
 
+# ----------------------------------------------------------------------------- equilibrium
+
+
+class TesseraEquilibrium(PropertyGroup):
+    """The settings and the last result of `Analyse Equilibrium` on an assembly."""
+
+    fixed: EnumProperty(  # type: ignore[valid-type]
+        name="Fixed",
+        description="Which tiles are held in place (the supports)",
+        items=[
+            ("RING", "Ring of Cells", "Every tile of the outer ring of grid cells"),
+            ("BOUNDARY", "Boundary Tiles", "Every tile with a face on the outline of the assembly"),
+        ],
+        default="RING",
+    )
+    friction: FloatProperty(  # type: ignore[valid-type]
+        name="Friction",
+        description="Coulomb friction coefficient of every contact",
+        default=0.6,
+        min=0.0,
+        soft_max=1.5,
+        precision=3,
+        step=5,
+    )
+    density: FloatProperty(  # type: ignore[valid-type]
+        name="Density",
+        description="Density of the tiles (weight = density x volume x 9.81, scene units)",
+        default=1.0,
+        min=0.0,
+        precision=3,
+    )
+    load: FloatProperty(  # type: ignore[valid-type]
+        name="Load on Selected",
+        description="A downward force on each selected tile, at its centroid (0: weight only)",
+        default=0.0,
+        min=0.0,
+        precision=3,
+    )
+    analysed: BoolProperty(name="Analysed")  # type: ignore[valid-type]
+    stands: BoolProperty(name="Stands")  # type: ignore[valid-type]
+    load_factor: FloatProperty(name="Load factor", precision=4)  # type: ignore[valid-type]
+    load_factor_kind: StringProperty(name="Load factor kind")  # type: ignore[valid-type]
+    fixed_tiles: IntProperty(name="Fixed tiles")  # type: ignore[valid-type]
+    free_tiles: IntProperty(name="Free tiles")  # type: ignore[valid-type]
+    loaded_tiles: IntProperty(name="Loaded tiles")  # type: ignore[valid-type]
+    contacts: IntProperty(name="Contacts")  # type: ignore[valid-type]
+    max_friction_use: FloatProperty(name="Largest friction use", precision=3)  # type: ignore[valid-type]
+    mechanism_tiles: IntProperty(name="Mechanism tiles")  # type: ignore[valid-type]
+    summary: StringProperty(name="Summary")  # type: ignore[valid-type]
+    seconds: FloatProperty(name="Analysis time", unit="TIME_ABSOLUTE")  # type: ignore[valid-type]
+    error: StringProperty(name="Error")  # type: ignore[valid-type]
+
+
 # ----------------------------------------------------------------------------- object
 
 
@@ -295,6 +348,7 @@ class TesseraObject(PropertyGroup):
             ("NONE", "None", "Not a Tessera object"),
             ("ASSEMBLY", "Assembly", "The parametric assembly: parent of the tiles, holds the recipe"),
             ("TILE", "Tile", "One placed tile of an assembly"),
+            ("FORCES", "Forces", "The contact forces of an equilibrium analysis, as arrows"),
         ],
         default="NONE",
     )
@@ -407,6 +461,7 @@ class TesseraObject(PropertyGroup):
     error: StringProperty(name="Error")  # type: ignore[valid-type]
     report: PointerProperty(type=TesseraReport)  # type: ignore[valid-type]
     interlock: PointerProperty(type=TesseraInterlock)  # type: ignore[valid-type]
+    equilibrium: PointerProperty(type=TesseraEquilibrium)  # type: ignore[valid-type]
 
     # Tile objects: which tile of the domain, which grid cell, which shape class.
     tile: IntProperty(name="Tile", default=-1)  # type: ignore[valid-type]
@@ -437,7 +492,7 @@ class TesseraObject(PropertyGroup):
         return {key: decimal_value(getattr(group, key)) for key in param_keys(self.preset)}
 
 
-_classes = (TesseraEvent, TesseraReport, TesseraInterlock, TesseraCurveRef)
+_classes = (TesseraEvent, TesseraReport, TesseraInterlock, TesseraEquilibrium, TesseraCurveRef)
 
 
 def register() -> None:

@@ -106,7 +106,17 @@ def unmark(root: bpy.types.Object) -> None:
 
 def forget_analysis(root: bpy.types.Object) -> None:
     """After a rebuild (the tiles were replaced, moved back and recoloured): drop the state
-    of a shown interlocking analysis, which was about the old tiles."""
+    of a shown interlocking or equilibrium analysis, which was about the old tiles (the
+    equilibrium's force arrows go too)."""
+    for child in list(root.children):
+        if child.tessera.role == "FORCES":
+            mesh = child.data
+            bpy.data.objects.remove(child)
+            if mesh is not None and mesh.users == 0:
+                bpy.data.meshes.remove(mesh)
+    if root.tessera.equilibrium.analysed:
+        root.tessera.equilibrium.analysed = False
+        root.tessera.equilibrium.summary = ""
     state = root.tessera.interlock
     if not state.analysed:
         return

@@ -8,7 +8,7 @@ import bpy
 from bpy.types import Menu, Panel, UILayout
 
 from . import properties, scene
-from .operators import EXPORT_FORMATS
+from .operators import EXPORT_FORMATS, _load_factor_text
 
 
 def _wrapped(layout: UILayout, context: bpy.types.Context, text: str, icon: str = "NONE") -> None:
@@ -210,6 +210,56 @@ class VIEW3D_PT_tessera_interlock(_SidebarPanel, Panel):
             layout.prop(state, "motion", slider=True)
 
 
+class VIEW3D_PT_tessera_equilibrium(_SidebarPanel, Panel):
+    """The kernel's equilibrium analysis of the active assembly"""
+
+    bl_label = "Equilibrium"
+    bl_parent_id = "VIEW3D_PT_tessera"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return scene.assembly_of(context.active_object) is not None
+
+    def draw(self, context: bpy.types.Context) -> None:
+        root = scene.assembly_of(context.active_object)
+        assert root is not None
+        state = root.tessera.equilibrium
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        for name in ("fixed", "friction", "density", "load"):
+            layout.prop(state, name)
+        row = layout.row(align=True)
+        row.operator("object.tessera_equilibrium", icon="FORCE_FORCE")
+        row.operator("object.tessera_equilibrium_clear", text="", icon="X")
+        if state.error:
+            box = layout.box()
+            box.alert = True
+            _wrapped(box, context, state.error, icon="ERROR")
+        if not state.analysed:
+            return
+        box = layout.box()
+        if state.stands:
+            box.label(text="Stands", icon="CHECKMARK")
+        else:
+            box.label(text="Does not stand", icon="ERROR")
+        grid = box.grid_flow(columns=2, even_columns=True)
+        rows = [
+            ("Load factor", _load_factor_text(state)),
+            ("Loaded tiles", f"{state.loaded_tiles}"),
+            ("Fixed tiles", f"{state.fixed_tiles}"),
+            ("Free tiles", f"{state.free_tiles}"),
+            ("Contacts", f"{state.contacts}"),
+            ("Largest friction use", f"{state.max_friction_use:.2f}"),
+            ("Mechanism tiles", f"{state.mechanism_tiles}"),
+            ("Analysis time", f"{state.seconds * 1000:.0f} ms"),
+        ]
+        for label, value in rows:
+            grid.label(text=label)
+            grid.label(text=value)
+
+
 class VIEW3D_PT_tessera_export(_SidebarPanel, Panel):
     """Export the placed tiles with the kernel's exporters"""
 
@@ -260,6 +310,7 @@ classes = (
     VIEW3D_PT_tessera,
     VIEW3D_PT_tessera_report,
     VIEW3D_PT_tessera_interlock,
+    VIEW3D_PT_tessera_equilibrium,
     VIEW3D_PT_tessera_export,
     OBJECT_PT_tessera_tile,
 )

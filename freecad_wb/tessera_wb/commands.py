@@ -1,5 +1,5 @@
 """GUI commands of the workbench: add a preset object, add a loft of the selected curves,
-analyse the selected object's interlocking, export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
+analyse the selected object's interlocking and equilibrium, export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
 
 from __future__ import annotations
 
@@ -146,10 +146,46 @@ class Interlock:
             )
 
 
+class Equilibrium:
+    """Analyse whether the selected Tessera object stands under its weight and load."""
+
+    def GetResources(self):
+        return {
+            "Pixmap": icon("tessera_equilibrium"),
+            "MenuText": "Analyse equilibrium",
+            "ToolTip": "Rigid-block equilibrium with friction of the selected Tessera object (its Equilibrium "
+            "properties: frame, friction, density, load on LoadTiles): the verdict and load factor go to its "
+            "Equilibrium properties and the report view, the contact forces are drawn as cylinders",
+        }
+
+    def IsActive(self) -> bool:
+        sel = Gui.Selection.getSelection()
+        return len(sel) == 1 and hasattr(getattr(sel[0], "Proxy", None), "assembly")
+
+    def Activated(self) -> None:
+        from PySide import QtGui
+
+        from . import equilibrium
+
+        obj = Gui.Selection.getSelection()[0]
+        doc = obj.Document
+        doc.openTransaction("Tessera equilibrium")
+        try:
+            result = equilibrium.analyse(obj)
+        except Exception as error:  # noqa: BLE001 - shown to the user
+            doc.abortTransaction()
+            QtGui.QMessageBox.critical(Gui.getMainWindow(), "Tessera equilibrium", str(error))
+            return
+        doc.commitTransaction()
+        if not result.stands:
+            App.Console.PrintWarning(f"Tessera: {obj.Label} does not stand: {obj.EquilibriumState}\n")
+
+
 COMMANDS = {
     "Tessera_AddPreset": AddPreset(),
     "Tessera_AddCurves": AddCurves(),
     "Tessera_Interlock": Interlock(),
+    "Tessera_Equilibrium": Equilibrium(),
     "Tessera_Export": Export(),
 }
 

@@ -30,7 +30,7 @@ import Part
 
 import tessera
 
-from . import interlock
+from . import equilibrium, interlock
 from . import solid as solid_mod
 
 #: Property groups.
@@ -101,6 +101,7 @@ class TesseraFeature:
             obj.ColourBy = list(COLOUR_BY)
             obj.ColourBy = "Tile"
         interlock.setup(obj)
+        equilibrium.setup(obj)
 
     # ----------------------------------------------------------------- to override
 
@@ -137,6 +138,7 @@ class TesseraFeature:
         obj.TileOfSolid = tiles
         obj.Shape = shape
         interlock.forget(obj)
+        equilibrium.forget(obj)
         obj.TileCount = len(shape.Solids)
         obj.UniqueShapes = int(report["unique_shapes"])
         obj.VolumeError = float(report["volume_error"])
@@ -244,7 +246,7 @@ def _param_property(obj, key: str) -> str:
     reserved = {"Label", "Label2", "Shape", "Placement", "Preset", "ParamKeys", "Description", "GridX", "GridY",
                 "Clearance", "Status", "TileCount", "UniqueShapes", "VolumeError", "KernelSeconds",
                 "ShapeSeconds", "ShapeOfSolid", "TileOfSolid", "ColourBy", "Visibility", "ExpressionEngine", "Proxy",
-                *interlock.NAMES}
+                *interlock.NAMES, *equilibrium.NAMES}
     return f"Param_{key}" if key in reserved else key
 
 

@@ -114,6 +114,26 @@ def document_with_view_providers_saves_and_reopens():
 
 
 @test
+def equilibrium_command_writes_the_verdict_and_draws_the_forces():
+    doc = App.newDocument("guistand")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    obj.GridX, obj.GridY = 3, 3
+    doc.recompute()
+    QtGui.QApplication.processEvents()
+    Gui.getMainWindow().setActiveWindow(Gui.getDocument(doc.Name).activeView())
+    QtGui.QApplication.processEvents()
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(obj)
+    assert commands.COMMANDS["Tessera_Equilibrium"].IsActive()
+    Gui.runCommand("Tessera_Equilibrium")
+    assert obj.Stands is True and obj.EquilibriumState.startswith("stands"), obj.EquilibriumState
+    forces = doc.getObject(f"{obj.Name}_Forces")
+    assert forces is not None and len(forces.Shape.Solids) == obj.LoadedContacts > 0
+    assert forces.ViewObject.Visibility
+    assert tuple(round(c, 2) for c in forces.ViewObject.ShapeColor[:3]) == (0.1, 0.3, 1.0)
+
+
+@test
 def interlock_command_colours_the_moving_solids():
     doc = App.newDocument("guilock")
     obj = feature.make_preset(doc, "scutoid")

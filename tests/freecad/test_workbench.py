@@ -17,7 +17,7 @@ import Part
 
 import tessera
 import tessera_wb
-from tessera_wb import feature, interlock
+from tessera_wb import equilibrium, feature, interlock
 
 #: Relative tolerance of the volume checks (Part volumes of planar solids are exact to
 #: rounding; the kernel's sums to 1e-9).
@@ -439,6 +439,77 @@ def mirrored_tiles_land_on_the_kernel_tiles():
         assert close(solid.Volume, tile.volume), (p.name, solid.Volume, tile.volume)
         mirrored += p.mirror
     assert mirrored > 0, "the scutoid has mirror images"
+    App.closeDocument(doc.Name)
+
+
+# ----------------------------------------------------------------------------- equilibrium
+
+
+@test
+def equilibrium_writes_the_verdict_and_draws_the_forces():
+    doc = new_doc("stand")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    obj.GridX, obj.GridY = 3, 3
+    doc.recompute()
+    assert obj.EquilibriumState == equilibrium.NOT_ANALYSED
+    result = equilibrium.analyse(obj)
+    expected = tessera.generate("hex-quad-hex", (3, 3)).equilibrium(fixed="ring", friction=0.6, density=1.0)
+    assert obj.Stands is True and expected.stands
+    assert obj.LoadFactorKind == "no_load" and obj.EquilibriumFreeTiles == len(expected.free)
+    assert obj.EquilibriumState.startswith("stands"), obj.EquilibriumState
+    assert obj.EquilibriumSummary.splitlines()[0] == expected.summary().splitlines()[0]
+    for name, *_ in equilibrium.RESULTS:
+        assert obj.getEditorMode(name) == ["ReadOnly"], (name, obj.getEditorMode(name))
+    assert "Touched" not in obj.State, obj.State
+    # One cylinder per loaded contact, starting at its centre of pressure, along its force.
+    forces = equilibrium.forces_object(obj)
+    loaded = [c for c in result.contacts if c["normal_force"] > 0.0]
+    assert forces is not None and len(forces.Shape.Solids) == obj.LoadedContacts == len(loaded) > 0
+    biggest = max(range(len(loaded)), key=lambda k: loaded[k]["normal_force"])
+    cylinder = forces.Shape.Solids[biggest]
+    axis = cylinder.CenterOfMass - App.Vector(*loaded[biggest]["pressure_centre"])
+    force = App.Vector(*loaded[biggest]["force"])
+    assert axis.getAngle(force) < 1e-6, axis.getAngle(force)
+    # A load on the centre tiles, by property.
+    obj.LoadTiles = [n for n in expected.free][:2]
+    obj.LoadForce = 5.0
+    obj.Friction = 0.3
+    loaded_result = equilibrium.analyse(obj)
+    want = tessera.generate("hex-quad-hex", (3, 3)).equilibrium(
+        fixed="ring", friction=0.3, loads=[(n, (0, 0, -5.0)) for n in obj.LoadTiles]
+    )
+    assert loaded_result.to_json().split('"solver"')[0] == want.to_json().split('"solver"')[0]
+    assert obj.LoadFactorKind == want.load_factor_kind
+    # A recompute replaces the solids: the verdict and the drawn forces are forgotten.
+    obj.GridX = 4
+    doc.recompute()
+    assert obj.EquilibriumState == equilibrium.NOT_ANALYSED and obj.LoadedContacts == 0
+    assert len(equilibrium.forces_object(obj).Shape.Solids) == 0
+    App.closeDocument(doc.Name)
+
+
+@test
+def equilibrium_errors_are_named_and_change_nothing():
+    doc = new_doc("nostand")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    obj.GridX, obj.GridY = 3, 3
+    doc.recompute()
+    obj.Friction = -1.0
+    try:
+        equilibrium.analyse(obj)
+        raise AssertionError("negative friction was accepted")
+    except tessera.LoadError as error:
+        assert "friction" in str(error), error
+    assert obj.EquilibriumState == equilibrium.NOT_ANALYSED
+    assert equilibrium.forces_object(obj) is None
+    obj.Friction = 0.6
+    obj.LoadTiles = ["tile_0_0_0"]
+    obj.LoadForce = 1.0
+    try:
+        equilibrium.analyse(obj)
+        raise AssertionError("a load on a fixed tile was accepted")
+    except tessera.LoadError as error:
+        assert "fixed" in str(error), error
     App.closeDocument(doc.Name)
 
 

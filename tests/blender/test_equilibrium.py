@@ -1,0 +1,96 @@
+"""Analyse Equilibrium from the sidebar: the kernel's verdict and load factor on the assembly
+shown (weight, friction, a downward load on the selected tiles), the contact forces drawn as
+arrows from each centre of pressure, tiles coloured by friction use, and a failed analysis or
+a rebuild that leaves nothing behind."""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+import pytest
+from scene_checks import add_preset, snapshot, tiles
+
+import tessera
+
+
+def forces(root):
+    arrows = [c for c in root.children if c.tessera.role == "FORCES"]
+    assert len(arrows) <= 1
+    return arrows[0] if arrows else None
+
+
+def test_equilibrium_shows_the_verdict_arrows_and_colours(scene) -> None:
+    root = add_preset("hex-quad-hex")
+    root.tessera.grid = (3, 3)
+    colours = {ob.name: tuple(ob.color) for ob in tiles(root)}
+    assert bpy.ops.object.tessera_equilibrium() == {"FINISHED"}
+    state = root.tessera.equilibrium
+    expected = tessera.generate("hex-quad-hex", (3, 3)).equilibrium(fixed="ring", friction=0.6)
+    assert state.analysed and state.stands == expected.stands is True
+    assert state.free_tiles == len(expected.free) and state.fixed_tiles == len(expected.fixed)
+    assert state.load_factor_kind == "no_load" and state.loaded_tiles == 0
+    assert state.summary.splitlines()[0] == expected.summary().splitlines()[0]
+    # One arrow (8 corners) per loaded contact, each starting at its centre of pressure.
+    loaded = [c for c in expected.contacts if c["normal_force"] > 0.0]
+    ob = forces(root)
+    assert ob is not None and ob.parent == root
+    corners = np.array([v.co[:] for v in ob.data.vertices]).reshape(-1, 8, 3)
+    assert len(corners) == len(loaded) > 0
+    starts = corners[:, :4].mean(axis=1)
+    assert np.allclose(starts, np.array([c["pressure_centre"] for c in loaded]), atol=1e-4)
+    # The arrow points along the force it carries; the largest is the thickest.
+    ends = corners[:, 4:].mean(axis=1)
+    k = int(np.argmax([c["normal_force"] for c in loaded]))
+    direction = (ends[k] - starts[k]) / np.linalg.norm(ends[k] - starts[k])
+    f = np.array(loaded[k]["force"])
+    assert np.allclose(direction, f / np.linalg.norm(f), atol=1e-4)
+    # Free tiles get the utilisation ramp, the frame grey.
+    changed = [ob for ob in tiles(root) if tuple(ob.color) != colours[ob.name]]
+    assert len(changed) == len(tiles(root))
+    assert 0.0 < state.max_friction_use <= 1.0 + 1e-6
+
+    # Clear: arrows gone (object and mesh), colours back.
+    assert bpy.ops.object.tessera_equilibrium_clear() == {"FINISHED"}
+    assert forces(root) is None and not state.analysed
+    assert not any(m.name.endswith(".forces") for m in bpy.data.meshes)
+    assert {ob.name: tuple(ob.color) for ob in tiles(root)} == colours
+
+
+def test_a_load_on_the_selected_tile_gets_a_load_factor(scene) -> None:
+    root = add_preset("hex-quad-hex")
+    root.tessera.grid = (3, 3)
+    kernel = tessera.generate("hex-quad-hex", (3, 3))
+    centre = [ob for ob in tiles(root) if tuple(ob.tessera.cell) == (1, 1)][0]
+    for ob in bpy.context.view_layer.objects:
+        ob.select_set(False)
+    centre.select_set(True)
+    bpy.context.view_layer.objects.active = root
+    state = root.tessera.equilibrium
+    state.load = 5.0
+    state.friction = 0.3
+    assert bpy.ops.object.tessera_equilibrium() == {"FINISHED"}
+    name = next(i.name for i in kernel.instances() if (i.tile, *i.cell) == (centre.tessera.tile, 1, 1))
+    expected = kernel.equilibrium(fixed="ring", friction=0.3, loads=[(name, (0.0, 0.0, -5.0))])
+    assert state.loaded_tiles == 1
+    assert state.stands == expected.stands
+    assert state.load_factor_kind == expected.load_factor_kind
+    if expected.load_factor is not None:
+        assert state.load_factor == pytest.approx(expected.load_factor, rel=1e-5)
+
+
+def test_a_failed_analysis_and_a_rebuild_leave_nothing_behind(scene) -> None:
+    root = add_preset("hex-quad-hex")  # 1 x 1 grid: the ring of cells is every tile
+    before = snapshot()
+    colours = [tuple(ob.color) for ob in tiles(root)]
+    with pytest.raises(RuntimeError):
+        bpy.ops.object.tessera_equilibrium()
+    state = root.tessera.equilibrium
+    assert "no free tile" in state.error and not state.analysed
+    assert snapshot() == before and [tuple(ob.color) for ob in tiles(root)] == colours
+    # After a successful analysis, a rebuild (new grid) drops the arrows and the verdict.
+    root.tessera.grid = (3, 3)
+    assert bpy.ops.object.tessera_equilibrium() == {"FINISHED"}
+    assert forces(root) is not None
+    root.tessera.grid = (4, 3)
+    assert forces(root) is None and not root.tessera.equilibrium.analysed
+    assert not any(m.name.endswith(".forces") for m in bpy.data.meshes)
