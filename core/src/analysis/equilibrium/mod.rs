@@ -38,6 +38,8 @@ use clarabel::solver::{
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+mod socp;
+
 use super::blocks::Blocks;
 use super::interlock::{self, Fixed, Motion};
 use crate::error::{Error, Result};
@@ -51,6 +53,9 @@ pub const LOAD_FACTOR_CAP: f64 = 1e4;
 /// The capacity fallback's `s` at or above `1 - CAPACITY_TOLERANCE` stands (the solver's
 /// tolerances are 1e-8).
 const CAPACITY_TOLERANCE: f64 = 1e-6;
+/// The weight of the least-squares term that picks the least `Σ|f|²` state (forces in units
+/// of the reference force).
+const MIN_NORM: f64 = 0.1;
 /// A block whose mechanism twist (normalised to a largest component of 1) exceeds this moves.
 const MOVING: f64 = 1e-4;
 /// A face whose outward normal is within 60 degrees of up (against gravity) is an upper face
@@ -274,6 +279,36 @@ pub fn analyse(assembly: &Assembly, options: &Options, control: Control) -> Resu
 /// [`Error::NoContact`] for a free block that touches nothing; [`Error::Cancelled`];
 /// [`Error::Geometry`] when the solver stops without an answer.
 pub fn analyse_blocks(blocks: &Blocks, options: &Options, control: Control) -> Result<Equilibrium> {
+    analyse_with(blocks, options, control, Backend::Fast)
+}
+
+/// [`analyse_blocks`] with clarabel's general interior-point solver only: the reference the
+/// normal-equations method is benchmarked and tested against (`benches/equilibrium.rs`).
+#[doc(hidden)]
+pub fn analyse_blocks_with_clarabel(
+    blocks: &Blocks,
+    options: &Options,
+    control: Control,
+) -> Result<Equilibrium> {
+    analyse_with(blocks, options, control, Backend::Clarabel)
+}
+
+/// Which solver runs the cone programs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Backend {
+    /// The normal-equations interior-point method ([`socp`]), clarabel when it does not
+    /// converge or without friction.
+    Fast,
+    /// clarabel only (the reference the tests compare with).
+    Clarabel,
+}
+
+fn analyse_with(
+    blocks: &Blocks,
+    options: &Options,
+    control: Control,
+    backend: Backend,
+) -> Result<Equilibrium> {
     control.checkpoint(0.0)?;
     check_options(options)?;
     let count = blocks.names.len();
@@ -374,11 +409,19 @@ pub fn analyse_blocks(blocks: &Blocks, options: &Options, control: Control) -> R
     let mut solver_log = Vec::new();
     let has_live = live_size > 0.0;
 
-    // 1. Stands under weight + live load?
-    let stand = problem.solve_stands(&mut solver_log)?;
-    control.checkpoint(0.5)?;
-    // 2. The load factor.
-    let limit = if has_live { Some(problem.solve_factor(&mut solver_log)?) } else { None };
+    let fast =
+        if backend == Backend::Clarabel { None } else { problem.solve_fast(has_live, &mut solver_log) };
+    let (stand, limit) = match fast {
+        Some(found) => found,
+        None => {
+            // 1. Stands under weight + live load?
+            let stand = problem.solve_stands(&mut solver_log)?;
+            control.checkpoint(0.5)?;
+            // 2. The load factor.
+            let limit = if has_live { Some(problem.solve_factor(&mut solver_log)?) } else { None };
+            (stand, limit)
+        }
+    };
     control.checkpoint(0.9)?;
 
     let (stands, mut state, mut forces, mut mechanism) = match stand {
@@ -482,6 +525,11 @@ struct Problem<'a> {
     points: Vec<Point>,
     /// Triplets `(row, column, value)` of the equilibrium rows (6 per free block).
     equilibrium: Vec<(usize, usize, f64)>,
+    /// The same columns per point, compactly, for the normal-equations solver: the points,
+    /// the frames per contact, the centroids of the free blocks over `ℓ`.
+    columns: Vec<socp::PointColumns>,
+    frames: Vec<[f64; 9]>,
+    centroids: Vec<[f64; 3]>,
     dead: Vec<f64>,
     live: Vec<f64>,
     friction: f64,
@@ -500,20 +548,38 @@ impl<'a> Problem<'a> {
         let length = blocks.length;
         let mut points = Vec::new();
         let mut equilibrium = Vec::new();
+        let mut columns = Vec::new();
+        let mut frames = Vec::new();
+        let centroids: Vec<[f64; 3]> =
+            free.iter().map(|&i| (blocks.centroids[i] / length).to_array()).collect();
         for (k, c) in blocks.contacts.iter().enumerate() {
             if column[c.a] == usize::MAX && column[c.b] == usize::MAX {
                 continue;
             }
             let (t1, t2) = c.normal.any_orthonormal_pair();
             let frame = [c.normal, t1, t2];
+            // Friction-scaled coordinates: u0 = μ f_n.
+            let n_scaled = if friction > 0.0 { c.normal / friction } else { c.normal };
+            frames.push([n_scaled.x, n_scaled.y, n_scaled.z, t1.x, t1.y, t1.z, t2.x, t2.y, t2.z]);
             for &p in &c.points {
                 let var = 3 * points.len();
+                let mut point = socp::PointColumns {
+                    blocks: [0; 2],
+                    signs: [0.0; 2],
+                    count: 0,
+                    frame: (frames.len() - 1) as u32,
+                    position: (p / length).to_array(),
+                };
                 for (block, sign) in [(c.a, -1.0), (c.b, 1.0)] {
                     let col = column[block];
                     if col == usize::MAX {
                         continue;
                     }
                     let arm = p - blocks.centroids[block];
+                    let slot = point.count as usize;
+                    point.blocks[slot] = col as u32;
+                    point.signs[slot] = sign as f32;
+                    point.count += 1;
                     for (d, e) in frame.iter().enumerate() {
                         let force = sign * *e;
                         let moment = arm.cross(force) / length;
@@ -524,6 +590,7 @@ impl<'a> Problem<'a> {
                         }
                     }
                 }
+                columns.push(point);
                 points.push(Point { contact: k, position: p, frame });
             }
         }
@@ -536,7 +603,18 @@ impl<'a> Problem<'a> {
                 })
                 .collect()
         };
-        Problem { blocks, free, points, equilibrium, dead: flatten(dead), live: flatten(live), friction }
+        Problem {
+            blocks,
+            free,
+            points,
+            equilibrium,
+            columns,
+            frames,
+            centroids,
+            dead: flatten(dead),
+            live: flatten(live),
+            friction,
+        }
     }
 
     /// The cone rows after `first` rows, for the point variables: `(triplets, b, cones)`.
@@ -669,6 +747,81 @@ impl<'a> Problem<'a> {
             SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => Ok(Limit::Unbounded),
             other => Err(solver_failed("load factor", other)),
         }
+    }
+
+    /// Both programs by the normal-equations method ([`socp`]); `None` when it does not
+    /// converge (the caller then uses clarabel) or without friction (its cones are not
+    /// second-order cones).
+    fn solve_fast(&self, has_live: bool, log: &mut Vec<Solve>) -> Option<(Outcome, Option<Limit>)> {
+        if self.friction <= 0.0 || self.points.is_empty() {
+            return None;
+        }
+        let mu = self.friction;
+        let free = self.free.len();
+        let forces = |u: &[f64]| -> Vec<f64> { u.chunks(3).flat_map(|c| [c[0] / mu, c[1], c[2]]).collect() };
+        let run =
+            |name: &str, sigma: Vec<f64>, rhs: Vec<f64>, cap: f64, p: [f64; 3], log: &mut Vec<Solve>| {
+                let start = Instant::now();
+                let problem = socp::Problem {
+                    points: &self.columns,
+                    frames: &self.frames,
+                    centroids: &self.centroids,
+                    free,
+                    sigma,
+                    rhs,
+                    cap,
+                    p,
+                };
+                let solution = socp::solve(&problem);
+                log.push(Solve {
+                    problem: name.into(),
+                    status: if solution.is_some() { "Solved".into() } else { "NotConverged".into() },
+                    iterations: solution.as_ref().map_or(socp::ITERATIONS, |s| s.iterations),
+                    seconds: start.elapsed().as_secs_f64(),
+                    unknowns: 3 * self.points.len() + 2,
+                });
+                solution
+            };
+        // Least Σ|f|² among the states that carry the whole load: a small quadratic term
+        // (σ at its bound 1 does not trade against it unless the forces are 100 times the
+        // reference); a verdict of failure is confirmed without it.
+        let regular = [MIN_NORM / (mu * mu), MIN_NORM, MIN_NORM];
+        let total: Vec<f64> = self.dead.iter().zip(&self.live).map(|(d, l)| d + l).collect();
+        let zero = vec![0.0; 6 * free];
+        let mut capacity = run("stands", total.clone(), zero.clone(), 1.0, regular, log)?;
+        if capacity.sigma < 1.0 - CAPACITY_TOLERANCE {
+            capacity = run("stands (unregularised)", total, zero.clone(), 1.0, [0.0; 3], log)?;
+        }
+        let stands = capacity.sigma >= 1.0 - CAPACITY_TOLERANCE;
+        let outcome = if stands {
+            Outcome::Solved(forces(&capacity.u))
+        } else {
+            Outcome::Infeasible(self.oriented(capacity.y, true))
+        };
+        if !has_live {
+            return Some((outcome, None));
+        }
+        let dead_stands = stands || {
+            let dead = run("stands under the weight", self.dead.clone(), zero, 1.0, [0.0; 3], log)?;
+            dead.sigma >= 1.0 - CAPACITY_TOLERANCE
+        };
+        if !dead_stands {
+            return Some((outcome, Some(Limit::Fails)));
+        }
+        let largest = self.live.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        let cap = LOAD_FACTOR_CAP / largest.clamp(1e-12, 1.0);
+        let rhs: Vec<f64> = self.dead.iter().map(|d| -d).collect();
+        let limit = run("load factor", self.live.clone(), rhs, cap, [0.0; 3], log)?;
+        let limit = if limit.sigma >= 0.999 * cap {
+            Limit::Unbounded
+        } else {
+            Limit::Finite {
+                factor: limit.sigma.max(0.0),
+                forces: forces(&limit.u),
+                mechanism: self.oriented(limit.y, false),
+            }
+        };
+        Some((outcome, Some(limit)))
     }
 
     /// A mechanism from equilibrium-row multipliers, signed so that the loads (weight and
@@ -808,4 +961,62 @@ fn solve(
         unknowns: n,
     });
     Ok(solution)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{build, Source};
+
+    fn norm2(e: &Equilibrium) -> f64 {
+        e.contacts.iter().map(|c| c.force.length_squared()).sum()
+    }
+
+    /// The normal-equations method against clarabel's general solver on the same problems:
+    /// the same verdicts, load factors and (up to the regularisation) least-norm forces.
+    #[test]
+    fn the_normal_equations_method_agrees_with_clarabel() {
+        let hqh = build(&Source::preset("hex-quad-hex"), [3, 3], Control::default()).expect("build").assembly;
+        let scutoid = build(&Source::preset("scutoid"), [3, 3], Control::default()).expect("build").assembly;
+        let pa2d = build(&Source::preset("pa2d"), [3, 3], Control::default()).expect("build").assembly;
+        let load = |tile: &str, f: DVec3| Load { tile: tile.into(), force: f, point: None };
+        let cases = [
+            (&hqh, Options::default()),
+            (
+                &hqh,
+                Options {
+                    friction: 0.2,
+                    loads: vec![load("tile_9_1_1", DVec3::new(4.0, 1.0, -3.0))],
+                    ..Options::default()
+                },
+            ),
+            (&hqh, Options { lateral: [0.3, 0.1], ..Options::default() }),
+            (&scutoid, Options { friction: 0.3, lateral: [0.2, 0.0], ..Options::default() }),
+            (&scutoid, Options { friction: 0.05, ..Options::default() }),
+            (
+                &pa2d,
+                Options { loads: vec![load("tile_0_1_1", DVec3::new(0.0, 2.0, -1.0))], ..Options::default() },
+            ),
+        ];
+        for (k, (assembly, options)) in cases.iter().enumerate() {
+            let blocks = Blocks::from_assembly(assembly).expect("blocks");
+            let fast = analyse_with(&blocks, options, Control::default(), Backend::Fast).expect("fast");
+            let reference =
+                analyse_with(&blocks, options, Control::default(), Backend::Clarabel).expect("clarabel");
+            assert!(
+                fast.solver.iter().all(|s| s.status == "Solved"),
+                "case {k}: the fast path fell back: {:?}",
+                fast.solver
+            );
+            assert_eq!(fast.stands, reference.stands, "case {k}");
+            assert_eq!(fast.load_factor_kind, reference.load_factor_kind, "case {k}");
+            if let (Some(a), Some(b)) = (fast.load_factor, reference.load_factor) {
+                assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "case {k}: {a} vs {b}");
+            }
+            if fast.stands {
+                let (a, b) = (norm2(&fast), norm2(&reference));
+                assert!((a - b).abs() <= 1e-3 * b, "case {k}: Σ|f|² {a} vs {b}");
+            }
+        }
+    }
 }
