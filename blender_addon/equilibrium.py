@@ -3,7 +3,8 @@
 assembly shows, under their weight and an optional downward load on the selected tiles; the
 contact forces drawn as arrows (one mesh object, `<assembly>.forces`, a child of the
 assembly) whose thickness follows the force, and the tiles coloured by how much of their
-friction they use (green: none, red: about to slide; the held frame grey).
+friction they use (green: none, red: about to slide; the held frame grey). Gravity and the
+load point down the scene's -z, also when the assembly object is rotated.
 
 What the scene keeps (`Object.tessera.equilibrium` on the assembly): the verdict, the load
 factor and counts for the panel. The analysis runs first, in memory; only a successful one
@@ -17,6 +18,7 @@ import time
 from typing import Any
 
 import bpy
+from mathutils import Vector
 
 from . import assembly, scene
 
@@ -34,18 +36,26 @@ def utilisation_colour(u: float) -> tuple[float, float, float, float]:
     return (1.0, 0.75 * (1.0 - 2.0 * (u - 0.5)) + 0.05, 0.1, 1.0)
 
 
+def _local(root: bpy.types.Object, world: tuple[float, float, float]) -> tuple[float, float, float]:
+    """A world direction in the assembly's own frame (the kernel's coordinates): gravity and
+    "downward" follow the scene, whatever way the assembly object is turned."""
+    rotation = root.matrix_world.to_3x3().normalized()
+    return tuple(rotation.inverted() @ Vector(world))
+
+
 def loads_of(root: bpy.types.Object, kernel: Any) -> list[tuple[str, tuple[float, float, float]]]:
-    """A downward load of `equilibrium.load` on every selected tile of `root`."""
+    """A downward (world -z) load of `equilibrium.load` on every selected tile of `root`."""
     value = scene.decimal_value(root.tessera.equilibrium.load)
     if value == 0.0:
         return []
+    down = _local(root, (0.0, 0.0, -value))
     by_key = {(i.tile, *i.cell): i.name for i in kernel.instances()}
     out = []
     for ob in scene.tile_objects(root):
         if ob.select_get():
             name = by_key.get((ob.tessera.tile, *ob.tessera.cell))
             if name is not None:
-                out.append((name, (0.0, 0.0, -value)))
+                out.append((name, down))
     return out
 
 
@@ -58,6 +68,7 @@ def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -
         fixed=state.fixed.lower(),
         friction=scene.decimal_value(state.friction),
         density=scene.decimal_value(state.density),
+        gravity=_local(root, (0.0, 0.0, -9.81)),
         loads=loads_of(root, plan.assembly),
         progress=progress,
     )

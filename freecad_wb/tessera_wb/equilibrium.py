@@ -108,7 +108,8 @@ def force_shape(result: tessera.Equilibrium, length_unit: float) -> tuple[Part.S
 
 def analyse(obj, loads: list | None = None) -> tessera.Equilibrium:
     """Analyse the Tessera object `obj` (its recipe and grid) with its Equilibrium settings (or
-    `loads` as `(tile, (fx, fy, fz))` pairs instead of LoadTiles / LoadForce), write the
+    `loads` as `(tile, (fx, fy, fz))` pairs in the object's own frame instead of LoadTiles /
+    LoadForce), gravity down the document's -z, write the
     verdict into its properties and the report view, draw the forces, and return the kernel's
     result. Raises the kernel's error (`tessera.LoadError`...) and leaves everything as it
     was."""
@@ -116,13 +117,23 @@ def analyse(obj, loads: list | None = None) -> tessera.Equilibrium:
     if not hasattr(proxy, "assembly"):
         raise TypeError(f"{obj.Label} is not a Tessera object")
     setup(obj)
+    # Gravity and "downward" point down the document's -z, in the object's own frame (its
+    # Placement may turn it, e.g. a panel stood up as a wall).
+    # (A copy through its quaternion: `inverted()` on the property's own rotation marks the
+    # object touched.)
+    inverse = App.Rotation(*obj.Placement.Rotation.Q).inverted()
+    local = lambda v: tuple(inverse.multVec(App.Vector(*v)))  # noqa: E731
     if loads is None:
-        loads = [(name, (0.0, 0.0, -float(obj.LoadForce))) for name in obj.LoadTiles] if obj.LoadForce else []
+        loads = [(name, local((0.0, 0.0, -float(obj.LoadForce)))) for name in obj.LoadTiles] if obj.LoadForce else []
     try:
         assembly = proxy.assembly(obj)
         assembly.set_grid(int(obj.GridX), int(obj.GridY))
         result = assembly.equilibrium(
-            fixed=obj.EquilibriumFixed, friction=float(obj.Friction), density=float(obj.Density), loads=loads
+            fixed=obj.EquilibriumFixed,
+            friction=float(obj.Friction),
+            density=float(obj.Density),
+            gravity=local((0.0, 0.0, -9.81)),
+            loads=loads,
         )
     except tessera.TesseraError as error:
         App.Console.PrintError(f"Tessera equilibrium of {obj.Label}: {error}\n")

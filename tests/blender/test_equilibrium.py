@@ -94,3 +94,24 @@ def test_a_failed_analysis_and_a_rebuild_leave_nothing_behind(scene) -> None:
     root.tessera.grid = (4, 3)
     assert forces(root) is None and not root.tessera.equilibrium.analysed
     assert not any(m.name.endswith(".forces") for m in bpy.data.meshes)
+
+
+def test_gravity_points_down_the_scene_when_the_assembly_is_turned(scene) -> None:
+    import math
+
+    from mathutils import Euler, Vector
+
+    root = add_preset("hex-quad-hex")
+    root.tessera.grid = (3, 3)
+    root.rotation_euler = Euler((math.radians(90.0), 0.0, 0.0))  # the slab stood up as a wall
+    bpy.context.view_layer.update()
+    assert bpy.ops.object.tessera_equilibrium() == {"FINISHED"}
+    local = tuple(root.matrix_world.to_3x3().normalized().inverted() @ Vector((0.0, 0.0, -9.81)))
+    assert abs(local[2]) < 1e-6 and abs(abs(local[1]) - 9.81) < 1e-6
+    expected = tessera.generate("hex-quad-hex", (3, 3)).equilibrium(fixed="ring", gravity=local)
+    state = root.tessera.equilibrium
+    assert state.stands == expected.stands
+    assert state.summary.splitlines()[0] == expected.summary().splitlines()[0]
+    # In-plane gravity loads the tiles differently from the flat slab.
+    flat = tessera.generate("hex-quad-hex", (3, 3)).equilibrium(fixed="ring")
+    assert state.summary != flat.summary()

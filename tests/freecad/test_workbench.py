@@ -489,6 +489,24 @@ def equilibrium_writes_the_verdict_and_draws_the_forces():
 
 
 @test
+def equilibrium_gravity_points_down_the_document_when_the_object_is_turned():
+    doc = new_doc("wall")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    obj.GridX, obj.GridY = 3, 3
+    obj.Placement = App.Placement(App.Vector(0, 0, 0), App.Rotation(App.Vector(1, 0, 0), 90))
+    doc.recompute()
+    equilibrium.analyse(obj)
+    local = App.Rotation(App.Vector(1, 0, 0), 90).inverted().multVec(App.Vector(0, 0, -9.81))
+    assert abs(local.z) < 1e-9 and abs(abs(local.y) - 9.81) < 1e-9, local
+    expected = tessera.generate("hex-quad-hex", (3, 3)).equilibrium(fixed="ring", gravity=tuple(local))
+    assert obj.Stands == expected.stands
+    assert obj.EquilibriumSummary.splitlines()[2] == expected.summary().splitlines()[2]
+    flat = tessera.generate("hex-quad-hex", (3, 3)).equilibrium(fixed="ring")
+    assert obj.EquilibriumSummary != flat.summary()
+    App.closeDocument(doc.Name)
+
+
+@test
 def equilibrium_errors_are_named_and_change_nothing():
     doc = new_doc("nostand")
     obj = feature.make_preset(doc, "hex-quad-hex")

@@ -531,7 +531,9 @@ fn touch(solids: &[Solid], i: usize, j: usize, tol: f64) -> Result<Touch> {
     // Overlap: a point just inside one block (behind a face centre, an edge midpoint or a
     // corner, along the surface's inward normal there) lies inside the other.
     for (x, y) in [(a, b), (b, a)] {
-        let depth = 10.0 * tol;
+        // Deep enough to clear the contact tolerance, shallow enough not to pass through a
+        // thin block.
+        let depth = 2.0 * tol;
         let (lo, hi) = (y.lo - DVec3::splat(tol), y.hi + DVec3::splat(tol));
         for inner in x.probes(depth) {
             if lo.cmple(inner).all() && inner.cmple(hi).all() && y.winding(inner) > 0.5 {
@@ -554,6 +556,7 @@ fn touch(solids: &[Solid], i: usize, j: usize, tol: f64) -> Result<Touch> {
         let (e1, e2) = normal.any_orthonormal_pair();
         let flat = |v: DVec3| DVec2::new(v.dot(e1), v.dot(e2));
         let mut points: Vec<DVec2> = Vec::new();
+        let mut hit_a = Vec::new();
         let mut hit_b = Vec::new();
         for tb in 0..b.triangles.len() {
             if b.normals[tb].dot(normal) > -cos {
@@ -570,7 +573,7 @@ fn touch(solids: &[Solid], i: usize, j: usize, tol: f64) -> Result<Touch> {
                 let clip = clip_convex(&pa, &pb);
                 if polygon_area(&clip) > tol * tol {
                     touched = true;
-                    used.push((i, ta));
+                    hit_a.push(ta);
                     points.extend(clip);
                 }
             }
@@ -594,6 +597,7 @@ fn touch(solids: &[Solid], i: usize, j: usize, tol: f64) -> Result<Touch> {
                     .map(|&k| e1 * snapped[k].1.x + e2 * snapped[k].1.y + normal * offset)
                     .collect();
                 contacts.push(Contact { a: i, b: j, normal, points: hull });
+                used.extend(hit_a.into_iter().map(|t| (i, t)));
                 used.extend(hit_b.into_iter().map(|t| (j, t)));
             }
         }
@@ -670,6 +674,9 @@ pub(crate) fn parse_obj(text: &str, default_name: &str) -> Result<Vec<MeshBlock>
     // Per block: name and polygons as global position indices.
     let mut blocks: Vec<(String, Vec<Vec<usize>>)> = Vec::new();
     let mut current: Option<String> = None;
+    // Objects (`o`) name blocks; groups (`g`) only in files without objects (exporters write
+    // material groups inside objects).
+    let by_object = text.lines().any(|l| l.trim_start().starts_with("o ") || l.trim() == "o");
     for (number, raw) in text.lines().enumerate() {
         let line = raw.split('#').next().unwrap_or("").trim();
         let bad = |what: String| Error::Input(format!("line {}: {what}", number + 1));
@@ -685,7 +692,7 @@ pub(crate) fn parse_obj(text: &str, default_name: &str) -> Result<Vec<MeshBlock>
                 }
                 positions.push(DVec3::new(c[0], c[1], c[2]));
             }
-            Some("o") | Some("g") => {
+            Some(word @ ("o" | "g")) if (word == "o") == by_object => {
                 let name = words.collect::<Vec<_>>().join(" ");
                 current =
                     Some(if name.is_empty() { format!("{default_name}_{}", blocks.len()) } else { name });
@@ -782,10 +789,17 @@ fn triangulate(points: &[DVec3]) -> Vec<[usize; 3]> {
             if (pb - pa).perp_dot(pc - pb) <= 0.0 {
                 continue; // reflex or flat corner
             }
-            let inside = ring.iter().any(|&v| {
+            // Only reflex corners can lie in an ear (on its border counts: a reflex corner on
+            // the diagonal would make the rest of the ring degenerate); flat corners (a vertex
+            // in the middle of an edge) cannot.
+            let inside = (0..m).any(|q| {
+                let v = ring[q];
                 v != a && v != b && v != c && {
+                    let (before, after) = (flat[ring[(q + m - 1) % m]], flat[ring[(q + 1) % m]]);
+                    let reflex = (flat[v] - before).perp_dot(after - flat[v]) < 0.0;
                     let p = flat[v];
-                    (pb - pa).perp_dot(p - pa) >= 0.0
+                    reflex
+                        && (pb - pa).perp_dot(p - pa) >= 0.0
                         && (pc - pb).perp_dot(p - pb) >= 0.0
                         && (pa - pc).perp_dot(p - pc) >= 0.0
                 }
@@ -877,6 +891,41 @@ mod tests {
         assert!((b.volumes[0] - 1.0).abs() < 1e-12 && (b.volumes[1] - 1.0).abs() < 1e-12);
         let e = parse_obj("v 0 0 0\nf 1 2 3\n", "x").expect_err("an error");
         assert!(e.to_string().contains("line 2"), "{e}");
+    }
+
+    #[test]
+    fn groups_inside_objects_do_not_split_blocks() {
+        // Exporters write material groups inside objects: the object is the block.
+        let text = "o one\ng red\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n\
+                    f 1 4 3 2\nf 5 6 7 8\ng blue\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+        let blocks = parse_obj(text, "x").expect("obj");
+        assert_eq!(blocks.len(), 1);
+        assert_eq!(blocks[0].name, "one");
+        assert_eq!(blocks[0].triangles.len(), 12);
+        // Without objects, groups are the blocks.
+        let grouped = parse_obj(&text.replace("o one\n", "").replace("g blue\n", ""), "x").expect("obj");
+        assert_eq!(grouped.len(), 1);
+        assert_eq!(grouped[0].name, "red");
+    }
+
+    #[test]
+    fn thin_blocks_side_by_side_do_not_overlap() {
+        // Plates 1e-3 thick in a 10-unit assembly: probes stay inside their own plate.
+        let a = cuboid("a", DVec3::ZERO, DVec3::new(10.0, 10.0, 0.001));
+        let b = cuboid("b", DVec3::new(0.0, 0.0, 0.001), DVec3::new(10.0, 10.0, 0.002));
+        let blocks = Blocks::from_meshes(vec![a, b], None).expect("touching plates");
+        assert_eq!(blocks.contacts.len(), 1);
+    }
+
+    #[test]
+    fn ear_clipping_handles_collinear_vertices() {
+        // A square with a vertex in the middle of one side.
+        let sq =
+            [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)].map(|(x, y)| DVec3::new(x, y, 0.0));
+        let t = triangulate(&sq);
+        let area: f64 = t.iter().map(|&[a, b, c]| 0.5 * (sq[b] - sq[a]).cross(sq[c] - sq[a]).z).sum();
+        assert!((area - 4.0).abs() < 1e-12, "{area}");
+        assert!(t.iter().all(|&[a, b, c]| (sq[b] - sq[a]).cross(sq[c] - sq[a]).z >= 0.0), "{t:?}");
     }
 
     #[test]

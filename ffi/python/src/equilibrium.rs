@@ -143,10 +143,14 @@ impl Equilibrium {
     }
 }
 
+/// Three numbers from any sequence (tuple, list, numpy array, mathutils.Vector...).
 fn vector(py: Python<'_>, value: &Bound<'_, PyAny>, what: &str) -> PyResult<DVec3> {
-    let v: (f64, f64, f64) =
-        value.extract().map_err(|_| error::input(py, format!("{what} must be three numbers (x, y, z)")))?;
-    Ok(DVec3::new(v.0, v.1, v.2))
+    let bad = || error::input(py, format!("{what} must be three numbers (x, y, z)"));
+    let v: Vec<f64> = value.extract().map_err(|_| bad())?;
+    match v.as_slice() {
+        [x, y, z] => Ok(DVec3::new(*x, *y, *z)),
+        _ => Err(bad()),
+    }
 }
 
 /// The arguments of `equilibrium(...)`, read from Python values.

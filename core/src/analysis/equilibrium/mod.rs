@@ -403,6 +403,11 @@ fn analyse_with(
         ));
     }
     let reference = weight + live_size;
+    if !reference.is_finite() {
+        return Err(Error::Load(format!(
+            "the weight ({weight:e}) or the loads ({live_size:e}) overflow: scale the density or the loads down"
+        )));
+    }
     control.checkpoint(0.1)?;
 
     let problem = Problem::new(blocks, &column, &free, options.friction, reference, &dead, &live);
@@ -775,24 +780,48 @@ impl<'a> Problem<'a> {
                 let solution = socp::solve(&problem);
                 log.push(Solve {
                     problem: name.into(),
-                    status: if solution.is_some() { "Solved".into() } else { "NotConverged".into() },
+                    status: match &solution {
+                        Some(s) if s.stalled => "Solved (stalled, reduced accuracy)".into(),
+                        Some(_) => "Solved".into(),
+                        None => "NotConverged".into(),
+                    },
                     iterations: solution.as_ref().map_or(socp::ITERATIONS, |s| s.iterations),
                     seconds: start.elapsed().as_secs_f64(),
                     unknowns: 3 * self.points.len() + 2,
                 });
                 solution
             };
-        // Least Σ|f|² among the states that carry the whole load: a small quadratic term
-        // (σ at its bound 1 does not trade against it unless the forces are 100 times the
-        // reference); a verdict of failure is confirmed without it.
-        let regular = [MIN_NORM / (mu * mu), MIN_NORM, MIN_NORM];
+        // Least Σ|f|² among the states that carry the whole load, by a quadratic term of
+        // weight ε: σ stays at its bound 1 while ε Σ|f|² < 1 at the least-norm state (forces
+        // up to about 3 times the reference force for ε = 0.1). A failure is confirmed
+        // without the term; if that stands after all (large wedging forces), the least-norm
+        // state is sought again with a 1000 times smaller term.
+        let regular = |e: f64| [e / (mu * mu), e, e];
         let total: Vec<f64> = self.dead.iter().zip(&self.live).map(|(d, l)| d + l).collect();
         let zero = vec![0.0; 6 * free];
-        let mut capacity = run("stands", total.clone(), zero.clone(), 1.0, regular, log)?;
-        if capacity.sigma < 1.0 - CAPACITY_TOLERANCE {
-            capacity = run("stands (unregularised)", total, zero.clone(), 1.0, [0.0; 3], log)?;
+        let threshold = 1.0 - CAPACITY_TOLERANCE;
+        // A stalled solve whose σ lies within its gap of a threshold decides nothing: clarabel
+        // then answers.
+        let decisive = |s: &socp::Solution, at: f64| !s.stalled || (s.sigma - at).abs() > 10.0 * s.gap;
+        let mut capacity = run("stands", total.clone(), zero.clone(), 1.0, regular(MIN_NORM), log)?;
+        if capacity.sigma < threshold {
+            let plain = run("stands (unregularised)", total.clone(), zero.clone(), 1.0, [0.0; 3], log)?;
+            capacity = if plain.sigma >= threshold {
+                let lighter =
+                    run("stands (least norm)", total, zero.clone(), 1.0, regular(MIN_NORM * 1e-3), log)?;
+                if lighter.sigma >= threshold {
+                    lighter
+                } else {
+                    plain
+                }
+            } else {
+                plain
+            };
         }
-        let stands = capacity.sigma >= 1.0 - CAPACITY_TOLERANCE;
+        if !decisive(&capacity, threshold) {
+            return None;
+        }
+        let stands = capacity.sigma >= threshold;
         let outcome = if stands {
             Outcome::Solved(forces(&capacity.u))
         } else {
@@ -801,17 +830,22 @@ impl<'a> Problem<'a> {
         if !has_live {
             return Some((outcome, None));
         }
-        let dead_stands = stands || {
+        if !stands {
+            // The factors that stand need not include 0 or 1 (a load can hold a block in
+            // place): unless the weight alone stands, clarabel's general solver, which detects
+            // infeasibility, decides.
             let dead = run("stands under the weight", self.dead.clone(), zero, 1.0, [0.0; 3], log)?;
-            dead.sigma >= 1.0 - CAPACITY_TOLERANCE
-        };
-        if !dead_stands {
-            return Some((outcome, Some(Limit::Fails)));
+            if !decisive(&dead, threshold) || dead.sigma < threshold {
+                return None;
+            }
         }
         let largest = self.live.iter().map(|v| v.abs()).fold(0.0, f64::max);
         let cap = LOAD_FACTOR_CAP / largest.clamp(1e-12, 1.0);
         let rhs: Vec<f64> = self.dead.iter().map(|d| -d).collect();
         let limit = run("load factor", self.live.clone(), rhs, cap, [0.0; 3], log)?;
+        if !decisive(&limit, 0.999 * cap) {
+            return None;
+        }
         let limit = if limit.sigma >= 0.999 * cap {
             Limit::Unbounded
         } else {
@@ -1004,7 +1038,7 @@ mod tests {
             let reference =
                 analyse_with(&blocks, options, Control::default(), Backend::Clarabel).expect("clarabel");
             assert!(
-                fast.solver.iter().all(|s| s.status == "Solved"),
+                fast.solver.iter().all(|s| s.status.starts_with("Solved")),
                 "case {k}: the fast path fell back: {:?}",
                 fast.solver
             );

@@ -81,6 +81,10 @@ pub(super) struct Solution {
     /// Multipliers of the equilibrium rows (a virtual twist per free block).
     pub(super) y: Vec<f64>,
     pub(super) iterations: u32,
+    /// Accepted on a stall (the gap stopped falling) rather than at the gap tolerance.
+    pub(super) stalled: bool,
+    /// The duality gap, absolute (bounds the error of σ).
+    pub(super) gap: f64,
 }
 
 /// Iterations before giving up (the caller then uses the general solver).
@@ -111,7 +115,8 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         z[3 * j] = 1.0;
     }
     x[is] = (0.5 * cap).min(1.0);
-    let (mut z_low, mut z_high) = (1.0, 1.0);
+    // σ's bound multipliers start centred (σ z_low = t z_high = 1).
+    let (mut z_low, mut z_high) = (1.0 / x[is], 1.0 / (cap - x[is]));
     let mut y = vec![0.0; rows];
     let b_norm = problem.rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
     let mut ldl: Option<Box<QDLDLFactorisation<f64>>> = None;
@@ -142,7 +147,14 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         let stalled =
             best_gap.is_some_and(|(g, since)| relative_gap >= 0.5 * g && iteration >= since + STALL);
         if feasible && (relative_gap <= GAP_TOLERANCE || (stalled && relative_gap <= STALL_GAP)) {
-            return Some(Solution { u: x[..3 * m].to_vec(), sigma, y, iterations: iteration });
+            return Some(Solution {
+                u: x[..3 * m].to_vec(),
+                sigma,
+                y,
+                iterations: iteration,
+                stalled: relative_gap > GAP_TOLERANCE,
+                gap: gap.abs(),
+            });
         }
         if best_gap.is_none_or(|(g, _)| relative_gap < 0.5 * g) {
             best_gap = Some((relative_gap, iteration));
