@@ -59,20 +59,22 @@ def loads_of(root: bpy.types.Object, kernel: Any) -> list[tuple[str, tuple[float
     return out
 
 
-def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -> tuple[Any, Any]:
-    """The kernel assembly of the tiles `root` shows and its equilibrium with the settings of
-    `root.tessera.equilibrium`; raises `tessera.TesseraError` without touching the scene."""
+def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -> tuple[Any, Any, int]:
+    """The kernel assembly of the tiles `root` shows, its equilibrium with the settings of
+    `root.tessera.equilibrium` and the number of loaded tiles; raises
+    `tessera.TesseraError` without touching the scene."""
     plan = assembly.current_plan(root, progress)
     state = root.tessera.equilibrium
+    loads = loads_of(root, plan.assembly)
     result = plan.assembly.equilibrium(
         fixed=state.fixed.lower(),
         friction=scene.decimal_value(state.friction),
         density=scene.decimal_value(state.density),
         gravity=_local(root, (0.0, 0.0, -9.81)),
-        loads=loads_of(root, plan.assembly),
+        loads=loads,
         progress=progress,
     )
-    return plan.assembly, result
+    return plan.assembly, result, len(loads)
 
 
 def arrows_mesh(name: str, result: Any, length_unit: float) -> bpy.types.Mesh:
@@ -133,15 +135,11 @@ def forces_object(root: bpy.types.Object) -> bpy.types.Object | None:
     return None
 
 
-def apply(root: bpy.types.Object, kernel: Any, result: Any, seconds: float) -> None:
+def apply(root: bpy.types.Object, kernel: Any, result: Any, loaded: int, seconds: float) -> None:
     """Put a successful analysis into the scene: the panel's state, the arrows, the colours."""
     clear(root)
     state = root.tessera.equilibrium
-    length_unit = max(
-        (math.dist(*(tuple(t.vertices.min(axis=0)), tuple(t.vertices.max(axis=0)))) for t in kernel.tiles),
-        default=1.0,
-    )
-    mesh = arrows_mesh(f"{root.name}.forces", result, length_unit)
+    mesh = arrows_mesh(f"{root.name}.forces", result, result.length_unit)
     ob = bpy.data.objects.new(f"{root.name}.forces", mesh)
     collection = root.users_collection[0] if root.users_collection else bpy.context.scene.collection
     collection.objects.link(ob)
@@ -149,12 +147,7 @@ def apply(root: bpy.types.Object, kernel: Any, result: Any, seconds: float) -> N
     ob.tessera.role = "FORCES"
     ob.color = (0.1, 0.3, 1.0, 1.0)
     ob.hide_select = True
-    # Utilisation per free tile: the largest friction use over its loaded contacts.
-    use: dict[str, float] = {name: 0.0 for name in result.free}
-    for c in result.contacts:
-        for name in (c["a"], c["b"]):
-            if name in use:
-                use[name] = max(use[name], float(c["friction_use"]))
+    use = dict(zip(result.free, result.utilisation))
     fixed = set(result.fixed)
     by_key = {(i.tile, *i.cell): i.name for i in kernel.instances()}
     for tile in scene.tile_objects(root):
@@ -169,7 +162,7 @@ def apply(root: bpy.types.Object, kernel: Any, result: Any, seconds: float) -> N
     state.load_factor = float(result.load_factor) if result.load_factor is not None else 0.0
     state.fixed_tiles = len(result.fixed)
     state.free_tiles = len(result.free)
-    state.loaded_tiles = len(loads_of(root, kernel))
+    state.loaded_tiles = loaded
     state.contacts = len(result.contacts)
     state.max_friction_use = max(use.values(), default=0.0)
     state.mechanism_tiles = len(result.mechanism)
@@ -186,11 +179,11 @@ def run(root: bpy.types.Object) -> BaseException | None:
     start = time.perf_counter()
     try:
         with scene.ProgressBar() as progress:
-            kernel, result = analyse(root, progress)
+            kernel, result, loaded = analyse(root, progress)
     except tessera.TesseraError as e:
         root.tessera.equilibrium.error = scene.error_text(e)
         return e
-    apply(root, kernel, result, time.perf_counter() - start)
+    apply(root, kernel, result, loaded, time.perf_counter() - start)
     return None
 
 

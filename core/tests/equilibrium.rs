@@ -359,6 +359,16 @@ fn reported_forces_balance_every_free_block() {
         }
         assert!(total.length() < 1e-6 * r.weight, "{name}: residual {total:?}");
     }
+    // Utilisation: per free block, the largest friction use of its contacts.
+    for (name, u) in r.free.iter().zip(&r.utilisation) {
+        let largest = r
+            .contacts
+            .iter()
+            .filter(|c| &c.a == name || &c.b == name)
+            .map(|c| c.friction_use)
+            .fold(0.0, f64::max);
+        assert_eq!(*u, largest, "{name}");
+    }
 }
 
 #[test]

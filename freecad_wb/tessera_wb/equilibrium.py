@@ -138,11 +138,7 @@ def analyse(obj, loads: list | None = None) -> tessera.Equilibrium:
     except tessera.TesseraError as error:
         App.Console.PrintError(f"Tessera equilibrium of {obj.Label}: {error}\n")
         raise
-    length_unit = max(
-        (math.dist(tuple(t.vertices.min(axis=0)), tuple(t.vertices.max(axis=0))) for t in assembly.tiles),
-        default=1.0,
-    )
-    shape, count = force_shape(result, length_unit)
+    shape, count = force_shape(result, result.length_unit)
     shape.Placement = obj.Placement
     forces = forces_object(obj)
     if forces is None:

@@ -4,4 +4,5 @@
 pub mod blocks;
 pub mod equilibrium;
 pub mod interlock;
+mod pattern;
 pub mod report;

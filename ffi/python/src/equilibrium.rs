@@ -72,6 +72,18 @@ impl Equilibrium {
         self.0.weight
     }
 
+    /// Per free block (in `free` order), the largest friction use of its contacts.
+    #[getter]
+    fn utilisation(&self) -> Vec<f64> {
+        self.0.utilisation.clone()
+    }
+
+    /// The length unit `ℓ`: the largest block's bounding-box diagonal.
+    #[getter]
+    fn length_unit(&self) -> f64 {
+        self.0.length_unit
+    }
+
     /// Forces on every contact polygon with a free block: dicts with `a`, `b`, `normal`,
     /// `centre`, `force` (from a onto b), `normal_force`, `shear_force`, `pressure_centre`,
     /// `eccentricity`, `friction_use`.

@@ -195,6 +195,9 @@ pub struct Equilibrium {
     pub fixed: Vec<String>,
     /// Names of the free blocks.
     pub free: Vec<String>,
+    /// Per free block (in `free` order), the largest friction use of its contacts in the
+    /// state shown: 1 where a contact is about to slide (what the hosts colour by).
+    pub utilisation: Vec<f64>,
     /// Total weight of the free blocks.
     pub weight: f64,
     /// Contact points (corners of contact polygons with a free block).
@@ -451,6 +454,17 @@ fn analyse_with(
     let contacts =
         forces.map(|f| problem.contact_forces(&f, options.friction, reference)).unwrap_or_default();
     let mechanism = mechanism.map(|m| problem.motions(&m)).unwrap_or_default();
+    let free_names: Vec<String> = free.iter().map(|&i| blocks.names[i].clone()).collect();
+    let slot: std::collections::HashMap<&str, usize> =
+        free_names.iter().enumerate().map(|(k, n)| (n.as_str(), k)).collect();
+    let mut utilisation = vec![0.0_f64; free.len()];
+    for c in &contacts {
+        for name in [&c.a, &c.b] {
+            if let Some(&k) = slot.get(name.as_str()) {
+                utilisation[k] = utilisation[k].max(c.friction_use);
+            }
+        }
+    }
     control.checkpoint(1.0)?;
     Ok(Equilibrium {
         stands,
@@ -460,7 +474,8 @@ fn analyse_with(
         contacts,
         mechanism,
         fixed: (0..count).filter(|&i| fixed[i]).map(|i| blocks.names[i].clone()).collect(),
-        free: free.iter().map(|&i| blocks.names[i].clone()).collect(),
+        free: free_names,
+        utilisation,
         weight,
         contact_points: problem.points.len(),
         length_unit: blocks.length,
@@ -528,10 +543,9 @@ struct Problem<'a> {
     blocks: &'a Blocks,
     free: &'a [usize],
     points: Vec<Point>,
-    /// Triplets `(row, column, value)` of the equilibrium rows (6 per free block).
-    equilibrium: Vec<(usize, usize, f64)>,
-    /// The same columns per point, compactly, for the normal-equations solver: the points,
-    /// the frames per contact, the centroids of the free blocks over `ℓ`.
+    /// The equilibrium rows' columns per point, compactly: the points, the frames per contact
+    /// (the normal over μ: friction-scaled coordinates), the centroids of the free blocks
+    /// over `ℓ`. [`Problem::triplets`] gives them to clarabel in force coordinates.
     columns: Vec<socp::PointColumns>,
     frames: Vec<[f64; 9]>,
     centroids: Vec<[f64; 3]>,
@@ -552,7 +566,6 @@ impl<'a> Problem<'a> {
     ) -> Problem<'a> {
         let length = blocks.length;
         let mut points = Vec::new();
-        let mut equilibrium = Vec::new();
         let mut columns = Vec::new();
         let mut frames = Vec::new();
         let centroids: Vec<[f64; 3]> =
@@ -567,7 +580,6 @@ impl<'a> Problem<'a> {
             let n_scaled = if friction > 0.0 { c.normal / friction } else { c.normal };
             frames.push([n_scaled.x, n_scaled.y, n_scaled.z, t1.x, t1.y, t1.z, t2.x, t2.y, t2.z]);
             for &p in &c.points {
-                let var = 3 * points.len();
                 let mut point = socp::PointColumns {
                     blocks: [0; 2],
                     signs: [0.0; 2],
@@ -580,20 +592,10 @@ impl<'a> Problem<'a> {
                     if col == usize::MAX {
                         continue;
                     }
-                    let arm = p - blocks.centroids[block];
                     let slot = point.count as usize;
                     point.blocks[slot] = col as u32;
                     point.signs[slot] = sign as f32;
                     point.count += 1;
-                    for (d, e) in frame.iter().enumerate() {
-                        let force = sign * *e;
-                        let moment = arm.cross(force) / length;
-                        for (r, v) in force.to_array().into_iter().chain(moment.to_array()).enumerate() {
-                            if v != 0.0 {
-                                equilibrium.push((6 * col + r, var + d, v));
-                            }
-                        }
-                    }
                 }
                 columns.push(point);
                 points.push(Point { contact: k, position: p, frame });
@@ -612,7 +614,6 @@ impl<'a> Problem<'a> {
             blocks,
             free,
             points,
-            equilibrium,
             columns,
             frames,
             centroids,
@@ -620,6 +621,29 @@ impl<'a> Problem<'a> {
             live: flatten(live),
             friction,
         }
+    }
+
+    /// Triplets `(row, column, value)` of the equilibrium rows (6 per free block) in force
+    /// coordinates `(f_n, f_t1, f_t2)` per point, for clarabel.
+    fn triplets(&self) -> Vec<(usize, usize, f64)> {
+        let normal_scale = if self.friction > 0.0 { self.friction } else { 1.0 };
+        let mut out = Vec::with_capacity(36 * self.columns.len());
+        for (j, p) in self.columns.iter().enumerate() {
+            for k in 0..p.count as usize {
+                let c = socp::coefficients(&self.frames, &self.centroids, p, k);
+                let row0 = 6 * p.blocks[k] as usize;
+                for d in 0..3 {
+                    let scale = if d == 0 { normal_scale } else { 1.0 };
+                    for r in 0..6 {
+                        let v = c[3 * r + d] * scale;
+                        if v != 0.0 {
+                            out.push((row0 + r, 3 * j + d, v));
+                        }
+                    }
+                }
+            }
+        }
+        out
     }
 
     /// The cone rows after `first` rows, for the point variables: `(triplets, b, cones)`.
@@ -657,7 +681,7 @@ impl<'a> Problem<'a> {
         let (cone_t, cone_b, cones) = self.cone_rows(rows);
         let mut all_cones = vec![ZeroConeT(rows)];
         all_cones.extend(cones);
-        let mut triplets = self.equilibrium.clone();
+        let mut triplets = self.triplets();
         triplets.extend(cone_t);
         let b: Vec<f64> = self.dead.iter().zip(&self.live).map(|(d, l)| -(d + l)).chain(cone_b).collect();
         let p = CscMatrix::new_from_triplets(n, n, (0..n).collect(), (0..n).collect(), vec![1.0; n]);
@@ -680,7 +704,7 @@ impl<'a> Problem<'a> {
         let forces = 3 * self.points.len();
         let n = forces + 1;
         let rows = self.dead.len();
-        let mut triplets = self.equilibrium.clone();
+        let mut triplets = self.triplets();
         for r in 0..rows {
             let total = self.dead[r] + self.live[r];
             if total != 0.0 {
@@ -714,7 +738,7 @@ impl<'a> Problem<'a> {
         let forces = 3 * self.points.len();
         let n = forces + 1;
         let rows = self.dead.len();
-        let mut triplets = self.equilibrium.clone();
+        let mut triplets = self.triplets();
         for (r, &l) in self.live.iter().enumerate() {
             if l != 0.0 {
                 triplets.push((r, forces, l));

@@ -12,9 +12,10 @@
 //! "The CVXOPT linear and quadratic cone program solvers", 2010). The single rank-one column
 //! of `σ` enters by Sherman–Morrison, keeping the factorised matrix block-sparse.
 
-use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use rayon::prelude::*;
+
+use crate::analysis::pattern::BlockPattern;
 
 /// One contact point, compactly (the sweeps over the points are memory-bound): up to two
 /// free blocks (their free index) with the sign of the force on each, its position over
@@ -50,27 +51,38 @@ pub(super) struct Problem<'a> {
 }
 
 impl Problem<'_> {
-    /// The 6 x 3 coefficients of point `p` in the rows of its `k`-th block (row-major:
-    /// equilibrium row `r`, force component `d` at `3 r + d`): the force `s e_d` and its
-    /// moment `(p - c) / ℓ x s e_d` about the block's centroid.
+    /// [`coefficients`] of this problem's point `p` in its `k`-th block.
     #[inline]
     pub(super) fn coefficients(&self, p: &PointColumns, k: usize) -> [f64; 18] {
-        let f = &self.frames[p.frame as usize];
-        let c = &self.centroids[p.blocks[k] as usize];
-        let s = f64::from(p.signs[k]);
-        let arm = [p.position[0] - c[0], p.position[1] - c[1], p.position[2] - c[2]];
-        let mut out = [0.0; 18];
-        for d in 0..3 {
-            let e = [s * f[3 * d], s * f[3 * d + 1], s * f[3 * d + 2]];
-            let m =
-                [arm[1] * e[2] - arm[2] * e[1], arm[2] * e[0] - arm[0] * e[2], arm[0] * e[1] - arm[1] * e[0]];
-            for r in 0..3 {
-                out[3 * r + d] = e[r];
-                out[3 * (r + 3) + d] = m[r];
-            }
-        }
-        out
+        coefficients(self.frames, self.centroids, p, k)
     }
+}
+
+/// The 6 x 3 coefficients of point `p` in the rows of its `k`-th block (row-major:
+/// equilibrium row `r`, force component `d` at `3 r + d`): the force `s e_d` and its moment
+/// `(p - c) / ℓ x s e_d` about the block's centroid (`frames` per contact, `centroids` per free
+/// block over `ℓ`).
+#[inline]
+pub(super) fn coefficients(
+    frames: &[[f64; 9]],
+    centroids: &[[f64; 3]],
+    p: &PointColumns,
+    k: usize,
+) -> [f64; 18] {
+    let f = &frames[p.frame as usize];
+    let c = &centroids[p.blocks[k] as usize];
+    let s = f64::from(p.signs[k]);
+    let arm = [p.position[0] - c[0], p.position[1] - c[1], p.position[2] - c[2]];
+    let mut out = [0.0; 18];
+    for d in 0..3 {
+        let e = [s * f[3 * d], s * f[3 * d + 1], s * f[3 * d + 2]];
+        let m = [arm[1] * e[2] - arm[2] * e[1], arm[2] * e[0] - arm[0] * e[2], arm[0] * e[1] - arm[1] * e[0]];
+        for r in 0..3 {
+            out[3 * r + d] = e[r];
+            out[3 * (r + 3) + d] = m[r];
+        }
+    }
+    out
 }
 
 /// What [`solve`] found.
@@ -183,8 +195,8 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
             .collect::<Option<_>>()?;
         let (exact, shift) = pattern.values(problem, &g_inverse);
         let mut nz = exact.clone();
-        for k in 0..pattern.n {
-            nz[pattern.colptr[k + 1] - 1] += shift;
+        for k in 0..pattern.blocks.n {
+            nz[pattern.blocks.colptr[k + 1] - 1] += shift;
         }
         match &mut ldl {
             Some(f) => {
@@ -194,7 +206,7 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
             }
             None => {
                 let settings = QDLDLSettingsBuilder::default().regularize_enable(false).build().ok()?;
-                let factor = QDLDLFactorisation::new(&pattern.matrix(nz), Some(settings)).ok()?;
+                let factor = QDLDLFactorisation::new(&pattern.blocks.matrix(nz), Some(settings)).ok()?;
                 ldl = Some(Box::new(factor));
             }
         }
@@ -539,47 +551,17 @@ fn inverse3(m: &[f64; 9]) -> Option<[f64; 9]> {
     Some(inv)
 }
 
-/// The pattern of `E G⁻¹ Eᵀ` (upper triangle, 6 x 6 blocks per pair of free blocks that share
-/// a contact point).
+/// The pattern of `E G⁻¹ Eᵀ`: a [`BlockPattern`] over the pairs of free blocks that share a
+/// contact point.
 struct Pattern {
-    n: usize,
-    colptr: Vec<usize>,
-    rowval: Vec<usize>,
-    /// For each column block `J`, the blocks `I <= J` it couples to, ascending (`J` last).
-    blocks: Vec<Vec<usize>>,
+    blocks: BlockPattern,
 }
 
 impl Pattern {
     fn new(points: &[PointColumns], free: usize) -> Pattern {
-        let mut blocks: Vec<Vec<usize>> = (0..free).map(|j| vec![j]).collect();
-        for p in points {
-            if p.count == 2 {
-                let (i, j) = (p.blocks[0].min(p.blocks[1]) as usize, p.blocks[0].max(p.blocks[1]) as usize);
-                blocks[j].push(i);
-            }
-        }
-        for list in &mut blocks {
-            list.sort_unstable();
-            list.dedup();
-        }
-        let n = 6 * free;
-        let mut colptr = Vec::with_capacity(n + 1);
-        let mut rowval = Vec::new();
-        colptr.push(0);
-        for (j, list) in blocks.iter().enumerate() {
-            for dj in 0..6 {
-                for &i in &list[..list.len() - 1] {
-                    rowval.extend(6 * i..6 * i + 6);
-                }
-                rowval.extend(6 * j..=6 * j + dj);
-                colptr.push(rowval.len());
-            }
-        }
-        Pattern { n, colptr, rowval, blocks }
-    }
-
-    fn slot(&self, i: usize, j: usize) -> usize {
-        self.blocks[j].binary_search(&i).expect("every coupled pair was listed")
+        let pairs =
+            points.iter().filter(|p| p.count == 2).map(|p| (p.blocks[0] as usize, p.blocks[1] as usize));
+        Pattern { blocks: BlockPattern::new(free, pairs) }
     }
 
     /// The values of `Σ_j C_j G_j⁻¹ C_jᵀ` (partial sums per fixed chunk of points, added in
@@ -587,7 +569,7 @@ impl Pattern {
     /// the factorised copy gets.
     fn values(&self, problem: &Problem, g_inverse: &[[f64; 9]]) -> (Vec<f64>, f64) {
         let partial = |(points, g_inverse): (&[PointColumns], &[[f64; 9]])| {
-            let mut nz = vec![0.0; self.rowval.len()];
+            let mut nz = vec![0.0; self.blocks.rowval.len()];
             for (p, k) in points.iter().zip(g_inverse) {
                 self.add_point(problem, &mut nz, p, k);
             }
@@ -595,7 +577,7 @@ impl Pattern {
         };
         let parts: Vec<Vec<f64>> =
             problem.points.par_chunks(CHUNK).zip(g_inverse.par_chunks(CHUNK)).map(partial).collect();
-        let mut nz = vec![0.0; self.rowval.len()];
+        let mut nz = vec![0.0; self.blocks.rowval.len()];
         for part in parts {
             for (o, v) in nz.iter_mut().zip(part) {
                 *o += v;
@@ -603,7 +585,7 @@ impl Pattern {
         }
         // A shift of the order of the rounding keeps blocks that only a line of contact points
         // holds (a rotation about it meets no row) factorisable.
-        let top = (0..self.n).map(|k| nz[self.colptr[k + 1] - 1]).fold(0.0, f64::max);
+        let top = (0..self.blocks.n).map(|k| nz[self.blocks.colptr[k + 1] - 1]).fold(0.0, f64::max);
         (nz, 1e-12 * top.max(1e-300))
     }
 
@@ -628,9 +610,9 @@ impl Pattern {
                 if i > j {
                     continue;
                 }
-                let slot = self.slot(i, j);
+                let slot = self.blocks.slot(i, j);
                 for dj in 0..6 {
-                    let base = self.colptr[6 * j + dj] + 6 * slot;
+                    let base = self.blocks.index(0, 0, j, dj, slot);
                     let top = if i == j { dj + 1 } else { 6 };
                     for di in 0..top {
                         let v: f64 = (0..3).map(|d| t[a][3 * di + d] * coef[b][3 * dj + d]).sum();
@@ -644,10 +626,11 @@ impl Pattern {
     /// `M0 y` for the symmetric matrix whose upper triangle `nz` holds.
     #[allow(clippy::needless_range_loop)] // CSC: the entry index runs over a column's range
     fn times(&self, nz: &[f64], y: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; self.n];
-        for col in 0..self.n {
-            for k in self.colptr[col]..self.colptr[col + 1] {
-                let row = self.rowval[k];
+        let (colptr, rowval) = (&self.blocks.colptr, &self.blocks.rowval);
+        let mut out = vec![0.0; self.blocks.n];
+        for col in 0..self.blocks.n {
+            for k in colptr[col]..colptr[col + 1] {
+                let row = rowval[k];
                 out[row] += nz[k] * y[col];
                 if row != col {
                     out[col] += nz[k] * y[row];
@@ -655,10 +638,6 @@ impl Pattern {
             }
         }
         out
-    }
-
-    fn matrix(&self, nz: Vec<f64>) -> CscMatrix<f64> {
-        CscMatrix::new(self.n, self.n, self.colptr.clone(), self.rowval.clone(), nz)
     }
 }
 

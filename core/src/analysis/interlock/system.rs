@@ -1,13 +1,13 @@
 //! The contact matrix `N` (one row per contact point, six columns per free tile) and the
 //! sparse `LDLᵀ` factorisation of the normal equations `NᵀWN + D` that both solvers use.
 
-use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use glam::DVec3;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
 use crate::analysis::blocks::Blocks;
+use crate::analysis::pattern::BlockPattern;
 use crate::error::{Error, Result};
 
 /// One row of the contact matrix: one or two tiles' six coefficients (stored inline: the
@@ -76,66 +76,39 @@ pub(super) fn row_times(row: &Row, x: &[f64]) -> f64 {
 /// The pattern of `NᵀWN + D` (upper triangle, 6x6 blocks per pair of touching free tiles) and
 /// where each row's products land in it.
 pub(super) struct Normal {
-    pub(super) n: usize,
-    pub(super) colptr: Vec<usize>,
-    pub(super) rowval: Vec<usize>,
-    /// For each column block `J`, the blocks `I <= J` it couples to, ascending (`J` last).
-    pub(super) blocks: Vec<Vec<usize>>,
+    pub(super) pattern: BlockPattern,
     /// For each row with two tiles, the slot of the smaller tile in the larger one's list.
     pub(super) slot: Vec<usize>,
 }
 
 impl Normal {
     pub(super) fn new(rows: &[Row], tiles: usize) -> Normal {
-        let mut blocks: Vec<Vec<usize>> = (0..tiles).map(|j| vec![j]).collect();
-        for row in rows {
-            if let [(i, _), (j, _)] = *row.entries() {
-                let (i, j) = (i.min(j), i.max(j));
-                blocks[j].push(i);
-            }
-        }
-        for list in &mut blocks {
-            list.sort_unstable();
-            list.dedup();
-        }
-        let n = 6 * tiles;
-        let mut colptr = Vec::with_capacity(n + 1);
-        let mut rowval = Vec::new();
-        colptr.push(0);
-        for (j, list) in blocks.iter().enumerate() {
-            for dj in 0..6 {
-                for &i in &list[..list.len() - 1] {
-                    rowval.extend(6 * i..6 * i + 6);
-                }
-                rowval.extend(6 * j..=6 * j + dj);
-                colptr.push(rowval.len());
-            }
-        }
+        let pairs = rows.iter().filter_map(|row| match *row.entries() {
+            [(i, _), (j, _)] => Some((i, j)),
+            _ => None,
+        });
+        let pattern = BlockPattern::new(tiles, pairs);
         let slot = rows
             .iter()
             .map(|row| match *row.entries() {
-                [(i, _), (j, _)] => {
-                    let (i, j) = (i.min(j), i.max(j));
-                    blocks[j].binary_search(&i).expect("every coupled pair was listed")
-                }
+                [(i, _), (j, _)] => pattern.slot(i.min(j), i.max(j)),
                 _ => usize::MAX,
             })
             .collect();
-        Normal { n, colptr, rowval, blocks, slot }
+        Normal { pattern, slot }
     }
 
-    pub(super) fn index(&self, i: usize, di: usize, j: usize, dj: usize, slot: usize) -> usize {
-        debug_assert!(i < j || di <= dj);
-        self.colptr[6 * j + dj] + 6 * slot + di
+    fn index(&self, i: usize, di: usize, j: usize, dj: usize, slot: usize) -> usize {
+        self.pattern.index(i, di, j, dj, slot)
     }
 
     /// The values of `Σ_r w_r r rᵀ + diag(d)`.
     pub(super) fn values(&self, rows: &[Row], w: &[f64], d: &[f64]) -> Vec<f64> {
-        let mut nz = vec![0.0; self.rowval.len()];
+        let mut nz = vec![0.0; self.pattern.rowval.len()];
         for (r, row) in rows.iter().enumerate() {
             let wr = w[r];
             for (i, ci) in row.entries() {
-                let diag = self.blocks[*i].len() - 1;
+                let diag = self.pattern.diagonal_slot(*i);
                 for dj in 0..6 {
                     for di in 0..=dj {
                         nz[self.index(*i, di, *i, dj, diag)] += wr * ci[di] * ci[dj];
@@ -153,13 +126,9 @@ impl Normal {
         }
         for (k, dk) in d.iter().enumerate() {
             let (j, dj) = (k / 6, k % 6);
-            nz[self.index(j, dj, j, dj, self.blocks[j].len() - 1)] += dk;
+            nz[self.index(j, dj, j, dj, self.pattern.diagonal_slot(j))] += dk;
         }
         nz
-    }
-
-    pub(super) fn matrix(&self, nz: Vec<f64>) -> CscMatrix<f64> {
-        CscMatrix::new(self.n, self.n, self.colptr.clone(), self.rowval.clone(), nz)
     }
 }
 
@@ -195,9 +164,9 @@ impl<'a> NormalSolver<'a> {
                             .regularize_enable(false)
                             .build()
                             .map_err(|e| Error::Geometry(format!("interlocking: LDL settings: {e}")))?;
-                        let n = pattern.n;
-                        let factor =
-                            QDLDLFactorisation::new(&pattern.matrix(nz), Some(settings)).map_err(|e| {
+                        let n = pattern.pattern.n;
+                        let factor = QDLDLFactorisation::new(&pattern.pattern.matrix(nz), Some(settings))
+                            .map_err(|e| {
                                 Error::Geometry(format!("interlocking: factorising {n} unknowns: {e}"))
                             })?;
                         *ldl = Some(Box::new(factor));

@@ -599,6 +599,12 @@ class Equilibrium:
     def weight(self) -> float:
         """Total weight of the free blocks."""
     @property
+    def utilisation(self) -> list[float]:
+        """Per free block (in `free` order), the largest friction use of its contacts."""
+    @property
+    def length_unit(self) -> float:
+        """The length unit: the largest block's bounding-box diagonal."""
+    @property
     def contacts(self) -> list[dict[str, Any]]:
         """Per contact polygon with a free block: `a`, `b`, `normal` (out of a), `centre`,
         `force` (a onto b), `normal_force`, `shear_force`, `pressure_centre`,
