@@ -161,7 +161,7 @@ const TOLERANCE: ParamSpec = real(
     1e-3,
     1e-6,
     1.0,
-    "largest distance (domain units) between a Voronoi vertex path and the chord the mesh uses for it",
+    "largest distance (domain units) between the tile meshes and the exact loft surface, both ways",
 );
 const LAYERS: ParamSpec =
     int("layers", 4.0, 1.0, 1000.0, "initial uniform layers (topology events and refinement add more)");
@@ -423,7 +423,13 @@ impl Kind {
         if self.engine() == Engine::Gat {
             return own;
         }
-        own.into_iter().chain([TOLERANCE, LAYERS]).collect()
+        // The metamaterial's walls are cut by offsetting cross-sections (`tiles::clearance::
+        // shrink_sides`); on meshes as fine as 1e-3 on the twisted hex-quad-hex faces the thin
+        // side triangles next to the caps fold, so its loft defaults to 1e-2 (the base loft
+        // is then within 1e-2 of the exact one).
+        let tolerance =
+            if self == Kind::Metamaterial { ParamSpec { default: 1e-2, ..TOLERANCE } } else { TOLERANCE };
+        own.into_iter().chain([tolerance, LAYERS]).collect()
     }
 
     fn engine(self) -> Engine {

@@ -63,7 +63,11 @@ proptest! {
     })]
     #[test]
     fn random_curves_tile_the_domain((domain, curves) in curves_strategy()) {
-        let options = LoftOptions { tolerance: None, min_layers: 2, ..LoftOptions::default() };
+        // These curves drift several site spacings and twist every face hard: at the default
+        // tolerance (1e-3 spacing) the exact meshes reach millions of triangles, so the
+        // invariants are checked at 1e-2 spacing (the accuracy itself: tests/loft_oracle.rs).
+        let spacing = (domain.width() * domain.height() / curves.len() as f64).sqrt();
+        let options = LoftOptions { tolerance: Some(1e-2 * spacing), min_layers: 2, ..LoftOptions::default() };
         let asm = build(domain, &curves, &options, Control::default()).expect("random curves build");
         prop_assert_eq!(asm.tiles.len(), curves.len());
         common::assert_tiling(&asm);
@@ -76,7 +80,10 @@ fn output_is_identical_for_one_and_two_threads() {
     let mut runner = proptest::test_runner::TestRunner::deterministic();
     for _ in 0..6 {
         let (domain, curves) = curves_strategy().new_tree(&mut runner).expect("strategy").current();
-        let options = LoftOptions { min_layers: 3, ..LoftOptions::default() };
+        // As above: 1e-2 spacing keeps these hard-twisted random meshes small.
+        let spacing = (domain.width() * domain.height() / curves.len() as f64).sqrt();
+        let options =
+            LoftOptions { tolerance: Some(1e-2 * spacing), min_layers: 3, ..LoftOptions::default() };
         let run = |threads: usize| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)

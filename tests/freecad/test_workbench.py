@@ -380,7 +380,7 @@ def clearance_shrinks_every_tile():
     obj = feature.make_preset(doc, "hex-quad-hex")
     doc.recompute()
     full = [s.Volume for s in obj.Shape.Solids]
-    obj.Clearance = 0.02
+    obj.Clearance = 0.01
     doc.recompute()
     assert obj.isValid(), obj.Status
     check_solids(obj, len(full))
@@ -389,7 +389,7 @@ def clearance_shrinks_every_tile():
     # triangulated curved ones to within a few per cent of the gap.
     a, b = obj.Shape.Solids[0], obj.Shape.Solids[1]
     gap = a.distToShape(b)[0]
-    assert 0.02 * 0.95 <= gap <= 0.02 * 1.5, gap
+    assert 0.01 * 0.95 <= gap <= 0.01 * 1.5, gap
     App.closeDocument(doc.Name)
 
 

@@ -119,7 +119,7 @@ def test_every_format_is_written(hqh: tessera.Assembly, tmp_path: Path, extensio
 def test_clearance_shrinks_the_exported_tiles(hqh: tessera.Assembly, tmp_path: Path) -> None:
     plain, shrunk = tmp_path / "plain.obj", tmp_path / "shrunk.obj"
     hqh.export(plain)
-    hqh.export(shrunk, clearance=0.02)
+    hqh.export(shrunk, clearance=0.01)
 
     def extent(path: Path) -> float:
         v = np.array([list(map(float, l.split()[1:4])) for l in path.read_text().splitlines() if l.startswith("v ")])

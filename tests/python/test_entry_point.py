@@ -216,7 +216,7 @@ def test_scene_and_palette_reject_bad_values() -> None:
     with pytest.raises(OverflowError):
         tessera.palette(-1)
     # A good clearance shrinks every prototype: each shrunk shape is smaller than its tile.
-    shrunk = a.scene(clearance=0.02)
+    shrunk = a.scene(clearance=0.01)
     plain = a.scene()
     for s, p in zip(shrunk.prototypes, plain.prototypes):
         span = lambda v: v.max(axis=0) - v.min(axis=0)  # noqa: E731

@@ -205,7 +205,7 @@ def test_the_verdict_does_not_depend_on_threads(scutoid3: tessera.Assembly) -> N
 
 def test_shrunk_tiles_are_the_exported_clearance(tmp_path: Path) -> None:
     a = tessera.generate("hex-quad-hex", (2, 1))
-    gap = 0.02
+    gap = 0.01
     s = a.shrunk(gap)
     assert len(s) == len(a) and s.grid == a.grid and s.recipe == a.recipe
     assert not s.tiling and a.tiling

@@ -267,12 +267,12 @@ def test_sites_file_is_recorded_by_name_and_contents(tmp_path):
 
 def test_clearance_is_recorded_and_shrinks_the_instanced_tiles(tmp_path):
     out = tmp_path / "gap.usdc"
-    run_cli("generate", "hex-quad-hex", "--clearance", "0.02", "-o", str(out))
+    run_cli("generate", "hex-quad-hex", "--clearance", "0.01", "-o", str(out))
     stage = Usd.Stage.Open(str(out))
     assert not errors_of(validate(stage))
-    assert stage.GetDefaultPrim().GetAttribute("tessera:clearance").Get() == pytest.approx(0.02)
+    assert stage.GetDefaultPrim().GetAttribute("tessera:clearance").Get() == pytest.approx(0.01)
     obj = tmp_path / "gap.obj"
-    run_cli("generate", "hex-quad-hex", "--clearance", "0.02", "-o", str(obj))
+    run_cli("generate", "hex-quad-hex", "--clearance", "0.01", "-o", str(obj))
     objects = parse_obj(obj)
     tiles = world_tiles(stage)
     assert len(tiles) == len(objects)

@@ -5,8 +5,10 @@
 /// Options of the loft engine.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LoftOptions {
-    /// Largest allowed distance (domain units) between a Voronoi vertex path and the chord
-    /// the mesh uses for it; `None` picks `1e-3` times the mean site spacing.
+    /// The tolerance contract (domain units): every point of every tile mesh lies within it
+    /// of the exact loft surface and every point of the exact surface within it of the mesh,
+    /// measured in horizontal slices; caps and topology events are exact (docs/loft.md).
+    /// `None` picks `1e-3` times the mean site spacing.
     pub tolerance: Option<f64>,
     /// Initial uniform layers (besides the curves' knots), at least 1.
     pub min_layers: usize,

@@ -6,12 +6,17 @@
 //!    is flipped at the height where its four sites are co-circular (bisection on the signed
 //!    Voronoi edge length), and that height becomes a layer: a *topology event*.
 //!    Every resulting slab has one constant triangulation.
-//! 3. Slabs are halved where a Voronoi vertex path leaves its chord by more than the
-//!    tolerance.
+//! 3. Slabs are halved where a Voronoi vertex path leaves its chord, or a side face's fan
+//!    leaves the true bisector surface, by more than the tolerance; a slab whose
+//!    triangulation stops being Delaunay inside it is swept again, finer.
 //! 4. Each layer's mesh vertices are its Delaunay *diagram* faces, so triangles that are
 //!    co-circular there (below and above an event) share one vertex. Each Voronoi edge of a
 //!    slab sweeps one side face, used by both neighbouring tiles with opposite orientation:
 //!    the tiles are conforming and fill the domain exactly.
+//! 5. Path vertices are dropped where a path is straight (`decimate`) and put back where a
+//!    zipped face needs them (`face_fixes`), so that every point of every tile lies within
+//!    the tolerance of the exact loft and back (the contract: docs/loft.md; the independent
+//!    check: tests/loft_oracle.rs).
 
 mod delaunay;
 
@@ -44,6 +49,11 @@ const RESTEP: u32 = 8;
 const MAX_RESTEP_DEPTH: u32 = 3;
 /// Deepest halving of one slab by the refinement.
 const MAX_DEPTH: u32 = 12;
+/// The engine's own checks sample the surface (a few heights per slab, points per
+/// triangle) and aim at this fraction of the tolerance, so that what falls between the
+/// samples still stays within the tolerance (the oracle in `tests/loft_oracle.rs` measures
+/// the whole surface).
+const TARGET: f64 = 0.9;
 
 /// One slab: a constant triangulation between two heights.
 #[derive(Clone, Debug)]
@@ -136,15 +146,18 @@ pub fn build(
     control.checkpoint(0.3)?;
 
     // Refine slabs whose Voronoi vertex paths leave their chords.
-    let refined: Vec<Vec<Slab>> = slabs
+    let refined: Vec<Result<Vec<Slab>>> = slabs
         .into_par_iter()
         .map(|s| {
             let mut out = Vec::new();
-            refine(&sites, s, tolerance, eps, 0, &mut out);
-            out
+            refine(&sites, s, TARGET * tolerance, eps, 0, &mut out)?;
+            Ok(out)
         })
         .collect();
-    let slabs: Vec<Slab> = refined.into_iter().flatten().collect();
+    let mut slabs: Vec<Slab> = Vec::new();
+    for r in refined {
+        slabs.extend(r?);
+    }
     if slabs.len() > options.max_layers {
         return Err(Error::Budget {
             what: "layers".into(),
@@ -166,8 +179,36 @@ pub fn build(
     control.checkpoint(0.7)?;
     let events = layers.events(&sites, &slabs, eps)?;
 
-    let keep = decimate(&slabs, &layers, tolerance);
+    let mut keep = decimate(&slabs, &layers, TARGET * tolerance);
     let corners = corners_by_site(&slabs, n);
+    // Put back the path vertices that a side face needs to stay within the tolerance of the
+    // true surface (decimation judges each path alone); only vertices are added, so this
+    // ends, and the set added does not depend on the order of the tiles.
+    // The first pass checks every tile; later passes only the tiles around a vertex put back.
+    let mut dirty: Vec<u32> = (0..n as u32).collect();
+    loop {
+        control.checkpoint(0.7)?;
+        let fixes: Vec<Result<Vec<(u32, u32)>>> = dirty
+            .par_iter()
+            .map(|&a| face_fixes(&sites, &slabs, &layers, &keep, &corners, a, TARGET * tolerance))
+            .collect();
+        let mut changed = false;
+        let mut next = Vec::new();
+        for f in fixes {
+            for (s, t) in f? {
+                if !std::mem::replace(&mut keep[s as usize][t as usize], true) {
+                    changed = true;
+                    next.extend(slabs[s as usize].tri.triangles[t as usize].iter().map(|v| v.site));
+                }
+            }
+        }
+        next.sort_unstable();
+        next.dedup();
+        dirty = next;
+        if !changed {
+            break;
+        }
+    }
     let tiles: Vec<Result<Tile>> = (0..n)
         .into_par_iter()
         .map(|a| {
@@ -324,12 +365,35 @@ fn sweep_with(sites: &Sites, z0: f64, z1: f64, eps: f64, fineness: usize) -> Res
     Err(Error::Geometry(format!("too many topology events between z = {z0} and z = {z1}")))
 }
 
-/// Halve `slab` until every Voronoi vertex path is within `tolerance` of its chord and no
-/// Voronoi edge is degenerate at both ends while alive in between.
-fn refine(sites: &Sites, slab: Slab, tolerance: f64, eps: f64, depth: u32, out: &mut Vec<Slab>) {
+/// Halve `slab` until every Voronoi vertex path is within `tolerance` of its chord, every
+/// side face's fan is within `tolerance` of the true bisector surface (checked at a quarter
+/// and three quarters of the slab, where the fan's twist error peaks), and no Voronoi edge is
+/// degenerate at both ends while alive in between.
+///
+/// A slab whose triangulation is not Delaunay inside it (an edge that flipped and flipped
+/// back between two checks of the sweep: its Voronoi edge would turn inside out, a fin on
+/// the tile) is swept again, finer.
+fn refine(
+    sites: &Sites,
+    slab: Slab,
+    tolerance: f64,
+    eps: f64,
+    depth: u32,
+    out: &mut Vec<Slab>,
+) -> Result<()> {
+    if depth < MAX_DEPTH && missed_event(sites, &slab, eps) {
+        let parts = sweep_with(sites, slab.z0, slab.z1, eps, 64)?;
+        if parts.len() > 1 || parts[0].tri.triangles != slab.tri.triangles {
+            for part in parts {
+                refine(sites, part, tolerance, eps, depth + 1, out)?;
+            }
+            return Ok(());
+        }
+    }
     let zm = 0.5 * (slab.z0 + slab.z1);
     let needs_split = depth < MAX_DEPTH && {
         let period = sites.period();
+        let h = slab.z1 - slab.z0;
         let (p0, pm, p1) = (sites.at(slab.z0), sites.at(zm), sites.at(slab.z1));
         let (l0, lm, l1) =
             (Layer { sites: &p0, period }, Layer { sites: &pm, period }, Layer { sites: &p1, period });
@@ -343,15 +407,81 @@ fn refine(sites: &Sites, slab: Slab, tolerance: f64, eps: f64, depth: u32, out: 
                     && slab.tri.edge_length(&l1, t, k).abs() <= eps
                     && slab.tri.edge_length(&lm, t, k).abs() > eps
             })
+            || [0.25, 0.75].into_iter().any(|tau| {
+                let pz = sites.at(slab.z0 + tau * h);
+                let lz = Layer { sites: &pz, period };
+                slab.tri.undirected_edges().into_iter().any(|(t, k)| {
+                    let Some((q, _)) = slab.tri.quad(t, k) else { return false };
+                    let ends = |l: &Layer| {
+                        let [a, b, c, d] = q.map(|v| l.pos(v));
+                        (delaunay::circumcentre(a, b, c), delaunay::circumcentre(a, d, b))
+                    };
+                    let collapsed = |l: &Layer| slab.tri.edge_length(l, t, k).abs() <= eps;
+                    let fan = Fan { bottom: ends(&l0), top: ends(&l1), truth: ends(&lz) };
+                    fan.error(tau, collapsed(&l0), collapsed(&l1)) > tolerance
+                })
+            })
     };
     if needs_split {
         let lower = Slab { z0: slab.z0, z1: zm, tri: slab.tri.clone() };
         let upper = Slab { z0: zm, z1: slab.z1, tri: slab.tri };
-        refine(sites, lower, tolerance, eps, depth + 1, out);
-        refine(sites, upper, tolerance, eps, depth + 1, out);
+        refine(sites, lower, tolerance, eps, depth + 1, out)?;
+        refine(sites, upper, tolerance, eps, depth + 1, out)?;
     } else {
         out.push(slab);
     }
+    Ok(())
+}
+
+/// Whether an edge of the slab's triangulation stops being Delaunay (by more than the
+/// co-circularity tolerance `eps`) at a quarter, half or three quarters of the slab.
+fn missed_event(sites: &Sites, slab: &Slab, eps: f64) -> bool {
+    let period = sites.period();
+    [0.25, 0.5, 0.75].into_iter().any(|tau| {
+        let p = sites.at(slab.z0 + tau * (slab.z1 - slab.z0));
+        let layer = Layer { sites: &p, period };
+        slab.tri
+            .undirected_edges()
+            .into_iter()
+            .any(|(t, k)| slab.tri.violates(&layer, t, k) && slab.tri.edge_length(&layer, t, k) < -eps)
+    })
+}
+
+/// One side face over one slab as the mesh draws it: the Voronoi edge's ends `(P, R)` at the
+/// bottom and the top, joined by a fan around the average of the four (see
+/// [`quad_triangles`]), against the true edge `truth` at a height inside the slab.
+struct Fan {
+    bottom: (DVec2, DVec2),
+    top: (DVec2, DVec2),
+    truth: (DVec2, DVec2),
+}
+
+impl Fan {
+    /// Largest horizontal distance, at the fraction `tau` of the slab, between the fan's slice
+    /// and the true Voronoi edge: the slice is a polyline whose vertices lie on the fan's
+    /// edges, and the distance to a segment is convex, so its vertices bound it. The ends
+    /// are compared with the true ends (so the true edge is also within the bound of the
+    /// slice).
+    fn error(&self, tau: f64, bottom_collapsed: bool, top_collapsed: bool) -> f64 {
+        let ((p0, r0), (p1, r1), (p, r)) = (self.bottom, self.top, self.truth);
+        let seg = |x: DVec2| segment_distance(x, p, r);
+        let (lp, lr) = (p0.lerp(p1, tau), r0.lerp(r1, tau));
+        let ends = (lp - p).length().max((lr - r).length());
+        if bottom_collapsed || top_collapsed {
+            // One triangle: its slice is the segment between the two ends.
+            return ends;
+        }
+        let m = 0.25 * (p0 + r0 + p1 + r1);
+        let (a, b, s) = if tau <= 0.5 { (p0, r0, 2.0 * tau) } else { (p1, r1, 2.0 * (1.0 - tau)) };
+        ends.max(seg(a.lerp(m, s))).max(seg(b.lerp(m, s)))
+    }
+}
+
+/// Distance from `x` to the segment `a..b`.
+fn segment_distance(x: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let d = b - a;
+    let w = ((x - a).dot(d) / d.length_squared().max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+    (x - (a + d * w)).length()
 }
 
 /// A layer's diagram faces, the map of the slab below onto them (inner layers), and the map
@@ -542,9 +672,11 @@ fn decimate(slabs: &[Slab], layers: &LayerDiagrams, tolerance: f64) -> Vec<Vec<b
                 let here = pos(i);
                 let fits = removable(s, t, t2) && {
                     let d = pos(i + 1) - anchor;
+                    // Horizontal distance at the vertex's own height (a path that moves fast
+                    // sideways is far from its chord even when the chord passes near in 3D).
                     pending.iter().chain(std::iter::once(&here)).all(|p| {
-                        let w = (*p - anchor).dot(d) / d.length_squared().max(f64::MIN_POSITIVE);
-                        (*p - (anchor + d * w.clamp(0.0, 1.0))).length() <= tolerance
+                        let w = ((p.z - anchor.z) / d.z.max(f64::MIN_POSITIVE)).clamp(0.0, 1.0);
+                        (p.truncate() - (anchor + d * w).truncate()).length() <= tolerance
                     })
                 };
                 if fits && pending.len() < MAX_CHORD_SKIP {
@@ -592,28 +724,9 @@ fn quad_triangles(q: [Corner; 4], centre: Corner) -> Vec<[Corner; 3]> {
     }
 }
 
-/// Assemble the tile of site `a` in its own frame (site `a` in cell `(0, 0)`).
-fn tile(
-    sites: &Sites,
-    slabs: &[Slab],
-    layers: &LayerDiagrams,
-    keep: &[Vec<bool>],
-    corners: &[Vec<(u32, u32, u8)>],
-    a: u32,
-) -> Result<Tile> {
-    let period = sites.period();
-    let layer_count = layers.z.len() as u32;
-    let mut mesh = TileMesh::default();
-    let last = slabs.len() as u32;
-    // Bottom cap.
-    let ring = cap_ring(&slabs[0].tri, &layers.bottom[0], corners, a, 0, 0)?;
-    let mut pos = |c: Corner| layers.position(c, period);
-    for k in 1..ring.len().saturating_sub(1) {
-        mesh.emit([ring[0], ring[k + 1], ring[k]], Neighbor::Bottom, &mut pos);
-    }
-    // Side faces: each half-edge a -> b is followed through consecutive slabs while its two
-    // triangles stay the same (a run); the run's face is zipped between the two Voronoi
-    // vertex paths, using only the path vertices that `keep` retains.
+/// The side faces of tile `a`: each half-edge `a -> b` followed through consecutive slabs
+/// while its two triangles stay the same (a run), in a deterministic order.
+fn runs(slabs: &[Slab], corners: &[Vec<(u32, u32, u8)>], a: u32) -> Result<Vec<Run>> {
     let mut open: HashMap<EdgeKey, Run> = HashMap::default();
     let mut runs: Vec<Run> = Vec::new();
     for &(s, t, k) in &corners[a as usize] {
@@ -644,59 +757,267 @@ fn tile(
     let mut rest: Vec<(EdgeKey, Run)> = open.into_iter().collect();
     rest.sort_by_key(|(k, r)| (r.elements[0].slab, *k));
     runs.extend(rest.into_iter().map(|(_, r)| r));
-    for run in &runs {
-        let nb = Neighbor::Tile { id: run.b.site as usize, offset: [run.b.off[0], run.b.off[1], 0] };
-        let first = &run.elements[0];
+    Ok(runs)
+}
+
+/// A vertex of a run's chain and the path element `(slab, triangle)` whose top it is (`None`
+/// for the run's bottom vertex).
+type ChainVertex = (Corner, Option<(u32, u32)>);
+
+impl Run {
+    /// The run's two chains, bottom to top, with every path vertex: `f1` (left, as seen from
+    /// outside) and `f2` (right).
+    fn chains(&self, layers: &LayerDiagrams) -> [Vec<ChainVertex>; 2] {
+        let first = &self.elements[0];
         let at = |map: &Vec<(u32, [i32; 2])>, layer: u32, tri: u32, shift: [i32; 2]| -> Corner {
             let (face, u) = map[tri as usize];
             (layer, face, add(u, shift))
         };
-        // The two chains, bottom to top: f1 (left, as seen from outside) and f2 (right).
-        let mut left = vec![at(&layers.bottom[first.slab as usize], first.slab, first.t1, first.s1)];
-        let mut right = vec![at(&layers.bottom[first.slab as usize], first.slab, first.t, first.s2)];
-        let last_index = run.elements.len() - 1;
-        for (i, e) in run.elements.iter().enumerate() {
+        let bottom = &layers.bottom[first.slab as usize];
+        let mut left = vec![(at(bottom, first.slab, first.t1, first.s1), None)];
+        let mut right = vec![(at(bottom, first.slab, first.t, first.s2), None)];
+        for e in &self.elements {
             let top = &layers.top[e.slab as usize];
-            if i == last_index || keep[e.slab as usize][e.t1 as usize] {
-                left.push(at(top, e.slab + 1, e.t1, e.s1));
-            }
-            if i == last_index || keep[e.slab as usize][e.t as usize] {
-                right.push(at(top, e.slab + 1, e.t, e.s2));
+            left.push((at(top, e.slab + 1, e.t1, e.s1), Some((e.slab, e.t1))));
+            right.push((at(top, e.slab + 1, e.t, e.s2), Some((e.slab, e.t))));
+        }
+        [left, right]
+    }
+
+    /// The chains with only the vertices `keep` retains (and both ends).
+    fn kept_chains(&self, layers: &LayerDiagrams, keep: &[Vec<bool>]) -> [Vec<ChainVertex>; 2] {
+        self.chains(layers).map(|chain| {
+            let last = chain.len() - 1;
+            chain
+                .into_iter()
+                .enumerate()
+                .filter(|&(i, (_, e))| i == last || e.is_none_or(|(s, t)| keep[s as usize][t as usize]))
+                .map(|(_, v)| v)
+                .collect()
+        })
+    }
+
+    /// The corner standing for the midpoint of the quad that starts at `layer`, named by the
+    /// edge's smaller directed key in the slab where that element starts (both tiles agree).
+    fn centre(&self, layer: u32, layer_count: u32) -> Corner {
+        let first = &self.elements[0];
+        let e = self.elements.get(layer.saturating_sub(first.slab) as usize).unwrap_or(first);
+        if self.primary {
+            (layer_count + e.slab, 3 * e.t + u32::from(e.k), [0, 0])
+        } else {
+            (layer_count + e.slab, 3 * e.t1 + u32::from(e.k1), self.b.off)
+        }
+    }
+
+    /// The true Voronoi edge of this face at height `z`, in the tile's frame: the
+    /// circumcentres of `f1` and `f2` there.
+    fn truth(&self, sites: &Sites, z: f64) -> (DVec2, DVec2) {
+        let cc = |f: &[VRef; 3]| {
+            let [a, b, c] = f.map(|v| sites.pos(v, z));
+            delaunay::circumcentre(a, b, c)
+        };
+        (cc(&self.f1), cc(&self.f2))
+    }
+}
+
+/// One step of zipping a face between its two chains.
+enum Zip {
+    /// Both chains advance: the quad `[A1, A2, B2, B1]` (see [`quad_triangles`]).
+    Quad([Corner; 4]),
+    /// One chain advances: a triangle, counter-clockwise for the tile on the left.
+    Triangle([Corner; 3]),
+}
+
+/// Zip a face between its left and right chains, bottom to top: where both chains have their
+/// next vertex in the same layer the step is a quad, otherwise a triangle to the lower one.
+fn zip(left: &[ChainVertex], right: &[ChainVertex], mut step: impl FnMut(Zip)) {
+    let (mut i, mut j) = (0, 0);
+    while i + 1 < left.len() || j + 1 < right.len() {
+        let nl = left.get(i + 1).map_or(u32::MAX, |c| c.0 .0);
+        let nr = right.get(j + 1).map_or(u32::MAX, |c| c.0 .0);
+        if nl == nr {
+            step(Zip::Quad([left[i].0, right[j].0, right[j + 1].0, left[i + 1].0]));
+            i += 1;
+            j += 1;
+        } else if nr < nl {
+            step(Zip::Triangle([left[i].0, right[j].0, right[j + 1].0]));
+            j += 1;
+        } else {
+            step(Zip::Triangle([left[i].0, right[j].0, left[i + 1].0]));
+            i += 1;
+        }
+    }
+}
+
+/// Barycentric sample points of a triangle for the surface check: the edge midpoints and
+/// quarter points, the centroid, and three interior points.
+const SAMPLES: [[f64; 3]; 13] = [
+    [0.5, 0.5, 0.0],
+    [0.0, 0.5, 0.5],
+    [0.5, 0.0, 0.5],
+    [0.25, 0.75, 0.0],
+    [0.75, 0.25, 0.0],
+    [0.0, 0.25, 0.75],
+    [0.0, 0.75, 0.25],
+    [0.25, 0.0, 0.75],
+    [0.75, 0.0, 0.25],
+    [1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0],
+    [0.5, 0.25, 0.25],
+    [0.25, 0.5, 0.25],
+    [0.25, 0.25, 0.5],
+];
+
+/// Largest horizontal distance from the sample points of a side triangle to the true
+/// Voronoi edge of its face at the sample's height.
+fn triangle_error(sites: &Sites, run: &Run, p: [DVec3; 3]) -> f64 {
+    SAMPLES
+        .iter()
+        .map(|w| {
+            let x = p[0] * w[0] + p[1] * w[1] + p[2] * w[2];
+            let (a, b) = run.truth(sites, x.z);
+            segment_distance(x.truncate(), a, b)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Largest horizontal distance, at height `z`, from the slice of the triangle `p` (the
+/// points where its edges cross `z`) to the segment `a..b`. The distance to a segment is
+/// convex, so the ends of the slice bound it.
+fn slice_error(p: [DVec3; 3], z: f64, a: DVec2, b: DVec2) -> f64 {
+    let mut err: f64 = 0.0;
+    for i in 0..3 {
+        let (u, v) = (p[i], p[(i + 1) % 3]);
+        if (u.z - z) * (v.z - z) <= 0.0 && u.z != v.z {
+            let x = u.lerp(v, (z - u.z) / (v.z - u.z));
+            err = err.max(segment_distance(x.truncate(), a, b));
+        }
+    }
+    err
+}
+
+/// The path vertices that tile `a`'s side faces need back so that every face stays within
+/// `tolerance` of the true bisector surface. Decimation judges each path alone; here every
+/// zipped triangle (and quad fan) is measured against the true Voronoi edge of its face:
+/// at every layer it spans (where the exact path vertices are known: the slice of the
+/// triangle there against the exact edge) and, inside a slab, at sample points against the
+/// edge evaluated at their height. A chain edge is measured against its path at every layer
+/// it spans. Where a step is off, every dropped vertex of either chain between its lowest
+/// and highest layer is put back. Each face is checked once, from the tile whose key is the
+/// smaller.
+fn face_fixes(
+    sites: &Sites,
+    slabs: &[Slab],
+    layers: &LayerDiagrams,
+    keep: &[Vec<bool>],
+    corners: &[Vec<(u32, u32, u8)>],
+    a: u32,
+    tolerance: f64,
+) -> Result<Vec<(u32, u32)>> {
+    let period = sites.period();
+    let pos = |c: Corner| layers.position(c, period);
+    let mut fixes = Vec::new();
+    for run in runs(slabs, corners, a)?.iter().filter(|r| r.primary) {
+        let full = run.chains(layers);
+        // The exact path vertices at every layer of the run: full[path][layer - base].
+        let base = full[0][0].0 .0;
+        let exact: [Vec<DVec2>; 2] = full.each_ref().map(|c| c.iter().map(|v| pos(v.0).truncate()).collect());
+        let at = |path: usize, layer: u32| exact[path][(layer - base) as usize];
+        let z_of = |layer: u32| layers.z[layer as usize];
+        let [left, right] = run.kept_chains(layers, keep);
+        let mut bad: Vec<(u32, u32)> = Vec::new();
+        for (path, chain) in [&left, &right].into_iter().enumerate() {
+            for w in chain.windows(2) {
+                let (l0, l1) = (w[0].0 .0, w[1].0 .0);
+                let (p0, p1) = (pos(w[0].0), pos(w[1].0));
+                let off = (l0 + 1..l1).any(|l| {
+                    let chord = p0.lerp(p1, (z_of(l) - p0.z) / (p1.z - p0.z)).truncate();
+                    (chord - at(path, l)).length() > tolerance
+                });
+                if off {
+                    bad.push((l0, l1));
+                }
             }
         }
-        // The midpoint corner of an element where both chains advance together is named by
-        // the edge's smaller directed key in the slab where the element starts.
-        let centre_of = |layer: u32| -> Corner {
-            let e = run.elements.get(layer.saturating_sub(first.slab) as usize).unwrap_or(first);
-            if run.primary {
-                (layer_count + e.slab, 3 * e.t + u32::from(e.k), [0, 0])
-            } else {
-                (layer_count + e.slab, 3 * e.t1 + u32::from(e.k1), run.b.off)
-            }
+        let check = |t: [DVec3; 3], lo: u32, hi: u32| -> f64 {
+            let spanned =
+                (lo + 1..hi).map(|l| slice_error(t, z_of(l), at(0, l), at(1, l))).fold(0.0, f64::max);
+            spanned.max(triangle_error(sites, run, t))
         };
-        let (mut i, mut j) = (0, 0);
-        while i + 1 < left.len() || j + 1 < right.len() {
-            let nl = left.get(i + 1).map_or(u32::MAX, |c| c.0);
-            let nr = right.get(j + 1).map_or(u32::MAX, |c| c.0);
-            if nl == nr {
-                let quad = [left[i], right[j], right[j + 1], left[i + 1]];
-                let centre = centre_of(left[i].0.max(right[j].0));
+        zip(&left, &right, |step| {
+            let (l, tris): ([u32; 4], Vec<[DVec3; 3]>) = match step {
+                Zip::Quad(q) => {
+                    let p = q.map(pos);
+                    let m = 0.25 * (p[0] + p[1] + p[2] + p[3]);
+                    (q.map(|c| c.0), vec![[p[0], p[1], m], [p[1], p[2], m], [p[2], p[3], m], [p[3], p[0], m]])
+                }
+                Zip::Triangle(t) => ([t[0].0, t[1].0, t[2].0, t[2].0], vec![t.map(pos)]),
+            };
+            let (lo, hi) = (l.iter().copied().min().unwrap_or(0), l.iter().copied().max().unwrap_or(0));
+            let err = tris.iter().map(|t| check(*t, lo, hi)).fold(0.0, f64::max);
+            if err > tolerance {
+                bad.push((lo, hi));
+            }
+        });
+        // Bisect: on each chain, the dropped vertex nearest the middle height of the step
+        // (the error of a twisted fan shrinks with its height, so halving converges without
+        // putting back a whole run).
+        for (lo, hi) in bad {
+            let middle = 0.5 * (z_of(lo) + z_of(hi));
+            for chain in &full {
+                let pick = chain
+                    .iter()
+                    .filter_map(|&((layer, _, _), e)| {
+                        let (s, t) = e?;
+                        (layer >= lo && layer <= hi && !keep[s as usize][t as usize]).then_some((
+                            (z_of(layer) - middle).abs(),
+                            layer,
+                            (s, t),
+                        ))
+                    })
+                    .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+                fixes.extend(pick.map(|p| p.2));
+            }
+        }
+    }
+    Ok(fixes)
+}
+
+/// Assemble the tile of site `a` in its own frame (site `a` in cell `(0, 0)`).
+fn tile(
+    sites: &Sites,
+    slabs: &[Slab],
+    layers: &LayerDiagrams,
+    keep: &[Vec<bool>],
+    corners: &[Vec<(u32, u32, u8)>],
+    a: u32,
+) -> Result<Tile> {
+    let period = sites.period();
+    let layer_count = layers.z.len() as u32;
+    let mut mesh = TileMesh::default();
+    let last = slabs.len() as u32;
+    // Bottom cap.
+    let ring = cap_ring(&slabs[0].tri, &layers.bottom[0], corners, a, 0, 0)?;
+    let mut pos = |c: Corner| layers.position(c, period);
+    for k in 1..ring.len().saturating_sub(1) {
+        mesh.emit([ring[0], ring[k + 1], ring[k]], Neighbor::Bottom, &mut pos);
+    }
+    // Side faces: each run's face is zipped between the two Voronoi vertex paths, using only
+    // the path vertices that `keep` retains.
+    for run in runs(slabs, corners, a)? {
+        let nb = Neighbor::Tile { id: run.b.site as usize, offset: [run.b.off[0], run.b.off[1], 0] };
+        let [left, right] = run.kept_chains(layers, keep);
+        zip(&left, &right, |step| match step {
+            Zip::Quad(quad) => {
+                let centre = run.centre(quad[0].0.max(quad[1].0), layer_count);
                 let p = quad.map(&mut pos);
                 let middle = 0.25 * (p[0] + p[1] + p[2] + p[3]);
                 let mut with_centre = |c: Corner| if c == centre { middle } else { pos(c) };
                 for tr in quad_triangles(quad, centre) {
                     mesh.emit(tr, nb, &mut with_centre);
                 }
-                i += 1;
-                j += 1;
-            } else if nr < nl {
-                mesh.emit([left[i], right[j], right[j + 1]], nb, &mut pos);
-                j += 1;
-            } else {
-                mesh.emit([left[i], right[j], left[i + 1]], nb, &mut pos);
-                i += 1;
             }
-        }
+            Zip::Triangle(tr) => mesh.emit(tr, nb, &mut pos),
+        });
     }
     // Top cap.
     let ring =

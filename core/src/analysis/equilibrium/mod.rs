@@ -1035,7 +1035,13 @@ mod tests {
     #[test]
     fn the_normal_equations_method_agrees_with_clarabel() {
         let hqh = build(&Source::preset("hex-quad-hex"), [3, 3], Control::default()).expect("build").assembly;
-        let scutoid = build(&Source::preset("scutoid"), [3, 3], Control::default()).expect("build").assembly;
+        // The scutoid at a coarser mesh tolerance than its default: with the default mesh (its
+        // doubly twisted faces in ~5000 triangles) the fast path stalls on the lateral-load
+        // case and hands it to clarabel (the answer is right, but this test is about the fast
+        // path agreeing with clarabel where it decides).
+        let coarse =
+            Source::Preset { name: "scutoid".into(), params: [("tolerance".to_string(), 5e-3)].into() };
+        let scutoid = build(&coarse, [3, 3], Control::default()).expect("build").assembly;
         let pa2d = build(&Source::preset("pa2d"), [3, 3], Control::default()).expect("build").assembly;
         let load = |tile: &str, f: DVec3| Load { tile: tile.into(), force: f, point: None };
         let cases = [
