@@ -901,9 +901,9 @@ fn slice_error(p: [DVec3; 3], z: f64, a: DVec2, b: DVec2) -> f64 {
 /// at every layer it spans (where the exact path vertices are known: the slice of the
 /// triangle there against the exact edge) and, inside a slab, at sample points against the
 /// edge evaluated at their height. A chain edge is measured against its path at every layer
-/// it spans. Where a step is off, every dropped vertex of either chain between its lowest
-/// and highest layer is put back. Each face is checked once, from the tile whose key is the
-/// smaller.
+/// it spans. Where a step is off, on each chain the dropped vertex nearest the middle of its
+/// height range is put back (bisection: the caller repeats until every face passes). Each
+/// face is checked once, from the tile whose key is the smaller.
 fn face_fixes(
     sites: &Sites,
     slabs: &[Slab],
