@@ -880,7 +880,7 @@ fn hermite(
                 .enumerate()
                 .map(|(s, &p)| p + DVec2::new(if (s / n) % 2 == 0 { offset } else { -offset }, 0.0))
                 .collect();
-            ControlLayer { z: t * k as f64 / last as f64, points }
+            ControlLayer::new(t * k as f64 / last as f64, points)
         })
         .collect();
     let stack = LayerStack { layers, matching: Matching::InOrder, interpolation: Interpolation::Hermite };

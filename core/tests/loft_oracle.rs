@@ -1354,3 +1354,39 @@ fn random_many_sites() {
         run_random(Kind::Linear, &[(400, &[1e-3])], 20);
     }
 }
+
+/// Wallpaper layer stacks, whose tiles the engine makes congruent per orbit (it keeps a path
+/// vertex wherever any image of the path keeps it): still within the tolerance everywhere.
+#[test]
+fn symmetric_layer_stacks() {
+    use tessera_core::input::layer::group_layer;
+    use tessera_core::input::{Group, LayerStack, Matching};
+    let r3 = 3f64.sqrt();
+    let mut failures = Vec::new();
+    for (group, w, h, bottom, top) in [
+        (Group::P6, 1.0, r3, [0.21, 0.33], [0.27, 0.41]),
+        (Group::P4g, 1.0, 1.0, [0.13, 0.21], [0.18, 0.26]),
+        (Group::P31m, 1.0, r3, [0.086, 1.15], [0.127, 1.134]),
+    ] {
+        let domain = Domain::new(w, h, 1.0).expect("domain");
+        let layer =
+            |z: f64, m: [f64; 2]| group_layer(z, group, &[DVec2::from(m)], &domain, [1, 1]).expect("layer");
+        let stack = LayerStack {
+            layers: vec![layer(0.0, bottom), layer(1.0, top)],
+            matching: Matching::InOrder,
+            interpolation: Interpolation::Linear,
+        };
+        let curves: Vec<Curve> = stack
+            .curves(&domain)
+            .expect("curves")
+            .iter()
+            .map(|c| Curve::Polyline(vec![c.eval(0.0, 1.0).extend(0.0), c.eval(1.0, 1.0).extend(1.0)]))
+            .collect();
+        let spec = Spec { name: format!("Stack-{}", group.name()), w, h, t: 1.0, curves };
+        let exact = exact_integrals(&spec.curves, w, h, 1.0);
+        for tol in [1e-3, 1e-4] {
+            failures.extend(run_case(&spec, &exact, tol, 40, 5, None).failures);
+        }
+    }
+    assert!(failures.is_empty(), "{} failure(s):\n{}", failures.len(), failures.join("\n"));
+}

@@ -36,6 +36,47 @@ pub struct ControlLayer {
     pub z: f64,
     /// The sites (any real values: the domain is a torus).
     pub points: Vec<DVec2>,
+    /// For a wallpaper layer ([`group_layer`]): the orbit its points are.
+    #[serde(skip)]
+    pub origin: Option<OrbitOrigin>,
+}
+
+impl ControlLayer {
+    /// A layer of plain points.
+    pub fn new(z: f64, points: Vec<DVec2>) -> Self {
+        Self { z, points, origin: None }
+    }
+}
+
+/// The wallpaper orbit a layer's points are: the group, its cell, the motif as given and,
+/// per point, the motif point and the linear part of the group element that made it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OrbitOrigin {
+    /// The group.
+    pub group: Group,
+    /// The cell `(w, h)` the group acts on.
+    pub cell: DVec2,
+    /// The motif points, unwrapped as given.
+    pub motif: Vec<DVec2>,
+    /// Per point of the layer.
+    pub of_point: Vec<wallpaper::PointOrigin>,
+}
+
+impl OrbitOrigin {
+    /// Whether `other` is the orbit of a motif of the same size under the same group, cell
+    /// and elements, point by point (so that its motion is the motif's, moved by each
+    /// element).
+    fn lines_up_with(&self, other: &OrbitOrigin) -> bool {
+        self.group == other.group
+            && self.cell == other.cell
+            && self.motif.len() == other.motif.len()
+            && self.of_point.len() == other.of_point.len()
+            && self
+                .of_point
+                .iter()
+                .zip(&other.of_point)
+                .all(|(a, b)| a.0 == b.0 && (a.1 - b.1).to_cols_array().iter().all(|x| x.abs() <= 1e-12))
+    }
 }
 
 /// Control layers from `z = 0` to `z = T`, how their points are matched, and how the
@@ -55,6 +96,13 @@ impl LayerStack {
     /// a layer to the next goes to the nearest periodic image of the partner point, so the
     /// curves are unwrapped (they may leave the fundamental rectangle).
     ///
+    /// Orbits of one motif under one group (every layer a [`group_layer`] of the same group,
+    /// cell and motif size) matched in order are the group's images of the motif's own
+    /// curves: each point moves by the motif point's displacement (the shortest modulo the
+    /// group's lattice) under the point's group element. So the curves have the group's
+    /// symmetry exactly, however far the motif moves; a curve may end on the point of another
+    /// cell's copy.
+    ///
     /// Errors ([`Error::Layer`]): fewer than 2 layers, a non-finite `z` or point, an empty
     /// layer, `z` not strictly increasing, a bottom layer off `z = 0` or a top layer off
     /// `z = T`, or layers with different numbers of points (the message explains the least
@@ -66,6 +114,12 @@ impl LayerStack {
             return Err(count_mismatch(index, layer.points.len(), first, None, None));
         }
         let period = domain.size.truncate();
+        if self.matching == Matching::InOrder {
+            if let Some(curves) = self.orbit_curves(&zs) {
+                crate::input::check_separation(&curves, domain)?;
+                return Ok(curves);
+            }
+        }
         // `order[l][k]`: the point of layer `l` that curve `k` passes through.
         let mut order: Vec<Vec<usize>> = vec![(0..first).collect()];
         for l in 1..self.layers.len() {
@@ -98,6 +152,46 @@ impl LayerStack {
     }
 }
 
+impl LayerStack {
+    /// The curves of a stack of orbits of one motif that line up ([`OrbitOrigin`]), if it
+    /// is one.
+    fn orbit_curves(&self, zs: &[f64]) -> Option<Vec<ControlCurve>> {
+        let first = self.layers[0].origin.as_ref()?;
+        let origins: Vec<&OrbitOrigin> =
+            self.layers.iter().map(|l| l.origin.as_ref()).collect::<Option<_>>()?;
+        if !origins.iter().all(|o| o.lines_up_with(first)) {
+            return None;
+        }
+        let [w, h] = first.cell.to_array();
+        // The motif's displacement from layer to layer, shortest modulo the group lattice.
+        let steps: Vec<Vec<DVec2>> = origins
+            .windows(2)
+            .map(|o| {
+                o[0].motif
+                    .iter()
+                    .zip(&o[1].motif)
+                    .map(|(&a, &b)| first.group.shortest_displacement(b - a, w, h))
+                    .collect()
+            })
+            .collect();
+        let curves = self.layers[0]
+            .points
+            .iter()
+            .zip(&first.of_point)
+            .map(|(&p0, &(motif, linear))| {
+                let mut p = p0;
+                let mut points = vec![p.extend(zs[0])];
+                for (l, step) in steps.iter().enumerate() {
+                    p += linear * step[motif as usize];
+                    points.push(p.extend(zs[l + 1]));
+                }
+                ControlCurve::Points { points, interpolation: self.interpolation, tangents: None }
+            })
+            .collect();
+        Some(curves)
+    }
+}
+
 /// A control layer at height `z`: the orbit of `motif` under `group`, whose cell is the
 /// domain divided by `repeat = [nx, ny]` (thesis 3.4.2; [`wallpaper::orbit`]). Motif points
 /// are in domain units and wrapped into the cell.
@@ -119,8 +213,9 @@ pub fn group_layer(
         )));
     }
     let (w, h) = (domain.width() / nx as f64, domain.height() / ny as f64);
-    let points = wallpaper::orbit(group, motif, w, h, repeat)?;
-    Ok(ControlLayer { z, points })
+    let (points, of_point) = wallpaper::orbit_with_origins(group, motif, w, h, repeat)?;
+    let origin = OrbitOrigin { group, cell: DVec2::new(w, h), motif: motif.to_vec(), of_point };
+    Ok(ControlLayer { z, points, origin: Some(origin) })
 }
 
 /// Checks everything but the point counts; returns the heights with the ends snapped to
@@ -316,7 +411,7 @@ mod tests {
     }
 
     fn layer(z: f64, points: &[[f64; 2]]) -> ControlLayer {
-        ControlLayer { z, points: points.iter().map(|&p| DVec2::from(p)).collect() }
+        ControlLayer::new(z, points.iter().map(|&p| DVec2::from(p)).collect())
     }
 
     fn stack(layers: Vec<ControlLayer>, matching: Matching) -> LayerStack {
@@ -366,8 +461,8 @@ mod tests {
         top.sort_by_key(|a| (a.0 * 17) % 41);
         let s = LayerStack {
             layers: vec![
-                ControlLayer { z: 0.0, points: bottom.clone() },
-                ControlLayer { z: 1.0, points: top.iter().map(|t| t.1).collect() },
+                ControlLayer::new(0.0, bottom.clone()),
+                ControlLayer::new(1.0, top.iter().map(|t| t.1).collect()),
             ],
             matching: Matching::Nearest,
             interpolation: Interpolation::Linear,
@@ -382,6 +477,49 @@ mod tests {
         let in_order = LayerStack { matching: Matching::InOrder, ..s };
         let curves = in_order.curves(&d).expect("valid stack");
         assert!(curves.iter().any(|c| (c.eval(1.0, 1.0) - c.eval(0.0, 1.0) - shift).length() > 0.1));
+    }
+
+    #[test]
+    fn orbits_in_order_move_with_their_motif() {
+        // A p4 motif point crossing its cell's edge (y from 0.02 to -0.03) in a domain of two
+        // cells: every curve moves by its quarter turn of the motif's displacement, and the
+        // curve set is the orbit of the motif's curve (so each cell's copy is a translate).
+        let d = Domain::new(1.0, 2.0, 1.0).expect("valid domain");
+        let (m0, m1) = (DVec2::new(0.3, 0.02), DVec2::new(0.35, -0.03));
+        let s = stack(
+            vec![
+                group_layer(0.0, Group::P4, &[m0], &d, [1, 2]).expect("p4"),
+                group_layer(1.0, Group::P4, &[m1], &d, [1, 2]).expect("p4"),
+            ],
+            Matching::InOrder,
+        );
+        let curves = s.curves(&d).expect("valid stack");
+        assert_eq!(curves.len(), 8);
+        let delta = m1 - m0;
+        for (k, c) in curves.iter().enumerate() {
+            let moved = c.eval(1.0, 1.0) - c.eval(0.0, 1.0);
+            assert!((moved.length() - delta.length()).abs() < 1e-12, "curve {k} moved by {moved}");
+        }
+        // The top ends are the top layer's points, each once, modulo the domain.
+        let top = group_layer(1.0, Group::P4, &[m1], &d, [1, 2]).expect("p4").points;
+        for p in &top {
+            let hits = curves
+                .iter()
+                .filter(|c| nearest_image(c.eval(1.0, 1.0) - *p, d.size.truncate()).length() < 1e-12)
+                .count();
+            assert_eq!(hits, 1, "top point {p}");
+        }
+        // A stack mixing a group layer with plain points takes the nearest image, as before.
+        let plain = layer(1.0, &top.iter().map(|p| p.to_array()).collect::<Vec<_>>());
+        let mixed = stack(
+            vec![group_layer(0.0, Group::P4, &[m0], &d, [1, 2]).expect("p4"), plain],
+            Matching::InOrder,
+        );
+        let curves = mixed.curves(&d).expect("valid stack");
+        assert!(
+            curves.iter().any(|c| (c.eval(1.0, 1.0) - c.eval(0.0, 1.0)).length() > 0.5),
+            "the wrapped point jumps"
+        );
     }
 
     #[test]

@@ -52,7 +52,9 @@
 //!   orders meet at the least common multiple (three p4 motif points and one p6 motif point
 //!   both give 12). `"in_order"` joins point `k` of every layer into curve `k`; `"nearest"`
 //!   joins each point to its partner in the next layer under the assignment with the least
-//!   total squared displacement on the torus.
+//!   total squared displacement on the torus. Orbits of one group, cell and motif size in
+//!   every layer, in order, move with their group elements (the motif's step taken shortest
+//!   modulo the group's lattice; [`LayerStack::curves`]), so the curves keep the symmetry.
 //! - Unknown fields are errors. Numbers must be finite (JSON has no NaN; `1e999` is out of
 //!   range).
 //!
@@ -527,10 +529,7 @@ impl LayerSpec {
                 if self.repeat.is_some() {
                     return Err(bad("\"repeat\" belongs to group layers (\"group\" and \"motif\")".into()));
                 }
-                Ok((
-                    ControlLayer { z: self.z, points: points.iter().map(|&p| DVec2::from(p)).collect() },
-                    None,
-                ))
+                Ok((ControlLayer::new(self.z, points.iter().map(|&p| DVec2::from(p)).collect()), None))
             }
             (None, Some(name), Some(motif)) => {
                 let group = Group::from_name(name).map_err(|e| bad(e.to_string()))?;

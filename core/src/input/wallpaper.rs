@@ -10,7 +10,7 @@
 
 use std::collections::HashMap;
 
-use glam::DVec2;
+use glam::{DMat2, DVec2};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -308,6 +308,53 @@ impl Group {
         })
     }
 
+    /// The linear part, in domain coordinates of the cell `w x h`, of each image
+    /// [`Group::images`] makes (in the same order).
+    fn linear_parts(self, w: f64, h: f64) -> Vec<DMat2> {
+        let hexagonal = self.is_hexagonal();
+        let scale = DMat2::from_diagonal(DVec2::new(w, h));
+        let unscale = DMat2::from_diagonal(DVec2::new(1.0 / w, 1.0 / h));
+        // Fractions (s, t) -> hexagonal basis (s + t, 2t) and back.
+        let (to, from) = if hexagonal {
+            (
+                DMat2::from_cols(DVec2::new(1.0, 0.0), DVec2::new(1.0, 2.0)),
+                DMat2::from_cols(DVec2::new(1.0, 0.0), DVec2::new(-0.5, 0.5)),
+            )
+        } else {
+            (DMat2::IDENTITY, DMat2::IDENTITY)
+        };
+        self.centring()
+            .iter()
+            .flat_map(|_| {
+                self.ops().iter().map(|o| {
+                    let [a, b, c, d] = o.m.map(f64::from);
+                    let m = DMat2::from_cols(DVec2::new(a, c), DVec2::new(b, d));
+                    scale * from * m * to * unscale
+                })
+            })
+            .collect()
+    }
+
+    /// The shortest of the displacements `d + lattice translation` (the cell `w x h` and its
+    /// centring), the first of equals in a fixed order.
+    pub fn shortest_displacement(self, d: DVec2, w: f64, h: f64) -> DVec2 {
+        let cell = DVec2::new(w, h);
+        let base = d - (d / cell).round() * cell;
+        let mut best = base;
+        for c in self.centring() {
+            let c = DVec2::from(c.map(f64::from)) * 0.5 * cell;
+            for i in -1..=1 {
+                for j in -1..=1 {
+                    let x = base - c + cell * DVec2::new(f64::from(i), f64::from(j));
+                    if x.length_squared() < best.length_squared() {
+                        best = x;
+                    }
+                }
+            }
+        }
+        best
+    }
+
     /// Checks that `w x h` is a cell this group can act on.
     fn check_cell(self, w: f64, h: f64) -> Result<()> {
         if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
@@ -347,6 +394,22 @@ impl Group {
 /// p4, p4m, p4g, a cell of aspect other than `1 : sqrt(3)` for the hexagonal groups, an
 /// empty motif, a non-finite motif point, or a zero in `repeat`.
 pub fn orbit(group: Group, motif: &[DVec2], w: f64, h: f64, repeat: [usize; 2]) -> Result<Vec<DVec2>> {
+    Ok(orbit_with_origins(group, motif, w, h, repeat)?.0)
+}
+
+/// Where each point of an [`orbit`] came from: the index of its motif point and the linear
+/// part (domain coordinates) of the group element that made it.
+pub type PointOrigin = (u32, DMat2);
+
+/// [`orbit`], and for every point its [`PointOrigin`] (translates into the other cells share
+/// their point's origin).
+pub fn orbit_with_origins(
+    group: Group,
+    motif: &[DVec2],
+    w: f64,
+    h: f64,
+    repeat: [usize; 2],
+) -> Result<(Vec<DVec2>, Vec<PointOrigin>)> {
     group.check_cell(w, h)?;
     let name = group.name();
     if motif.is_empty() {
@@ -368,9 +431,13 @@ pub fn orbit(group: Group, motif: &[DVec2], w: f64, h: f64, repeat: [usize; 2]) 
     }
 
     let mut points = CellPoints::new(cell, COINCIDENCE * w.min(h));
-    for &p in motif {
-        for q in group.images(wrap(p, cell) / cell) {
-            points.insert(wrap(q * cell, cell));
+    let linear = group.linear_parts(w, h);
+    let mut origins = Vec::new();
+    for (i, &p) in motif.iter().enumerate() {
+        for (q, &l) in group.images(wrap(p, cell) / cell).zip(&linear) {
+            if points.insert(wrap(q * cell, cell)) {
+                origins.push((i as u32, l));
+            }
         }
     }
     let base = points.points;
@@ -386,13 +453,15 @@ pub fn orbit(group: Group, motif: &[DVec2], w: f64, h: f64, repeat: [usize; 2]) 
                 base.len()
             ))
         })?;
+    let mut of_point = Vec::with_capacity(out.capacity());
     for iy in 0..ny {
         for ix in 0..nx {
             let offset = cell * DVec2::new(ix as f64, iy as f64);
             out.extend(base.iter().map(|&p| wrap(p + offset, domain)));
+            of_point.extend_from_slice(&origins);
         }
     }
-    Ok(out)
+    Ok((out, of_point))
 }
 
 /// `p` wrapped into `[0, period.x) x [0, period.y)`.
@@ -427,8 +496,9 @@ impl CellPoints {
         Self { cell, tolerance, buckets, grid: HashMap::new(), points: Vec::new() }
     }
 
-    /// Adds `p` (wrapped into the cell) unless a point within the tolerance is there already.
-    fn insert(&mut self, p: DVec2) {
+    /// Adds `p` (wrapped into the cell) unless a point within the tolerance is there already;
+    /// returns whether it was added.
+    fn insert(&mut self, p: DVec2) -> bool {
         let key: [i64; 2] = std::array::from_fn(|k| {
             ((p[k] / self.cell[k] * self.buckets[k] as f64) as i64).clamp(0, self.buckets[k] - 1)
         });
@@ -442,6 +512,7 @@ impl CellPoints {
             self.grid.entry(key).or_default().push(self.points.len());
             self.points.push(p);
         }
+        !seen
     }
 }
 
@@ -535,6 +606,48 @@ mod tests {
             let all = orbit(g, &generic(g), c.x, c.y, [1, 1]).expect("valid");
             assert_eq!(all.len(), 3 * g.order(), "{}", g.name());
         }
+    }
+
+    #[test]
+    fn origins_give_each_points_element() {
+        // Moving the motif by a small `delta` moves point k of the orbit by `linear_k delta`
+        // (modulo the cell: a point may wrap), and each linear part is orthogonal.
+        for g in Group::ALL {
+            let c = cell(g);
+            let motif = generic(g);
+            let delta = DVec2::new(0.013, -0.007);
+            let moved: Vec<DVec2> = motif.iter().map(|&p| p + delta).collect();
+            let (a, origins) = orbit_with_origins(g, &motif, c.x, c.y, [2, 1]).expect("valid");
+            let (b, again) = orbit_with_origins(g, &moved, c.x, c.y, [2, 1]).expect("valid");
+            assert_eq!(origins.len(), a.len(), "{}", g.name());
+            for (k, (&(m, l), &(m2, l2))) in origins.iter().zip(&again).enumerate() {
+                assert_eq!(m, m2);
+                assert!(l.abs_diff_eq(l2, 1e-15));
+                assert!((l.transpose() * l).abs_diff_eq(DMat2::IDENTITY, 1e-12), "{}: {l:?}", g.name());
+                let d = b[k] - a[k] - l * delta;
+                assert!((d - (d / c).round() * c).length() < 1e-12, "{} point {k}: off by {d}", g.name());
+            }
+            let motif_of: Vec<u32> = origins.iter().map(|o| o.0).collect();
+            assert!(motif_of.iter().all(|&m| (m as usize) < motif.len()));
+        }
+    }
+
+    #[test]
+    fn shortest_displacements_are_shortest_modulo_the_lattice() {
+        let c = cell(Group::P6);
+        // (0.9, 0) is (-0.1, 0) modulo w; (0.45, 0.8) is (-0.05, -0.066) modulo the centring.
+        let d = Group::P6.shortest_displacement(DVec2::new(0.9, 0.0), c.x, c.y);
+        assert!((d - DVec2::new(-0.1, 0.0)).length() < 1e-12, "{d}");
+        let d = Group::P6.shortest_displacement(DVec2::new(0.45, 0.8), c.x, c.y);
+        assert!((d - DVec2::new(-0.05, 0.8 - 0.5 * c.y)).length() < 1e-12, "{d}");
+        // Without centring only the cell's own translations count.
+        let d = Group::P2.shortest_displacement(DVec2::new(0.45, 0.8), 1.0, 1.6);
+        assert!(
+            (d - DVec2::new(0.45, -0.8)).length() < 1e-12 || (d - DVec2::new(0.45, 0.8)).length() < 1e-12,
+            "{d}"
+        );
+        let d = Group::P2.shortest_displacement(DVec2::new(0.2, -1.5), 1.0, 1.6);
+        assert!((d - DVec2::new(0.2, 0.1)).length() < 1e-12, "{d}");
     }
 
     #[test]

@@ -19,6 +19,7 @@
 //!    check: tests/loft_oracle.rs).
 
 mod delaunay;
+mod symmetry;
 
 use rustc_hash::FxHashMap as HashMap;
 use std::sync::Arc;
@@ -180,6 +181,15 @@ pub fn build(
     let events = layers.events(&sites, &slabs, eps)?;
 
     let mut keep = decimate(&slabs, &layers, TARGET * tolerance);
+    // Every decision about a path vertex is made the same for its whole orbit under the
+    // symmetries of the curves, so tiles of one orbit come out congruent (symmetry.rs).
+    let symmetry = symmetry::Symmetry::detect(&sites);
+    let orbits: Vec<Vec<u32>> = if symmetry.len() > 1 {
+        slabs.par_iter().map(|s| symmetry.orbits(&s.tri)).collect()
+    } else {
+        Vec::new()
+    };
+    symmetry::symmetrize(&mut keep, &orbits);
     let corners = corners_by_site(&slabs, n);
     // Put back the path vertices that a side face needs to stay within the tolerance of the
     // true surface (decimation judges each path alone); only vertices are added, so this
@@ -201,6 +211,10 @@ pub fn build(
                     next.extend(slabs[s as usize].tri.triangles[t as usize].iter().map(|v| v.site));
                 }
             }
+        }
+        for (s, t) in symmetry::symmetrize(&mut keep, &orbits) {
+            changed = true;
+            next.extend(slabs[s as usize].tri.triangles[t as usize].iter().map(|v| v.site));
         }
         next.sort_unstable();
         next.dedup();
