@@ -86,6 +86,34 @@ fn plain_weave_tiles_are_congruent() {
 }
 
 #[test]
+fn satin_tiles_are_the_two_shapes_its_symmetry_predicts() {
+    // The five-end satin (W[r][c] = 1 iff c = 2r mod 5) is mapped onto itself by the shift
+    // (1 row, 2 columns), which makes the 5 warp-over crossings one orbit and the 20 others
+    // four; a quarter turn about z with the faces swapped (z -> T - z; an improper map, and
+    // mirror images count as one shape) takes the sinker 1 column past its row's riser to
+    // the one 3 past, then 4, then 2: the four join. So 2 shapes, of 5 and 20 tiles, at any
+    // spacing (spacings whose bar length divided by them rounds either side of a whole
+    // number used to sample congruent bars differently: 6 or 19 shapes).
+    for join in [0.0, 1.0, 2.0] {
+        for spacing in [0.05, 0.04, 0.1, 0.07] {
+            let (a, _) = preset::generate(
+                "satin",
+                &params(&[("join", join), ("spacing", spacing)]),
+                Control::default(),
+            )
+            .expect("valid");
+            let classes = a.shape_classes();
+            let mut sizes: Vec<usize> = classes.classes.iter().map(|c| c.members.len()).collect();
+            sizes.sort_unstable();
+            assert_eq!(sizes, [5, 20], "join {join} spacing {spacing}");
+            // The warp-over crossings (one per row, at column 2r) are the class of 5.
+            let riser = classes.class_of[0];
+            assert_eq!(classes.classes[riser].members.len(), 5, "tile 0 (row 0, column 0) is warp-over");
+        }
+    }
+}
+
+#[test]
 fn satin_joins_all_tile() {
     for join in [0.0, 1.0, 2.0] {
         let (a, _) =

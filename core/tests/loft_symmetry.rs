@@ -200,3 +200,21 @@ fn repeated_cells_and_hermite_curves_keep_the_symmetry() {
         check(c);
     }
 }
+
+#[test]
+fn p4_preset_motions_of_half_a_cell_keep_one_shape() {
+    // x2 = 0.7, y2 = 0.6 moves the motif by exactly half a cell each way from (0.2, 0.1): a tie
+    // between two routes, which used to be broken differently for each image (4 shapes);
+    // x2 = 0.6, y2 = 0.45 used to give an invalid assembly.
+    use tessera_core::preset::Params;
+    for (x2, y2) in [(0.7, 0.6), (0.6, 0.45)] {
+        let mut params = Params::new();
+        params.insert("x2".into(), x2);
+        params.insert("y2".into(), y2);
+        let design = build(&Source::Preset { name: "p4".into(), params }, [1, 1], Control::default())
+            .unwrap_or_else(|e| panic!("p4 x2 = {x2}, y2 = {y2}: {e}"));
+        let report = design.report(0.0);
+        assert!(report.valid, "x2 = {x2}, y2 = {y2}: {}", report.summary());
+        assert_eq!(report.unique_shapes, 1, "x2 = {x2}, y2 = {y2}");
+    }
+}

@@ -66,7 +66,7 @@ impl Skeleton {
 
     /// How many samples [`Skeleton::sample`] makes at spacing `h` (before merging), saturating.
     pub fn sample_count(&self, h: f64) -> u64 {
-        let steps = |l: f64| (l / h).ceil().min(1e12) as u64;
+        let steps = |l: f64| steps(l, h).min(1e12) as u64;
         let seg: u64 = self.segments.iter().map(|s| steps((s[1] - s[0]).length()) + 1).sum();
         let tri: u64 = self
             .triangles
@@ -79,12 +79,13 @@ impl Skeleton {
         seg.saturating_add(tri)
     }
 
-    /// Sample points at spacing at most `h`: segment ends and triangle corners exactly,
-    /// interior points evenly; points of the skeleton closer than `1e-6 h` are merged.
+    /// Sample points at spacing at most `h` (to rounding: see [`steps`]): segment ends and
+    /// triangle corners exactly, interior points evenly; points of the skeleton closer than
+    /// `1e-6 h` are merged.
     pub fn sample(&self, h: f64) -> Vec<DVec3> {
         let mut out = Vec::new();
         for s in &self.segments {
-            let n = ((s[1] - s[0]).length() / h).ceil().max(1.0) as usize;
+            let n = steps((s[1] - s[0]).length(), h) as usize;
             out.push(s[0]);
             for k in 1..n {
                 out.push(s[0].lerp(s[1], k as f64 / n as f64));
@@ -92,7 +93,7 @@ impl Skeleton {
             out.push(s[1]);
         }
         for t in &self.triangles {
-            let n = (edge_max(t) / h).ceil().max(1.0) as usize;
+            let n = steps(edge_max(t), h) as usize;
             for i in 0..=n {
                 for j in 0..=n - i {
                     let p = match (i, j) {
@@ -128,6 +129,18 @@ impl Skeleton {
             }
         })
     }
+}
+
+/// Relative slack of [`steps`]: a length within this of a whole number of spacings counts
+/// as that number.
+const STEP_SLACK: f64 = 1e-9;
+
+/// Intervals of at most `h` (at least 1) that a length `l` is divided into. A length that is
+/// a whole number of spacings up to rounding gets that number, whatever the rounding: bars of
+/// one design at different places (`1.9 - 1.1` is `0.7999999999999998`, `0.9 - 0.1` is
+/// `0.8`) are sampled alike, so congruent skeletons give congruent samples and tiles.
+fn steps(l: f64, h: f64) -> f64 {
+    (l / h * (1.0 - STEP_SLACK)).ceil().max(1.0)
 }
 
 fn edge_max(t: &[DVec3; 3]) -> f64 {
@@ -182,4 +195,31 @@ fn merge_close(points: Vec<DVec3>, tol: f64) -> Vec<DVec3> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lengths_of_whole_spacings_get_that_many_steps_whatever_the_rounding() {
+        // 0.8 / 0.05 is 16.000000000000004 and (1.9 - 1.1) / 0.05 is 15.999999999999996:
+        // both bars are 16 spacings long.
+        assert_eq!(steps(0.8, 0.05), 16.0);
+        assert_eq!(steps(1.9 - 1.1, 0.05), 16.0);
+        assert_eq!(steps(0.8 + 1e-6, 0.05), 17.0, "a real excess still adds a step");
+        assert_eq!(steps(1e-9, 0.05), 1.0);
+        // Two copies of one bar, at different places, give translated samples.
+        let bar = |x: f64| Skeleton {
+            segments: vec![[DVec3::new(x - 0.4, 0.5, 0.1), DVec3::new(x + 0.4, 0.5, 0.1)]],
+            ..Default::default()
+        };
+        let (a, b) = (bar(0.5).sample(0.05), bar(1.5).sample(0.05));
+        assert_eq!(a.len(), 17);
+        assert_eq!(a.len(), b.len());
+        for (p, q) in a.iter().zip(&b) {
+            assert!((*q - *p - DVec3::X).length() < 1e-12);
+        }
+        assert_eq!(bar(0.5).sample_count(0.05), 17);
+    }
 }

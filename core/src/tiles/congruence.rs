@@ -871,6 +871,22 @@ mod tests {
     }
 
     #[test]
+    fn satin_tiles_without_mirror_images_are_still_two_shapes() {
+        // The map of the five-end satin that joins its four orbits of warp-under crossings
+        // (a quarter turn about z with z -> T - z, tests/gat.rs) is improper, yet the tiles
+        // are properly congruent too: each is its own mirror image up to a motion (achiral),
+        // so one mould serves all twenty.
+        let params = [("spacing".to_string(), 0.05)].into_iter().collect();
+        let (a, _) =
+            crate::preset::generate("satin", &params, crate::job::Control::default()).expect("satin");
+        let tol = crate::tiles::CONGRUENCE_TOLERANCE * a.domain.size.length();
+        let mut sizes: Vec<usize> =
+            shape_classes(&a.tiles, tol, false).classes.iter().map(|c| c.members.len()).collect();
+        sizes.sort_unstable();
+        assert_eq!(sizes, [5, 20]);
+    }
+
+    #[test]
     fn thousands_of_copies_give_three_classes() {
         let mut rng = Rng(11);
         let shapes = [irregular(12), hex_prism(), block(0.5, 1.0, 1.5)];
