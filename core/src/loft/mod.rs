@@ -22,6 +22,7 @@ mod delaunay;
 mod symmetry;
 
 use rustc_hash::FxHashMap as HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use glam::{DVec2, DVec3};
@@ -55,6 +56,12 @@ const MAX_DEPTH: u32 = 12;
 /// samples still stays within the tolerance (the oracle in `tests/loft_oracle.rs` measures
 /// the whole surface).
 const TARGET: f64 = 0.9;
+
+/// The slabs the refinement has made (all threads together) and how many fit the budget.
+struct Budget {
+    made: AtomicUsize,
+    limit: usize,
+}
 
 /// One slab: a constant triangulation between two heights.
 #[derive(Clone, Debug)]
@@ -146,33 +153,44 @@ pub fn build(
     }
     control.checkpoint(0.3)?;
 
-    // Refine slabs whose Voronoi vertex paths leave their chords.
+    // Refine slabs whose Voronoi vertex paths leave their chords. The slabs made so far are
+    // counted across threads, so a request past the budget (layers, or the triangles of
+    // every slab's side faces before decimation) stops as soon as it is known to be one,
+    // not after the whole refinement: the estimate in the error is then a lower bound.
+    let per_slab = 2 * 3 * 2 * n as u64;
+    let budget = Budget {
+        made: AtomicUsize::new(0),
+        limit: options
+            .max_layers
+            .min(usize::try_from(options.max_triangles / per_slab).unwrap_or(usize::MAX)),
+    };
     let refined: Vec<Result<Vec<Slab>>> = slabs
         .into_par_iter()
         .map(|s| {
             let mut out = Vec::new();
-            refine(&sites, s, TARGET * tolerance, eps, 0, &mut out)?;
+            refine(&sites, s, TARGET * tolerance, eps, 0, &budget, &mut out)?;
             Ok(out)
         })
         .collect();
+    if budget.made.load(Ordering::Relaxed) > budget.limit {
+        let at_least = budget.limit as u64 + 1;
+        return Err(if at_least > options.max_layers as u64 {
+            Error::Budget {
+                what: "layers (at least)".into(),
+                requested: at_least + 1,
+                limit: options.max_layers as u64,
+            }
+        } else {
+            Error::Budget {
+                what: format!("triangles before decimation (at least; {per_slab} per layer)"),
+                requested: at_least * per_slab,
+                limit: options.max_triangles,
+            }
+        });
+    }
     let mut slabs: Vec<Slab> = Vec::new();
     for r in refined {
         slabs.extend(r?);
-    }
-    if slabs.len() > options.max_layers {
-        return Err(Error::Budget {
-            what: "layers".into(),
-            requested: slabs.len() as u64 + 1,
-            limit: options.max_layers as u64,
-        });
-    }
-    let estimate = slabs.len() as u64 * 2 * 3 * 2 * n as u64;
-    if estimate > options.max_triangles {
-        return Err(Error::Budget {
-            what: "triangles".into(),
-            requested: estimate,
-            limit: options.max_triangles,
-        });
     }
     control.checkpoint(0.5)?;
 
@@ -184,7 +202,7 @@ pub fn build(
     // Every decision about a path vertex is made the same for its whole orbit under the
     // symmetries of the curves, so tiles of one orbit come out congruent (symmetry.rs).
     let symmetry = symmetry::Symmetry::detect(&sites);
-    let orbits: Vec<Vec<u32>> = if symmetry.len() > 1 {
+    let orbits: Vec<Vec<u32>> = if symmetry.order() > 1 {
         slabs.par_iter().map(|s| symmetry.orbits(&s.tri)).collect()
     } else {
         Vec::new()
@@ -393,13 +411,18 @@ fn refine(
     tolerance: f64,
     eps: f64,
     depth: u32,
+    budget: &Budget,
     out: &mut Vec<Slab>,
 ) -> Result<()> {
+    if budget.made.load(Ordering::Relaxed) > budget.limit {
+        // Past the budget (the caller names it): stop here.
+        return Ok(());
+    }
     if depth < MAX_DEPTH && missed_event(sites, &slab, eps) {
         let parts = sweep_with(sites, slab.z0, slab.z1, eps, 64)?;
         if parts.len() > 1 || parts[0].tri.triangles != slab.tri.triangles {
             for part in parts {
-                refine(sites, part, tolerance, eps, depth + 1, out)?;
+                refine(sites, part, tolerance, eps, depth + 1, budget, out)?;
             }
             return Ok(());
         }
@@ -439,9 +462,10 @@ fn refine(
     if needs_split {
         let lower = Slab { z0: slab.z0, z1: zm, tri: slab.tri.clone() };
         let upper = Slab { z0: zm, z1: slab.z1, tri: slab.tri };
-        refine(sites, lower, tolerance, eps, depth + 1, out)?;
-        refine(sites, upper, tolerance, eps, depth + 1, out)?;
+        refine(sites, lower, tolerance, eps, depth + 1, budget, out)?;
+        refine(sites, upper, tolerance, eps, depth + 1, budget, out)?;
     } else {
+        budget.made.fetch_add(1, Ordering::Relaxed);
         out.push(slab);
     }
     Ok(())

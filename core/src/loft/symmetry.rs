@@ -16,8 +16,9 @@
 use glam::{DMat2, DVec2};
 use rustc_hash::FxHashMap as HashMap;
 
-use super::delaunay::{add, sub, EdgeKey, PeriodicTriangulation, VRef};
+use super::delaunay::{sub, EdgeKey, PeriodicTriangulation, VRef};
 use super::Sites;
+use crate::geom::nearest_image;
 
 /// Relative (of the mean site spacing) distance within which an image of a site must land
 /// on a site for the map to count as a symmetry.
@@ -26,28 +27,28 @@ const MATCH: f64 = 1e-9;
 /// Most distinct curve knots used as check heights (evenly chosen beyond it).
 const MAX_KNOT_HEIGHTS: usize = 32;
 
-/// Lattice offsets `-R..=R` in each axis whose image under each element is tabulated.
-const TABULATED: i32 = 3;
-
 /// One symmetry `x -> linear x + shift` of the periodic site set, at every height.
 struct Element {
     linear: DMat2,
-    /// The translation part (the maps of vertices need only `image` and `offsets`; the tests
-    /// read it).
-    #[cfg_attr(not(test), allow(dead_code))]
     shift: DVec2,
-    /// `image[i] = (j, d)`: the element maps site `i` onto site `j` in cell `d`.
-    image: Vec<VRef>,
     /// Whether the element reverses orientation.
     mirror: bool,
-    /// For lattice offsets `o` in `-TABULATED..=TABULATED`: the translation element `tau`
-    /// and cells `m` with `linear L(o) = shift(tau) + L(m)`.
-    offsets: Vec<(u32, [i32; 2])>,
 }
 
-/// The symmetries found (the identity first).
+/// A generating set of the symmetries found: generators of the translations (modulo the
+/// domain lattice) and one element for each other linear part. Orbits are the connected
+/// components of the generators' images, so the work and memory grow with the number of
+/// generators (a handful), not with the order of the group (thousands of translations for a
+/// large periodic pattern in one domain).
 pub(super) struct Symmetry {
-    elements: Vec<Element>,
+    generators: Vec<Element>,
+    /// How many elements the generated group has, modulo the domain lattice.
+    order: usize,
+    /// The sites at `z = 0`, bucketed: vertices are mapped by looking up their image there.
+    at0: Vec<DVec2>,
+    buckets: Buckets,
+    period: DVec2,
+    tol: f64,
 }
 
 /// The linear parts tried: rotations by multiples of 60 and 90 degrees and mirrors in lines
@@ -127,11 +128,12 @@ impl Symmetry {
     /// cells; it still maps every tile onto a congruent tile.) The check heights are `0`,
     /// `T`, the curve knots, eight even heights, and a point inside every interval between
     /// those.
+    ///
+    /// Only generators are verified: a translation is tried only when the group found so far
+    /// does not already take site 0 to its site, and each other linear part only until one
+    /// element with it is found (the rest are that element and the translations).
     pub(super) fn detect(sites: &Sites) -> Self {
         let n = sites.curves.len();
-        if n == 0 {
-            return Self { elements: Vec::new() };
-        }
         let period = sites.period();
         let t = sites.domain.thickness();
         let tol = MATCH * (period.x * period.y / n.max(1) as f64).sqrt();
@@ -150,96 +152,105 @@ impl Symmetry {
         zs.extend(inner);
         let at: Vec<Vec<DVec2>> = zs.iter().map(|&z| sites.at(z)).collect();
         let buckets = Buckets::new(&at[0], period);
+        let mut symmetry =
+            Symmetry { generators: Vec::new(), order: 1, at0: at[0].clone(), buckets, period, tol };
+        if n == 0 {
+            return symmetry;
+        }
 
         // Where `linear x + shift` takes each site, if onto a site at every height (in the
         // same cell throughout: curves are continuous).
-        let check = |linear: DMat2, shift: DVec2| -> Option<Vec<VRef>> {
+        let check = |symmetry: &Symmetry, linear: DMat2, shift: DVec2| -> Option<Vec<u32>> {
             let mut image = Vec::with_capacity(n);
             for i in 0..n {
-                let v = buckets.find(&at[0], linear * at[0][i] + shift, tol)?;
+                let v = symmetry.buckets.find(&at[0], linear * at[0][i] + shift, tol)?;
                 let cell = sites.domain.lattice(v.off[0], v.off[1]);
                 for level in &at[1..] {
                     if (linear * level[i] + shift - level[v.site as usize] - cell).length() > tol {
                         return None;
                     }
                 }
-                image.push(v);
+                image.push(v.site);
             }
             Some(image)
         };
-        let mut found: Vec<(DMat2, DVec2, bool, Vec<VRef>)> = Vec::new();
-        for (linear, mirror) in candidate_linear_parts() {
-            for j in 0..n {
-                let shift = at[0][j] - linear * at[0][0];
-                if let Some(image) = check(linear, shift) {
-                    found.push((linear, shift, mirror, image));
+        // Translations, shortest first: `reached[j]` when the translations found take site 0
+        // to site j (then the translation to j is one of them).
+        let mut order: Vec<usize> = (1..n).collect();
+        let length = |j: usize| nearest_image(at[0][j] - at[0][0], period).length_squared();
+        order.sort_by(|&a, &b| length(a).total_cmp(&length(b)).then(a.cmp(&b)));
+        let mut reached = vec![false; n];
+        reached[0] = true;
+        let mut permutations: Vec<Vec<u32>> = Vec::new();
+        for j in order {
+            if reached[j] {
+                continue;
+            }
+            let shift = at[0][j] - at[0][0];
+            let Some(image) = check(&symmetry, DMat2::IDENTITY, shift) else { continue };
+            symmetry.generators.push(Element { linear: DMat2::IDENTITY, shift, mirror: false });
+            permutations.push(image);
+            // The orbit of site 0 under the translations so far.
+            let mut stack = vec![0u32];
+            reached.iter_mut().for_each(|r| *r = false);
+            reached[0] = true;
+            while let Some(i) = stack.pop() {
+                for p in &permutations {
+                    let k = p[i as usize];
+                    if !std::mem::replace(&mut reached[k as usize], true) {
+                        stack.push(k);
+                    }
                 }
             }
         }
-        // The translations come first (the identity, site 0 onto itself, first of all).
-        let translations: Vec<usize> = (0..found.len()).filter(|&k| found[k].0 == DMat2::IDENTITY).collect();
-        let translation_of = |u: DVec2| -> Option<(u32, [i32; 2])> {
-            translations.iter().find_map(|&k| {
-                let d = (u - found[k].1) / period;
-                let m = d.round();
-                (((d - m) * period).length() <= tol).then_some((k as u32, [m.x as i32, m.y as i32]))
-            })
+        let translations = reached.iter().filter(|&&r| r).count();
+        // Whether the translation by `u` is one of them (`u` takes site 0 onto a reached site,
+        // and then it is the translation to that site).
+        let is_translation = |symmetry: &Symmetry, u: DVec2| -> bool {
+            symmetry.buckets.find(&at[0], at[0][0] + u, tol).is_some_and(|v| reached[v.site as usize])
         };
-        let side = 2 * TABULATED + 1;
-        let mut elements = Vec::with_capacity(found.len());
-        for (linear, shift, mirror, image) in &found {
-            // The element must map lattice translations onto translation symmetries, or
-            // images of sites in other cells would not be sites.
-            let offsets: Option<Vec<(u32, [i32; 2])>> = (0..side * side)
-                .map(|k| {
-                    let o = [k % side - TABULATED, k / side - TABULATED];
-                    translation_of(*linear * sites.domain.lattice(o[0], o[1]))
-                })
-                .collect();
-            if let Some(offsets) = offsets {
-                elements.push(Element {
-                    linear: *linear,
-                    shift: *shift,
-                    image: image.clone(),
-                    mirror: *mirror,
-                    offsets,
-                });
+        let mut cosets = 1;
+        for (linear, mirror) in candidate_linear_parts().into_iter().skip(1) {
+            // Images of lattice vectors must be translation symmetries.
+            let lattice_ok = [(1, 0), (0, 1)]
+                .into_iter()
+                .all(|(a, b)| is_translation(&symmetry, linear * sites.domain.lattice(a, b)));
+            if !lattice_ok {
+                continue;
+            }
+            let found = (0..n).find_map(|j| {
+                let shift = at[0][j] - linear * at[0][0];
+                check(&symmetry, linear, shift).map(|_| shift)
+            });
+            if let Some(shift) = found {
+                symmetry.generators.push(Element { linear, shift, mirror });
+                cosets += 1;
             }
         }
-        // Translation indices refer to `found`; elements keep all of them (the identity maps
-        // the lattice onto itself, so every translation passes), so the indices agree.
-        debug_assert!(translations
-            .iter()
-            .all(|&k| k < elements.len() && elements[k].linear == DMat2::IDENTITY));
-        Self { elements }
+        symmetry.order = translations * cosets;
+        symmetry
     }
 
-    /// Number of elements (at least 1: the identity).
-    pub(super) fn len(&self) -> usize {
-        self.elements.len()
+    /// Number of symmetries (modulo the domain lattice; 1: only the identity).
+    pub(super) fn order(&self) -> usize {
+        self.order
     }
 
-    /// The image of vertex `v` under element `g`.
+    /// The image of vertex `v` under generator `g`: looked up where the map puts it at
+    /// `z = 0` (the map was checked at every height, so the vertex is the same everywhere).
     fn map(&self, g: usize, v: VRef) -> Option<VRef> {
-        let e = &self.elements[g];
-        let base = *e.image.get(v.site as usize)?;
-        let r = TABULATED;
-        if v.off.iter().any(|o| !(-r..=r).contains(o)) {
-            return None;
-        }
-        let side = 2 * r + 1;
-        let (tau, m) = e.offsets[((v.off[1] + r) * side + v.off[0] + r) as usize];
-        // linear (c_i + L(o)) + shift = c_j + L(d) + shift(tau) + L(m) = tau(c_j) + L(d + m).
-        let moved = self.elements[tau as usize].image[base.site as usize];
-        Some(VRef { site: moved.site, off: add(add(moved.off, base.off), m) })
+        let e = &self.generators[g];
+        let p = self.at0.get(v.site as usize)?
+            + self.period * DVec2::new(f64::from(v.off[0]), f64::from(v.off[1]));
+        self.buckets.find(&self.at0, e.linear * p + e.shift, self.tol)
     }
 
-    /// The triangle that element `g` maps triangle `t` of `tri` onto, if `tri` holds it
+    /// The triangle that generator `g` maps triangle `t` of `tri` onto, if `tri` holds it
     /// (co-circular sites may be split along the other diagonal in the image).
     fn image_triangle(&self, g: usize, tri: &PeriodicTriangulation, t: u32) -> Option<u32> {
         let src = tri.triangles[t as usize];
         let mut w = [self.map(g, src[0])?, self.map(g, src[1])?, self.map(g, src[2])?];
-        if self.elements[g].mirror {
+        if self.generators[g].mirror {
             w.swap(1, 2);
         }
         let (t2, k2) = tri.edge(EdgeKey::of(w[0], w[1]))?;
@@ -249,8 +260,8 @@ impl Symmetry {
             .then_some(t2)
     }
 
-    /// For every triangle of `tri`, a label shared by its whole orbit (the smallest triangle
-    /// index of the orbit, once the labels are flattened).
+    /// For every triangle of `tri`, a label shared by its whole orbit: the smallest triangle
+    /// index of the connected component of the generators' images.
     pub(super) fn orbits(&self, tri: &PeriodicTriangulation) -> Vec<u32> {
         let nt = tri.triangles.len();
         let mut parent: Vec<u32> = (0..nt as u32).collect();
@@ -261,31 +272,17 @@ impl Symmetry {
             }
             x
         }
-        if self.len() > 1 {
-            let mut seen = vec![false; nt];
-            for t in 0..nt as u32 {
-                if seen[t as usize] {
-                    continue;
-                }
-                seen[t as usize] = true;
-                for g in 1..self.len() {
-                    let Some(t2) = self.image_triangle(g, tri, t) else { continue };
-                    seen[t2 as usize] = true;
-                    let (a, b) = (root(&mut parent, t), root(&mut parent, t2));
-                    if a != b {
-                        let (lo, hi) = (a.min(b), a.max(b));
-                        parent[hi as usize] = lo;
-                    }
+        for t in 0..nt as u32 {
+            for g in 0..self.generators.len() {
+                let Some(t2) = self.image_triangle(g, tri, t) else { continue };
+                let (a, b) = (root(&mut parent, t), root(&mut parent, t2));
+                if a != b {
+                    let (lo, hi) = (a.min(b), a.max(b));
+                    parent[hi as usize] = lo;
                 }
             }
         }
         (0..nt as u32).map(|t| root(&mut parent, t)).collect()
-    }
-
-    /// The linear part and shift of element `g`.
-    #[cfg(test)]
-    fn affine(&self, g: usize) -> (DMat2, DVec2) {
-        (self.elements[g].linear, self.elements[g].shift)
     }
 }
 
@@ -356,9 +353,9 @@ mod tests {
         ] {
             let (d, curves) = stack(group, cell, repeat, &[a, b]);
             let sym = detect(d, &curves);
-            assert_eq!(sym.len(), elements, "{}", group.name());
-            assert_eq!(sym.affine(0), (DMat2::IDENTITY, DVec2::ZERO), "identity first");
-            let mirrors = (0..sym.len()).filter(|&g| sym.elements[g].mirror).count();
+            assert_eq!(sym.order(), elements, "{}", group.name());
+            assert!(sym.generators.len() <= 16, "{}: {} generators", group.name(), sym.generators.len());
+            let mirrors = sym.generators.iter().filter(|g| g.mirror).count();
             let has_mirrors = matches!(group, Group::P6m | Group::P4g | Group::Pgg | Group::Cmm);
             assert_eq!(mirrors > 0, has_mirrors, "{}: mirrors {mirrors}", group.name());
         }
@@ -376,11 +373,12 @@ mod tests {
         let sym = Symmetry::detect(&sites);
         for z in [0.0, 0.123, 0.77, 1.0] {
             let p = sites.at(z);
-            for g in 0..sym.len() {
-                let (linear, shift) = sym.affine(g);
+            assert!(!sym.generators.is_empty());
+            for g in 0..sym.generators.len() {
+                let (linear, shift) = (sym.generators[g].linear, sym.generators[g].shift);
                 for i in 0..p.len() {
                     for o in [[0, 0], [1, 0], [0, -1], [2, 1]] {
-                        let v = sym.map(g, VRef { site: i as u32, off: o }).expect("tabulated offset");
+                        let v = sym.map(g, VRef { site: i as u32, off: o }).expect("a site");
                         let image = linear * sites.pos(VRef { site: i as u32, off: o }, z) + shift;
                         assert!(
                             (image - sites.pos(v, z)).length() < 1e-12,
@@ -406,15 +404,15 @@ mod tests {
                 ControlCurve::line(p, p + DVec2::new(next() - 0.5, next() - 0.5) * 0.1, 1.0)
             })
             .collect();
-        assert_eq!(detect(d, &curves).len(), 1);
+        assert_eq!(detect(d, &curves).order(), 1);
         // A p4 stack with one curve moved by 1e-6 of the spacing at the top is no longer p4.
         let (d, mut curves) =
             stack(Group::P4, DVec2::ONE, [1, 1], &[&[DVec2::new(0.2, 0.1)], &[DVec2::new(0.25, 0.1)]]);
-        assert_eq!(detect(d, &curves).len(), 4);
+        assert_eq!(detect(d, &curves).order(), 4);
         let p = curves[1].eval(0.0, 1.0);
         let q = curves[1].eval(1.0, 1.0) + DVec2::new(5e-7, 0.0);
         curves[1] = ControlCurve::line(p, q, 1.0);
-        assert_eq!(detect(d, &curves).len(), 1, "only the identity maps the moved curve");
+        assert_eq!(detect(d, &curves).order(), 1, "only the identity maps the moved curve");
     }
 
     #[test]
@@ -439,7 +437,7 @@ mod tests {
             for t in 0..tri.triangles.len() as u32 {
                 assert!(orbits[t as usize] <= t, "labels are the smallest member");
                 let images: Vec<Option<u32>> =
-                    (0..sym.len()).map(|g| sym.image_triangle(g, &tri, t)).collect();
+                    (0..sym.generators.len()).map(|g| sym.image_triangle(g, &tri, t)).collect();
                 for t2 in images.iter().flatten() {
                     assert_eq!(orbits[t as usize], orbits[*t2 as usize], "{} t {t}", group.name());
                 }
@@ -466,5 +464,30 @@ mod tests {
             assert_eq!(added.len(), members - 1);
             assert!(keep[0].iter().zip(&orbits).all(|(&k, &o)| k == (o == orbits[5])));
         }
+    }
+}
+
+#[cfg(test)]
+mod large {
+    use super::*;
+    use crate::input::{ControlCurve, Domain};
+
+    #[test]
+    fn a_large_lattice_needs_few_generators() {
+        // 64 x 64 translates of one moving site (and its mirror image in every other row):
+        // thousands of symmetries, found through a handful of generators.
+        let (nx, ny) = (64usize, 64usize);
+        let d = Domain::new(nx as f64, ny as f64 * 0.866, 1.0).expect("domain");
+        let curves: Vec<ControlCurve> = (0..nx * ny)
+            .map(|k| {
+                let (i, j) = ((k % nx) as f64, (k / nx) as f64);
+                let p = DVec2::new(i + if j as usize % 2 == 1 { 0.5 } else { 0.0 }, j * 0.866);
+                let step = if j as usize % 2 == 0 { 0.5 } else { -0.5 };
+                ControlCurve::line(p, p + DVec2::new(step, 0.0), 1.0)
+            })
+            .collect();
+        let sym = Symmetry::detect(&Sites { curves: &curves, domain: d });
+        assert!(sym.order() >= nx * ny, "order {}", sym.order());
+        assert!(sym.generators.len() <= 8, "{} generators", sym.generators.len());
     }
 }
