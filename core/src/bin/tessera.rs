@@ -20,11 +20,19 @@
 //! Errors print `error: <message>` to stderr and exit with 1 (usage errors: 2); a failed
 //! command leaves none of its output files behind. `interlock` and `equilibrium` exit with 0
 //! when the verdict is yes (interlocked, stands) and 3 when it is no.
+//!
+//! SIGINT, SIGTERM and SIGHUP stop the job and any write in progress: the temporary files are
+//! removed, the destinations stay as they were, and the exit code is 128 + the signal (130
+//! for Ctrl-C); a second signal ends the process at once. What a killed process leaves (its
+//! hidden temporaries beside the destination) is removed by the next run that writes there.
+//! Past the file-size limit (`ulimit -f`) or on a full disk a write fails with a named error.
 
 use std::io::{self, Write};
 use std::num::NonZeroUsize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
 
 use clap::{Args, Parser, Subcommand};
 use tessera_core::analysis::blocks::Blocks;
@@ -156,8 +164,7 @@ impl BlocksArgs {
             return Blocks::from_obj(path, None);
         }
         let source = source(&self.preset, &self.sites, &self.set)?;
-        let assembly =
-            tessera_core::build(&source, [self.grid.nx, self.grid.ny], Control::default())?.assembly;
+        let assembly = tessera_core::build(&source, [self.grid.nx, self.grid.ny], control())?.assembly;
         Blocks::from_assembly(&assembly)
     }
 }
@@ -322,7 +329,51 @@ fn parse_setting(text: &str) -> std::result::Result<(String, String), String> {
 /// The exit code of a verdict that is no (not interlocked, does not stand).
 const VERDICT_NO: u8 = 3;
 
+/// Set by SIGINT, SIGTERM or SIGHUP: the job stops at its next checkpoint, writes fail.
+static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+/// The signal that set [`STOP`].
+static SIGNAL: OnceLock<Arc<AtomicUsize>> = OnceLock::new();
+
+/// Route SIGINT, SIGTERM and SIGHUP to [`STOP`] (a second one exits at once), and make a write
+/// past the file-size limit fail with `EFBIG` instead of killing the process (SIGXFSZ).
+fn install_signal_handlers() {
+    let stop = STOP.get_or_init(|| Arc::new(AtomicBool::new(false))).clone();
+    let signal = SIGNAL.get_or_init(|| Arc::new(AtomicUsize::new(0))).clone();
+    #[cfg(unix)]
+    {
+        use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGXFSZ};
+        use signal_hook::flag;
+        for sig in [SIGINT, SIGTERM, SIGHUP] {
+            // Registered first, so it sees the flag as the previous signal left it.
+            let _ = flag::register_conditional_shutdown(sig, 128 + sig, stop.clone());
+            let _ = flag::register_usize(sig, signal.clone(), sig as usize);
+            let _ = flag::register(sig, stop.clone());
+        }
+        let _ = flag::register(SIGXFSZ, Arc::new(AtomicBool::new(false)));
+    }
+    export::watch_interrupt(stop);
+}
+
+/// The job control of every command: cancelled by the signals above.
+fn control() -> Control<'static> {
+    Control { cancel: STOP.get().map(|s| &**s), progress: None }
+}
+
+/// The signal that stopped the job, if one did: its name and number.
+fn stopped_by() -> Option<(&'static str, usize)> {
+    let sig = SIGNAL.get()?.load(Ordering::SeqCst);
+    let name = match sig {
+        0 => return None,
+        1 => "SIGHUP",
+        2 => "SIGINT",
+        15 => "SIGTERM",
+        _ => "a signal",
+    };
+    Some((name, sig))
+}
+
 fn main() -> ExitCode {
+    install_signal_handlers();
     let cli = Cli::parse();
     let verdict = |yes: bool| if yes { ExitCode::SUCCESS } else { ExitCode::from(VERDICT_NO) };
     let outcome = match cli.command {
@@ -333,9 +384,13 @@ fn main() -> ExitCode {
         Command::Interlock(args) => interlock_command(&args).map(verdict),
         Command::Equilibrium(args) => equilibrium_command(&args).map(verdict),
     };
-    match outcome {
-        Ok(code) => code,
-        Err(error) => {
+    match (outcome, stopped_by()) {
+        (Ok(code), _) => code,
+        (Err(_), Some((name, sig))) => {
+            eprintln!("interrupted by {name}: nothing was written (existing files are as they were)");
+            ExitCode::from(u8::try_from(128 + sig).unwrap_or(1))
+        }
+        (Err(error), None) => {
             eprintln!("error: {error}");
             ExitCode::FAILURE
         }
@@ -403,7 +458,7 @@ fn generate(args: &GenerateArgs) -> Result<()> {
     };
 
     with_threads(args.threads, || {
-        let design = tessera_core::build(&source, [args.grid.nx, args.grid.ny], Control::default())?;
+        let design = tessera_core::build(&source, [args.grid.nx, args.grid.ny], control())?;
         let report = design.report(args.clearance);
         options.origin = design.origin.clone();
         let mut staged = vec![Staged::export(&args.output, &design.assembly, &options)?];
@@ -430,7 +485,7 @@ fn interlock_command(args: &InterlockArgs) -> Result<bool> {
     with_threads(args.threads, || {
         let blocks = args.blocks.blocks()?;
         let options = interlock::Options { fixed: args.blocks.fixed.clone(), single: !args.no_single };
-        let analysis = interlock::analyse_blocks(&blocks, &options, Control::default())?;
+        let analysis = interlock::analyse_blocks(&blocks, &options, control())?;
         let mut text = String::new();
         if let Some(path) = &args.report {
             commit(vec![Staged::bytes(path, analysis.to_json().as_bytes())?])?;
@@ -459,7 +514,7 @@ fn equilibrium_command(args: &EquilibriumArgs) -> Result<bool> {
     };
     with_threads(args.threads, || {
         let blocks = args.blocks.blocks()?;
-        let analysis = equilibrium::analyse_blocks(&blocks, &options, Control::default())?;
+        let analysis = equilibrium::analyse_blocks(&blocks, &options, control())?;
         let mut text = String::new();
         if let Some(path) = &args.report {
             commit(vec![Staged::bytes(path, analysis.to_json().as_bytes())?])?;
@@ -527,9 +582,8 @@ fn voronoi(args: &VoronoiArgs) -> Result<()> {
         let written = export::write_atomic(&args.output, |out| {
             write!(out, "{{\"domain\":[{w:?},{h:?},{t:?}],\"periodic\":\"{}\",\"cells\":[", args.periodic)?;
             for start in (0..wrapped.len()).step_by(VORONOI_BATCH) {
-                let batch = diagram.map_range(start..start + VORONOI_BATCH, Control::default(), |i, c| {
-                    (c.volume(), cell_json(i, c))
-                });
+                let batch = diagram
+                    .map_range(start..start + VORONOI_BATCH, control(), |i, c| (c.volume(), cell_json(i, c)));
                 let batch = match batch {
                     Ok(b) => b,
                     Err(e) => {
@@ -563,8 +617,7 @@ fn voronoi(args: &VoronoiArgs) -> Result<()> {
 /// `tessera demo`: the demo assembly in every mesh format plus its report, in `dir`.
 fn demo(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| Error::Write { path: dir.to_path_buf(), source })?;
-    let design =
-        tessera_core::build(&Source::preset(DEMO_PRESET), [DEMO_GRID.nx, DEMO_GRID.ny], Control::default())?;
+    let design = tessera_core::build(&Source::preset(DEMO_PRESET), [DEMO_GRID.nx, DEMO_GRID.ny], control())?;
     let report = design.report(0.0);
     let options = ExportOptions { origin: design.origin.clone(), ..ExportOptions::default() };
     let mut extensions = DEMO_FORMATS.to_vec();
@@ -639,10 +692,12 @@ fn parse_params(preset: &str, settings: &[(String, String)]) -> Result<Params> {
     preset::params_from(preset, pairs)
 }
 
-/// Fail early when `path`'s directory does not exist.
+/// Fail early when `path`'s directory does not exist; remove what a killed run left beside
+/// it ([`export::remove_stale_temporaries`]).
 fn check_destination(path: &Path) -> Result<()> {
     let dir = directory_of(path);
     if dir.is_dir() {
+        export::remove_stale_temporaries(path);
         Ok(())
     } else {
         let reason = format!("directory {} does not exist", dir.display());
@@ -677,6 +732,7 @@ impl Staged {
     /// The temporary path for `dest`: hidden, in the same directory (so the final rename is
     /// atomic), with the same extension (which picks the mesh format).
     fn new(dest: &Path) -> Staged {
+        export::remove_stale_temporaries(dest);
         let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let extension = dest.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();
         let temp = dest.with_file_name(format!(".{name}.tessera-{}.{extension}", std::process::id()));

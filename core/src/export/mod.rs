@@ -12,7 +12,8 @@ use std::borrow::Cow;
 use std::fs::{File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
 
 use crate::error::{Error, Result};
 use crate::tiles::{clearance, Assembly, Tile};
@@ -134,21 +135,67 @@ pub fn write_meshes(path: &Path, meshes: &[(String, Tile)]) -> Result<()> {
     })
 }
 
+/// The flag [`watch_interrupt`] hands over: once it is set, every write in progress fails,
+/// and so does every later one.
+static INTERRUPT: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+
+/// Make every write in progress fail once `flag` is set (and every later one), so that its
+/// temporary file is removed and its destination left as it was. The CLI sets the flag from
+/// its SIGINT, SIGTERM and SIGHUP handlers. The first flag given stays.
+pub fn watch_interrupt(flag: Arc<AtomicBool>) {
+    let _ = INTERRUPT.set(flag);
+}
+
+fn interrupted() -> bool {
+    INTERRUPT.get().is_some_and(|f| f.load(Ordering::Relaxed))
+}
+
+/// A writer that fails once the [`watch_interrupt`] flag is set.
+struct Interruptible<W>(W);
+
+impl<W: Write> Write for Interruptible<W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        if interrupted() {
+            // Not `ErrorKind::Interrupted`: `write_all` would retry that forever.
+            return Err(io::Error::other("interrupted by a signal"));
+        }
+        self.0.write(buf)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.0.flush()
+    }
+}
+
+/// The I/O error with what it means for the user: a full disk, a file-size limit, a quota.
+fn explain(e: io::Error) -> io::Error {
+    let hint = match e.kind() {
+        io::ErrorKind::StorageFull => "the disk is full",
+        io::ErrorKind::FileTooLarge => "the file-size limit (ulimit -f) was reached",
+        io::ErrorKind::QuotaExceeded => "the disk quota is exceeded",
+        _ => return e,
+    };
+    io::Error::new(e.kind(), format!("{e}: {hint}; nothing was written"))
+}
+
 /// Write through a temporary file in the same directory, fsync, rename over `path`; on any
 /// error remove the temporary and return [`Error::Write`]: never a partial file.
 ///
-/// A file already at `path` stays untouched unless the whole write succeeds.
+/// A file already at `path` stays untouched unless the whole write succeeds. Temporary files
+/// of `path` that a killed process left behind are removed first
+/// ([`remove_stale_temporaries`]).
 pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<()> {
-    let fail = |source: io::Error| Error::Write { path: path.to_path_buf(), source };
+    let fail = |source: io::Error| Error::Write { path: path.to_path_buf(), source: explain(source) };
     let dir = match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir,
         _ => Path::new("."),
     };
+    remove_stale_temporaries(path);
     let (temp, file) = create_temp(dir, path).map_err(fail)?;
     let temp = TempFile(Some(temp));
-    let mut out = BufWriter::new(file);
+    let mut out = BufWriter::new(Interruptible(file));
     write(&mut out).map_err(fail)?;
-    let file = out.into_inner().map_err(|e| fail(e.into_error()))?;
+    let Interruptible(file) = out.into_inner().map_err(|e| fail(e.into_error()))?;
     file.sync_all().map_err(fail)?;
     drop(file);
     temp.persist(path).map_err(fail)?;
@@ -197,6 +244,64 @@ fn create_temp(dir: &Path, path: &Path) -> io::Result<(PathBuf, File)> {
         }
     }
     Err(last.unwrap_or_else(|| io::Error::other("no free temporary file name")))
+}
+
+/// The process that made a temporary file of `dest`, from its name: `.<name>.<pid>-<n>.tmp`
+/// ([`write_atomic`]), `.<name>.tessera-<pid>.<ext>` (the CLI's staged outputs) or a
+/// temporary of that (`..<name>.tessera-<pid>.<ext>.<pid>-<n>.tmp`).
+fn temporary_owner(file: &str, name: &str) -> Option<u32> {
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    let rest = file.strip_prefix('.')?;
+    let rest = rest.strip_prefix('.').filter(|r| r.starts_with(name)).unwrap_or(rest);
+    let rest = rest.strip_prefix(name)?.strip_prefix('.')?;
+    if let Some(staged) = rest.strip_prefix("tessera-") {
+        let (pid, tail) = staged.split_once('.')?;
+        return digits(pid).then(|| pid.parse().ok())?.filter(|_| !tail.is_empty());
+    }
+    let (pid, n) = rest.strip_suffix(".tmp")?.split_once('-')?;
+    (digits(pid) && digits(n)).then(|| pid.parse().ok())?
+}
+
+/// Whether process `pid` is running (Linux: `/proc/<pid>`, a zombie counting as ended);
+/// `true` where that cannot be told, so nothing of a live process is ever removed.
+fn process_alive(pid: u32) -> bool {
+    if pid == std::process::id() {
+        return true;
+    }
+    let proc = Path::new("/proc");
+    if !proc.join("self").exists() {
+        return true;
+    }
+    match std::fs::read_to_string(proc.join(pid.to_string()).join("stat")) {
+        // `pid (name) state ...`: the state follows the last ')'.
+        Ok(stat) => !stat
+            .rsplit_once(')')
+            .is_some_and(|(_, rest)| matches!(rest.trim_start().chars().next(), Some('Z' | 'X'))),
+        Err(e) => e.kind() != io::ErrorKind::NotFound,
+    }
+}
+
+/// Remove the temporary files of `dest` (see [`write_atomic`] and the CLI's staged outputs)
+/// whose process is gone: what a process killed mid-write (SIGKILL, a crash, a power cut)
+/// left. Returns how many were removed; errors are ignored (best effort, and never a file
+/// that is not one of ours: the name must match exactly).
+pub fn remove_stale_temporaries(dest: &Path) -> usize {
+    let Some(name) = dest.file_name().map(|n| n.to_string_lossy().into_owned()) else { return 0 };
+    let dir = match dest.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let Ok(entries) = std::fs::read_dir(dir) else { return 0 };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(pid) = file.to_str().and_then(|f| temporary_owner(f, &name)) else { continue };
+        let is_file = entry.file_type().is_ok_and(|t| t.is_file());
+        if is_file && !process_alive(pid) && std::fs::remove_file(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
 }
 
 /// Make the rename durable (Unix). Best effort: the file is already complete at its path, so
@@ -375,6 +480,38 @@ mod tests {
             .collect();
         names.sort();
         names
+    }
+
+    #[test]
+    fn temporaries_are_recognised_by_their_exact_names() {
+        let owner = |f: &str| temporary_owner(f, "big.obj");
+        assert_eq!(owner(".big.obj.123-0.tmp"), Some(123));
+        assert_eq!(owner(".big.obj.tessera-77.obj"), Some(77));
+        assert_eq!(owner("..big.obj.tessera-77.obj.77-4.tmp"), Some(77));
+        for other in [
+            "big.obj",
+            ".big.obj",
+            ".big.obj.tmp",
+            ".big.obj.12a-0.tmp",
+            ".big.obj.12-.tmp",
+            ".big.obj.tessera-.obj",
+            ".big.obj.tessera-12",
+            ".bigger.obj.1-0.tmp",
+            ".big.obj.notes",
+            ".other.obj.1-0.tmp",
+        ] {
+            assert_eq!(owner(other), None, "{other}");
+        }
+        assert!(process_alive(std::process::id()));
+    }
+
+    #[test]
+    fn full_disks_and_size_limits_are_explained() {
+        let e = explain(io::Error::from(io::ErrorKind::StorageFull));
+        assert!(e.to_string().contains("the disk is full"), "{e}");
+        let e = explain(io::Error::from(io::ErrorKind::FileTooLarge));
+        assert!(e.to_string().contains("ulimit -f"), "{e}");
+        assert_eq!(explain(io::Error::other("x")).to_string(), "x");
     }
 
     #[test]
