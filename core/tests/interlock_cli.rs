@@ -62,3 +62,43 @@ fn interlock_exits_with_3_when_not_interlocked() {
     assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stdout).contains("interlocked: false"));
 }
+
+#[test]
+fn the_abeille_flat_vault_defaults_to_one_vault_held_by_its_frame() {
+    // abeille-flat is not periodic: one domain, the outer ring of its n x n blocks fixed
+    // (the blocks reaching the vault's outer bounds), without naming them.
+    let dir = tempfile::tempdir().expect("temp dir");
+    for n in [3usize, 5] {
+        let report = dir.path().join(format!("vault{n}.json"));
+        let out = tessera()
+            .args(["interlock", "abeille-flat", "--set", &format!("n={n}"), "--no-single", "--report"])
+            .arg(&report)
+            .output()
+            .expect("run tessera");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.contains("warning"), "{stderr}");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
+        let fixed: Vec<&str> =
+            json["fixed"].as_array().expect("fixed").iter().filter_map(|v| v.as_str()).collect();
+        assert_eq!(fixed.len(), 4 * (n - 1), "n = {n}: the outer ring");
+        // Block (i, j) is tile j n + i; the ring is i or j first or last.
+        for k in 0..n * n {
+            let (i, j) = (k % n, k / n);
+            let ring = i == 0 || j == 0 || i == n - 1 || j == n - 1;
+            assert_eq!(fixed.contains(&format!("tile_{k}").as_str()), ring, "n = {n}: tile_{k}");
+        }
+        assert_eq!(json["free"].as_array().expect("free").len(), (n - 2) * (n - 2));
+        // The 3 x 3 vault held by its frame locks (the thesis's reference, 4.3).
+        if n == 3 {
+            assert_eq!(out.status.code(), Some(0), "{stderr}");
+        }
+    }
+    // Repeating it is allowed, with a warning.
+    let out = tessera()
+        .args(["interlock", "abeille-flat", "--set", "n=3", "--grid", "2x2", "--no-single"])
+        .output()
+        .expect("run tessera");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("warning: abeille-flat is not a periodic tiling"), "{stderr}");
+}

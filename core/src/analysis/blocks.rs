@@ -32,6 +32,9 @@ pub(crate) const COLLINEAR: f64 = 1e-12;
 /// assembly's bounds: two faces touch when they are this close and face each other. Meshes
 /// written with 6 decimals (Blender's OBJ) are far inside it.
 pub const MESH_TOLERANCE: f64 = 1e-5;
+/// Distance (relative to the largest tile diagonal) within which a block that does not tile
+/// reaches the assembly's outer bounds, and so belongs to its outline (its frame).
+const OUTLINE_REACH: f64 = 1e-9;
 /// Largest angle (radians) between a face normal and the reverse of another's for the two to
 /// face each other in a user mesh.
 pub const MESH_ANGLE: f64 = 1e-3;
@@ -87,7 +90,8 @@ pub struct Blocks {
     /// The grid cell of each block (generated assemblies only).
     pub(crate) cells: Option<(Vec<[usize; 2]>, [usize; 2])>,
     pub(crate) contacts: Vec<Contact>,
-    /// Blocks with an interface whose neighbour is outside the grid.
+    /// Blocks with an interface whose neighbour is outside the grid; when none has one (the
+    /// blocks do not tile), those reaching the assembly's outer bounds in x or y.
     pub(crate) boundary: Vec<bool>,
     /// Per block, its faces that touch no other block.
     pub(crate) faces: Vec<Vec<Face>>,
@@ -162,6 +166,27 @@ impl Blocks {
                         points: piece.points.iter().map(|&p| p + inst.translation).collect(),
                     });
                 }
+            }
+        }
+        // Blocks that do not tile (nothing crosses the outline: abeille-flat's vault) have
+        // their outline where they reach the assembly's outer bounds in x or y: the frame.
+        if !boundary.contains(&true) {
+            let placed: Vec<(DVec3, DVec3)> = instances
+                .iter()
+                .map(|i| {
+                    let (lo, hi) = assembly.tiles[i.tile].bounds();
+                    (lo + i.translation, hi + i.translation)
+                })
+                .collect();
+            let (lo, hi) = placed
+                .iter()
+                .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(a, b), &(l, h)| {
+                    (a.min(l), b.max(h))
+                });
+            let reach = OUTLINE_REACH * length;
+            for (a, (l, h)) in placed.iter().enumerate() {
+                boundary[a] =
+                    l.x <= lo.x + reach || l.y <= lo.y + reach || h.x >= hi.x - reach || h.y >= hi.y - reach;
             }
         }
         let names = instances.iter().map(|i| assembly.instance_name(i)).collect();

@@ -147,24 +147,60 @@ struct BlocksArgs {
     /// Set a preset parameter (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_setting, conflicts_with_all = ["sites", "mesh"])]
     set: Vec<(String, String)>,
-    /// Repeat the domain NX times in x and NY times in y.
-    #[arg(long, value_name = "NXxNY", value_parser = parse_grid, default_value = "3x3")]
-    grid: Grid,
-    /// The fixed blocks: `ring` (outer ring of grid cells), `boundary` (tiles on the outline),
-    /// or a comma-separated list of block names (`tile_<i>_<gx>_<gy>`, or a mesh's object
-    /// names).
-    #[arg(long, value_name = "ring|boundary|LIST", value_parser = parse_fixed, default_value = "ring")]
-    fixed: Fixed,
+    /// Repeat the domain NX times in x and NY times in y [default: 3x3; 1x1 for a preset that
+    /// is not a tiling (abeille-flat: one vault)].
+    #[arg(long, value_name = "NXxNY", value_parser = parse_grid)]
+    grid: Option<Grid>,
+    /// The fixed blocks: `ring` (outer ring of grid cells), `boundary` (tiles on the outline:
+    /// for blocks that do not tile, those reaching the assembly's outer bounds, e.g. the
+    /// frame of the abeille-flat vault), or a comma-separated list of block names
+    /// (`tile_<i>_<gx>_<gy>`, or a mesh's object names) [default: ring; boundary for a preset
+    /// that is not a tiling].
+    #[arg(long, value_name = "ring|boundary|LIST", value_parser = parse_fixed)]
+    fixed: Option<Fixed>,
+}
+
+/// Whether the preset named `name` (if one is) is a periodic tiling (every preset but
+/// abeille-flat); sites files always are.
+fn is_tiling(name: &Option<String>) -> bool {
+    name.as_ref().and_then(|n| preset::presets().into_iter().find(|s| s.name == *n)).is_none_or(|s| s.tiling)
+}
+
+/// A warning on stderr when a preset that is not periodic is repeated: its copies are
+/// separate assemblies side by side, not one larger one.
+fn warn_if_repeated(name: &Option<String>, grid: Grid) {
+    if let Some(name) = name.as_ref().filter(|_| grid.nx * grid.ny > 1 && !is_tiling(name)) {
+        eprintln!(
+            "warning: {name} is not a periodic tiling: --grid {}x{} places {} separate copies side by side",
+            grid.nx,
+            grid.ny,
+            grid.nx * grid.ny
+        );
+    }
 }
 
 impl BlocksArgs {
+    /// `--grid`, or its default: 3x3, one domain for a preset that is not a tiling.
+    fn grid(&self) -> Grid {
+        let one = if is_tiling(&self.preset) { 3 } else { 1 };
+        self.grid.unwrap_or(Grid { nx: one, ny: one })
+    }
+
+    /// `--fixed`, or its default: the outer ring of grid cells, the boundary for a preset
+    /// that is not a tiling (one vault held by its frame).
+    fn fixed(&self) -> Fixed {
+        self.fixed.clone().unwrap_or(if is_tiling(&self.preset) { Fixed::Ring } else { Fixed::Boundary })
+    }
+
     /// The blocks (built in the job's thread pool).
     fn blocks(&self) -> Result<Blocks> {
         if let Some(path) = &self.mesh {
             return Blocks::from_obj(path, None);
         }
         let source = source(&self.preset, &self.sites, &self.set)?;
-        let assembly = tessera_core::build(&source, [self.grid.nx, self.grid.ny], control())?.assembly;
+        let grid = self.grid();
+        warn_if_repeated(&self.preset, grid);
+        let assembly = tessera_core::build(&source, [grid.nx, grid.ny], control())?.assembly;
         Blocks::from_assembly(&assembly)
     }
 }
@@ -308,7 +344,7 @@ fn parse_box(text: &str) -> std::result::Result<[f64; 3], String> {
 }
 
 /// Repetitions of the domain, as given on the command line (checked by `Assembly::set_grid`).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Grid {
     nx: usize,
     ny: usize,
@@ -456,6 +492,7 @@ fn generate(args: &GenerateArgs) -> Result<()> {
         Some(path) => recipe_source(path, &args.set)?,
         None => source(&args.preset, &args.sites, &args.set)?,
     };
+    warn_if_repeated(&args.preset, args.grid);
 
     with_threads(args.threads, || {
         let design = tessera_core::build(&source, [args.grid.nx, args.grid.ny], control())?;
@@ -484,7 +521,7 @@ fn interlock_command(args: &InterlockArgs) -> Result<bool> {
     }
     with_threads(args.threads, || {
         let blocks = args.blocks.blocks()?;
-        let options = interlock::Options { fixed: args.blocks.fixed.clone(), single: !args.no_single };
+        let options = interlock::Options { fixed: args.blocks.fixed(), single: !args.no_single };
         let analysis = interlock::analyse_blocks(&blocks, &options, control())?;
         let mut text = String::new();
         if let Some(path) = &args.report {
@@ -504,7 +541,7 @@ fn equilibrium_command(args: &EquilibriumArgs) -> Result<bool> {
         check_destination(report)?;
     }
     let options = equilibrium::Options {
-        fixed: args.blocks.fixed.clone(),
+        fixed: args.blocks.fixed(),
         friction: args.friction,
         density: args.density,
         gravity: args.gravity.into(),

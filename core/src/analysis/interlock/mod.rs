@@ -66,7 +66,9 @@ pub enum Fixed {
     /// Every tile of the outer ring of grid cells (`gx` or `gy` first or last).
     Ring,
     /// Every tile that has a face on the outline of the assembly (an interface whose
-    /// neighbour falls outside the grid): the outer ring of tiles.
+    /// neighbour falls outside the grid): the outer ring of tiles. For blocks that do not
+    /// tile (no interface crosses the outline, e.g. abeille-flat's vault): the blocks that
+    /// reach the assembly's outer bounds in x or y, its frame.
     Boundary,
     /// Tiles by instance name ([`Assembly::instance_name`], e.g. `tile_3_0_2`).
     List(Vec<String>),
