@@ -1,5 +1,7 @@
 //! Criterion benches of the loft engine (issue: layers/s and tiles/s on 1, 16, 64, 256 sites;
-//! the kernel against spade's raw triangulation of the same layers; 8x8 at tolerance 1e-3).
+//! the kernel against spade's raw triangulation of the same layers; 8x8 at tolerance 1e-3;
+//! random sets of 100 and 1000 sites drifting 0.35 of the spacing at tolerance 1e-3 against
+//! one spade triangulation of the same sites, and 10 000 with `TESSERA_BENCH_10K=1`).
 // criterion_group! generates an undocumented function.
 #![allow(missing_docs)]
 use std::hint::black_box;
@@ -100,5 +102,60 @@ fn scaling_layers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, sizes, goal_8x8, scaling_layers);
+/// `n` random linear curves in the unit domain, each drifting 0.35 of the mean spacing in a
+/// random direction (issue 12's random sets; a fixed seed).
+fn random_set(n: usize, seed: u64) -> (Domain, Vec<ControlCurve>) {
+    let mut state = seed;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let d = Domain::new(1.0, 1.0, 1.0).expect("domain");
+    let drift = 0.35 * (1.0 / n as f64).sqrt();
+    let curves = (0..n)
+        .map(|_| {
+            let p = DVec2::new(next(), next());
+            let a = std::f64::consts::TAU * next();
+            ControlCurve::line(p, p + drift * DVec2::new(a.cos(), a.sin()), 1.0)
+        })
+        .collect();
+    (d, curves)
+}
+
+/// One spade triangulation of the sites at `z = 0` with the 3x3 images a periodic one needs.
+fn spade_once(domain: &Domain, curves: &[ControlCurve]) -> usize {
+    spade_layers(domain, curves, &[0.0])
+}
+
+fn random_sets(c: &mut Criterion) {
+    let mut group = c.benchmark_group("random sets, drift 0.35, tolerance 1e-3");
+    group.sample_size(10);
+    let mut sizes = vec![100, 1000];
+    if std::env::var_os("TESSERA_BENCH_10K").is_some() {
+        sizes.push(10_000);
+    }
+    for n in sizes {
+        let (domain, curves) = random_set(n, 0x5eed + n as u64);
+        let options = LoftOptions { tolerance: Some(1e-3), ..LoftOptions::default() };
+        let asm = build(domain, &curves, &options, Control::default()).expect("builds");
+        println!(
+            "random {n} sites: {} events, {} layers, {} triangles (n + events = {})",
+            asm.events.len(),
+            asm.layers.len(),
+            asm.triangle_count(),
+            n + asm.events.len()
+        );
+        group.bench_with_input(BenchmarkId::new("kernel", n), &curves, |b, curves| {
+            b.iter(|| build(domain, black_box(curves), &options, Control::default()).expect("builds"))
+        });
+        group.bench_with_input(BenchmarkId::new("spade, one layer", n), &curves, |b, curves| {
+            b.iter(|| spade_once(&domain, black_box(curves)))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, sizes, goal_8x8, scaling_layers, random_sets);
 criterion_main!(benches);

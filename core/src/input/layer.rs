@@ -115,7 +115,7 @@ impl LayerStack {
         }
         let period = domain.size.truncate();
         if self.matching == Matching::InOrder {
-            if let Some(curves) = self.orbit_curves(&zs) {
+            if let Some(curves) = self.orbit_curves(&zs, period) {
                 crate::input::check_separation(&curves, domain)?;
                 return Ok(curves);
             }
@@ -154,8 +154,10 @@ impl LayerStack {
 
 impl LayerStack {
     /// The curves of a stack of orbits of one motif that line up ([`OrbitOrigin`]), if it
-    /// is one.
-    fn orbit_curves(&self, zs: &[f64]) -> Option<Vec<ControlCurve>> {
+    /// is one and the curves end on every layer's points once each (a motif point that moves
+    /// onto or off a rotation centre or mirror, where its orbit has fewer points, may not:
+    /// then the caller matches the points by nearest image instead).
+    fn orbit_curves(&self, zs: &[f64], period: DVec2) -> Option<Vec<ControlCurve>> {
         let first = self.layers[0].origin.as_ref()?;
         let origins: Vec<&OrbitOrigin> =
             self.layers.iter().map(|l| l.origin.as_ref()).collect::<Option<_>>()?;
@@ -187,9 +189,45 @@ impl LayerStack {
                 }
                 ControlCurve::Points { points, interpolation: self.interpolation, tangents: None }
             })
-            .collect();
-        Some(curves)
+            .collect::<Vec<_>>();
+        let spacing = (period.x * period.y / curves.len().max(1) as f64).sqrt();
+        let through_every_point = self.layers.iter().enumerate().skip(1).all(|(l, layer)| {
+            let ends: Vec<DVec2> = curves.iter().map(|c| c.eval(zs[l], zs[zs.len() - 1])).collect();
+            one_to_one(&ends, &layer.points, period, ORBIT_MATCH * spacing)
+        });
+        through_every_point.then_some(curves)
     }
+}
+
+/// Relative (of the mean spacing) distance within which an orbit curve's end is its layer's
+/// point.
+const ORBIT_MATCH: f64 = 1e-9;
+
+/// Whether every point of `ends` lies within `tol` of a point of `points` (modulo `period`),
+/// each point hit exactly once.
+fn one_to_one(ends: &[DVec2], points: &[DVec2], period: DVec2, tol: f64) -> bool {
+    if ends.len() != points.len() {
+        return false;
+    }
+    let side = (period.x * period.y / points.len().max(1) as f64).sqrt();
+    let counts = [period.x, period.y].map(|l| ((l / side).floor() as i64).clamp(1, 1 << 20));
+    let key = |p: DVec2| -> [i64; 2] {
+        let f = (p / period).fract_gl();
+        [0, 1].map(|k| ((f[k] * counts[k] as f64) as i64).clamp(0, counts[k] - 1))
+    };
+    let mut grid: std::collections::HashMap<[i64; 2], Vec<usize>> = std::collections::HashMap::new();
+    for (i, &p) in points.iter().enumerate() {
+        grid.entry(key(p)).or_default().push(i);
+    }
+    let mut hit = vec![false; points.len()];
+    ends.iter().all(|&e| {
+        let k = key(e);
+        let found = (-1..=1).flat_map(|di| (-1..=1).map(move |dj| (di, dj))).find_map(|(di, dj)| {
+            let cell = [(k[0] + di).rem_euclid(counts[0]), (k[1] + dj).rem_euclid(counts[1])];
+            grid.get(&cell)?.iter().copied().find(|&i| nearest_image(e - points[i], period).length() <= tol)
+        });
+        found.is_some_and(|i| !std::mem::replace(&mut hit[i], true))
+    })
 }
 
 /// A control layer at height `z`: the orbit of `motif` under `group`, whose cell is the
@@ -520,6 +558,26 @@ mod tests {
             curves.iter().any(|c| (c.eval(1.0, 1.0) - c.eval(0.0, 1.0)).length() > 0.5),
             "the wrapped point jumps"
         );
+    }
+
+    #[test]
+    fn orbits_whose_motif_moves_onto_a_mirror_fall_back_to_the_nearest_image() {
+        // A p3m1 motif sliding along the mirror x = 1/2: the group elements would end two
+        // curves on one point; the stack is still valid, matched by nearest image.
+        let d = Domain::new(1.0, 3f64.sqrt(), 1.0).expect("valid domain");
+        let (m0, m1) = (DVec2::new(0.5, 0.25), DVec2::new(0.5, 1.0));
+        let s = stack(
+            vec![
+                group_layer(0.0, Group::P3m1, &[m0], &d, [1, 1]).expect("p3m1"),
+                group_layer(1.0, Group::P3m1, &[m1], &d, [1, 1]).expect("p3m1"),
+            ],
+            Matching::InOrder,
+        );
+        assert!(s.orbit_curves(&[0.0, 1.0], d.size.truncate()).is_none(), "the group elements collide");
+        let curves = s.curves(&d).expect("valid stack");
+        let top = &s.layers[1].points;
+        let ends: Vec<DVec2> = curves.iter().map(|c| c.eval(1.0, 1.0)).collect();
+        assert!(one_to_one(&ends, top, d.size.truncate(), 1e-9), "every top point once");
     }
 
     #[test]

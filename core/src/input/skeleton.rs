@@ -67,15 +67,16 @@ impl Skeleton {
     /// How many samples [`Skeleton::sample`] makes at spacing `h` (before merging), saturating.
     pub fn sample_count(&self, h: f64) -> u64 {
         let steps = |l: f64| steps(l, h).min(1e12) as u64;
-        let seg: u64 = self.segments.iter().map(|s| steps((s[1] - s[0]).length()) + 1).sum();
-        let tri: u64 = self
+        let seg =
+            self.segments.iter().map(|s| steps((s[1] - s[0]).length()) + 1).fold(0u64, u64::saturating_add);
+        let tri = self
             .triangles
             .iter()
             .map(|t| {
                 let n = steps(edge_max(t));
                 (n + 1).saturating_mul(n + 2) / 2
             })
-            .sum();
+            .fold(0u64, u64::saturating_add);
         seg.saturating_add(tri)
     }
 

@@ -159,18 +159,25 @@ impl Symmetry {
         }
 
         // Where `linear x + shift` takes each site, if onto a site at every height (in the
-        // same cell throughout: curves are continuous).
+        // same cell throughout: curves are continuous). The site that failed the last check
+        // is tried first: on a nearly symmetric input (a lattice with one curve moved) every
+        // candidate fails there, so the search stays linear in the sites.
+        let last_failed = std::cell::Cell::new(0usize);
         let check = |symmetry: &Symmetry, linear: DMat2, shift: DVec2| -> Option<Vec<u32>> {
-            let mut image = Vec::with_capacity(n);
-            for i in 0..n {
-                let v = symmetry.buckets.find(&at[0], linear * at[0][i] + shift, tol)?;
-                let cell = sites.domain.lattice(v.off[0], v.off[1]);
-                for level in &at[1..] {
-                    if (linear * level[i] + shift - level[v.site as usize] - cell).length() > tol {
-                        return None;
-                    }
-                }
-                image.push(v.site);
+            let first = last_failed.get();
+            let mut image = vec![0u32; n];
+            for i in std::iter::once(first).chain((0..n).filter(|&i| i != first)) {
+                let maps = symmetry.buckets.find(&at[0], linear * at[0][i] + shift, tol).filter(|v| {
+                    let cell = sites.domain.lattice(v.off[0], v.off[1]);
+                    at[1..].iter().all(|level| {
+                        (linear * level[i] + shift - level[v.site as usize] - cell).length() <= tol
+                    })
+                });
+                let Some(v) = maps else {
+                    last_failed.set(i);
+                    return None;
+                };
+                image[i] = v.site;
             }
             Some(image)
         };
