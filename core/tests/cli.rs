@@ -851,3 +851,67 @@ fn a_report_regenerates_its_assembly() {
     assert!(text.contains("w.json") && text.contains("sites file"), "{text}");
     assert!(!dir.path().join("x.obj").exists());
 }
+
+#[test]
+fn every_example_runs_through_the_cli() {
+    // examples/ (README: Quick start): every file goes through the command that uses it.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    let mut seen = Vec::new();
+    for entry in std::fs::read_dir(&root).expect("examples/ exists") {
+        let path = entry.expect("entry").path();
+        let name = path.file_name().expect("name").to_string_lossy().into_owned();
+        let file = path.to_string_lossy().into_owned();
+        match name.as_str() {
+            "recipe.json" => {
+                run_ok(&["generate", "--recipe", &file, "-o", &out("recipe.obj")]);
+            }
+            n if n.ends_with(".json") => {
+                let report = out(&format!("{n}.report.json"));
+                run_ok(&["generate", "--sites", &file, "-o", &out(&format!("{n}.obj")), "--report", &report]);
+                assert_eq!(read_json(Path::new(&report))["valid"], Value::Bool(true), "{n}");
+            }
+            "points.txt" => {
+                run_ok(&[
+                    "voronoi",
+                    "--points",
+                    &file,
+                    "--domain",
+                    "1,1,1",
+                    "--periodic",
+                    "xyz",
+                    "-o",
+                    &out("cells.json"),
+                ]);
+            }
+            "blocks.obj" => {
+                let stands = tessera(&["equilibrium", "--mesh", &file, "--fixed", "Ground"]);
+                assert_eq!(stands.status.code(), Some(0), "the lintel stands: {}", stderr(&stands));
+                let locked = tessera(&["interlock", "--mesh", &file, "--fixed", "Ground"]);
+                assert!(matches!(locked.status.code(), Some(0 | 3)), "a verdict: {}", stderr(&locked));
+            }
+            "README.md" | "script.py" => {}
+            other => panic!("examples/{other}: no test runs it"),
+        }
+        seen.push(name);
+    }
+    seen.sort();
+    assert_eq!(
+        seen,
+        [
+            "README.md",
+            "blocks.obj",
+            "curves.json",
+            "layers.json",
+            "points.txt",
+            "recipe.json",
+            "script.py",
+            "skeletons.json",
+            "weave.json"
+        ]
+    );
+    // The layer stack's 12 tiles are one shape (one p6 orbit).
+    let report = read_json(&dir.path().join("layers.json.report.json"));
+    assert_eq!(report["unique_shapes"], 1);
+}
