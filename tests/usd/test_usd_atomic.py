@@ -1,6 +1,7 @@
 """No partial USD file, ever: an unwritable destination fails cleanly, and a write interrupted
-mid-file (a file-size limit: an error, or the SIGXFSZ signal that kills the process; or a
-SIGKILL at any moment) leaves nothing under the destination name and keeps an older file."""
+mid-file (a file-size limit, a named error whether or not SIGXFSZ is ignored by the caller;
+or a SIGKILL at any moment) leaves nothing under the destination name and keeps an older
+file."""
 
 from __future__ import annotations
 
@@ -70,18 +71,18 @@ def test_write_failing_mid_file_keeps_the_old_file_and_removes_the_temporary(tmp
 
 
 @pytest.mark.parametrize("fmt", ["usda", "usdc"])
-def test_process_killed_mid_write_leaves_no_file_under_the_destination(tmp_path: Path, fmt: str):
+def test_file_size_limit_is_a_named_error_even_with_the_default_sigxfsz(tmp_path: Path, fmt: str):
+    # With SIGXFSZ at its default (the signal would kill the process mid-write), the CLI
+    # ignores it itself: the write fails with EFBIG, named, and nothing is left.
     dest = tmp_path / f"tiles.{fmt}"
     result = subprocess.run(
         [str(cli_path()), *BIG, "-o", str(dest)],
         capture_output=True, text=True, timeout=600, preexec_fn=limited(LIMIT, False),
     )
-    assert result.returncode == -signal.SIGXFSZ, (result.returncode, result.stderr)
+    assert result.returncode == 1, (result.returncode, result.stderr)
+    assert "file-size limit (ulimit -f) was reached" in result.stderr, result.stderr
     assert not dest.exists()
-    # The killed process could not clean up: its partial data sits in a hidden temporary only.
-    assert visible(tmp_path) == []
-    partial = [p for p in tmp_path.iterdir()]
-    assert partial and all(p.stat().st_size <= LIMIT for p in partial)
+    assert list(tmp_path.iterdir()) == [], "a temporary was left behind"
 
 
 def test_sigkill_at_any_moment_leaves_no_file_or_a_complete_one(tmp_path: Path):
