@@ -82,9 +82,65 @@ pub fn nearest_image(d: DVec2, period: DVec2) -> DVec2 {
     d - period * (d / period).round()
 }
 
+/// Points of a torus (`[0, W) x [0, H)`, given unwrapped) bucketed on a grid of about one
+/// point per bucket, to find the point within a small distance of a position.
+pub struct PeriodicIndex {
+    period: DVec2,
+    counts: [i64; 2],
+    grid: std::collections::HashMap<[i64; 2], Vec<u32>>,
+}
+
+impl PeriodicIndex {
+    /// Index `points` on the torus of `period`.
+    pub fn new(points: &[DVec2], period: DVec2) -> Self {
+        let side = (period.x * period.y / points.len().max(1) as f64).sqrt();
+        let counts = [period.x, period.y].map(|l| ((l / side).floor() as i64).clamp(1, 1 << 20));
+        let mut index = Self { period, counts, grid: std::collections::HashMap::new() };
+        for (i, &p) in points.iter().enumerate() {
+            index.grid.entry(index.key(p)).or_default().push(i as u32);
+        }
+        index
+    }
+
+    fn key(&self, p: DVec2) -> [i64; 2] {
+        let f = (p / self.period).fract_gl();
+        [0, 1].map(|k| ((f[k] * self.counts[k] as f64) as i64).clamp(0, self.counts[k] - 1))
+    }
+
+    /// The point of `points` (those indexed) within `tol` of `p` on the torus, if one is
+    /// (`tol` well below the bucket size), and the periods `d` with `p = point + d * period`.
+    pub fn find(&self, points: &[DVec2], p: DVec2, tol: f64) -> Option<(u32, [i32; 2])> {
+        let key = self.key(p);
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                let k = [(key[0] + di).rem_euclid(self.counts[0]), (key[1] + dj).rem_euclid(self.counts[1])];
+                for &i in self.grid.get(&k).into_iter().flatten() {
+                    let d = (p - points[i as usize]) / self.period;
+                    let cells = d.round();
+                    if ((d - cells) * self.period).length() <= tol {
+                        return Some((i, [cells.x as i32, cells.y as i32]));
+                    }
+                }
+            }
+        }
+        None
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn periodic_index_finds_points_across_the_seams() {
+        let period = DVec2::new(2.0, 1.0);
+        let points = [DVec2::new(0.0, 0.0), DVec2::new(1.999, 0.5), DVec2::new(1.0, 0.999)];
+        let index = PeriodicIndex::new(&points, period);
+        assert_eq!(index.find(&points, DVec2::new(2.0, 1.0), 1e-9), Some((0, [1, 1])));
+        assert_eq!(index.find(&points, DVec2::new(-0.001, -0.5), 1e-9), Some((1, [-1, -1])));
+        assert_eq!(index.find(&points, DVec2::new(1.0, -0.001), 1e-9), Some((2, [0, -1])));
+        assert_eq!(index.find(&points, DVec2::new(0.5, 0.5), 1e-3), None);
+    }
 
     #[test]
     fn hull_of_a_square_with_interior_and_edge_points() {

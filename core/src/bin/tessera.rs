@@ -729,12 +729,10 @@ fn parse_params(preset: &str, settings: &[(String, String)]) -> Result<Params> {
     preset::params_from(preset, pairs)
 }
 
-/// Fail early when `path`'s directory does not exist; remove what a killed run left beside
-/// it ([`export::remove_stale_temporaries`]).
+/// Fail early when `path`'s directory does not exist.
 fn check_destination(path: &Path) -> Result<()> {
     let dir = directory_of(path);
     if dir.is_dir() {
-        export::remove_stale_temporaries(path);
         Ok(())
     } else {
         let reason = format!("directory {} does not exist", dir.display());
@@ -769,6 +767,7 @@ impl Staged {
     /// The temporary path for `dest`: hidden, in the same directory (so the final rename is
     /// atomic), with the same extension (which picks the mesh format).
     fn new(dest: &Path) -> Staged {
+        // What a killed run left beside `dest` ([`export::remove_stale_temporaries`]).
         export::remove_stale_temporaries(dest);
         let name = dest.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let extension = dest.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default();

@@ -209,23 +209,10 @@ fn one_to_one(ends: &[DVec2], points: &[DVec2], period: DVec2, tol: f64) -> bool
     if ends.len() != points.len() {
         return false;
     }
-    let side = (period.x * period.y / points.len().max(1) as f64).sqrt();
-    let counts = [period.x, period.y].map(|l| ((l / side).floor() as i64).clamp(1, 1 << 20));
-    let key = |p: DVec2| -> [i64; 2] {
-        let f = (p / period).fract_gl();
-        [0, 1].map(|k| ((f[k] * counts[k] as f64) as i64).clamp(0, counts[k] - 1))
-    };
-    let mut grid: std::collections::HashMap<[i64; 2], Vec<usize>> = std::collections::HashMap::new();
-    for (i, &p) in points.iter().enumerate() {
-        grid.entry(key(p)).or_default().push(i);
-    }
+    let index = crate::geom::PeriodicIndex::new(points, period);
     let mut hit = vec![false; points.len()];
     ends.iter().all(|&e| {
-        let k = key(e);
-        let found = (-1..=1).flat_map(|di| (-1..=1).map(move |dj| (di, dj))).find_map(|(di, dj)| {
-            let cell = [(k[0] + di).rem_euclid(counts[0]), (k[1] + dj).rem_euclid(counts[1])];
-            grid.get(&cell)?.iter().copied().find(|&i| nearest_image(e - points[i], period).length() <= tol)
-        });
+        let found = index.find(points, e, tol).map(|(i, _)| i as usize);
         found.is_some_and(|i| !std::mem::replace(&mut hit[i], true))
     })
 }

@@ -14,11 +14,10 @@
 //! [`MATCH`] of the spacing) costs vertices, never accuracy.
 
 use glam::{DMat2, DVec2};
-use rustc_hash::FxHashMap as HashMap;
 
 use super::delaunay::{sub, EdgeKey, PeriodicTriangulation, VRef};
 use super::Sites;
-use crate::geom::nearest_image;
+use crate::geom::{nearest_image, PeriodicIndex};
 
 /// Relative (of the mean site spacing) distance within which an image of a site must land
 /// on a site for the map to count as a symmetry.
@@ -46,7 +45,7 @@ pub(super) struct Symmetry {
     order: usize,
     /// The sites at `z = 0`, bucketed: vertices are mapped by looking up their image there.
     at0: Vec<DVec2>,
-    buckets: Buckets,
+    buckets: PeriodicIndex,
     period: DVec2,
     tol: f64,
 }
@@ -74,49 +73,6 @@ fn candidate_linear_parts() -> Vec<(DMat2, bool)> {
         }
     });
     out
-}
-
-/// Sites of one height bucketed on a grid of about one site per bucket.
-struct Buckets {
-    period: DVec2,
-    counts: [i64; 2],
-    grid: HashMap<[i64; 2], Vec<u32>>,
-}
-
-impl Buckets {
-    fn new(points: &[DVec2], period: DVec2) -> Self {
-        let n = points.len().max(1) as f64;
-        let side = (period.x * period.y / n).sqrt();
-        let counts = [period.x, period.y].map(|l| ((l / side).floor() as i64).clamp(1, 1 << 20));
-        let mut b = Self { period, counts, grid: HashMap::default() };
-        for (i, &p) in points.iter().enumerate() {
-            b.grid.entry(b.key(p)).or_default().push(i as u32);
-        }
-        b
-    }
-
-    fn key(&self, p: DVec2) -> [i64; 2] {
-        let f = (p / self.period).fract_gl();
-        [0, 1].map(|k| ((f[k] * self.counts[k] as f64) as i64).clamp(0, self.counts[k] - 1))
-    }
-
-    /// The site within `tol` of `p` on the torus, and the cells `d` with `p = site + L(d)`.
-    fn find(&self, points: &[DVec2], p: DVec2, tol: f64) -> Option<VRef> {
-        let key = self.key(p);
-        for di in -1..=1 {
-            for dj in -1..=1 {
-                let k = [(key[0] + di).rem_euclid(self.counts[0]), (key[1] + dj).rem_euclid(self.counts[1])];
-                for &i in self.grid.get(&k).into_iter().flatten() {
-                    let d = (p - points[i as usize]) / self.period;
-                    let cells = d.round();
-                    if ((d - cells) * self.period).length() <= tol {
-                        return Some(VRef { site: i, off: [cells.x as i32, cells.y as i32] });
-                    }
-                }
-            }
-        }
-        None
-    }
 }
 
 impl Symmetry {
@@ -151,7 +107,7 @@ impl Symmetry {
         let inner: Vec<f64> = zs.windows(2).map(|w| w[0] + 0.381_966_011_250_105 * (w[1] - w[0])).collect();
         zs.extend(inner);
         let at: Vec<Vec<DVec2>> = zs.iter().map(|&z| sites.at(z)).collect();
-        let buckets = Buckets::new(&at[0], period);
+        let buckets = PeriodicIndex::new(&at[0], period);
         let mut symmetry =
             Symmetry { generators: Vec::new(), order: 1, at0: at[0].clone(), buckets, period, tol };
         if n == 0 {
@@ -167,7 +123,7 @@ impl Symmetry {
             let first = last_failed.get();
             let mut image = vec![0u32; n];
             for i in std::iter::once(first).chain((0..n).filter(|&i| i != first)) {
-                let maps = symmetry.buckets.find(&at[0], linear * at[0][i] + shift, tol).filter(|v| {
+                let maps = symmetry.find(linear * at[0][i] + shift).filter(|v| {
                     let cell = sites.domain.lattice(v.off[0], v.off[1]);
                     at[1..].iter().all(|level| {
                         (linear * level[i] + shift - level[v.site as usize] - cell).length() <= tol
@@ -214,7 +170,7 @@ impl Symmetry {
         // Whether the translation by `u` is one of them (`u` takes site 0 onto a reached site,
         // and then it is the translation to that site).
         let is_translation = |symmetry: &Symmetry, u: DVec2| -> bool {
-            symmetry.buckets.find(&at[0], at[0][0] + u, tol).is_some_and(|v| reached[v.site as usize])
+            symmetry.find(at[0][0] + u).is_some_and(|v| reached[v.site as usize])
         };
         let mut cosets = 1;
         for (linear, mirror) in candidate_linear_parts().into_iter().skip(1) {
@@ -238,6 +194,11 @@ impl Symmetry {
         symmetry
     }
 
+    /// The site (and cell) at position `p` at `z = 0`, within the match tolerance.
+    fn find(&self, p: DVec2) -> Option<VRef> {
+        self.buckets.find(&self.at0, p, self.tol).map(|(site, off)| VRef { site, off })
+    }
+
     /// Number of symmetries (modulo the domain lattice; 1: only the identity).
     pub(super) fn order(&self) -> usize {
         self.order
@@ -249,7 +210,7 @@ impl Symmetry {
         let e = &self.generators[g];
         let p = self.at0.get(v.site as usize)?
             + self.period * DVec2::new(f64::from(v.off[0]), f64::from(v.off[1]));
-        self.buckets.find(&self.at0, e.linear * p + e.shift, self.tol)
+        self.find(e.linear * p + e.shift)
     }
 
     /// The triangle that generator `g` maps triangle `t` of `tri` onto, if `tri` holds it
