@@ -56,6 +56,13 @@ const CAPACITY_TOLERANCE: f64 = 1e-6;
 /// The weight of the least-squares term that picks the least `Σ|f|²` state (forces in units
 /// of the reference force).
 const MIN_NORM: f64 = 0.1;
+/// Contacts per touching pair of blocks in the first round of column generation.
+const FIRST_CONTACTS: usize = 6;
+/// A dual slack outside its friction cone by more than this (relative to the largest slack)
+/// brings its contact into the next round.
+const PRICING_TOLERANCE: f64 = 1e-7;
+/// Rounds of column generation before every contact joins.
+const ROUNDS: usize = 12;
 /// A block whose mechanism twist (normalised to a largest component of 1) exceeds this moves.
 const MOVING: f64 = 1e-4;
 /// A face whose outward normal is within 60 degrees of up (against gravity) is an upper face
@@ -552,6 +559,9 @@ struct Problem<'a> {
     dead: Vec<f64>,
     live: Vec<f64>,
     friction: f64,
+    /// Per contact polygon in the problem (touching a free block): the pair of blocks and
+    /// the range of its points (consecutive).
+    spans: Vec<((usize, usize), std::ops::Range<usize>)>,
 }
 
 impl<'a> Problem<'a> {
@@ -565,9 +575,14 @@ impl<'a> Problem<'a> {
         live: &[[DVec3; 2]],
     ) -> Problem<'a> {
         let length = blocks.length;
-        let mut points = Vec::new();
-        let mut columns = Vec::new();
-        let mut frames = Vec::new();
+        let touches_free =
+            |c: &&super::blocks::Contact| column[c.a] != usize::MAX || column[c.b] != usize::MAX;
+        let count: usize = blocks.contacts.iter().filter(touches_free).map(|c| c.points.len()).sum();
+        let contacts = blocks.contacts.iter().filter(touches_free).count();
+        let mut points = Vec::with_capacity(count);
+        let mut columns = Vec::with_capacity(count);
+        let mut frames = Vec::with_capacity(contacts);
+        let mut spans = Vec::with_capacity(contacts);
         let centroids: Vec<[f64; 3]> =
             free.iter().map(|&i| (blocks.centroids[i] / length).to_array()).collect();
         for (k, c) in blocks.contacts.iter().enumerate() {
@@ -579,6 +594,7 @@ impl<'a> Problem<'a> {
             // Friction-scaled coordinates: u0 = μ f_n.
             let n_scaled = if friction > 0.0 { c.normal / friction } else { c.normal };
             frames.push([n_scaled.x, n_scaled.y, n_scaled.z, t1.x, t1.y, t1.z, t2.x, t2.y, t2.z]);
+            spans.push(((c.a, c.b), columns.len()..columns.len() + c.points.len()));
             for &p in &c.points {
                 let mut point = socp::PointColumns {
                     blocks: [0; 2],
@@ -620,7 +636,74 @@ impl<'a> Problem<'a> {
             dead: flatten(dead),
             live: flatten(live),
             friction,
+            spans,
         }
+    }
+
+    /// The contacts of the first round of column generation: every contact of a pair of
+    /// blocks that touch in at most [`FIRST_CONTACTS`] polygons; of a pair with more (a
+    /// curved interface in many planar pieces), [`FIRST_CONTACTS`] of them spread over the
+    /// interface (farthest-point sampling of their centres, from the one farthest from the
+    /// interface's mean).
+    fn first_round(&self) -> Vec<bool> {
+        let mut active = vec![false; self.spans.len()];
+        let mut pairs: std::collections::BTreeMap<(usize, usize), Vec<usize>> = Default::default();
+        for (k, (pair, _)) in self.spans.iter().enumerate() {
+            pairs.entry(*pair).or_default().push(k);
+        }
+        for contacts in pairs.values() {
+            if contacts.len() <= FIRST_CONTACTS {
+                for &k in contacts {
+                    active[k] = true;
+                }
+                continue;
+            }
+            let centres: Vec<DVec3> = contacts
+                .iter()
+                .map(|&k| {
+                    let range = self.spans[k].1.clone();
+                    let n = range.len().max(1) as f64;
+                    self.points[range].iter().map(|p| p.position).sum::<DVec3>() / n
+                })
+                .collect();
+            let mean = centres.iter().sum::<DVec3>() / centres.len() as f64;
+            // The index of the largest value (the first of equals).
+            let largest = |values: &[f64]| {
+                (0..values.len()).fold(0, |best, i| if values[i] > values[best] { i } else { best })
+            };
+            let from_mean: Vec<f64> = centres.iter().map(|c| c.distance_squared(mean)).collect();
+            let first = largest(&from_mean);
+            let mut gap: Vec<f64> = centres.iter().map(|c| c.distance_squared(centres[first])).collect();
+            active[contacts[first]] = true;
+            for _ in 1..FIRST_CONTACTS {
+                let next = largest(&gap);
+                active[contacts[next]] = true;
+                for (g, c) in gap.iter_mut().zip(&centres) {
+                    *g = g.min(c.distance_squared(centres[next]));
+                }
+            }
+        }
+        active
+    }
+
+    /// The contacts outside `active` whose cones the equilibrium multipliers `y` violate
+    /// (the dual slack `-Aᵀ y` of one of their points lies outside the self-dual friction
+    /// cone by more than [`PRICING_TOLERANCE`] of the largest slack): with forces there the
+    /// restricted program's optimum could improve. None: it is the optimum of the whole
+    /// program.
+    fn violated(&self, problem: &socp::Problem, y: &[f64], active: &[bool]) -> Vec<usize> {
+        let slack = socp::transpose_times(problem, y);
+        let largest = slack[..slack.len() - 1].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let tolerance = PRICING_TOLERANCE * largest.max(f64::MIN_POSITIVE);
+        (0..self.spans.len())
+            .filter(|&k| !active[k])
+            .filter(|&k| {
+                self.spans[k].1.clone().any(|j| {
+                    let z = [-slack[3 * j], -slack[3 * j + 1], -slack[3 * j + 2]];
+                    z[1].hypot(z[2]) - z[0] > tolerance
+                })
+            })
+            .collect()
     }
 
     /// Triplets `(row, column, value)` of the equilibrium rows (6 per free block) in force
@@ -787,23 +870,59 @@ impl<'a> Problem<'a> {
         }
         let mu = self.friction;
         let free = self.free.len();
-        let forces = |u: &[f64]| -> Vec<f64> { u.chunks(3).flat_map(|c| [c[0] / mu, c[1], c[2]]).collect() };
-        let run =
-            |name: &str, sigma: Vec<f64>, rhs: Vec<f64>, cap: f64, p: [f64; 3], log: &mut Vec<Solve>| {
+        let forces = |u: &[f64]| -> Vec<f64> {
+            let mut f = u.to_vec();
+            f.iter_mut().step_by(3).for_each(|n| *n /= mu);
+            f
+        };
+        // Column generation: each program is solved on the points of the active contacts
+        // (at first a spread subset of every curved interface's many pieces), which gives a
+        // state of the whole assembly with no force elsewhere. When σ reaches `enough` (it
+        // stands; the load is carried without limit) that state decides; otherwise the
+        // contacts whose cones the multipliers violate join and it is solved again, until
+        // none does: then the restricted optimum is the whole program's optimum (KKT holds
+        // with zero forces at the inactive points), its σ and mechanism exact. The active set
+        // only grows, across the programs too.
+        let active = std::cell::RefCell::new(self.first_round());
+        let run = |name: &str,
+                   sigma: Vec<f64>,
+                   rhs: Vec<f64>,
+                   cap: f64,
+                   enough: f64,
+                   p: [f64; 3],
+                   log: &mut Vec<Solve>| {
+            let whole = socp::Problem {
+                points: &self.columns,
+                frames: &self.frames,
+                centroids: &self.centroids,
+                free,
+                sigma,
+                rhs,
+                cap,
+                p,
+            };
+            for round in 1.. {
                 let start = Instant::now();
-                let problem = socp::Problem {
-                    points: &self.columns,
-                    frames: &self.frames,
-                    centroids: &self.centroids,
-                    free,
-                    sigma,
-                    rhs,
-                    cap,
-                    p,
+                let mut active = active.borrow_mut();
+                let all = active.iter().all(|&a| a);
+                let mut map = Vec::new();
+                let columns: Vec<socp::PointColumns> = if all {
+                    Vec::new()
+                } else {
+                    for (k, (_, range)) in self.spans.iter().enumerate() {
+                        if active[k] {
+                            map.extend(range.clone());
+                        }
+                    }
+                    map.iter().map(|&j| self.columns[j].clone()).collect()
                 };
+                let points: &[socp::PointColumns] = if all { &self.columns } else { &columns };
+                let problem =
+                    socp::Problem { points, sigma: whole.sigma.clone(), rhs: whole.rhs.clone(), ..whole };
                 let solution = socp::solve(&problem);
+                let label = if round == 1 { name.to_string() } else { format!("{name} (round {round})") };
                 log.push(Solve {
-                    problem: name.into(),
+                    problem: label,
                     status: match &solution {
                         Some(s) if s.stalled => "Solved (stalled, reduced accuracy)".into(),
                         Some(_) => "Solved".into(),
@@ -811,10 +930,33 @@ impl<'a> Problem<'a> {
                     },
                     iterations: solution.as_ref().map_or(socp::ITERATIONS, |s| s.iterations),
                     seconds: start.elapsed().as_secs_f64(),
-                    unknowns: 3 * self.points.len() + 2,
+                    unknowns: 3 * points.len() + 2,
                 });
-                solution
-            };
+                let mut solution = solution?;
+                if !all {
+                    let mut u = vec![0.0; 3 * self.columns.len()];
+                    for (i, &j) in map.iter().enumerate() {
+                        u[3 * j..3 * j + 3].copy_from_slice(&solution.u[3 * i..3 * i + 3]);
+                    }
+                    solution.u = u;
+                }
+                if all || solution.sigma >= enough {
+                    return Some(solution);
+                }
+                let join = self.violated(&whole, &solution.y, &active);
+                if join.is_empty() {
+                    return Some(solution);
+                }
+                if round >= ROUNDS {
+                    active.iter_mut().for_each(|a| *a = true);
+                } else {
+                    for k in join {
+                        active[k] = true;
+                    }
+                }
+            }
+            None
+        };
         // Least Σ|f|² among the states that carry the whole load, by a quadratic term of
         // weight ε: σ stays at its bound 1 while ε Σ|f|² < 1 at the least-norm state (forces
         // up to about 3 times the reference force for ε = 0.1). A failure is confirmed
@@ -827,12 +969,21 @@ impl<'a> Problem<'a> {
         // A stalled solve whose σ lies within its gap of a threshold decides nothing: clarabel
         // then answers.
         let decisive = |s: &socp::Solution, at: f64| !s.stalled || (s.sigma - at).abs() > 10.0 * s.gap;
-        let mut capacity = run("stands", total.clone(), zero.clone(), 1.0, regular(MIN_NORM), log)?;
+        let mut capacity =
+            run("stands", total.clone(), zero.clone(), 1.0, threshold, regular(MIN_NORM), log)?;
         if capacity.sigma < threshold {
-            let plain = run("stands (unregularised)", total.clone(), zero.clone(), 1.0, [0.0; 3], log)?;
+            let plain =
+                run("stands (unregularised)", total.clone(), zero.clone(), 1.0, threshold, [0.0; 3], log)?;
             capacity = if plain.sigma >= threshold {
-                let lighter =
-                    run("stands (least norm)", total, zero.clone(), 1.0, regular(MIN_NORM * 1e-3), log)?;
+                let lighter = run(
+                    "stands (least norm)",
+                    total,
+                    zero.clone(),
+                    1.0,
+                    threshold,
+                    regular(MIN_NORM * 1e-3),
+                    log,
+                )?;
                 if lighter.sigma >= threshold {
                     lighter
                 } else {
@@ -858,7 +1009,8 @@ impl<'a> Problem<'a> {
             // The factors that stand need not include 0 or 1 (a load can hold a block in
             // place): unless the weight alone stands, clarabel's general solver, which detects
             // infeasibility, decides.
-            let dead = run("stands under the weight", self.dead.clone(), zero, 1.0, [0.0; 3], log)?;
+            let dead =
+                run("stands under the weight", self.dead.clone(), zero, 1.0, threshold, [0.0; 3], log)?;
             if !decisive(&dead, threshold) || dead.sigma < threshold {
                 return None;
             }
@@ -866,7 +1018,7 @@ impl<'a> Problem<'a> {
         let largest = self.live.iter().map(|v| v.abs()).fold(0.0, f64::max);
         let cap = LOAD_FACTOR_CAP / largest.clamp(1e-12, 1.0);
         let rhs: Vec<f64> = self.dead.iter().map(|d| -d).collect();
-        let limit = run("load factor", self.live.clone(), rhs, cap, [0.0; 3], log)?;
+        let limit = run("load factor", self.live.clone(), rhs, cap, 0.999 * cap, [0.0; 3], log)?;
         if !decisive(&limit, 0.999 * cap) {
             return None;
         }
@@ -1043,6 +1195,12 @@ mod tests {
             Source::Preset { name: "scutoid".into(), params: [("tolerance".to_string(), 5e-3)].into() };
         let scutoid = build(&coarse, [3, 3], Control::default()).expect("build").assembly;
         let pa2d = build(&Source::preset("pa2d"), [3, 3], Control::default()).expect("build").assembly;
+        let hqh2 =
+            build(&Source::preset("hex-quad-hex"), [2, 2], Control::default()).expect("build").assembly;
+        // hqh2 held by its first column of cells only: a cantilever of curved interfaces that
+        // fails at these frictions, decided by the fast path after rounds of column generation.
+        let column =
+            Fixed::List((0..16).flat_map(|i| (0..2).map(move |y| format!("tile_{i}_0_{y}"))).collect());
         let load = |tile: &str, f: DVec3| Load { tile: tile.into(), force: f, point: None };
         let cases = [
             (&hqh, Options::default()),
@@ -1061,7 +1219,10 @@ mod tests {
                 &pa2d,
                 Options { loads: vec![load("tile_0_1_1", DVec3::new(0.0, 2.0, -1.0))], ..Options::default() },
             ),
+            (&hqh2, Options { fixed: column.clone(), friction: 0.3, ..Options::default() }),
+            (&hqh2, Options { fixed: column, friction: 0.4, ..Options::default() }),
         ];
+        let mut rounds = 0;
         for (k, (assembly, options)) in cases.iter().enumerate() {
             let blocks = Blocks::from_assembly(assembly).expect("blocks");
             let fast = analyse_with(&blocks, options, Control::default(), Backend::Fast).expect("fast");
@@ -1072,15 +1233,24 @@ mod tests {
                 "case {k}: the fast path fell back: {:?}",
                 fast.solver
             );
+            rounds += fast.solver.iter().filter(|s| s.problem.contains("(round")).count();
             assert_eq!(fast.stands, reference.stands, "case {k}");
             assert_eq!(fast.load_factor_kind, reference.load_factor_kind, "case {k}");
             if let (Some(a), Some(b)) = (fast.load_factor, reference.load_factor) {
                 assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "case {k}: {a} vs {b}");
             }
+            // The least Σ|f|² over the contacts the fast path used: the same as over all of
+            // them when it used all, never less when it used a subset (column generation).
             if fast.stands {
                 let (a, b) = (norm2(&fast), norm2(&reference));
-                assert!((a - b).abs() <= 1e-3 * b, "case {k}: Σ|f|² {a} vs {b}");
+                let whole = fast.solver.iter().all(|s| s.unknowns == 3 * fast.contact_points + 2);
+                if whole {
+                    assert!((a - b).abs() <= 1e-3 * b, "case {k}: Σ|f|² {a} vs {b}");
+                } else {
+                    assert!(a >= (1.0 - 1e-3) * b, "case {k}: Σ|f|² {a} below the least {b}");
+                }
             }
         }
+        assert!(rounds > 0, "no case needed a second round of column generation");
     }
 }

@@ -119,6 +119,7 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
     let is = 3 * m;
     let cap = problem.cap;
     let pattern = Pattern::new(problem.points, problem.free);
+    let coefficients = Coefficients::new(problem);
     // Start: the cones' identity; σ inside its interval.
     let mut x = vec![0.0; n];
     let mut z = vec![0.0; 3 * m];
@@ -132,6 +133,9 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
     let mut y = vec![0.0; rows];
     let b_norm = problem.rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
     let mut ldl: Option<Box<QDLDLFactorisation<f64>>> = None;
+    // Buffers of the normal matrix, reused across iterations.
+    let (mut parts, mut exact, mut nz) = (Vec::new(), Vec::new(), Vec::new());
+    let all: Vec<usize> = (0..pattern.blocks.rowval.len()).collect();
     let degree = (m + 2) as f64;
     // The smallest relative gap so far (halving counts as progress) and when it was reached.
     let mut best_gap: Option<(f64, u32)> = None;
@@ -139,9 +143,9 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         let sigma = x[is];
         let t = cap - sigma;
         // Residuals: r_p = r - E u - a σ; r_d = c + P x - Aᵀ y - z (σ: -1 - a·y - z_low + z_high).
-        let ax = times(problem, &x);
+        let ax = times(&coefficients, &x);
         let r_p: Vec<f64> = problem.rhs.iter().zip(&ax).map(|(b, a)| b - a).collect();
-        let aty = transpose_times(problem, &y);
+        let aty = transpose_times_with(&coefficients, &y);
         let mut r_d: Vec<f64> = (0..3 * m).map(|k| -aty[k] - z[k]).collect();
         for j in 0..m {
             for d in 0..3 {
@@ -193,20 +197,20 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
                 inverse3(&g)
             })
             .collect::<Option<_>>()?;
-        let (exact, shift) = pattern.values(problem, &g_inverse);
-        let mut nz = exact.clone();
+        let shift = pattern.values(&coefficients, &g_inverse, &mut parts, &mut exact);
+        nz.clone_from(&exact);
         for k in 0..pattern.blocks.n {
             nz[pattern.blocks.colptr[k + 1] - 1] += shift;
         }
         match &mut ldl {
             Some(f) => {
-                let all: Vec<usize> = (0..nz.len()).collect();
                 f.update_values(&all, &nz);
                 f.refactor().ok()?;
             }
             None => {
                 let settings = QDLDLSettingsBuilder::default().regularize_enable(false).build().ok()?;
-                let factor = QDLDLFactorisation::new(&pattern.blocks.matrix(nz), Some(settings)).ok()?;
+                let factor =
+                    QDLDLFactorisation::new(&pattern.blocks.matrix(nz.clone()), Some(settings)).ok()?;
                 ldl = Some(Box::new(factor));
             }
         }
@@ -228,7 +232,7 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
                 h[3 * j..3 * j + 3].copy_from_slice(&mat3(&g_inverse[j], &rhs));
             }
             h[is] = g_sigma_inv * (w_low * v_low - w_high * v_high - r_d[is]);
-            let ah = times(problem, &h);
+            let ah = times(&coefficients, &h);
             let r: Vec<f64> = r_p.iter().zip(&ah).map(|(a, b)| a - b).collect();
             // M dy = r by the factorised M0 and Sherman–Morrison, refined against the exact
             // product (the factorisation carries a diagonal shift, and M grows
@@ -261,7 +265,7 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
             // dx = G⁻¹ Aᵀ dy + h; dz from the dual equation Aᵀ dy + dz - P dx = r_d (equal
             // to W v - W² dx in exact arithmetic; this way keeps the dual residual exact when
             // G is ill-conditioned near the cones' boundaries).
-            let atdy = transpose_times(problem, &dy);
+            let atdy = transpose_times_with(&coefficients, &dy);
             let mut dx = vec![0.0; n];
             let mut dz = vec![0.0; 3 * m];
             for j in 0..m {
@@ -335,8 +339,50 @@ const REFINEMENT: usize = 3;
 /// order whatever the thread count (determinism).
 const CHUNK: usize = 4096;
 
+/// Per point, the 6 x 3 coefficients of its (up to) two blocks ([`Problem::coefficients`]),
+/// computed once per solve when they fit in [`CACHE_POINTS`] points, else on the fly.
+struct Coefficients<'a> {
+    problem: &'a Problem<'a>,
+    cache: Vec<[[f64; 18]; 2]>,
+}
+
+/// Largest number of points whose coefficients a solve keeps (288 bytes each).
+const CACHE_POINTS: usize = 1 << 20;
+
+impl<'a> Coefficients<'a> {
+    fn new(problem: &'a Problem<'a>) -> Coefficients<'a> {
+        let cache = if problem.points.len() <= CACHE_POINTS {
+            problem
+                .points
+                .par_iter()
+                .map(|p| {
+                    let second = if p.count == 2 { problem.coefficients(p, 1) } else { [0.0; 18] };
+                    [problem.coefficients(p, 0), second]
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Coefficients { problem, cache }
+    }
+
+    /// Without a cache (a one-off product).
+    fn uncached(problem: &'a Problem<'a>) -> Coefficients<'a> {
+        Coefficients { problem, cache: Vec::new() }
+    }
+
+    #[inline]
+    fn get(&self, j: usize, p: &PointColumns, k: usize) -> [f64; 18] {
+        match self.cache.get(j) {
+            Some(c) => c[k],
+            None => self.problem.coefficients(p, k),
+        }
+    }
+}
+
 /// `A x = E u + a σ` over the equilibrium rows (partial sums per fixed chunk of points).
-fn times(problem: &Problem, x: &[f64]) -> Vec<f64> {
+fn times(coefficients: &Coefficients, x: &[f64]) -> Vec<f64> {
+    let problem = coefficients.problem;
     let rows = 6 * problem.free;
     let m = problem.points.len();
     let partial = |(chunk, points): (usize, &[PointColumns])| {
@@ -346,7 +392,7 @@ fn times(problem: &Problem, x: &[f64]) -> Vec<f64> {
             let u = &x[3 * j..3 * j + 3];
             for k in 0..p.count as usize {
                 let base = 6 * p.blocks[k] as usize;
-                let c = problem.coefficients(p, k);
+                let c = coefficients.get(j, p, k);
                 for r in 0..6 {
                     out[base + r] += c[3 * r] * u[0] + c[3 * r + 1] * u[1] + c[3 * r + 2] * u[2];
                 }
@@ -369,23 +415,24 @@ fn times(problem: &Problem, x: &[f64]) -> Vec<f64> {
 }
 
 /// `Aᵀ y` (each entry on its own: no order to fix).
-fn transpose_times(problem: &Problem, y: &[f64]) -> Vec<f64> {
-    let mut out: Vec<f64> = problem
-        .points
-        .par_iter()
-        .flat_map_iter(|p| {
-            let mut v = [0.0; 3];
-            for k in 0..p.count as usize {
-                let base = 6 * p.blocks[k] as usize;
-                let c = problem.coefficients(p, k);
-                for (d, slot) in v.iter_mut().enumerate() {
-                    *slot += (0..6).map(|r| c[3 * r + d] * y[base + r]).sum::<f64>();
-                }
+pub(super) fn transpose_times(problem: &Problem, y: &[f64]) -> Vec<f64> {
+    transpose_times_with(&Coefficients::uncached(problem), y)
+}
+
+fn transpose_times_with(coefficients: &Coefficients, y: &[f64]) -> Vec<f64> {
+    let problem = coefficients.problem;
+    let m = problem.points.len();
+    let mut out = vec![0.0; 3 * m + 1];
+    out[..3 * m].par_chunks_mut(3).zip(problem.points.par_iter()).enumerate().for_each(|(j, (v, p))| {
+        for k in 0..p.count as usize {
+            let base = 6 * p.blocks[k] as usize;
+            let c = coefficients.get(j, p, k);
+            for (d, slot) in v.iter_mut().enumerate() {
+                *slot += (0..6).map(|r| c[3 * r + d] * y[base + r]).sum::<f64>();
             }
-            v
-        })
-        .collect();
-    out.push(problem.sigma.iter().zip(y).map(|(a, b)| a * b).sum::<f64>());
+        }
+    });
+    out[3 * m] = problem.sigma.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
     out
 }
 
@@ -564,21 +611,32 @@ impl Pattern {
         Pattern { blocks: BlockPattern::new(free, pairs) }
     }
 
-    /// The values of `Σ_j C_j G_j⁻¹ C_jᵀ` (partial sums per fixed chunk of points, added in
-    /// chunk order: the same bits whatever the thread count), and the tiny diagonal shift
-    /// the factorised copy gets.
-    fn values(&self, problem: &Problem, g_inverse: &[[f64; 9]]) -> (Vec<f64>, f64) {
-        let partial = |(points, g_inverse): (&[PointColumns], &[[f64; 9]])| {
-            let mut nz = vec![0.0; self.blocks.rowval.len()];
-            for (p, k) in points.iter().zip(g_inverse) {
-                self.add_point(problem, &mut nz, p, k);
-            }
-            nz
-        };
-        let parts: Vec<Vec<f64>> =
-            problem.points.par_chunks(CHUNK).zip(g_inverse.par_chunks(CHUNK)).map(partial).collect();
-        let mut nz = vec![0.0; self.blocks.rowval.len()];
-        for part in parts {
+    /// The values of `Σ_j C_j G_j⁻¹ C_jᵀ` into `nz` (partial sums per fixed chunk of points
+    /// in `parts`, reused across iterations, added in chunk order: the same bits whatever the
+    /// thread count), and the tiny diagonal shift the factorised copy gets.
+    fn values(
+        &self,
+        coefficients: &Coefficients,
+        g_inverse: &[[f64; 9]],
+        parts: &mut Vec<Vec<f64>>,
+        nz: &mut Vec<f64>,
+    ) -> f64 {
+        let points = coefficients.problem.points;
+        let len = self.blocks.rowval.len();
+        parts.resize_with(points.len().div_ceil(CHUNK), || vec![0.0; len]);
+        parts
+            .par_iter_mut()
+            .zip(points.par_chunks(CHUNK).zip(g_inverse.par_chunks(CHUNK)))
+            .enumerate()
+            .for_each(|(chunk, (part, (points, g_inverse)))| {
+                part.fill(0.0);
+                for (i, (p, k)) in points.iter().zip(g_inverse).enumerate() {
+                    self.add_point(coefficients, part, chunk * CHUNK + i, p, k);
+                }
+            });
+        nz.clear();
+        nz.resize(len, 0.0);
+        for part in parts.iter() {
             for (o, v) in nz.iter_mut().zip(part) {
                 *o += v;
             }
@@ -586,15 +644,22 @@ impl Pattern {
         // A shift of the order of the rounding keeps blocks that only a line of contact points
         // holds (a rotation about it meets no row) factorisable.
         let top = (0..self.blocks.n).map(|k| nz[self.blocks.colptr[k + 1] - 1]).fold(0.0, f64::max);
-        (nz, 1e-12 * top.max(1e-300))
+        1e-12 * top.max(1e-300)
     }
 
     /// One point's `C G⁻¹ Cᵀ` into `nz`.
     #[allow(clippy::needless_range_loop)] // small dense index arithmetic
-    fn add_point(&self, problem: &Problem, nz: &mut [f64], p: &PointColumns, k: &[f64; 9]) {
+    fn add_point(
+        &self,
+        coefficients: &Coefficients,
+        nz: &mut [f64],
+        j: usize,
+        p: &PointColumns,
+        k: &[f64; 9],
+    ) {
         let count = p.count as usize;
         let coef =
-            [problem.coefficients(p, 0), if count == 2 { problem.coefficients(p, 1) } else { [0.0; 18] }];
+            [coefficients.get(j, p, 0), if count == 2 { coefficients.get(j, p, 1) } else { [0.0; 18] }];
         // T = C K (6 x 3) per block.
         let mut t = [[0.0; 18]; 2];
         for b in 0..count {
