@@ -177,10 +177,11 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         }
         let mu = gap / degree;
         // Scaling: λ = W x = W⁻¹ z per cone; σ's two bounds as half-lines.
-        let mut scaling: Vec<Scaling> = Vec::with_capacity(m);
-        for j in 0..m {
-            scaling.push(Scaling::new(&x[3 * j..3 * j + 3], &z[3 * j..3 * j + 3])?);
-        }
+        let scaling: Vec<Scaling> = x[..3 * m]
+            .par_chunks(3)
+            .zip(z.par_chunks(3))
+            .map(|(x, z)| Scaling::new(x, z))
+            .collect::<Option<_>>()?;
         if !(sigma > 0.0 && t > 0.0 && z_low > 0.0 && z_high > 0.0) {
             return None;
         }
@@ -188,7 +189,7 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         let g_sigma_inv = 1.0 / (w_low * w_low + w_high * w_high);
         // G = P + W², inverted per cone; M0 = E G⁻¹ Eᵀ; M = M0 + G_σ⁻¹ a aᵀ.
         let g_inverse: Vec<[f64; 9]> = scaling
-            .iter()
+            .par_iter()
             .map(|s| {
                 let mut g = s.w2;
                 for d in 0..3 {
@@ -226,11 +227,11 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         let mut direction = |v: &[f64], v_low: f64, v_high: f64| {
             // h = G⁻¹ (W v - r_d).
             let mut h = vec![0.0; n];
-            for j in 0..m {
+            h[..3 * m].par_chunks_mut(3).enumerate().for_each(|(j, h)| {
                 let wv = scaling[j].w_times(&v[3 * j..3 * j + 3]);
                 let rhs = [wv[0] - r_d[3 * j], wv[1] - r_d[3 * j + 1], wv[2] - r_d[3 * j + 2]];
-                h[3 * j..3 * j + 3].copy_from_slice(&mat3(&g_inverse[j], &rhs));
-            }
+                h.copy_from_slice(&mat3(&g_inverse[j], &rhs));
+            });
             h[is] = g_sigma_inv * (w_low * v_low - w_high * v_high - r_d[is]);
             let ah = times(&coefficients, &h);
             let r: Vec<f64> = r_p.iter().zip(&ah).map(|(a, b)| a - b).collect();
@@ -268,14 +269,14 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
             let atdy = transpose_times_with(&coefficients, &dy);
             let mut dx = vec![0.0; n];
             let mut dz = vec![0.0; 3 * m];
-            for j in 0..m {
+            dx[..3 * m].par_chunks_mut(3).zip(dz.par_chunks_mut(3)).enumerate().for_each(|(j, (dx, dz))| {
                 let g = mat3(&g_inverse[j], &[atdy[3 * j], atdy[3 * j + 1], atdy[3 * j + 2]]);
                 let d = [g[0] + h[3 * j], g[1] + h[3 * j + 1], g[2] + h[3 * j + 2]];
-                dx[3 * j..3 * j + 3].copy_from_slice(&d);
+                dx.copy_from_slice(&d);
                 for e in 0..3 {
-                    dz[3 * j + e] = r_d[3 * j + e] + problem.p[e] * d[e] - atdy[3 * j + e];
+                    dz[e] = r_d[3 * j + e] + problem.p[e] * d[e] - atdy[3 * j + e];
                 }
-            }
+            });
             dx[is] = g_sigma_inv * atdy[is] + h[is];
             let dz_low = w_low * v_low - w_low * w_low * dx[is];
             let dz_high = w_high * v_high + w_high * w_high * dx[is];
@@ -303,7 +304,7 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         let centring = (gap_a / gap).clamp(0.0, 1.0).powi(3);
         // Corrector: λ ∘ v = σ μ e - λ ∘ λ - (W dx_a) ∘ (W⁻¹ dz_a).
         let mut v = vec![0.0; 3 * m];
-        for j in 0..m {
+        v.par_chunks_mut(3).enumerate().for_each(|(j, v)| {
             let s = &scaling[j];
             let a = s.w_times(&dxa[3 * j..3 * j + 3]);
             let b = s.w_inverse_times(&dza[3 * j..3 * j + 3]);
@@ -311,8 +312,8 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
             let ll = jordan(&l, &l);
             let ab = jordan(&a, &b);
             let target = [centring * mu - ll[0] - ab[0], -ll[1] - ab[1], -ll[2] - ab[2]];
-            v[3 * j..3 * j + 3].copy_from_slice(&jordan_divide(&l, &target));
-        }
+            v.copy_from_slice(&jordan_divide(&l, &target));
+        });
         let v_low = (centring * mu - lambda_low * lambda_low - dxa[is] * dza_low) / lambda_low;
         let v_high = (centring * mu - lambda_high * lambda_high + dxa[is] * dza_high) / lambda_high;
         let (dx, dy, dz, dz_low, dz_high) = direction(&v, v_low, v_high);
@@ -427,8 +428,15 @@ fn transpose_times_with(coefficients: &Coefficients, y: &[f64]) -> Vec<f64> {
         for k in 0..p.count as usize {
             let base = 6 * p.blocks[k] as usize;
             let c = coefficients.get(j, p, k);
-            for (d, slot) in v.iter_mut().enumerate() {
-                *slot += (0..6).map(|r| c[3 * r + d] * y[base + r]).sum::<f64>();
+            let y = &y[base..base + 6];
+            let mut sum = [0.0; 3];
+            for r in 0..6 {
+                sum[0] += c[3 * r] * y[r];
+                sum[1] += c[3 * r + 1] * y[r];
+                sum[2] += c[3 * r + 2] * y[r];
+            }
+            for (slot, s) in v.iter_mut().zip(sum) {
+                *slot += s;
             }
         }
     });
@@ -439,22 +447,30 @@ fn transpose_times_with(coefficients: &Coefficients, y: &[f64]) -> Vec<f64> {
 /// Largest `α` (up to a large bound) keeping `v + α dv` in the cones: second-order cones of
 /// dimension 3 for the first `3 m` entries, half-lines for the rest.
 fn step(v: &[f64], dv: &[f64], m: usize) -> f64 {
-    let mut alpha = f64::MAX;
-    for j in 0..m {
-        let (u, d) = (&v[3 * j..3 * j + 3], &dv[3 * j..3 * j + 3]);
-        // q(α) = (u0 + α d0)² - |u1 + α d1|² >= 0 and u0 + α d0 >= 0.
-        let a = d[0] * d[0] - d[1] * d[1] - d[2] * d[2];
-        let b = 2.0 * (u[0] * d[0] - u[1] * d[1] - u[2] * d[2]);
-        let c = u[0] * u[0] - u[1] * u[1] - u[2] * u[2];
-        alpha = alpha.min(first_root(a, b, c));
-        if d[0] < 0.0 {
-            alpha = alpha.min(-u[0] / d[0]);
-        }
-    }
+    // The minimum of the cones' steps (exact whatever the order: deterministic in parallel).
+    let cones = v[..3 * m]
+        .par_chunks(3)
+        .zip(dv[..3 * m].par_chunks(3))
+        .map(|(u, d)| cone_step(u, d))
+        .reduce(|| f64::MAX, f64::min);
+    let mut alpha = cones;
     for k in 3 * m..v.len() {
         if dv[k] < 0.0 {
             alpha = alpha.min(-v[k] / dv[k]);
         }
+    }
+    alpha
+}
+
+/// [`step`] of one cone.
+fn cone_step(u: &[f64], d: &[f64]) -> f64 {
+    // q(α) = (u0 + α d0)² - |u1 + α d1|² >= 0 and u0 + α d0 >= 0.
+    let a = d[0] * d[0] - d[1] * d[1] - d[2] * d[2];
+    let b = 2.0 * (u[0] * d[0] - u[1] * d[1] - u[2] * d[2]);
+    let c = u[0] * u[0] - u[1] * u[1] - u[2] * u[2];
+    let mut alpha = first_root(a, b, c);
+    if d[0] < 0.0 {
+        alpha = alpha.min(-u[0] / d[0]);
     }
     alpha
 }
