@@ -13,9 +13,10 @@
 //!
 //! Two second-order cone programs, solved by clarabel's interior-point method:
 //!
-//! - **stands**: is there an admissible force state under weight + live load? Among all of
-//!   them the one of least `Σ |f|²` is reported (a definite choice: the statically
-//!   indeterminate forces are not unique). When there is none, the solver's certificate of
+//! - **stands**: is there an admissible force state under weight + live load? Among the
+//!   states on the contact polygons the solver used (all of them, or the subset that column
+//!   generation settled on: see `solve_fast`) the one of least `Σ |f|²` is reported (a
+//!   definite choice: the statically indeterminate forces are not unique). When there is none, the solver's certificate of
 //!   infeasibility is a virtual motion of the blocks on which the loads do positive work
 //!   while every contact opens or slides along its cone's dual: the failure mechanism.
 //! - **load factor**: the largest `λ >= 0` such that weight + `λ` x live load stands, with the
