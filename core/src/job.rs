@@ -112,6 +112,19 @@ impl Job {
     }
 }
 
+/// A pool of `threads` workers (rayon's default size for `None`). Errors: [`Error::Input`]
+/// when the pool cannot be started.
+pub fn pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("tessera-{i}"));
+    if let Some(n) = threads {
+        builder = builder.num_threads(n.get());
+    }
+    builder.build().map_err(|e| {
+        let n = threads.map_or("the default number of".to_string(), |n| n.to_string());
+        Error::Input(format!("cannot start {n} worker threads: {e}"))
+    })
+}
+
 /// Run `work` on a pool of `threads` workers, or on rayon's global pool for `None`.
 pub fn with_threads<T: Send>(
     threads: Option<NonZeroUsize>,
@@ -119,12 +132,7 @@ pub fn with_threads<T: Send>(
 ) -> Result<T> {
     match threads {
         None => work(),
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.get())
-            .thread_name(|i| format!("tessera-{i}"))
-            .build()
-            .map_err(|e| Error::Input(format!("cannot start {n} worker threads: {e}")))?
-            .install(work),
+        Some(_) => pool(threads)?.install(work),
     }
 }
 

@@ -564,14 +564,14 @@ fn equilibrium_command(args: &EquilibriumArgs) -> Result<bool> {
     })
 }
 
-/// Cells written per batch by `tessera voronoi` (bounds the memory of large diagrams).
-const VORONOI_BATCH: usize = 1 << 16;
+/// Cells per batch of `tessera voronoi` (bounds the memory of large diagrams: ~6 kB of JSON
+/// per cell, three batches alive).
+const VORONOI_BATCH: usize = 1 << 12;
 
 /// `tessera voronoi`: the engine on raw points, streamed to JSON
 /// `{"domain", "periodic", "cells": [{"id", "volume", "neighbors", "faces": [{"neighbor",
 /// "image", "vertices"}]}]}`; a face's `neighbor` is a cell id, `"bottom"` or `"top"`.
 fn voronoi(args: &VoronoiArgs) -> Result<()> {
-    use std::fmt::Write as _;
     use tessera_core::gat::voronoi::{self, Cell, Diagram, FaceNeighbor, VoronoiBox};
 
     check_destination(&args.output)?;
@@ -581,8 +581,12 @@ fn voronoi(args: &VoronoiArgs) -> Result<()> {
         .map_err(|e| Error::Input(format!("cannot read {}: {e}", args.points.display())))?;
     let points = voronoi::parse_points(&text).map_err(|e| e.in_file(&args.points))?;
     let (wrapped, _) = voronoi::wrap_points(&points, &vbox)?;
+    // Numbers as shortest round-trip text (zmij, itoa: what serde_json writes), straight into
+    // the cell's string.
     let cell_json = |i: usize, c: &Cell| -> String {
-        let mut s = String::with_capacity(2048);
+        let mut s = String::with_capacity(16384);
+        let mut floats = zmij::Buffer::new();
+        let mut ints = itoa::Buffer::new();
         let mut neighbors: Vec<u32> = c
             .neighbors
             .iter()
@@ -590,37 +594,86 @@ fn voronoi(args: &VoronoiArgs) -> Result<()> {
             .collect();
         neighbors.sort_unstable();
         neighbors.dedup();
-        let _ = write!(s, "{{\"id\":{i},\"volume\":{:?},\"neighbors\":{neighbors:?},\"faces\":[", c.volume());
+        s.push_str("{\"id\":");
+        s.push_str(ints.format(i));
+        s.push_str(",\"volume\":");
+        s.push_str(floats.format(c.volume()));
+        s.push_str(",\"neighbors\":[");
+        for (k, n) in neighbors.iter().enumerate() {
+            if k > 0 {
+                s.push(',');
+            }
+            s.push_str(ints.format(*n));
+        }
+        s.push_str("],\"faces\":[");
         for k in 0..c.face_count() {
             if k > 0 {
                 s.push(',');
             }
-            let _ = match c.neighbors[k] {
+            let image = match c.neighbors[k] {
                 FaceNeighbor::Sample { index, image } => {
-                    write!(s, "{{\"neighbor\":{index},\"image\":{image:?},")
+                    s.push_str("{\"neighbor\":");
+                    s.push_str(ints.format(index));
+                    image
                 }
-                FaceNeighbor::Bottom => write!(s, "{{\"neighbor\":\"bottom\",\"image\":[0, 0, 0],"),
-                FaceNeighbor::Top => write!(s, "{{\"neighbor\":\"top\",\"image\":[0, 0, 0],"),
+                FaceNeighbor::Bottom => {
+                    s.push_str("{\"neighbor\":\"bottom\"");
+                    [0; 3]
+                }
+                FaceNeighbor::Top => {
+                    s.push_str("{\"neighbor\":\"top\"");
+                    [0; 3]
+                }
             };
-            s.push_str("\"vertices\":[");
+            s.push_str(",\"image\":[");
+            for (a, v) in image.iter().enumerate() {
+                if a > 0 {
+                    s.push(',');
+                }
+                s.push_str(ints.format(*v));
+            }
+            s.push_str("],\"vertices\":[");
             for (m, &v) in c.face(k).iter().enumerate() {
                 let p = c.vertices[v as usize];
-                let _ = write!(s, "{}[{:?},{:?},{:?}]", if m > 0 { "," } else { "" }, p.x, p.y, p.z);
+                s.push_str(if m > 0 { ",[" } else { "[" });
+                s.push_str(floats.format(p.x));
+                s.push(',');
+                s.push_str(floats.format(p.y));
+                s.push(',');
+                s.push_str(floats.format(p.z));
+                s.push(']');
             }
             s.push_str("]}");
         }
         s.push_str("]}");
         s
     };
-    with_threads(args.threads, || {
-        let diagram = Diagram::new(&wrapped, &vbox);
-        let mut failure: Option<Error> = None;
-        let mut volume = 0.0;
-        let written = export::write_atomic(&args.output, |out| {
-            write!(out, "{{\"domain\":[{w:?},{h:?},{t:?}],\"periodic\":\"{}\",\"cells\":[", args.periodic)?;
-            for start in (0..wrapped.len()).step_by(VORONOI_BATCH) {
-                let batch = diagram
-                    .map_range(start..start + VORONOI_BATCH, control(), |i, c| (c.volume(), cell_json(i, c)));
+    // A pipeline: the pool computes batch k + 1 while this thread writes batch k (at most
+    // three batches of text alive at once).
+    let pool = tessera_core::job::pool(args.threads)?;
+    let diagram = Diagram::new(&wrapped, &vbox);
+    let mut failure: Option<Error> = None;
+    let mut volume = 0.0;
+    let written = export::write_atomic(&args.output, |out| {
+        write!(out, "{{\"domain\":[{w:?},{h:?},{t:?}],\"periodic\":\"{}\",\"cells\":[", args.periodic)?;
+        std::thread::scope(|scope| {
+            let (send, receive) = std::sync::mpsc::sync_channel(1);
+            let (diagram, pool, cell_json, n) = (&diagram, &pool, &cell_json, wrapped.len());
+            scope.spawn(move || {
+                for start in (0..n).step_by(VORONOI_BATCH) {
+                    let batch = pool.install(|| {
+                        diagram.map_range(start..start + VORONOI_BATCH, control(), |i, c| {
+                            (c.volume(), cell_json(i, c))
+                        })
+                    });
+                    let failed = batch.is_err();
+                    // The writer hung up (a write failed): stop.
+                    if send.send((start, batch)).is_err() || failed {
+                        break;
+                    }
+                }
+            });
+            for (start, batch) in receive {
                 let batch = match batch {
                     Ok(b) => b,
                     Err(e) => {
@@ -636,19 +689,20 @@ fn voronoi(args: &VoronoiArgs) -> Result<()> {
                     out.write_all(json.as_bytes())?;
                 }
             }
-            out.write_all(b"]}\n")
-        });
-        if let Some(e) = failure {
-            return Err(e);
-        }
-        written?;
-        print(&format!(
-            "wrote {} ({} cells, volume {volume} of {})\n",
-            args.output.display(),
-            wrapped.len(),
-            w * h * t
-        ))
-    })
+            Ok(())
+        })?;
+        out.write_all(b"]}\n")
+    });
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    written?;
+    print(&format!(
+        "wrote {} ({} cells, volume {volume} of {})\n",
+        args.output.display(),
+        wrapped.len(),
+        w * h * t
+    ))
 }
 
 /// `tessera demo`: the demo assembly in every mesh format plus its report, in `dir`.

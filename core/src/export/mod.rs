@@ -178,6 +178,9 @@ fn explain(e: io::Error) -> io::Error {
     io::Error::new(e.kind(), format!("{e}: {hint}; nothing was written"))
 }
 
+/// Bytes buffered between writes to the file (large files in few system calls).
+const WRITE_BUFFER: usize = 1 << 20;
+
 /// Write through a temporary file in the same directory, fsync, rename over `path`; on any
 /// error remove the temporary and return [`Error::Write`]: never a partial file.
 ///
@@ -193,7 +196,7 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Resul
     remove_stale_temporaries(path);
     let (temp, file) = create_temp(dir, path).map_err(fail)?;
     let temp = TempFile(Some(temp));
-    let mut out = BufWriter::new(Interruptible(file));
+    let mut out = BufWriter::with_capacity(WRITE_BUFFER, Interruptible(file));
     write(&mut out).map_err(fail)?;
     let Interruptible(file) = out.into_inner().map_err(|e| fail(e.into_error()))?;
     file.sync_all().map_err(fail)?;

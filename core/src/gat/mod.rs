@@ -13,6 +13,7 @@
 //!    exactly, and their volumes add up to `W*H*T` up to rounding (the cells are exact).
 
 pub mod abeille;
+mod cell;
 pub mod voronoi;
 
 use std::collections::HashMap;

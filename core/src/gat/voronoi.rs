@@ -19,6 +19,8 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::job::Control;
 
+use super::cell::{self, DualCell};
+
 /// Distance, relative to the mean sample spacing `(volume / n)^(1/3)`, within which a cell
 /// vertex counts as lying on a bisector plane: far above the rounding of coordinates
 /// (~1e-16 of the box), far below any real feature of a diagram.
@@ -226,245 +228,14 @@ impl Grid {
     }
 }
 
-/// A cell under construction, vertices relative to its sample.
-#[derive(Default)]
-struct Poly {
-    verts: Vec<DVec3>,
-    face_start: Vec<u32>,
-    face_verts: Vec<u32>,
-    tags: Vec<FaceNeighbor>,
-}
-
 /// Buffers reused from cell to cell by one worker.
 #[derive(Default)]
 struct Scratch {
-    poly: Poly,
-    next: Poly,
-    side: Vec<i8>,
-    dist: Vec<f64>,
-    remap: Vec<u32>,
-    on_plane: Vec<bool>,
-    cuts: Vec<(u32, u32, u32)>,
-    cut_edges: Vec<(u32, u32)>,
-    face_tmp: Vec<u32>,
-    ring: Vec<(f64, u32, [i32; 3])>,
-}
-
-enum Clip {
-    Unchanged,
-    Cut,
-    Empty,
-}
-
-impl Poly {
-    fn boxed(&mut self, lo: DVec3, hi: DVec3, tags: [FaceNeighbor; 6]) {
-        self.verts.clear();
-        for k in 0..8 {
-            self.verts.push(DVec3::new(
-                if k & 1 == 0 { lo.x } else { hi.x },
-                if k & 2 == 0 { lo.y } else { hi.y },
-                if k & 4 == 0 { lo.z } else { hi.z },
-            ));
-        }
-        const FACES: [[u32; 4]; 6] =
-            [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
-        self.face_start.clear();
-        self.face_verts.clear();
-        self.tags.clear();
-        self.face_start.push(0);
-        for (f, tag) in FACES.iter().zip(tags) {
-            self.face_verts.extend_from_slice(f);
-            self.face_start.push(self.face_verts.len() as u32);
-            self.tags.push(tag);
-        }
-    }
-
-    fn max_radius2(&self) -> f64 {
-        self.verts.iter().map(|v| v.length_squared()).fold(0.0, f64::max)
-    }
-
-    fn clear(&mut self) {
-        self.verts.clear();
-        self.face_start.clear();
-        self.face_verts.clear();
-        self.tags.clear();
-    }
-}
-
-/// Clip `s.poly` by the half-space `n . x <= d`; the new face gets `tag`.
-fn clip(s: &mut Scratch, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip {
-    let tol = eps * n.length();
-    // Most candidate planes miss the cell: find out without writing anything.
-    if s.poly.verts.iter().all(|v| n.dot(*v) - d <= tol) {
-        return Clip::Unchanged;
-    }
-    let nv = s.poly.verts.len();
-    s.side.clear();
-    s.dist.clear();
-    let (mut any_out, mut any_in) = (false, false);
-    for v in &s.poly.verts {
-        let dist = n.dot(*v) - d;
-        let side = if dist > tol {
-            any_out = true;
-            1
-        } else if dist < -tol {
-            any_in = true;
-            -1
-        } else {
-            0
-        };
-        s.side.push(side);
-        s.dist.push(dist);
-    }
-    if !any_out {
-        return Clip::Unchanged;
-    }
-    if !any_in {
-        return Clip::Empty;
-    }
-    let next = &mut s.next;
-    next.clear();
-    s.remap.clear();
-    s.on_plane.clear();
-    for i in 0..nv {
-        if s.side[i] <= 0 {
-            s.remap.push(next.verts.len() as u32);
-            next.verts.push(s.poly.verts[i]);
-            s.on_plane.push(s.side[i] == 0);
-        } else {
-            s.remap.push(u32::MAX);
-        }
-    }
-    s.cuts.clear();
-    s.cut_edges.clear();
-    next.face_start.push(0);
-    let faces = s.poly.tags.len();
-    let mut dropped = false;
-    for f in 0..faces {
-        let face = &s.poly.face_verts[s.poly.face_start[f] as usize..s.poly.face_start[f + 1] as usize];
-        if face.iter().all(|&v| s.side[v as usize] < 0) {
-            // Untouched by the plane: copy.
-            next.face_verts.extend(face.iter().map(|&v| s.remap[v as usize]));
-            next.face_start.push(next.face_verts.len() as u32);
-            next.tags.push(s.poly.tags[f]);
-            continue;
-        }
-        s.face_tmp.clear();
-        let m = face.len();
-        for k in 0..m {
-            let a = face[k] as usize;
-            let b = face[if k + 1 == m { 0 } else { k + 1 }] as usize;
-            if s.side[a] <= 0 {
-                s.face_tmp.push(s.remap[a]);
-            }
-            if s.side[a] * s.side[b] == -1 {
-                let (i, o) = if s.side[a] < 0 { (a, b) } else { (b, a) };
-                let key = (i as u32, o as u32);
-                let id = match s.cuts.iter().find(|c| (c.0, c.1) == key) {
-                    Some(c) => c.2,
-                    None => {
-                        let t = s.dist[i] / (s.dist[i] - s.dist[o]);
-                        let (vi, vo) = (s.poly.verts[i], s.poly.verts[o]);
-                        let id = next.verts.len() as u32;
-                        next.verts.push(vi + (vo - vi) * t);
-                        s.on_plane.push(true);
-                        s.cuts.push((key.0, key.1, id));
-                        id
-                    }
-                };
-                s.face_tmp.push(id);
-            }
-        }
-        let m = s.face_tmp.len();
-        if m < 3 || s.face_tmp.iter().all(|&v| s.on_plane[v as usize]) {
-            dropped = true;
-            continue;
-        }
-        for k in 0..m {
-            let (u, v) = (s.face_tmp[k], s.face_tmp[if k + 1 == m { 0 } else { k + 1 }]);
-            if s.on_plane[u as usize] && s.on_plane[v as usize] {
-                s.cut_edges.push((v, u));
-            }
-        }
-        next.face_verts.extend_from_slice(&s.face_tmp);
-        next.face_start.push(next.face_verts.len() as u32);
-        next.tags.push(s.poly.tags[f]);
-    }
-    // The new face: chain the cut edges.
-    if s.cut_edges.len() >= 3 {
-        let first = s.cut_edges[0];
-        let begin = next.face_verts.len();
-        let mut cur = first.0;
-        let mut ok = true;
-        for _ in 0..s.cut_edges.len() {
-            next.face_verts.push(cur);
-            let mut succ = s.cut_edges.iter().filter(|e| e.0 == cur).map(|e| e.1);
-            match (succ.next(), succ.next()) {
-                (Some(n), None) => cur = n,
-                _ => {
-                    ok = false;
-                    break;
-                }
-            }
-            if cur == first.0 {
-                break;
-            }
-        }
-        if !ok || cur != first.0 || next.face_verts.len() - begin != s.cut_edges.len() {
-            next.face_verts.truncate(begin);
-            angular_face(next, &s.on_plane, n);
-        }
-        next.face_start.push(next.face_verts.len() as u32);
-        next.tags.push(tag);
-    }
-    // Drop the vertices no face uses any more (the dropped faces' on-plane leftovers).
-    if dropped {
-        compact(next, &mut s.remap);
-    }
-    std::mem::swap(&mut s.poly, &mut s.next);
-    Clip::Cut
-}
-
-/// The cut face as the on-plane vertices sorted by angle around their centroid (fallback
-/// when the cut edges do not chain, e.g. with vertices merged within the tolerance).
-fn angular_face(poly: &mut Poly, on_plane: &[bool], n: DVec3) {
-    let ids: Vec<u32> = (0..poly.verts.len() as u32).filter(|&v| on_plane[v as usize]).collect();
-    let centre = ids.iter().map(|&v| poly.verts[v as usize]).sum::<DVec3>() / ids.len().max(1) as f64;
-    let normal = n.normalize_or_zero();
-    let u = normal.any_orthonormal_vector();
-    let w = normal.cross(u);
-    let mut keyed: Vec<(f64, u32)> = ids
-        .iter()
-        .map(|&v| {
-            let d = poly.verts[v as usize] - centre;
-            (d.dot(w).atan2(d.dot(u)), v)
-        })
-        .collect();
-    keyed.sort_by(|a, b| a.0.total_cmp(&b.0));
-    poly.face_verts.extend(keyed.iter().map(|k| k.1));
-}
-
-fn compact(poly: &mut Poly, remap: &mut Vec<u32>) {
-    remap.clear();
-    remap.resize(poly.verts.len(), u32::MAX);
-    for &v in &poly.face_verts {
-        remap[v as usize] = 0;
-    }
-    if remap.iter().all(|&r| r == 0) {
-        return;
-    }
-    let mut count = 0u32;
-    for (i, r) in remap.iter_mut().enumerate() {
-        if *r == 0 {
-            poly.verts[count as usize] = poly.verts[i];
-            *r = count;
-            count += 1;
-        }
-    }
-    poly.verts.truncate(count as usize);
-    for v in &mut poly.face_verts {
-        *v = remap[*v as usize];
-    }
+    cell: DualCell,
+    /// Candidates of one ring: squared distance, offset from the sample, index, image.
+    ring: Vec<(f64, DVec3, u32, [i32; 3])>,
+    /// The ring's positions, nearest candidate first (see [`sort_ring`]).
+    keys: Vec<u64>,
 }
 
 /// The mean sample spacing `(volume / n)^(1/3)` the tolerances are relative to.
@@ -507,9 +278,24 @@ impl<'a> Diagram<'a> {
         }
         // Cells are built in block order, so consecutive cells read the same blocks (cache),
         // and put back in sample order.
-        let order: Vec<u32> =
-            self.grid.order.iter().copied().filter(|&i| (first..end).contains(&(i as usize))).collect();
-        let chunk = 2048;
+        let order: Vec<u32> = if end - first == self.points.len() {
+            self.grid.order.clone()
+        } else {
+            // (block, sample) keys: the grid's order restricted to the range, without a pass
+            // over every sample per range.
+            let g = &self.grid;
+            let mut keys: Vec<u64> = (first..end)
+                .map(|i| {
+                    let c = Grid::coord_of(self.points[i], g.block_size, g.blocks);
+                    let block = (c[2] * g.blocks[1] + c[1]) * g.blocks[0] + c[0];
+                    ((block as u64) << 32) | i as u64
+                })
+                .collect();
+            keys.sort_unstable();
+            keys.into_iter().map(|k| k as u32).collect()
+        };
+        // Chunks of up to 2048 cells, at least eight per worker (load balance of small ranges).
+        let chunk = (order.len() / (8 * rayon::current_num_threads())).clamp(64, 2048);
         let chunks = order.len().div_ceil(chunk);
         let done = std::sync::atomic::AtomicUsize::new(0);
         let results: Vec<Result<Vec<T>>> = order
@@ -524,7 +310,7 @@ impl<'a> Diagram<'a> {
                     for &i in samples {
                         let i = i as usize;
                         build_cell(i, self.points, &self.domain, &self.grid, eps, self.spacing, scratch)?;
-                        export_cell(self.points[i], &scratch.poly, cell);
+                        scratch.cell.export(self.points[i], cell);
                         out.push(f(i, cell));
                     }
                     if control.progress.is_some() {
@@ -561,15 +347,6 @@ pub fn cells(points: &[DVec3], domain: &VoronoiBox, control: Control) -> Result<
     map_cells(points, domain, control, |_, c| c.clone())
 }
 
-fn export_cell(site: DVec3, poly: &Poly, cell: &mut Cell) {
-    cell.site = site;
-    cell.vertices.clear();
-    cell.vertices.extend(poly.verts.iter().map(|&v| v + site));
-    cell.face_start.clone_from(&poly.face_start);
-    cell.face_vertices.clone_from(&poly.face_verts);
-    cell.neighbors.clone_from(&poly.tags);
-}
-
 fn build_cell(
     i: usize,
     points: &[DVec3],
@@ -593,12 +370,12 @@ fn build_cell(
     } else {
         (-p.z, size.z - p.z, FaceNeighbor::Bottom, FaceNeighbor::Top)
     };
-    s.poly.boxed(
+    s.cell.boxed(
         DVec3::new(-half.x, -half.y, lo_z),
         DVec3::new(half.x, half.y, hi_z),
         [self_image(0, -1), self_image(0, 1), self_image(1, -1), self_image(1, 1), tag_lo_z, tag_hi_z],
     );
-    let mut r2 = s.poly.max_radius2();
+    let mut r2 = s.cell.max_radius2();
     let home = Grid::coord_of(p, grid.block_size, grid.blocks);
     let coincident2 = (POINTS_COINCIDENT * spacing).powi(2);
     let max_ring = grid.blocks.iter().copied().max().unwrap_or(1) as i64 * 2 + 2;
@@ -622,34 +399,58 @@ fn build_cell(
             }
         }
         gather_ring(s, grid, domain, home, k, p, i, 4.0 * r2 * (1.0 + 1e-12));
-        // Distances are >= 0, so their bits sort like the numbers.
-        s.ring.sort_unstable_by_key(|e| (e.0.to_bits(), e.1, e.2));
-        let ring = std::mem::take(&mut s.ring);
-        for &(d2, j, image) in &ring {
+        sort_ring(s);
+        for &key in &s.keys {
+            let (d2, q, j, image) = s.ring[key as usize];
             if d2 > 4.0 * r2 * (1.0 + 1e-12) {
                 break;
             }
             if d2 <= coincident2 {
-                s.ring = ring;
                 return Err(Error::Input(format!(
                     "samples {i} and {j} coincide (distance {:.3e})",
                     d2.sqrt()
                 )));
             }
-            let q =
-                points[j as usize] + DVec3::new(image[0] as f64, image[1] as f64, image[2] as f64) * size - p;
-            match clip(s, q, 0.5 * q.length_squared(), eps, FaceNeighbor::Sample { index: j, image }) {
-                Clip::Unchanged => {}
-                Clip::Cut => r2 = s.poly.max_radius2(),
-                Clip::Empty => {
-                    s.ring = ring;
+            match s.cell.cut(q, 0.5 * d2, eps, FaceNeighbor::Sample { index: j, image }) {
+                cell::Clip::Unchanged => {}
+                cell::Clip::Cut => r2 = s.cell.max_radius2(),
+                cell::Clip::Empty => {
                     return Err(Error::Geometry(format!("the cell of sample {i} vanished at sample {j}")));
+                }
+                cell::Clip::Broken => {
+                    return Err(Error::Geometry(format!(
+                        "the cell of sample {i} lost its edge structure at sample {j}"
+                    )));
                 }
             }
         }
-        s.ring = ring;
     }
     Ok(())
+}
+
+/// Low bits of a ring sort key that hold the candidate's position in the ring.
+const RING_INDEX_BITS: u32 = 12;
+const RING_INDEX_MASK: u64 = (1 << RING_INDEX_BITS) - 1;
+
+/// Order the ring's candidates nearest first: `s.keys` gets their positions in `s.ring`. A key is the distance's bits
+/// (distances are >= 0, so their bits sort like the numbers) with the lowest
+/// [`RING_INDEX_BITS`] replaced by the candidate's position: one integer sort, and
+/// candidates whose squared distances agree to ~1e-12 keep their gathering order (the order
+/// only decides which of two equally near planes cuts first). A larger ring (tiny boxes seen
+/// through many images) is sorted by the exact key.
+fn sort_ring(s: &mut Scratch) {
+    s.keys.clear();
+    if s.ring.len() <= RING_INDEX_MASK as usize + 1 {
+        s.keys.extend(s.ring.iter().enumerate().map(|(k, e)| (e.0.to_bits() & !RING_INDEX_MASK) | k as u64));
+        s.keys.sort_unstable();
+        for key in &mut s.keys {
+            *key &= RING_INDEX_MASK;
+        }
+    } else {
+        s.ring.sort_unstable_by_key(|e| (e.0.to_bits(), e.2, e.3));
+        // Positions past the mask cannot be keyed: hand them out in order, one key each.
+        s.keys.extend(0..s.ring.len() as u64);
+    }
 }
 
 /// The samples of the blocks at Chebyshev distance `k` from `home`, with their images and
@@ -694,9 +495,10 @@ fn gather_ring(
                         if j as usize == me && image == [0, 0, 0] {
                             continue;
                         }
-                        let d2 = (q + shift).length_squared();
+                        let q = q + shift;
+                        let d2 = q.length_squared();
                         if d2 <= limit2 {
-                            s.ring.push((d2, j, image));
+                            s.ring.push((d2, q, j, image));
                         }
                     }
                 }
