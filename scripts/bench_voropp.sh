@@ -20,8 +20,15 @@ if ! command -v voro++ >/dev/null; then
     else sudo apt-get update -qq && sudo apt-get install -y -qq voro++ >/dev/null; fi
 fi
 cargo build --release -q -p tessera-core --bin tessera
-cargo bench -q -p tessera-core --bench voronoi3d --no-run 2>/dev/null
-BENCH=$(ls -t target/release/deps/voronoi3d-* | grep -v '\.d$' | head -1)
+# The bench executable by name from cargo's own report (the test binary of
+# core/tests/voronoi3d.rs shares its file-name prefix).
+BENCH=$(cargo bench -q -p tessera-core --bench voronoi3d --no-run --message-format=json 2>/dev/null | python3 -c '
+import json, sys
+for line in sys.stdin:
+    m = json.loads(line)
+    t = m.get("target", {})
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and t.get("name") == "voronoi3d" and "bench" in t.get("kind", []):
+        print(m["executable"])')
 TESSERA=target/release/tessera
 REPEAT=${REPEAT:-3}
 WORK=$(mktemp -d)

@@ -16,7 +16,7 @@ pub mod abeille;
 mod cell;
 pub mod voronoi;
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -185,7 +185,7 @@ pub fn build_with(
     let tiles: Vec<Tile> = faces
         .par_iter()
         .map(|list| {
-            let mut index: HashMap<(u32, [i32; 3]), u32> = HashMap::new();
+            let mut index: HashMap<(u32, [i32; 3]), u32> = HashMap::default();
             let mut tile = Tile::default();
             for (neighbor, triangles) in list {
                 for t in triangles {
@@ -501,7 +501,10 @@ struct Weld {
     buckets: [i64; 3],
     bucket_size: DVec3,
     tolerance: f64,
-    map: HashMap<[i64; 3], Vec<u32>>,
+    /// Per bucket, its first and last canonical vertex; `next` chains a bucket's vertices
+    /// in creation order (no allocation per bucket).
+    map: HashMap<[i64; 3], [u32; 2]>,
+    next: Vec<u32>,
     positions: Vec<DVec3>,
 }
 
@@ -518,7 +521,8 @@ impl Weld {
             buckets,
             bucket_size,
             tolerance,
-            map: HashMap::new(),
+            map: HashMap::default(),
+            next: Vec::new(),
             positions: Vec::new(),
         }
     }
@@ -555,8 +559,9 @@ impl Weld {
             for &by in dedup2(&options[1]) {
                 for &bz in dedup2(&options[2]) {
                     let b = self.wrap([bx, by, bz]);
-                    let Some(list) = self.map.get(&b) else { continue };
-                    for &g in list {
+                    let Some(&[first, _]) = self.map.get(&b) else { continue };
+                    let mut g = first;
+                    while g != u32::MAX {
                         let c = self.positions[g as usize];
                         let mut d = wrapped - c;
                         let mut k = [0i32; 3];
@@ -571,6 +576,7 @@ impl Weld {
                             best = Some((g, k));
                             break 'search;
                         }
+                        g = self.next[g as usize];
                     }
                 }
             }
@@ -578,8 +584,18 @@ impl Weld {
         let (g, k) = best.unwrap_or_else(|| {
             let g = self.positions.len() as u32;
             self.positions.push(wrapped);
+            self.next.push(u32::MAX);
             let b = self.wrap(home);
-            self.map.entry(b).or_default().push(g);
+            match self.map.entry(b) {
+                std::collections::hash_map::Entry::Occupied(mut e) => {
+                    let [_, last] = *e.get();
+                    self.next[last as usize] = g;
+                    e.get_mut()[1] = g;
+                }
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    e.insert([g, g]);
+                }
+            }
             (g, [0; 3])
         });
         (g, add(k, shift))

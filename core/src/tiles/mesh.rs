@@ -1,7 +1,7 @@
 //! Tiles as indexed triangle meshes, with the per-face neighbour tags and the checks
 //! every generator must pass (closed, 2-manifold, outward, positive volume).
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -125,7 +125,7 @@ pub fn signed_volume(vertices: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
 }
 
 fn check_mesh(vertex_count: usize, vertices: &[DVec3], triangles: &[[u32; 3]]) -> MeshCheck {
-    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::default();
     let mut degenerate = false;
     for t in triangles {
         if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
@@ -142,8 +142,8 @@ fn check_mesh(vertex_count: usize, vertices: &[DVec3], triangles: &[[u32; 3]]) -
     // Vertex links: around each vertex the triangles must form a single cycle.
     let mut manifold = closed;
     if closed {
-        let mut next: HashMap<(u32, u32), u32> = HashMap::new();
-        let mut fan: HashMap<u32, (u32, usize)> = HashMap::new();
+        let mut next: HashMap<(u32, u32), u32> = HashMap::default();
+        let mut fan: HashMap<u32, (u32, usize)> = HashMap::default();
         for t in triangles {
             for k in 0..3 {
                 let (v, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
