@@ -16,8 +16,8 @@ cd "$(dirname "$0")/.."
 
 if ! command -v voro++ >/dev/null; then
     echo "installing voro++ (Debian package)"
-    if [ "$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq voro++ >/dev/null
-    else sudo apt-get update -qq && sudo apt-get install -y -qq voro++ >/dev/null; fi
+    if [ "$(id -u)" = 0 ]; then apt-get update -qq && apt-get install -y -qq --no-install-recommends voro++ >/dev/null
+    else sudo apt-get update -qq && sudo apt-get install -y -qq --no-install-recommends voro++ >/dev/null; fi
 fi
 cargo build --release -q -p tessera-core --bin tessera
 # The bench executable by name from cargo's own report (the test binary of

@@ -50,9 +50,23 @@ section_lint() {
     [[ $failed -eq 0 ]]
 }
 
-# Unit, property, integration and CLI tests of every workspace crate.
+# Debian's voro++ CLI: the independent oracle of core/tests/voronoi3d.rs (cell volumes and
+# neighbours of random points) and the speed peer of scripts/bench_voropp.sh.
+need_voropp() {
+    if ! command -v voro++ >/dev/null 2>&1; then
+        say "apt-get install voro++"
+        local sudo=()
+        [[ $(id -u) -eq 0 ]] || sudo=(sudo)
+        "${sudo[@]}" apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends voro++
+    fi
+}
+
+# Unit, property, integration and CLI tests of every workspace crate (voro++ installed for
+# the Voronoi oracle).
 section_rust() {
     need_cargo
+    need_voropp
     say "cargo test --release --workspace"
     local log
     log=$(mktemp)

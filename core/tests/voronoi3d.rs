@@ -24,6 +24,14 @@ fn diagram(points: &[DVec3], domain: &VoronoiBox) -> Vec<Cell> {
 /// Volumes add up to the box, every face is a polygon, and i sees j through `image` exactly
 /// when j sees i through `-image`, with the same face area.
 fn assert_partition(cells: &[Cell], domain: &VoronoiBox) {
+    assert_partition_within(cells, domain, 0.0);
+}
+
+/// [`assert_partition`], where the two sides of a face may differ by `sliver` in area (and a
+/// face of at most that area may have no other side): samples placed within the plane
+/// tolerance of co-spherical positions, where each cell decides alone which vertices lie on
+/// a plane.
+fn assert_partition_within(cells: &[Cell], domain: &VoronoiBox, sliver: f64) {
     let total: f64 = cells.iter().map(Cell::volume).sum();
     let volume = domain.size.x * domain.size.y * domain.size.z;
     assert!((total - volume).abs() <= 1e-9 * volume, "volume {total} vs {volume}");
@@ -51,9 +59,14 @@ fn assert_partition(cells: &[Cell], domain: &VoronoiBox) {
     // typical face area (cells.len() cells of the box), far below any face a bug could lose.
     let typical = (volume / cells.len() as f64).powf(2.0 / 3.0);
     for (&(i, j, image), &area) in &faces {
-        let back = faces.get(&(j, i, image.map(|v| -v)));
-        let back = back.unwrap_or_else(|| panic!("cell {i} sees {j} {image:?}, not the other way"));
-        assert!((back - area).abs() <= 1e-9 * area + 1e-15 * typical, "face {i}-{j}: areas {area} vs {back}");
+        let Some(&back) = faces.get(&(j, i, image.map(|v| -v))) else {
+            assert!(area <= sliver, "cell {i} sees {j} {image:?} (area {area:e}), not the other way");
+            continue;
+        };
+        assert!(
+            (back - area).abs() <= 1e-9 * area + 1e-15 * typical + sliver,
+            "face {i}-{j}: areas {area} vs {back}"
+        );
     }
 }
 
@@ -171,5 +184,151 @@ proptest! {
         let domain = VoronoiBox::new(size, periodic_z).expect("box");
         let points = lcg_points(n, size, seed);
         assert_partition(&diagram(&points, &domain), &domain);
+    }
+}
+
+/// The cells of voro++ (Debian's `voro++` CLI, installed by scripts/test.sh; an independent
+/// implementation) on the same points: per cell, the volume (voro++ prints 6 digits) and the
+/// multiset of neighbours (a sample seen through two images counts twice; the z walls are
+/// voro++'s -5 and -6).
+fn voro_plus_plus(points: &[DVec3], size: DVec3, periodic_z: bool) -> Vec<(f64, Vec<i64>)> {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let input = dir.path().join("points.txt");
+    let text: String = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| format!("{i} {:.17e} {:.17e} {:.17e}\n", p.x, p.y, p.z))
+        .collect();
+    std::fs::write(&input, text).expect("write points");
+    let mut command = std::process::Command::new("voro++");
+    command.args(if periodic_z { vec!["-p"] } else { vec!["-px", "-py"] });
+    command.args(["-c", "%i %v %n", "0"]).arg(size.x.to_string()).arg("0").arg(size.y.to_string());
+    command.arg("0").arg(size.z.to_string()).arg(&input);
+    let status = command.status().unwrap_or_else(|e| {
+        panic!("cannot run voro++ ({e}): the test command installs it (apt-get install voro++)")
+    });
+    assert!(status.success(), "voro++ failed: {status}");
+    let out = std::fs::read_to_string(dir.path().join("points.txt.vol")).expect("voro++ output");
+    let mut cells = vec![(f64::NAN, Vec::new()); points.len()];
+    for line in out.lines() {
+        let mut fields = line.split_whitespace();
+        let id: usize = fields.next().and_then(|f| f.parse().ok()).expect("id");
+        let volume: f64 = fields.next().and_then(|f| f.parse().ok()).expect("volume");
+        let mut neighbors: Vec<i64> = fields.map(|f| f.parse().expect("neighbour")).collect();
+        neighbors.sort_unstable();
+        cells[id] = (volume, neighbors);
+    }
+    cells
+}
+
+#[test]
+fn random_cells_agree_with_voro_plus_plus() {
+    let size = DVec3::new(7.0, 5.0, 6.0);
+    for (periodic_z, seed) in [(true, 3), (false, 4)] {
+        let domain = VoronoiBox::new(size, periodic_z).expect("box");
+        let points = lcg_points(1500, size, seed);
+        let ours = diagram(&points, &domain);
+        let theirs = voro_plus_plus(&points, size, periodic_z);
+        for (i, (c, (volume, neighbors))) in ours.iter().zip(&theirs).enumerate() {
+            assert!(
+                (c.volume() - volume).abs() <= 1e-5 * volume,
+                "cell {i}: volume {} vs voro++ {volume}",
+                c.volume()
+            );
+            let mut mine: Vec<i64> = c
+                .neighbors
+                .iter()
+                .map(|n| match n {
+                    FaceNeighbor::Sample { index, .. } => *index as i64,
+                    FaceNeighbor::Bottom => -5,
+                    FaceNeighbor::Top => -6,
+                })
+                .collect();
+            mine.sort_unstable();
+            assert_eq!(&mine, neighbors, "cell {i}: neighbours (periodic z {periodic_z})");
+        }
+    }
+}
+
+/// Points on the box's faces and edges, lattices, and pairs closer than the coincidence
+/// distance or just above it: exact cells or the named error, never a panic.
+#[test]
+fn degenerate_points_give_exact_cells_or_named_errors() {
+    // A cubic lattice with samples on the faces x = 0, y = 0, z = 0 (and, bounded, z = T).
+    for periodic_z in [true, false] {
+        let domain = VoronoiBox::new(DVec3::splat(4.0), periodic_z).expect("box");
+        let top = if periodic_z { 4 } else { 5 };
+        let mut points = Vec::new();
+        for x in 0..4 {
+            for y in 0..4 {
+                for z in 0..top {
+                    points.push(DVec3::new(x as f64, y as f64, z as f64));
+                }
+            }
+        }
+        let cells = diagram(&points, &domain);
+        assert_partition(&cells, &domain);
+        for (i, c) in cells.iter().enumerate() {
+            let wall = !periodic_z && (points[i].z == 0.0 || points[i].z == 4.0);
+            let expected = if wall { 0.5 } else { 1.0 };
+            assert!((c.volume() - expected).abs() < 1e-12, "cell {i}: volume {}", c.volume());
+            assert_eq!(c.face_count(), 6, "cell {i}");
+        }
+    }
+    // x = W wraps to x = 0: the same cells as a lattice given inside the box.
+    let domain = VoronoiBox::new(DVec3::splat(2.0), true).expect("box");
+    let on_far_faces: Vec<DVec3> =
+        [[2.0, 0.5, 0.5], [1.0, 2.0, 0.5], [1.0, 1.0, 2.0], [0.25, 1.5, 1.5]].map(DVec3::from).to_vec();
+    assert_partition(&diagram(&on_far_faces, &domain), &domain);
+    // Nearly coincident: below POINTS_COINCIDENT the named error, above it two exact halves.
+    let spacing = voronoi::mean_spacing(2, &domain);
+    for (gap, coincide) in [(0.5 * voronoi::POINTS_COINCIDENT, true), (1e-6, false)] {
+        let points = [DVec3::splat(1.0), DVec3::new(1.0 + gap * spacing, 1.0, 1.0)];
+        let (wrapped, _) = voronoi::wrap_points(&points, &domain).expect("finite");
+        match voronoi::cells(&wrapped, &domain, Control::default()) {
+            Err(Error::Input(m)) => assert!(coincide && m.contains("coincide"), "{m}"),
+            Ok(cells) => {
+                assert!(!coincide, "samples {gap:e} apart should coincide");
+                assert_partition(&cells, &domain);
+                assert!((cells[0].volume() - 4.0).abs() < 1e-9, "volume {}", cells[0].volume());
+            }
+            Err(e) => panic!("unexpected error {e}"),
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    /// A BCC lattice thinned at random and shaken by amounts around the plane tolerance
+    /// (co-spherical samples, vertices of four and more faces, planes through vertices):
+    /// the cells partition the box.
+    #[test]
+    fn shaken_lattices_partition(keep in 0.3f64..1.0, shake_exp in -14.0f64..-6.0, seed in any::<u64>(),
+                                 periodic_z in any::<bool>()) {
+        let domain = VoronoiBox::new(DVec3::splat(3.0), periodic_z).expect("box");
+        let noise = lcg_points(400, DVec3::ONE, seed);
+        let shake = 10f64.powf(shake_exp);
+        let mut points = Vec::new();
+        let mut k = 0;
+        for x in 0..3 {
+            for y in 0..3 {
+                for z in 0..3 {
+                    for offset in [0.0, 0.5] {
+                        let r = noise[k % noise.len()];
+                        k += 1;
+                        if r.x > keep && points.len() > 1 {
+                            continue;
+                        }
+                        let p = DVec3::new(x as f64, y as f64, z as f64) + DVec3::splat(offset + 0.25)
+                            + (r - DVec3::splat(0.5)) * shake;
+                        points.push(p);
+                    }
+                }
+            }
+        }
+        // Each cell decides alone, within PLANE_TOLERANCE (a distance), which vertices lie
+        // on a plane: faces may differ by that much across a face's extent.
+        let tolerance = voronoi::PLANE_TOLERANCE * voronoi::mean_spacing(points.len(), &domain);
+        assert_partition_within(&diagram(&points, &domain), &domain, 100.0 * tolerance * 3.0);
     }
 }

@@ -5,13 +5,25 @@
 //! sample's block; cells are computed in parallel and returned in sample order, so the
 //! result does not depend on the thread count.
 //!
+//! A cell under construction is its dual ([`super::cell`]): a triangle of face planes per
+//! vertex with twin edges, edited in place by each cut (the vertices beyond the plane are
+//! replaced by a fan around the new face), so a cut costs the vertices it removes and adds,
+//! plus one pass over the vertices to find their side; a plane that misses the cell's
+//! bounding box is rejected in one test.
+//!
 //! The box is periodic in x and y, and either bounded (walls at `z = 0` and `z = T`) or
 //! periodic in z. Every face knows what lies behind it: a sample with the lattice image it
 //! was seen through, or a wall.
 //!
 //! Regular lattices (many co-spherical samples) are the common input: a vertex within
 //! [`PLANE_TOLERANCE`] of a bisector plane counts as lying on it, so such a plane does not
-//! cut, and a cubic lattice gives exact cubes with six faces, not slivers.
+//! cut, and a cubic lattice gives exact cubes with six faces, not slivers; a vertex where
+//! more than three faces meet (FCC) comes out once.
+//!
+//! Oracles (`core/tests/voronoi3d.rs`): volumes and neighbour lists of random points agree
+//! with voro++; cubic, BCC and FCC lattices give cubes, truncated octahedra and rhombic
+//! dodecahedra; shaken lattices, points on the box's faces and nearly coincident points give
+//! partitions or the named error.
 
 use glam::DVec3;
 use rayon::prelude::*;
