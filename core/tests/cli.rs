@@ -915,3 +915,97 @@ fn every_example_runs_through_the_cli() {
     let report = read_json(&dir.path().join("layers.json.report.json"));
     assert_eq!(report["unique_shapes"], 1);
 }
+
+/// One `.npy` member of an archive: its header dict and its raw little-endian data.
+fn npy(zip: &mut zip::ZipArchive<std::fs::File>, name: &str) -> (String, Vec<u8>) {
+    let mut bytes = Vec::new();
+    zip.by_name(&format!("{name}.npy")).expect("member").read_to_end(&mut bytes).expect("read");
+    assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00", "{name}: npy 1.0 magic");
+    let len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    (String::from_utf8(bytes[10..10 + len].to_vec()).expect("ascii"), bytes[10 + len..].to_vec())
+}
+
+/// `tessera voronoi -o CELLS.npz` holds the cells of the JSON output: volumes, neighbours,
+/// images and face polygons, through the offsets arrays.
+#[test]
+fn voronoi_npz_holds_the_json_cells() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let points = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/points.txt");
+    let points = points.to_str().expect("utf-8");
+    let out = |name: &str| dir.path().join(name).to_string_lossy().into_owned();
+    for periodic in ["xy", "xyz"] {
+        let common = ["voronoi", "--points", points, "--domain", "1,1,1", "--periodic", periodic, "-o"];
+        run_ok(&[&common[..], &[&out("c.json")]].concat());
+        run_ok(&[&common[..], &[&out("c.npz")]].concat());
+        let json = read_json(&dir.path().join("c.json"));
+        let cells = json["cells"].as_array().expect("cells");
+        let mut zip = zip::ZipArchive::new(std::fs::File::open(out("c.npz")).expect("npz")).expect("zip");
+        let f64s = |b: &[u8]| -> Vec<f64> {
+            b.chunks(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect()
+        };
+        let i64s = |b: &[u8]| -> Vec<i64> {
+            b.chunks(8).map(|c| i64::from_le_bytes(c.try_into().expect("8"))).collect()
+        };
+        let i32s = |b: &[u8]| -> Vec<i32> {
+            b.chunks(4).map(|c| i32::from_le_bytes(c.try_into().expect("4"))).collect()
+        };
+        let (header, volume) = npy(&mut zip, "volume");
+        assert!(header.contains(&format!("'shape': ({},)", cells.len())), "{header}");
+        let volume = f64s(&volume);
+        let (header, vertices) = npy(&mut zip, "vertices");
+        assert!(header.contains("'descr': '<f8'") && header.contains(", 3)"), "{header}");
+        let vertices = f64s(&vertices);
+        let vertex_offsets = i64s(&npy(&mut zip, "vertex_offsets").1);
+        let face_offsets = i64s(&npy(&mut zip, "face_offsets").1);
+        let face_vertex_offsets = i64s(&npy(&mut zip, "face_vertex_offsets").1);
+        let face_vertices = i64s(&npy(&mut zip, "face_vertices").1);
+        let neighbor = i64s(&npy(&mut zip, "face_neighbor").1);
+        let image = i32s(&npy(&mut zip, "face_image").1);
+        assert_eq!(f64s(&npy(&mut zip, "domain").1), [1.0, 1.0, 1.0]);
+        assert_eq!(npy(&mut zip, "periodic").1, [1, 1, (periodic == "xyz") as u8]);
+        assert_eq!(vertex_offsets.len(), cells.len() + 1);
+        assert_eq!(*vertex_offsets.last().expect("offsets") as usize * 3, vertices.len());
+        for (i, cell) in cells.iter().enumerate() {
+            assert_eq!(cell["volume"].as_f64(), Some(volume[i]), "cell {i}");
+            let faces = cell["faces"].as_array().expect("faces");
+            let (f0, f1) = (face_offsets[i] as usize, face_offsets[i + 1] as usize);
+            assert_eq!(faces.len(), f1 - f0, "cell {i}: faces");
+            let (v0, v1) = (vertex_offsets[i], vertex_offsets[i + 1]);
+            for (k, face) in faces.iter().enumerate() {
+                let f = f0 + k;
+                let expected = match &face["neighbor"] {
+                    Value::String(wall) if wall == "bottom" => -1,
+                    Value::String(_) => -2,
+                    n => n.as_i64().expect("id"),
+                };
+                assert_eq!(neighbor[f], expected, "cell {i} face {k}");
+                let img: Vec<i64> = face["image"]
+                    .as_array()
+                    .expect("image")
+                    .iter()
+                    .map(|v| v.as_i64().expect("int"))
+                    .collect();
+                assert_eq!(image[3 * f..3 * f + 3].iter().map(|&v| v as i64).collect::<Vec<_>>(), img);
+                let polygon = face["vertices"].as_array().expect("vertices");
+                let ids =
+                    &face_vertices[face_vertex_offsets[f] as usize..face_vertex_offsets[f + 1] as usize];
+                assert_eq!(ids.len(), polygon.len(), "cell {i} face {k}");
+                for (&v, p) in ids.iter().zip(polygon) {
+                    assert!((v0..v1).contains(&v), "cell {i}: vertex {v} of another cell");
+                    let xyz: Vec<f64> =
+                        p.as_array().expect("xyz").iter().map(|c| c.as_f64().expect("f64")).collect();
+                    assert_eq!(&vertices[3 * v as usize..3 * v as usize + 3], &xyz[..], "cell {i} face {k}");
+                }
+            }
+        }
+    }
+    // Another extension is refused before any work, naming both formats.
+    let bad = tessera(&["voronoi", "--points", points, "--domain", "1,1,1", "-o", &out("c.txt")]);
+    assert_eq!(bad.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&bad.stderr);
+    assert!(text.contains(".json") && text.contains(".npz"), "{text}");
+    assert!(!dir.path().join("c.txt").exists());
+    let left: Vec<_> =
+        std::fs::read_dir(dir.path()).expect("dir").map(|e| e.expect("entry").file_name()).collect();
+    assert_eq!(left.len(), 2, "only c.json and c.npz: {left:?}");
+}

@@ -315,8 +315,9 @@ struct VoronoiArgs {
     /// `xy`: walls at z = 0 and z = T; `xyz`: periodic in z too.
     #[arg(long, value_name = "xy|xyz", default_value = "xy", value_parser = ["xy", "xyz"])]
     periodic: String,
-    /// Output JSON: per cell `id`, `volume`, `neighbors` and `faces`.
-    #[arg(short, long, value_name = "CELLS.json")]
+    /// Output: `.json` (per cell `id`, `volume`, `neighbors` and `faces`) or `.npz` (the same
+    /// as NumPy arrays with offsets, for large diagrams).
+    #[arg(short, long, value_name = "CELLS.json|CELLS.npz")]
     output: PathBuf,
     /// Worker threads (default: one per core); the output does not depend on it.
     #[arg(long, value_name = "N", value_parser = parse_threads)]
@@ -575,6 +576,13 @@ fn voronoi(args: &VoronoiArgs) -> Result<()> {
     use tessera_core::gat::voronoi::{self, Cell, Diagram, FaceNeighbor, VoronoiBox};
 
     check_destination(&args.output)?;
+    let extension = args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if !matches!(extension.as_deref(), Some("json" | "npz")) {
+        return Err(Error::Input(format!(
+            "{}: give an output ending in .json (text) or .npz (NumPy arrays)",
+            args.output.display()
+        )));
+    }
     let [w, h, t] = args.domain;
     let vbox = VoronoiBox::new(glam::DVec3::new(w, h, t), args.periodic == "xyz")?;
     let text = std::fs::read_to_string(&args.points)
@@ -648,61 +656,163 @@ fn voronoi(args: &VoronoiArgs) -> Result<()> {
         s.push_str("]}");
         s
     };
-    // A pipeline: the pool computes batch k + 1 while this thread writes batch k (at most
-    // three batches of text alive at once).
     let pool = tessera_core::job::pool(args.threads)?;
     let diagram = Diagram::new(&wrapped, &vbox);
+    let n = wrapped.len();
     let mut failure: Option<Error> = None;
     let mut volume = 0.0;
-    let written = export::write_atomic(&args.output, |out| {
-        write!(out, "{{\"domain\":[{w:?},{h:?},{t:?}],\"periodic\":\"{}\",\"cells\":[", args.periodic)?;
-        std::thread::scope(|scope| {
-            let (send, receive) = std::sync::mpsc::sync_channel(1);
-            let (diagram, pool, cell_json, n) = (&diagram, &pool, &cell_json, wrapped.len());
-            scope.spawn(move || {
-                for start in (0..n).step_by(VORONOI_BATCH) {
-                    let batch = pool.install(|| {
-                        diagram.map_range(start..start + VORONOI_BATCH, control(), |i, c| {
-                            (c.volume(), cell_json(i, c))
-                        })
-                    });
-                    let failed = batch.is_err();
-                    // The writer hung up (a write failed): stop.
-                    if send.send((start, batch)).is_err() || failed {
-                        break;
+    match extension.as_deref() {
+        Some("npz") => {
+            use tessera_core::export::npz::{Dtype, NpzWriter};
+            // The arrays, in the order given to the writer.
+            const VOLUME: usize = 0;
+            const VERTEX_OFFSETS: usize = 1;
+            const VERTICES: usize = 2;
+            const FACE_OFFSETS: usize = 3;
+            const FACE_VERTEX_OFFSETS: usize = 4;
+            const FACE_VERTICES: usize = 5;
+            const NEIGHBOR: usize = 6;
+            const IMAGE: usize = 7;
+            const DOMAIN: usize = 8;
+            const PERIODIC: usize = 9;
+            let mut npz = NpzWriter::new(
+                &args.output,
+                &[
+                    ("volume", Dtype::F64, &[]),
+                    ("vertex_offsets", Dtype::I64, &[]),
+                    ("vertices", Dtype::F64, &[3]),
+                    ("face_offsets", Dtype::I64, &[]),
+                    ("face_vertex_offsets", Dtype::I64, &[]),
+                    ("face_vertices", Dtype::I64, &[]),
+                    ("face_neighbor", Dtype::I64, &[]),
+                    ("face_image", Dtype::I32, &[3]),
+                    ("domain", Dtype::F64, &[]),
+                    ("periodic", Dtype::Bool, &[]),
+                ],
+            )?;
+            let (mut vertex_base, mut face_base, mut face_vertex_base) = (0i64, 0i64, 0i64);
+            let mut write = |npz: &mut NpzWriter, batch: Vec<Cell>| -> io::Result<()> {
+                for c in &batch {
+                    volume += c.volume();
+                    npz.f64s(VOLUME, &[c.volume()])?;
+                    let xyz: Vec<f64> = c.vertices.iter().flat_map(|p| p.to_array()).collect();
+                    npz.f64s(VERTICES, &xyz)?;
+                    for k in 0..c.face_count() {
+                        let f = c.face(k);
+                        let global: Vec<i64> = f.iter().map(|&v| vertex_base + v as i64).collect();
+                        npz.i64s(FACE_VERTICES, &global)?;
+                        face_vertex_base += f.len() as i64;
+                        npz.i64s(FACE_VERTEX_OFFSETS, &[face_vertex_base])?;
+                        let (neighbor, image) = match c.neighbors[k] {
+                            FaceNeighbor::Sample { index, image } => (index as i64, image),
+                            FaceNeighbor::Bottom => (-1, [0; 3]),
+                            FaceNeighbor::Top => (-2, [0; 3]),
+                        };
+                        npz.i64s(NEIGHBOR, &[neighbor])?;
+                        npz.i32s(IMAGE, &image)?;
                     }
+                    vertex_base += c.vertices.len() as i64;
+                    face_base += c.face_count() as i64;
+                    npz.i64s(VERTEX_OFFSETS, &[vertex_base])?;
+                    npz.i64s(FACE_OFFSETS, &[face_base])?;
                 }
+                Ok(())
+            };
+            let started = (|| -> io::Result<()> {
+                npz.i64s(VERTEX_OFFSETS, &[0])?;
+                npz.i64s(FACE_OFFSETS, &[0])?;
+                npz.i64s(FACE_VERTEX_OFFSETS, &[0])?;
+                npz.f64s(DOMAIN, &[w, h, t])?;
+                npz.bools(PERIODIC, &[true, true, args.periodic == "xyz"])
+            })();
+            let streamed = started.and_then(|()| {
+                pipeline(&diagram, &pool, n, |_, c| c.clone(), |batch| write(&mut npz, batch), &mut failure)
             });
-            for (start, batch) in receive {
-                let batch = match batch {
-                    Ok(b) => b,
-                    Err(e) => {
-                        failure = Some(e);
-                        return Err(io::Error::other("the diagram failed"));
-                    }
-                };
-                for (k, (v, json)) in batch.iter().enumerate() {
-                    volume += v;
-                    if start + k > 0 {
-                        out.write_all(b",\n")?;
-                    }
-                    out.write_all(json.as_bytes())?;
-                }
+            if let Some(e) = failure {
+                return Err(e);
             }
-            Ok(())
-        })?;
-        out.write_all(b"]}\n")
-    });
-    if let Some(e) = failure {
-        return Err(e);
+            streamed.map_err(|source| Error::Write { path: args.output.clone(), source })?;
+            npz.finish()?;
+        }
+        Some("json") => {
+            let written = export::write_atomic(&args.output, |out| {
+                write!(
+                    out,
+                    "{{\"domain\":[{w:?},{h:?},{t:?}],\"periodic\":\"{}\",\"cells\":[",
+                    args.periodic
+                )?;
+                let mut first = true;
+                pipeline(
+                    &diagram,
+                    &pool,
+                    n,
+                    |i, c| (c.volume(), cell_json(i, c)),
+                    |batch| {
+                        for (v, json) in &batch {
+                            volume += v;
+                            if !first {
+                                out.write_all(b",\n")?;
+                            }
+                            first = false;
+                            out.write_all(json.as_bytes())?;
+                        }
+                        Ok(())
+                    },
+                    &mut failure,
+                )?;
+                out.write_all(b"]}\n")
+            });
+            if let Some(e) = failure {
+                return Err(e);
+            }
+            written?;
+        }
+        _ => unreachable!("the extension was checked above"),
     }
-    written?;
     print(&format!(
         "wrote {} ({} cells, volume {volume} of {})\n",
         args.output.display(),
         wrapped.len(),
         w * h * t
     ))
+}
+
+/// Cells of `diagram` in batches of [`VORONOI_BATCH`], mapped through `make` on `pool` while
+/// `consume` takes the previous batch on this thread (at most three batches alive). A failed
+/// batch is left in `failure` (and reported as an I/O error to stop the consumer's write);
+/// a failed `consume` stops the producer.
+fn pipeline<T: Send>(
+    diagram: &tessera_core::gat::voronoi::Diagram<'_>,
+    pool: &rayon::ThreadPool,
+    n: usize,
+    make: impl Fn(usize, &tessera_core::gat::voronoi::Cell) -> T + Sync,
+    mut consume: impl FnMut(Vec<T>) -> io::Result<()>,
+    failure: &mut Option<Error>,
+) -> io::Result<()> {
+    std::thread::scope(|scope| {
+        let (send, receive) = std::sync::mpsc::sync_channel(1);
+        let make = &make;
+        scope.spawn(move || {
+            for start in (0..n).step_by(VORONOI_BATCH) {
+                let batch = pool.install(|| diagram.map_range(start..start + VORONOI_BATCH, control(), make));
+                let failed = batch.is_err();
+                // The consumer hung up (a write failed): stop.
+                if send.send(batch).is_err() || failed {
+                    break;
+                }
+            }
+        });
+        for batch in receive {
+            match batch {
+                Ok(b) => consume(b)?,
+                Err(e) => {
+                    *failure = Some(e);
+                    return Err(io::Error::other("the diagram failed"));
+                }
+            }
+        }
+        Ok(())
+    })
 }
 
 /// `tessera demo`: the demo assembly in every mesh format plus its report, in `dir`.

@@ -2,6 +2,7 @@
 //! printing), and assemblies to USD ([`usd`]: prototypes and instances), always written
 //! atomically so that a failed export never leaves a partial file.
 
+pub mod npz;
 mod obj;
 mod ply;
 mod stl;
@@ -10,7 +11,7 @@ pub mod usd;
 
 use std::borrow::Cow;
 use std::fs::{File, OpenOptions};
-use std::io::{self, BufWriter, Write};
+use std::io::{self, BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock};
@@ -151,7 +152,7 @@ fn interrupted() -> bool {
 }
 
 /// A writer that fails once the [`watch_interrupt`] flag is set.
-struct Interruptible<W>(W);
+pub(crate) struct Interruptible<W>(W);
 
 impl<W: Write> Write for Interruptible<W> {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
@@ -164,6 +165,12 @@ impl<W: Write> Write for Interruptible<W> {
 
     fn flush(&mut self) -> io::Result<()> {
         self.0.flush()
+    }
+}
+
+impl<W: Seek> Seek for Interruptible<W> {
+    fn seek(&mut self, position: io::SeekFrom) -> io::Result<u64> {
+        self.0.seek(position)
     }
 }
 
@@ -188,6 +195,14 @@ const WRITE_BUFFER: usize = 1 << 20;
 /// of `path` that a killed process left behind are removed first
 /// ([`remove_stale_temporaries`]).
 pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> Result<()> {
+    write_atomic_seekable(path, |out| write(out))
+}
+
+/// [`write_atomic`] for formats that seek back (a ZIP's sizes and central directory).
+pub(crate) fn write_atomic_seekable(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<Interruptible<File>>) -> io::Result<()>,
+) -> Result<()> {
     let fail = |source: io::Error| Error::Write { path: path.to_path_buf(), source: explain(source) };
     let dir = match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir,
@@ -204,6 +219,42 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> io::Resul
     temp.persist(path).map_err(fail)?;
     sync_dir(dir);
     Ok(())
+}
+
+/// A scratch file next to a destination, for outputs assembled from parts (named like
+/// [`write_atomic`]'s temporaries, so the leftovers of a killed run are removed by the next
+/// write to the destination), removed when dropped.
+pub(crate) struct Scratch {
+    temp: TempFile,
+    out: BufWriter<Interruptible<File>>,
+}
+
+impl Scratch {
+    /// A new scratch file of `dest`. Errors: [`Error::Write`] naming `dest`.
+    pub(crate) fn new(dest: &Path) -> Result<Scratch> {
+        let dir = match dest.parent() {
+            Some(dir) if !dir.as_os_str().is_empty() => dir,
+            _ => Path::new("."),
+        };
+        let (temp, file) = create_temp(dir, dest)
+            .map_err(|source| Error::Write { path: dest.to_path_buf(), source: explain(source) })?;
+        Ok(Scratch {
+            temp: TempFile(Some(temp)),
+            out: BufWriter::with_capacity(WRITE_BUFFER, Interruptible(file)),
+        })
+    }
+
+    /// The writer of the scratch file.
+    pub(crate) fn writer(&mut self) -> &mut impl Write {
+        &mut self.out
+    }
+
+    /// Flush, then a reader from the start of what was written.
+    pub(crate) fn reader(&mut self) -> io::Result<File> {
+        self.out.flush()?;
+        let path = self.temp.0.as_ref().ok_or_else(|| io::Error::other("the scratch file is gone"))?;
+        File::open(path)
+    }
 }
 
 /// A temporary file that is removed when dropped, unless it was renamed into place.
