@@ -17,7 +17,65 @@
 
 use glam::DVec3;
 
-use super::voronoi::{Cell, FaceNeighbor};
+/// What lies behind a cell face.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum FaceNeighbor {
+    /// Sample `index`, seen through the lattice image `image` (in box periods) of its
+    /// position wrapped into the box.
+    Sample {
+        /// Index of the sample.
+        index: u32,
+        /// Lattice image of the sample.
+        image: [i32; 3],
+    },
+    /// The wall `z = 0` (bounded boxes only).
+    Bottom,
+    /// The wall `z = T` (bounded boxes only).
+    Top,
+}
+
+/// One Voronoi cell: a convex polyhedron with polygon faces, counter-clockwise seen from
+/// outside. Vertex positions are absolute, around the sample's position wrapped into the box.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Cell {
+    /// The sample, wrapped into the box.
+    pub site: DVec3,
+    /// Vertex positions.
+    pub vertices: Vec<DVec3>,
+    /// Face `k` is `face_vertices[face_start[k]..face_start[k + 1]]`.
+    pub face_start: Vec<u32>,
+    /// Vertex indices of all faces, one after another.
+    pub face_vertices: Vec<u32>,
+    /// What lies behind each face.
+    pub neighbors: Vec<FaceNeighbor>,
+}
+
+impl Cell {
+    /// Number of faces.
+    pub fn face_count(&self) -> usize {
+        self.neighbors.len()
+    }
+
+    /// The vertex indices of face `k`.
+    pub fn face(&self, k: usize) -> &[u32] {
+        &self.face_vertices[self.face_start[k] as usize..self.face_start[k + 1] as usize]
+    }
+
+    /// Volume (divergence theorem, relative to the site).
+    pub fn volume(&self) -> f64 {
+        let mut sum = 0.0;
+        for k in 0..self.face_count() {
+            let f = self.face(k);
+            let a = self.vertices[f[0] as usize] - self.site;
+            for w in f[1..].windows(2) {
+                let b = self.vertices[w[0] as usize] - self.site;
+                let c = self.vertices[w[1] as usize] - self.site;
+                sum += a.dot(b.cross(c));
+            }
+        }
+        sum / 6.0
+    }
+}
 
 /// A twin reference: `triangle << 2 | slot` (edge `slot` runs from plane `slot` to plane
 /// `slot + 1` of the triangle).
