@@ -41,6 +41,13 @@ fn assert_partition_within(cells: &[Cell], domain: &VoronoiBox, sliver: f64) {
         for k in 0..c.face_count() {
             assert!(c.face(k).len() >= 3);
             let f = c.face(k);
+            for (m, &v) in f.iter().enumerate() {
+                let w = f[(m + 1) % f.len()];
+                assert_ne!(
+                    c.vertices[v as usize], c.vertices[w as usize],
+                    "cell {i} face {k}: an edge of length 0"
+                );
+            }
             let a = c.vertices[f[0] as usize];
             let area: f64 = f[1..]
                 .windows(2)
@@ -331,4 +338,63 @@ proptest! {
         let tolerance = voronoi::PLANE_TOLERANCE * voronoi::mean_spacing(points.len(), &domain);
         assert_partition_within(&diagram(&points, &domain), &domain, 100.0 * tolerance * 3.0);
     }
+}
+
+/// Found by fuzz/fuzz_targets/voronoi_cells.rs: four samples on the periodic faces, nearly
+/// coplanar with the top wall. Grazing planes move tolerance decisions along edges by the
+/// tolerance over the angle's sine, so the two sides of a face differ by ~1e-8 of its area:
+/// the partition holds, and faces match to a millionth of the typical face area.
+#[test]
+fn samples_nearly_coplanar_with_a_wall_partition_the_box() {
+    let domain = VoronoiBox::new(DVec3::splat(0.5), false).expect("box");
+    let points = [
+        DVec3::new(0.5, 0.49986266880292973, 0.5),
+        DVec3::new(0.5, 0.46484321355001146, 0.5),
+        DVec3::new(0.49986266880292973, 0.5, 0.5),
+        DVec3::new(0.46484321355001146, 0.5, 0.49986266880292973),
+    ];
+    let cells = diagram(&points, &domain);
+    assert_partition_within(&cells, &domain, 1e-6 * (0.125f64 / 4.0).powf(2.0 / 3.0));
+}
+
+/// Found by fuzz/fuzz_targets/voronoi_cells.rs: two samples 1.7e-5 apart on the bottom wall
+/// and a third far away. Seen from the third, the two bisectors meet at an angle of ~7e-6, so
+/// the strip of the near sample's face (8e-6 wide) lies within PLANE_TOLERANCE of the other
+/// plane and the third cell does not see it: its face toward the far sample is larger by
+/// that strip (4e-6 of 0.27). The partition holds; the faces differ by at most the bound
+/// `L sqrt(2 tolerance L)` below which such strips hide (docs/gat.md, "Precision").
+#[test]
+fn close_samples_hide_a_strip_below_the_tolerance_bound() {
+    let size = DVec3::new(0.5, 0.5 + 255.0 / 128.0, 0.5 + 6.0 / 128.0);
+    let domain = VoronoiBox::new(size, false).expect("box");
+    let points = [
+        DVec3::new(0.0, 0.0, 2.0 / 65535.0 * size.z),
+        DVec3::new(0.0, (255.0 * 256.0 + 6.0) / 65535.0 * size.y, 0.0),
+        DVec3::ZERO,
+    ];
+    let cells = diagram(&points, &domain);
+    let tolerance = voronoi::PLANE_TOLERANCE * voronoi::mean_spacing(points.len(), &domain);
+    let extent = size.max_element();
+    assert_partition_within(&cells, &domain, extent * (2.0 * tolerance * extent).sqrt());
+}
+
+/// Found by review: a 2 x 2 x 2 cubic lattice shaken by 1e-8 (100x the tolerance). Two
+/// vertices a rounding apart relative to the sample became the same point once the sample
+/// was added, and were written as two vertices joined by an edge of length 0; copies are now
+/// merged as written.
+#[test]
+fn shaken_cubes_have_no_edge_of_length_zero() {
+    let domain = VoronoiBox::new(DVec3::splat(2.0), true).expect("box");
+    let points = [
+        DVec3::new(2.842591386123772e-10, 4.27810618649118e-9, -2.4755579712641863e-9),
+        DVec3::new(-2.234721240659091e-9, -2.6558172015377234e-9, 1.0000000007711498),
+        DVec3::new(-3.480759077453919e-9, 0.9999999973052763, 3.769190736975503e-9),
+        DVec3::new(1.7081962686256902e-9, 1.00000000171554, 1.0000000019127937),
+        DVec3::new(1.000000004747352, 2.493481017252156e-9, 2.6675472450650474e-9),
+        DVec3::new(0.9999999995159349, 6.974934978320924e-10, 1.0000000030405831),
+        DVec3::new(1.000000003937493, 0.9999999987597473, 4.0820609901542695e-9),
+        DVec3::new(1.0000000021896116, 0.9999999984723665, 1.0000000014988668),
+    ];
+    let tolerance = voronoi::PLANE_TOLERANCE * voronoi::mean_spacing(points.len(), &domain);
+    assert_partition_within(&diagram(&points, &domain), &domain, 2.0 * (2.0 * tolerance * 2.0f64).sqrt());
 }

@@ -1,7 +1,7 @@
 //! Random point sets through the periodic 3D Voronoi engine: either a named error, or cells
 //! that partition the box (volumes add up, every cell positive, every face a polygon, and i
 //! sees j through `image` exactly when j sees i through `-image`, with the same area, up to
-//! slivers of the plane tolerance). Half the inputs sit on a lattice (co-spherical samples,
+//! strips the plane tolerance hides where planes meet at small angles). Half the inputs sit on a lattice (co-spherical samples,
 //! points on the box's faces, coincident pairs), the degenerate cases the engine must get
 //! exactly right.
 #![no_main]
@@ -48,8 +48,16 @@ fuzz_target!(|data: &[u8]| {
     let volume = size.x * size.y * size.z;
     let total: f64 = cells.iter().map(|c| c.volume()).sum();
     assert!((total - volume).abs() <= 1e-9 * volume, "volume {total} vs {volume}");
-    let spacing = voronoi::mean_spacing(n, &domain);
-    let sliver = 100.0 * voronoi::PLANE_TOLERANCE * spacing * size.max_element();
+    // A vertex within PLANE_TOLERANCE of a plane counts as on it, and each cell decides
+    // alone. Where two planes meet at a small angle a (the bisectors of two close samples
+    // seen from a third), a face narrower than the tolerance over a is invisible to one
+    // side: for samples d apart that happens below d ~ sqrt(2 tolerance L). The two sides of
+    // a face may then differ by a strip of that width along the face (found by this target:
+    // samples 1.7e-5 apart next to a wall, faces differing by 4e-6 in 0.27; four samples
+    // nearly coplanar with a wall, by 6e-9). Larger differences must not happen.
+    let extent = size.max_element();
+    let tolerance = voronoi::PLANE_TOLERANCE * voronoi::mean_spacing(n, &domain);
+    let sliver = extent * (2.0 * tolerance * extent).sqrt();
     let mut faces = BTreeMap::new();
     for (i, c) in cells.iter().enumerate() {
         assert!(c.volume() > 0.0, "cell {i}: volume {}", c.volume());

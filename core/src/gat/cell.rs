@@ -185,8 +185,6 @@ pub(super) struct DualCell {
     /// instead of a pass over the vertices).
     lo: DVec3,
     hi: DVec3,
-    /// Whether a cut kept a vertex lying on its plane (the export then merges copies).
-    touched: bool,
     // Buffers of one cut.
     dist: Vec<f64>,
     removed: Vec<u32>,
@@ -200,6 +198,7 @@ pub(super) struct DualCell {
     /// boundary edges of the current cut only).
     edge_id: Vec<u32>,
     // Buffers of the export.
+    abs: Vec<DVec3>,
     root: Vec<u32>,
     out_id: Vec<u32>,
     first: Vec<u32>,
@@ -247,7 +246,6 @@ impl DualCell {
         self.adj.clear();
         self.adj.extend_from_slice(adj);
         (self.r2, self.lo, self.hi) = self.pos.bounds();
-        self.touched = false;
     }
 
     /// Largest squared distance of a vertex from the sample.
@@ -321,7 +319,6 @@ impl DualCell {
             let (u, _) = split(w);
             let (du, dt) = (self.dist[u], self.dist[t]);
             let p = if du >= -tol {
-                self.touched = true;
                 self.pos.get(u)
             } else {
                 let (pu, pt) = (self.pos.get(u), self.pos.get(t));
@@ -418,36 +415,33 @@ impl DualCell {
         cell.face_start.clear();
         cell.face_vertices.clear();
         cell.neighbors.clear();
-        // Output vertex of each triangle: copies (joined by an edge of zero length) share one.
-        self.out_id.clear();
-        self.out_id.resize(count, u32::MAX);
-        if self.touched {
-            self.root.clear();
-            self.root.extend(0..count as u32);
-            for t in 0..count {
-                for s in 0..3 {
-                    let (u, _) = split(self.adj[t][s]);
-                    if u > t && self.pos.get(u) == self.pos.get(t) {
-                        let (a, b) = (find(&mut self.root, t), find(&mut self.root, u));
-                        if a != b {
-                            self.root[a.max(b)] = a.min(b) as u32;
-                        }
+        // Output vertex of each triangle: copies (joined by an edge of zero length, compared
+        // as written: relative positions a rounding apart can meet once the site is added)
+        // share one.
+        self.abs.clear();
+        self.abs.extend((0..count).map(|t| self.pos.get(t) + site));
+        self.root.clear();
+        self.root.extend(0..count as u32);
+        for t in 0..count {
+            for s in 0..3 {
+                let (u, _) = split(self.adj[t][s]);
+                if u > t && self.abs[u] == self.abs[t] {
+                    let (a, b) = (find(&mut self.root, t), find(&mut self.root, u));
+                    if a != b {
+                        self.root[a.max(b)] = a.min(b) as u32;
                     }
                 }
             }
-            for t in 0..count {
-                let r = find(&mut self.root, t);
-                if self.out_id[r] == u32::MAX {
-                    self.out_id[r] = cell.vertices.len() as u32;
-                    cell.vertices.push(self.pos.get(r) + site);
-                }
-                self.out_id[t] = self.out_id[r];
+        }
+        self.out_id.clear();
+        self.out_id.resize(count, u32::MAX);
+        for t in 0..count {
+            let r = find(&mut self.root, t);
+            if self.out_id[r] == u32::MAX {
+                self.out_id[r] = cell.vertices.len() as u32;
+                cell.vertices.push(self.abs[r]);
             }
-        } else {
-            for t in 0..count {
-                self.out_id[t] = t as u32;
-            }
-            cell.vertices.extend((0..count).map(|t| self.pos.get(t) + site));
+            self.out_id[t] = self.out_id[r];
         }
         // One triangle (and slot) per plane still present.
         self.first.clear();

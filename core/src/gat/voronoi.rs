@@ -40,6 +40,11 @@ pub use super::cell::{Cell, FaceNeighbor};
 pub const PLANE_TOLERANCE: f64 = 1e-10;
 /// Two samples closer than this (relative to the mean spacing) coincide.
 pub const POINTS_COINCIDENT: f64 = 1e-9;
+/// Smallest and largest box side: volumes, spacings and squared distances of any diagram
+/// within the sample budget stay normal floating-point numbers.
+pub const MIN_SIZE: f64 = 1e-50;
+/// See [`MIN_SIZE`].
+pub const MAX_SIZE: f64 = 1e50;
 /// Most samples one diagram may have (memory budget: about 1 kB per cell while it is built).
 pub const MAX_POINTS: usize = 20_000_000;
 /// Mean samples per block of the neighbour grid.
@@ -61,6 +66,12 @@ impl VoronoiBox {
         for (name, v) in [("W", size.x), ("H", size.y), ("T", size.z)] {
             if !v.is_finite() || v <= 0.0 {
                 return Err(Error::Domain(format!("{name} = {v} must be finite and > 0")));
+            }
+            // Volumes, spacings and squared distances must stay normal numbers.
+            if !(MIN_SIZE..=MAX_SIZE).contains(&v) {
+                return Err(Error::Domain(format!(
+                    "{name} = {v:e} is outside the sizes the engine computes with ({MIN_SIZE:e} to {MAX_SIZE:e}): rescale the points"
+                )));
             }
         }
         Ok(Self { size, periodic_z })
@@ -384,6 +395,9 @@ fn build_cell(
 /// Low bits of a ring sort key that hold the candidate's position in the ring.
 const RING_INDEX_BITS: u32 = 12;
 const RING_INDEX_MASK: u64 = (1 << RING_INDEX_BITS) - 1;
+// Keys that agree except in the index bits differ by less than the 1e-12 slack of the
+// security-radius test, so a candidate skipped after the break could not have cut.
+const _: () = assert!(RING_INDEX_BITS <= 12, "the index bits must stay below the 1e-12 slack");
 
 /// Order the ring's candidates nearest first: `s.keys` gets their positions in `s.ring`. A key is the distance's bits
 /// (distances are >= 0, so their bits sort like the numbers) with the lowest
