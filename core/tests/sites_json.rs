@@ -294,3 +294,20 @@ fn an_empty_layer_is_named_not_a_panic() {
         }
     }
 }
+
+/// Found by fuzz/fuzz_targets/sites_json.rs: a control point 1.5e11 domain heights away made
+/// the separation check's image search overflow (a panic in debug builds, nonsense in
+/// release). Points farther than MAX_PERIODS domain sizes are a named error.
+#[test]
+fn a_point_thousands_of_periods_away_is_a_named_error() {
+    let json = r#"{"domain": {"size": [2.0, 1.7320508075688772, 1.0]},
+ "curves": [{"points": [[0.0, 0.0, 0.0], [0.5, 0.0, 1.0]]},
+            {"points": [[1.0, 0.0, 0.0], [1.5, 0.0, 1.0]]},
+            {"points": [[0.5, 0.8660254037844385, 0.0], [0.0, 0.8660214037848772, 1.0]]},
+            {"points": [[1.5, 0.8660254037844386, 0.0], [1.0, 254037844386, 1.0]],
+             "interpolation": "hermite"}]}"#;
+    match sites::parse(json) {
+        Err(Error::Curve { index: 3, reason }) => assert!(reason.contains("1000 domain widths"), "{reason}"),
+        other => panic!("expected curve 3's error, got {other:?}"),
+    }
+}

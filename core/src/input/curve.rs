@@ -12,6 +12,8 @@ const SPAN_TOLERANCE: f64 = 1e-9;
 /// Ends of a sampled host curve within this distance (relative to `T`) of `z = 0` or
 /// `z = T` count as reaching it ([`ControlCurve::from_samples`]).
 pub const END_SNAP: f64 = 1e-6;
+/// Farthest a control point may lie from the domain, in domain sizes along x and y.
+pub const MAX_PERIODS: f64 = 1000.0;
 /// Consecutive samples of a host curve closer than this (relative to `T`) are one point.
 const DUPLICATE_SAMPLE: f64 = 1e-12;
 
@@ -134,7 +136,8 @@ impl ControlCurve {
         ControlCurve::Points { points, interpolation, tangents: None }
     }
 
-    /// Check the curve against the domain; `index` names it in the error.
+    /// Check the curve against the domain; `index` names it in the error (a point farther
+    /// than [`MAX_PERIODS`] domain sizes in x or y is one).
     pub fn validate(&self, index: usize, domain: &Domain) -> Result<()> {
         let t = domain.thickness();
         let bad = |reason: String| Err(Error::Curve { index, reason });
@@ -145,6 +148,18 @@ impl ControlCurve {
                 }
                 if let Some((k, p)) = points.iter().enumerate().find(|(_, p)| !p.is_finite()) {
                     return bad(format!("point {k} = {p} is not finite"));
+                }
+                // A site may wind around the periodic domain, but not by thousands of periods
+                // (found by fuzzing: a coordinate of 2.5e11 overflowed the image search).
+                let (w, h) = (domain.width(), domain.height());
+                if let Some((k, p)) = points
+                    .iter()
+                    .enumerate()
+                    .find(|(_, p)| p.x.abs() > MAX_PERIODS * w || p.y.abs() > MAX_PERIODS * h)
+                {
+                    return bad(format!(
+                        "point {k} = {p} is more than {MAX_PERIODS} domain widths ({w} x {h}) from the domain"
+                    ));
                 }
                 let (z0, z1) = (points[0].z, points[points.len() - 1].z);
                 if z0.abs() > SPAN_TOLERANCE * t || (z1 - t).abs() > SPAN_TOLERANCE * t {
