@@ -181,6 +181,12 @@ fn bad_points_are_named_errors() {
     let err = voronoi::cells(&wrapped, &domain, Control::default());
     assert!(matches!(err, Err(Error::Input(m)) if m.contains("samples 0 and 2") && m.contains("coincide")),);
     assert!(VoronoiBox::new(DVec3::new(1.0, 0.0, 1.0), true).is_err());
+    // Sides whose volume or spacing would underflow or overflow are named, with the range.
+    let tiny = VoronoiBox::new(DVec3::new(1e-200, 1.0, 1.0), true);
+    assert!(matches!(tiny, Err(Error::Domain(m)) if m.contains("W = 1e-200") && m.contains("rescale")));
+    assert!(
+        matches!(VoronoiBox::new(DVec3::new(1.0, 1.0, 1e300), false), Err(Error::Domain(m)) if m.contains("T = 1e300"))
+    );
 }
 
 proptest! {
