@@ -48,11 +48,7 @@ fn assert_partition_within(cells: &[Cell], domain: &VoronoiBox, sliver: f64) {
                     "cell {i} face {k}: an edge of length 0"
                 );
             }
-            let a = c.vertices[f[0] as usize];
-            let area: f64 = f[1..]
-                .windows(2)
-                .map(|w| (c.vertices[w[0] as usize] - a).cross(c.vertices[w[1] as usize] - a).length() / 2.0)
-                .sum();
+            let area = c.face_area(k);
             if let FaceNeighbor::Sample { index, image } = c.neighbors[k] {
                 assert!(
                     faces.insert((i as u32, index, image), area).is_none(),

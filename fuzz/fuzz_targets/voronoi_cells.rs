@@ -64,11 +64,7 @@ fuzz_target!(|data: &[u8]| {
         for k in 0..c.face_count() {
             let f = c.face(k);
             assert!(f.len() >= 3, "cell {i} face {k}: {} vertices", f.len());
-            let a = c.vertices[f[0] as usize];
-            let area: f64 = f[1..]
-                .windows(2)
-                .map(|w| (c.vertices[w[0] as usize] - a).cross(c.vertices[w[1] as usize] - a).length() / 2.0)
-                .sum();
+            let area = c.face_area(k);
             if let FaceNeighbor::Sample { index, image } = c.neighbors[k] {
                 assert!(faces.insert((i as u32, index, image), area).is_none(), "cell {i}: two faces to {index} {image:?}");
             }

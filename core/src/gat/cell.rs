@@ -61,6 +61,18 @@ impl Cell {
         &self.face_vertices[self.face_start[k] as usize..self.face_start[k + 1] as usize]
     }
 
+    /// Area of face `k` (a fan from its first vertex; faces are planar and convex).
+    pub fn face_area(&self, k: usize) -> f64 {
+        let f = self.face(k);
+        let a = self.vertices[f[0] as usize];
+        f[1..]
+            .windows(2)
+            .map(|w| {
+                (self.vertices[w[0] as usize] - a).cross(self.vertices[w[1] as usize] - a).length() / 2.0
+            })
+            .sum()
+    }
+
     /// Volume (divergence theorem, relative to the site).
     pub fn volume(&self) -> f64 {
         let mut sum = 0.0;
