@@ -1,13 +1,26 @@
 # shellcheck shell=bash
 # The `tessera` Python module: build the abi3 wheel with maturin, install it into the shared
-# venv, run tests/python with pytest (usd-core for the USD tests). Cost on 2 cores: ~1 min to
+# venv, run tests/python with pytest (usd-core for the USD tests; gmsh, meshio and Debian's
+# calculix-ccx for the FEM tests). Cost on 2 cores: ~1 min to
 # build the wheel from a warm target/ (~8 min cold: the `usd` feature compiles openusd),
 # ~20 s of tests.
 
 SECTIONS+=(python)
 
+# CalculiX, the solver of `tessera.fem` (tests/python/test_fem.py runs it for real).
+need_ccx() {
+    if ! command -v ccx >/dev/null 2>&1; then
+        say "apt-get install calculix-ccx"
+        local sudo=()
+        [[ $(id -u) -eq 0 ]] || sudo=(sudo)
+        "${sudo[@]}" apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends calculix-ccx
+    fi
+}
+
 section_python() {
     need_cargo
+    need_ccx
     ensure_venv
     say "build the tessera wheel (ffi/python/build_wheel.sh)"
     local wheel

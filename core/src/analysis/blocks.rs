@@ -97,6 +97,19 @@ pub struct Blocks {
     pub(crate) faces: Vec<Vec<Face>>,
     /// The length unit `ℓ`: the largest block's bounding-box diagonal.
     pub(crate) length: f64,
+    /// The blocks' meshes, for [`Blocks::surfaces`].
+    pub(crate) shapes: Shapes,
+}
+
+/// Where the blocks' meshes are.
+#[derive(Clone, Debug)]
+pub(crate) enum Shapes {
+    /// A generated assembly: the domain's tiles and, per block, its tile and translation.
+    Tiles { tiles: std::sync::Arc<Vec<Tile>>, placed: Vec<(usize, DVec3)> },
+    /// A user's meshes (welded, outward) and, per block, `(triangle, other block)` for every
+    /// triangle that touches another block.
+    #[allow(clippy::type_complexity)]
+    Meshes { meshes: Vec<(Vec<DVec3>, Vec<[u32; 3]>)>, partners: Vec<Vec<(u32, u32)>> },
 }
 
 impl Blocks {
@@ -233,6 +246,10 @@ impl Blocks {
             boundary,
             faces,
             length,
+            shapes: Shapes::Tiles {
+                tiles: std::sync::Arc::new(assembly.tiles.clone()),
+                placed: instances.iter().map(|i| (i.tile, i.translation)).collect(),
+            },
         })
     }
 
@@ -287,11 +304,14 @@ impl Blocks {
         let found: Vec<Result<Touch>> = pairs.par_iter().map(|&(i, j)| touch(&solids, i, j, tol)).collect();
         let mut contacts = Vec::new();
         let mut touching: Vec<Vec<bool>> = solids.iter().map(|s| vec![false; s.triangles.len()]).collect();
-        for result in found {
+        let mut partners: Vec<Vec<(u32, u32)>> = vec![Vec::new(); count];
+        for (result, &(i, j)) in found.into_iter().zip(&pairs) {
             let (c, used) = result?;
             contacts.extend(c);
             for (block, t) in used {
                 touching[block][t] = true;
+                let other = if block == i { j } else { i };
+                partners[block].push((t as u32, other as u32));
             }
         }
         let faces = solids
@@ -316,6 +336,10 @@ impl Blocks {
             boundary: vec![false; count],
             faces,
             length,
+            shapes: Shapes::Meshes {
+                meshes: solids.into_iter().map(|s| (s.vertices, s.triangles)).collect(),
+                partners,
+            },
         })
     }
 

@@ -6,3 +6,4 @@ pub mod equilibrium;
 pub mod interlock;
 mod pattern;
 pub mod report;
+pub mod surfaces;

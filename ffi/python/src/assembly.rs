@@ -319,6 +319,29 @@ impl Assembly {
         Ok(Interlock(analysis))
     }
 
+    /// Every placed tile's surface split into patches for a finite element model, with the
+    /// tiles of `fixed` marked (`tessera_core::analysis::surfaces`): per block a dict `name`,
+    /// `fixed`, `vertices` (n, 3), `triangles` (m, 3), `patch` (m,) and `patches` (list of
+    /// `partners` (block indices), `top`, `area`, `centroid`, `normal`).
+    #[pyo3(signature = (*, fixed = None))]
+    fn surfaces<'py>(
+        &self,
+        py: Python<'py>,
+        fixed: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Py<pyo3::types::PyList>> {
+        let fixed = match &fixed {
+            None => Fixed::Ring,
+            Some(f) => fixed_from_py(py, f)?,
+        };
+        let core = self.core();
+        let surfaces = py
+            .allow_threads(|| {
+                tessera_core::analysis::blocks::Blocks::from_assembly(&core).and_then(|b| b.surfaces(&fixed))
+            })
+            .map_err(|e| error::to_py(py, e))?;
+        crate::equilibrium::surfaces_to_py(py, surfaces)
+    }
+
     /// Rigid-block equilibrium with friction (the CLI's `tessera equilibrium`), with the GIL
     /// released: does the assembly stand under its weight (`density` x volume x `gravity`)
     /// and the live load (`loads`: `(tile, (fx, fy, fz))` or `(tile, force, (x, y, z))`;

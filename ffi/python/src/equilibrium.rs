@@ -4,11 +4,13 @@
 
 use glam::DVec3;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use tessera_core::analysis::blocks::Blocks as CoreBlocks;
 use tessera_core::analysis::equilibrium::{self, Equilibrium as CoreEquilibrium, Load, LoadFactor, Pressure};
 use tessera_core::analysis::interlock::{self, Fixed};
+use tessera_core::analysis::surfaces::Surface;
 
+use crate::assembly::frozen_array;
 use crate::error;
 use crate::interlock::{fixed_from_py, motion, Interlock, Motion};
 use crate::job::{self, CancelToken, Options as JobOptions};
@@ -248,6 +250,36 @@ pub fn options_from_py(
     })
 }
 
+/// Block surfaces split into patches (`tessera_core::analysis::surfaces`) as a list of dicts
+/// with numpy arrays: what `tessera.fem` meshes.
+pub fn surfaces_to_py(py: Python<'_>, surfaces: Vec<Surface>) -> PyResult<Py<PyList>> {
+    let out = PyList::empty(py);
+    for s in surfaces {
+        let d = PyDict::new(py);
+        d.set_item("name", &s.name)?;
+        d.set_item("fixed", s.fixed)?;
+        let n = s.vertices.len();
+        let flat: Vec<f64> = s.vertices.iter().flat_map(|v| v.to_array()).collect();
+        d.set_item("vertices", frozen_array(py, n, 3, flat)?)?;
+        let m = s.triangles.len();
+        d.set_item("triangles", frozen_array(py, m, 3, s.triangles.into_iter().flatten().collect())?)?;
+        d.set_item("patch", frozen_array(py, m, 1, s.patch)?.bind(py).call_method0("ravel")?)?;
+        let patches = PyList::empty(py);
+        for p in &s.patches {
+            let e = PyDict::new(py);
+            e.set_item("partners", p.partners.clone())?;
+            e.set_item("top", p.top)?;
+            e.set_item("area", p.area)?;
+            e.set_item("centroid", tuple(p.centroid))?;
+            e.set_item("normal", tuple(p.normal))?;
+            patches.append(e)?;
+        }
+        d.set_item("patches", patches)?;
+        out.append(d)?;
+    }
+    Ok(out.unbind())
+}
+
 /// Blocks of a user's closed meshes (an OBJ file, one object per block) for the analyses.
 #[pyclass(name = "Blocks", module = "tessera", frozen)]
 pub struct Blocks(pub std::sync::Arc<CoreBlocks>);
@@ -264,6 +296,16 @@ impl Blocks {
         let blocks =
             py.allow_threads(|| CoreBlocks::from_obj(&path, tolerance)).map_err(|e| error::to_py(py, e))?;
         Ok(Blocks(std::sync::Arc::new(blocks)))
+    }
+
+    /// Every block's surface split into patches for a finite element model (see
+    /// `Assembly.surfaces`), with the `fixed` blocks (a list of names) marked.
+    #[pyo3(signature = (*, fixed))]
+    fn surfaces<'py>(&self, py: Python<'py>, fixed: Bound<'py, PyAny>) -> PyResult<Py<PyList>> {
+        let fixed = fixed_from_py(py, &fixed)?;
+        let blocks = self.0.clone();
+        let surfaces = py.allow_threads(|| blocks.surfaces(&fixed)).map_err(|e| error::to_py(py, e))?;
+        surfaces_to_py(py, surfaces)
     }
 
     /// Block names, in order.

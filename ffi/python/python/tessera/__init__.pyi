@@ -630,6 +630,9 @@ class Blocks:
         of two blocks lie in one plane (within `tolerance` of the assembly's size, default
         1e-5), face each other and overlap. `MeshError` for an open, inverted or overlapping
         block; `InputError` for a malformed file."""
+    def surfaces(self, *, fixed: Sequence[str]) -> list[dict[str, Any]]:
+        """Every block's surface split into patches, the named blocks marked fixed (see
+        `Assembly.surfaces`)."""
     @property
     def names(self) -> list[str]:
         """Block names, in order."""
@@ -789,6 +792,17 @@ class Assembly:
         test every free tile on its own. Runs with the GIL released, progress and cancel as
         `generate`. Errors: `NoTilesError`, `NoFixedTileError`, `NoFreeTileError`,
         `NoContactError`, `UnknownTileError` (all `InterlockError`, an `InputError`)."""
+    def surfaces(
+        self, *, fixed: Literal["ring", "boundary"] | Sequence[str] = "ring"
+    ) -> list[dict[str, Any]]:
+        """Every placed tile's surface split into patches for a finite element model
+        (`tessera_core::analysis::surfaces`; what `tessera.fem` meshes). Per block, in
+        `instances()` order, a dict: `name`, `fixed` (held by `fixed`), `vertices` (n, 3)
+        float64, `triangles` (m, 3) uint32, `patch` (m,) uint32 (each triangle's patch) and
+        `patches`: per patch `partners` (indices of the blocks it touches, increasing; empty
+        for a free face), `top` (the block's top face: the patch of largest centroid height),
+        `area`, `centroid`, `normal`. A patch is edge-connected, touches one set of blocks
+        and bends by less than 30 degrees across its edges."""
     def equilibrium(
         self,
         *,
