@@ -112,6 +112,10 @@ def test_cube_pressed_on_rigid_cube_gives_e_a_delta_over_l(cubes):
     assert top.max_displacement == pytest.approx(delta, rel=1e-6)
     assert top.contact["closed"] == top.contact["slave_nodes"] > 0
     assert top.contact["max_pressure"] == pytest.approx(expected, rel=0.03)
+    # Equilibrium: the contact's resultant balances the reaction of the push.
+    (contact,) = top.contacts
+    assert contact["with"] == "bottom"
+    assert np.allclose(np.add(contact["force"], result.reaction), 0.0, atol=1e-3 * expected)
 
 
 def test_reaction_converges_under_refinement(cubes):
@@ -230,3 +234,34 @@ def test_cli_report_and_vtu(cubes, tmp_path):
     )
     assert bad.returncode == 2 and "--displace" in bad.stderr
     assert not (tmp_path / "r2.json").exists()
+
+
+@pytest.fixture(scope="module")
+def pqp_pair():
+    """pent-quad-pent 3x3, the middle tile pushed up, its frame held: frictionless and tied."""
+    a = tessera.generate("pent-quad-pent", (3, 3))
+    delta = 1e-3 * a.domain[2]
+
+    def run(tied):
+        return fem.analyse(
+            a, fixed="others", load=fem.Load("centre", displacement=(0.0, 0.0, delta)), friction=0.0, tied=tied
+        )
+
+    return delta, run(False), run(True)
+
+
+def test_an_interlocked_tile_is_held_by_its_frame(pqp_pair):
+    delta, contact, bonded = pqp_pair
+    (tile,) = contact.tiles
+    assert tile.name == "tile_0_1_1"  # the middle of the 3x3 grid
+    # Newton: the contacts' forces balance the push (CalculiX's own integrals).
+    total = np.sum([c["force"] for c in tile.contacts], axis=0)
+    assert np.allclose(total, -np.asarray(contact.reaction), atol=1e-6 * abs(contact.reaction[2]))
+    # Pushed up, the frame holds it back: a positive stiffness, carried by several neighbours.
+    assert contact.reaction[2] > 0
+    assert sum(np.linalg.norm(c["force"]) > 0.05 * contact.reaction[2] for c in tile.contacts) >= 2
+    assert 0 < tile.contact["closed"] < tile.contact["slave_nodes"]  # some faces open
+    # Bonding adds constraints to frictionless contact: it can only be stiffer.
+    assert bonded.reaction[2] > contact.reaction[2]
+    # The same mesh both ways.
+    assert bonded.nodes == contact.nodes and bonded.elements == contact.elements

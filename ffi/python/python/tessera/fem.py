@@ -110,11 +110,18 @@ class Load:
 
 @dataclass
 class TileResult:
+    """The figures of one free tile (stresses over its nodes; the mean weighted by volume)."""
+
     name: str
     max_von_mises: float
     mean_von_mises: float
     max_displacement: float
+    #: Over the tile's slave contact nodes: `slave_nodes`, `closed` (pressure > 0), `sliding`
+    #: (shear at the friction limit), `max_pressure`.
     contact: dict[str, Any] = field(default_factory=dict)
+    #: Per neighbour in contact: `with` (its name), `force` (the contact's resultant on this
+    #: tile, CalculiX's CF) and, where this tile is the slave side, `slave_nodes`, `closed`.
+    contacts: list[dict[str, Any]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -123,6 +130,7 @@ class TileResult:
             "mean_von_mises": self.mean_von_mises,
             "max_displacement": self.max_displacement,
             "contact": self.contact,
+            "contacts": self.contacts,
         }
 
 
@@ -328,6 +336,10 @@ def _mesh_blocks(gmsh, blocks: list[dict[str, Any]], size: float) -> list[_Block
         gmsh.option.setNumber("Mesh.MeshSizeMax", size)
         gmsh.option.setNumber("Mesh.MeshSizeMin", 0.0)
         gmsh.model.mesh.generate(3)
+        # Mid-edge nodes at the edges' midpoints: the blocks' surfaces are the kernel's
+        # triangles (flat pieces), so curving the edges onto them gains no accuracy and can
+        # invert a thin element.
+        gmsh.option.setNumber("Mesh.SecondOrderLinear", 1)
         gmsh.model.mesh.setOrder(2)
     except MeshingError:
         raise
@@ -361,13 +373,12 @@ def _mesh_blocks(gmsh, blocks: list[dict[str, Any]], size: float) -> list[_Block
         negative = np.einsum("ij,ij->i", bb - a, np.cross(c - a, d - a)) < 0
         if negative.any():  # swap corners 1 and 2 (and the edges that follow them)
             tets[negative] = tets[negative][:, [0, 2, 1, 3, 6, 5, 4, 7, 9, 8]]
-        # The node order is checked, not assumed: every mid-edge node lies near its edge's
-        # midpoint (on it for a straight edge, within a fraction of it on a curved one).
+        # The node order is checked, not assumed: every mid-edge node is its edge's midpoint.
         for m, (i, j) in enumerate(_CCX_EDGES):
             mid = pts[tets[:, 4 + m]]
             half = 0.5 * (pts[tets[:, i]] + pts[tets[:, j]])
             edge = np.linalg.norm(pts[tets[:, i]] - pts[tets[:, j]], axis=1)
-            if np.any(np.linalg.norm(mid - half, axis=1) > 0.25 * edge):
+            if np.any(np.linalg.norm(mid - half, axis=1) > 1e-9 * edge):
                 raise FemError(f"block {name}: unexpected node order of gmsh's quadratic tetrahedra")
         n = len(pts)
         keys = np.sort(tets[:, _CCX_FACES], axis=2)
@@ -520,6 +531,29 @@ def _read_totals(path: Path, nset: str) -> tuple[float, float, float] | None:
                     except ValueError:
                         continue
     return last
+
+
+def _read_contact_forces(path: Path) -> dict[tuple[str, str], np.ndarray]:
+    """Per (slave, master) surface pair, the last `total surface force` of `*CONTACT PRINT`
+    CF in a .dat file: the force the master exerts on the slave."""
+    out: dict[tuple[str, str], np.ndarray] = {}
+    if not path.exists():
+        return out
+    lines = path.read_text(errors="replace").splitlines()
+    pattern = re.compile(r"statistics for slave set (\S+), master set (\S+) and time")
+    for i, line in enumerate(lines):
+        m = pattern.search(line)
+        if not m:
+            continue
+        for j in range(i + 1, min(i + 8, len(lines))):
+            if "total surface force" in lines[j]:
+                for nxt in lines[j + 1 : j + 4]:
+                    parts = nxt.split()
+                    if len(parts) >= 3:
+                        out[(m.group(1).upper(), m.group(2).upper())] = np.array([float(v) for v in parts[:3]])
+                        break
+                break
+    return out
 
 
 # ------------------------------------------------------------------------------- analysis
@@ -790,6 +824,9 @@ def analyse(
     lines += ["*NODE FILE", "U", "*EL FILE", "S", "*NODE PRINT, NSET=NLOAD, TOTALS=ONLY", "RF"]
     if slaves and not tied:
         lines += ["*CONTACT FILE", "CSTR"]
+        # The force each contact carries, integrated by CalculiX itself.
+        for s_, m_ in slaves:
+            lines += [f"*CONTACT PRINT, SLAVE=S{s_}_{m_}, MASTER=M{m_}_{s_}", "CF"]
     lines += ["*END STEP", ""]
 
     keep = workdir is not None
@@ -820,6 +857,12 @@ def analyse(
             raise SolverError(f"CalculiX did not solve the model: {quote} (its files are in {work})")
         fields = _read_frd(frd, n_nodes)
         reaction = _read_totals(work / "job.dat", "NLOAD") or (math.nan, math.nan, math.nan)
+        forces = _read_contact_forces(work / "job.dat")
+        pair_force = {}
+        for s_, m_ in slaves:
+            key = (f"S{s_}_{m_}", f"M{m_}_{s_}")
+            if key in forces:
+                pair_force[(s_, m_)] = forces[key]
     finally:
         if not keep:
             shutil.rmtree(work, ignore_errors=True)
@@ -828,6 +871,14 @@ def analyse(
     stress = fields.get("STRESS", np.zeros((n_nodes + 1, 6)))[1:]
     cstr = fields.get("CONTACT", np.zeros((n_nodes + 1, 6)))[1:, 3:]
     vm = _von_mises(stress)
+    pair_nodes: dict[tuple[int, int], np.ndarray] = {}
+    for s_, m_ in slaves:
+        nodes_all = [
+            meshes[s_].face_nodes[k].ravel() + node_offset[s_]
+            for k, p in enumerate(meshes[s_].patches)
+            if m_ in p["partners"] and k in meshes[s_].face_nodes
+        ]
+        pair_nodes[(s_, m_)] = np.unique(np.concatenate(nodes_all)) if nodes_all else np.zeros(0, np.int64)
     tiles: list[TileResult] = []
     for i in used:
         if meshes[i].fixed:
@@ -839,14 +890,24 @@ def analyse(
         vol = np.abs(np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a))) / 6.0
         element_vm = vm[lo:hi][tets].mean(axis=1)
         contact: dict[str, Any] = {}
+        partners: list[dict[str, Any]] = []
         slave_nodes = []
         for s, m in slaves:
+            if i not in (s, m):
+                continue
+            if tied:
+                partners.append({"with": surfaces[m if s == i else s]["name"]})
+                continue
+            force = np.asarray(pair_force.get((s, m), (math.nan,) * 3)) * (1.0 if s == i else -1.0)
+            entry = {"with": surfaces[m if s == i else s]["name"], "force": force.tolist()}
             if s == i:
-                for k, p in enumerate(meshes[i].patches):
-                    if m in p["partners"] and k in meshes[i].face_nodes:
-                        slave_nodes.append(meshes[i].face_nodes[k].ravel())
+                nodes_p = pair_nodes[(s, m)]
+                slave_nodes.append(nodes_p)
+                pressure = cstr[nodes_p, 0]
+                entry.update(slave_nodes=int(len(nodes_p)), closed=int((pressure > 0).sum()))
+            partners.append(entry)
         if slave_nodes and not tied:
-            nodes_i = np.unique(np.concatenate(slave_nodes)) + lo
+            nodes_i = np.unique(np.concatenate(slave_nodes))
             pressure = cstr[nodes_i, 0]
             shear = np.hypot(cstr[nodes_i, 1], cstr[nodes_i, 2])
             closed = pressure > 0
@@ -864,6 +925,7 @@ def analyse(
                 mean_von_mises=float((element_vm * vol).sum() / vol.sum()),
                 max_displacement=float(np.linalg.norm(disp[lo:hi], axis=1).max(initial=0.0)),
                 contact=contact,
+                contacts=partners,
             )
         )
     free_vm = [t.max_von_mises for t in tiles]
