@@ -11,7 +11,7 @@ from bpy.props import EnumProperty, FloatProperty, StringProperty
 from bpy.types import Operator
 from bpy_extras.io_utils import ExportHelper
 
-from . import assembly, curves, equilibrium, interlock, scene
+from . import assembly, curves, equilibrium, interlock, scene, stress
 
 # The kernel's export formats (`tessera.Assembly.export` picks the format by extension).
 EXPORT_FORMATS = [
@@ -424,6 +424,137 @@ class TESSERA_OT_equilibrium_clear(Operator):
         return {"FINISHED"}
 
 
+class TESSERA_OT_stress(Operator):
+    """Push the selected tile (else the middle one) of the active assembly out of plane with its frame held and colour the free tiles by von Mises stress (gmsh meshes, CalculiX solves, in the background: Esc cancels)"""
+
+    bl_idname = "object.tessera_stress"
+    bl_label = "Analyse Stress"
+    bl_options = {"REGISTER"}
+
+    _timer = None
+    _root_name = ""
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and not root.tessera.stress.running
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        """In the foreground (scripts, background mode)."""
+        root = _active_assembly(context)
+        assert root is not None
+        root.tessera.stress.error = ""
+        try:
+            failed = stress.run(root)
+        except Exception as e:  # bad settings: report, never break the scene
+            root.tessera.stress.error = scene.error_text(e)
+            failed = e
+        if failed is not None:
+            self.report({"ERROR"}, root.tessera.stress.error)
+            return {"CANCELLED"}
+        return self._done(root)
+
+    def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        """In the background, with a timer polling the job."""
+        root = _active_assembly(context)
+        assert root is not None
+        state = root.tessera.stress
+        state.error = ""
+        try:
+            job = stress.Job(root).start()
+        except Exception as e:
+            state.error = scene.error_text(e)
+            self.report({"ERROR"}, state.error)
+            return {"CANCELLED"}
+        stress.jobs[root.name] = job
+        state.running = True
+        state.stage = "starting"
+        self._root_name = root.name
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.2, window=context.window)
+        wm.modal_handler_add(self)
+        wm.progress_begin(0.0, 1.0)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        root = bpy.data.objects.get(self._root_name)
+        job = stress.jobs.get(self._root_name)
+        if root is None or job is None:
+            self._stop(context)
+            return {"CANCELLED"}
+        if event.type == "ESC" or root.tessera.stress.stage == "cancel":
+            job.cancel()
+        if event.type == "TIMER":
+            root.tessera.stress.stage = job.stage if root.tessera.stress.stage != "cancel" else "cancel"
+            stage = job.stage
+            context.window_manager.progress_update(0.2 if stage.startswith("meshing") else 0.6)
+            for area in context.screen.areas if context.screen else ():
+                area.tag_redraw()
+            if job.poll():
+                self._stop(context)
+                del stress.jobs[self._root_name]
+                if stress.finish(root, job) is not None:
+                    self.report({"WARNING"}, root.tessera.stress.error)
+                    return {"CANCELLED"}
+                return self._done(root)
+        return {"PASS_THROUGH"}
+
+    def _stop(self, context: bpy.types.Context) -> None:
+        wm = context.window_manager
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+        wm.progress_end()
+
+    def _done(self, root: bpy.types.Object) -> set[str]:
+        state = root.tessera.stress
+        self.report(
+            {"INFO"},
+            f"{root.name}: largest von Mises stress {state.max_von_mises:.4g} ({state.elements} elements, "
+            f"{state.seconds:.1f} s)",
+        )
+        return {"FINISHED"}
+
+
+class TESSERA_OT_stress_cancel(Operator):
+    """Stop the running stress analysis of the active assembly"""
+
+    bl_idname = "object.tessera_stress_cancel"
+    bl_label = "Cancel Stress Analysis"
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and root.name in stress.jobs
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        stress.jobs[root.name].cancel()
+        root.tessera.stress.stage = "cancel"
+        return {"FINISHED"}
+
+
+class TESSERA_OT_stress_clear(Operator):
+    """Clear the stress analysis of the active assembly: colours removed, shared meshes back"""
+
+    bl_idname = "object.tessera_stress_clear"
+    bl_label = "Clear Stress"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and root.tessera.stress.analysed
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        stress.clear(root)
+        root.tessera.stress.error = ""
+        return {"FINISHED"}
+
+
 classes = (
     TESSERA_OT_add_preset,
     TESSERA_OT_add_from_curves,
@@ -435,4 +566,7 @@ classes = (
     TESSERA_OT_interlock_clear,
     TESSERA_OT_equilibrium,
     TESSERA_OT_equilibrium_clear,
+    TESSERA_OT_stress,
+    TESSERA_OT_stress_cancel,
+    TESSERA_OT_stress_clear,
 )

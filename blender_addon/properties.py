@@ -336,6 +336,82 @@ class TesseraEquilibrium(PropertyGroup):
     error: StringProperty(name="Error")  # type: ignore[valid-type]
 
 
+# ----------------------------------------------------------------------------- stress
+
+
+class TesseraStress(PropertyGroup):
+    """The settings and the last result of `Analyse Stress` on an assembly."""
+
+    fixed: EnumProperty(  # type: ignore[valid-type]
+        name="Fixed",
+        description="Which tiles are held rigid (the frame)",
+        items=[
+            ("OTHERS", "All Others", "Every tile but the loaded one: one tile in a rigid frame"),
+            ("RING", "Ring of Cells", "Every tile of the outer ring of grid cells"),
+            ("BOUNDARY", "Boundary Tiles", "Every tile with a face on the outline of the assembly"),
+        ],
+        default="OTHERS",
+    )
+    displacement: FloatProperty(  # type: ignore[valid-type]
+        name="Push",
+        description="Out-of-plane displacement of the loaded tile's top face (the selected tile, "
+        "else the one nearest the middle), scene units",
+        default=0.001,
+        precision=5,
+        step=0.01,
+    )
+    friction: FloatProperty(  # type: ignore[valid-type]
+        name="Friction",
+        description="Coulomb friction coefficient of every contact (0: frictionless)",
+        default=0.0,
+        min=0.0,
+        soft_max=1.5,
+        precision=3,
+        step=5,
+    )
+    tied: BoolProperty(  # type: ignore[valid-type]
+        name="Bonded",
+        description="Tie every contact (a monolithic block of the same shape) instead of contact",
+        default=False,
+    )
+    material: EnumProperty(  # type: ignore[valid-type]
+        name="Material",
+        description="Linear elastic material (presets in N, mm, MPa)",
+        items=[
+            ("PLA", "PLA", "E 3500 MPa, nu 0.36"),
+            ("CONCRETE", "Concrete", "E 30000 MPa, nu 0.2"),
+            ("ALUMINA", "Alumina", "E 370000 MPa, nu 0.22"),
+            ("CUSTOM", "Custom", "Young's modulus and Poisson's ratio below"),
+        ],
+        default="PLA",
+    )
+    young: FloatProperty(name="Young's Modulus", default=3500.0, min=1e-9, precision=1)  # type: ignore[valid-type]
+    poisson: FloatProperty(name="Poisson's Ratio", default=0.3, min=-0.99, max=0.49, precision=3)  # type: ignore[valid-type]
+    size_factor: FloatProperty(  # type: ignore[valid-type]
+        name="Mesh Size",
+        description="Element size relative to the default (a third of a tile's smallest side)",
+        default=1.0,
+        min=0.1,
+        max=4.0,
+        precision=2,
+    )
+    running: BoolProperty(name="Running")  # type: ignore[valid-type]
+    stage: StringProperty(name="Stage")  # type: ignore[valid-type]
+    analysed: BoolProperty(name="Analysed")  # type: ignore[valid-type]
+    loaded: StringProperty(name="Loaded tile")  # type: ignore[valid-type]
+    max_von_mises: FloatProperty(name="Largest von Mises stress", precision=4)  # type: ignore[valid-type]
+    reaction: FloatVectorProperty(name="Reaction", size=3, precision=5)  # type: ignore[valid-type]
+    nodes: IntProperty(name="Nodes")  # type: ignore[valid-type]
+    elements: IntProperty(name="Elements")  # type: ignore[valid-type]
+    seconds: FloatProperty(name="Analysis time", unit="TIME_ABSOLUTE")  # type: ignore[valid-type]
+    error: StringProperty(name="Error")  # type: ignore[valid-type]
+    legend_0: FloatVectorProperty(name="0 %", subtype="COLOR", size=4, min=0, max=1)  # type: ignore[valid-type]
+    legend_1: FloatVectorProperty(name="25 %", subtype="COLOR", size=4, min=0, max=1)  # type: ignore[valid-type]
+    legend_2: FloatVectorProperty(name="50 %", subtype="COLOR", size=4, min=0, max=1)  # type: ignore[valid-type]
+    legend_3: FloatVectorProperty(name="75 %", subtype="COLOR", size=4, min=0, max=1)  # type: ignore[valid-type]
+    legend_4: FloatVectorProperty(name="100 %", subtype="COLOR", size=4, min=0, max=1)  # type: ignore[valid-type]
+
+
 # ----------------------------------------------------------------------------- object
 
 
@@ -462,6 +538,7 @@ class TesseraObject(PropertyGroup):
     report: PointerProperty(type=TesseraReport)  # type: ignore[valid-type]
     interlock: PointerProperty(type=TesseraInterlock)  # type: ignore[valid-type]
     equilibrium: PointerProperty(type=TesseraEquilibrium)  # type: ignore[valid-type]
+    stress: PointerProperty(type=TesseraStress)  # type: ignore[valid-type]
 
     # Tile objects: which tile of the domain, which grid cell, which shape class.
     tile: IntProperty(name="Tile", default=-1)  # type: ignore[valid-type]
@@ -472,6 +549,10 @@ class TesseraObject(PropertyGroup):
     # twist and the rest placement) or held by its frame.
     moving: BoolProperty(name="Moving")  # type: ignore[valid-type]
     held: BoolProperty(name="Fixed")  # type: ignore[valid-type]
+    # Tile objects, while a stress analysis is shown: the shared mesh a coloured tile's own
+    # copy replaced, and its largest von Mises stress.
+    shared_mesh: StringProperty(name="Shared mesh")  # type: ignore[valid-type]
+    von_mises: FloatProperty(name="Largest von Mises stress", precision=4)  # type: ignore[valid-type]
     reference: FloatVectorProperty(name="Reference", size=3)  # type: ignore[valid-type]
     velocity: FloatVectorProperty(name="Velocity", size=3)  # type: ignore[valid-type]
     angular: FloatVectorProperty(name="Angular velocity", size=3)  # type: ignore[valid-type]
@@ -492,7 +573,7 @@ class TesseraObject(PropertyGroup):
         return {key: decimal_value(getattr(group, key)) for key in param_keys(self.preset)}
 
 
-_classes = (TesseraEvent, TesseraReport, TesseraInterlock, TesseraEquilibrium, TesseraCurveRef)
+_classes = (TesseraEvent, TesseraReport, TesseraInterlock, TesseraEquilibrium, TesseraStress, TesseraCurveRef)
 
 
 def register() -> None:

@@ -117,6 +117,10 @@ def forget_analysis(root: bpy.types.Object) -> None:
     if root.tessera.equilibrium.analysed:
         root.tessera.equilibrium.analysed = False
         root.tessera.equilibrium.summary = ""
+    if root.tessera.stress.analysed:
+        from . import stress
+
+        stress.forget(root)
     state = root.tessera.interlock
     if not state.analysed:
         return

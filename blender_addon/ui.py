@@ -260,6 +260,65 @@ class VIEW3D_PT_tessera_equilibrium(_SidebarPanel, Panel):
             grid.label(text=value)
 
 
+class VIEW3D_PT_tessera_stress(_SidebarPanel, Panel):
+    """Elastic stresses of the active assembly (tessera.fem: gmsh and CalculiX)"""
+
+    bl_label = "Stress"
+    bl_parent_id = "VIEW3D_PT_tessera"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return scene.assembly_of(context.active_object) is not None
+
+    def draw(self, context: bpy.types.Context) -> None:
+        root = scene.assembly_of(context.active_object)
+        assert root is not None
+        state = root.tessera.stress
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        for name in ("fixed", "displacement", "tied", "friction", "material"):
+            if name == "friction" and state.tied:
+                continue
+            layout.prop(state, name)
+        if state.material == "CUSTOM":
+            layout.prop(state, "young")
+            layout.prop(state, "poisson")
+        layout.prop(state, "size_factor")
+        row = layout.row(align=True)
+        if state.running:
+            row.label(text=state.stage or "running", icon="SORTTIME")
+            row.operator("object.tessera_stress_cancel", text="Cancel", icon="CANCEL")
+        else:
+            row.operator("object.tessera_stress", icon="MOD_PHYSICS")
+            row.operator("object.tessera_stress_clear", text="", icon="X")
+        if state.error:
+            box = layout.box()
+            box.alert = True
+            _wrapped(box, context, state.error, icon="ERROR")
+        if not state.analysed:
+            return
+        box = layout.box()
+        grid = box.grid_flow(columns=2, even_columns=True)
+        rx, ry, rz = state.reaction
+        rows = [
+            ("Loaded tile", state.loaded),
+            ("Largest von Mises", f"{state.max_von_mises:.4g}"),
+            ("Reaction", f"{rx:.3g}, {ry:.3g}, {rz:.3g}"),
+            ("Elements", f"{state.elements}"),
+            ("Analysis time", f"{state.seconds:.1f} s"),
+        ]
+        for label, value in rows:
+            grid.label(text=label)
+            grid.label(text=value)
+        legend = box.column(align=True)
+        legend.label(text="von Mises (colour attribute von_mises)")
+        for i in range(5):
+            row = legend.row(align=True)
+            row.prop(state, f"legend_{i}", text="")
+            row.label(text=f"{state.max_von_mises * i / 4:.4g}")
+
 class VIEW3D_PT_tessera_export(_SidebarPanel, Panel):
     """Export the placed tiles with the kernel's exporters"""
 
@@ -311,6 +370,7 @@ classes = (
     VIEW3D_PT_tessera_report,
     VIEW3D_PT_tessera_interlock,
     VIEW3D_PT_tessera_equilibrium,
+    VIEW3D_PT_tessera_stress,
     VIEW3D_PT_tessera_export,
     OBJECT_PT_tessera_tile,
 )

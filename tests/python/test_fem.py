@@ -192,6 +192,9 @@ def test_errors_name_the_problem(cubes, monkeypatch):
     monkeypatch.delenv("TESSERA_CCX", raising=False)
     with pytest.raises(fem.SolverMissingError, match="calculix-ccx"):
         fem.analyse(blocks, fixed=["bottom"], load=fem.Load("top", force=(0, 0, -1)))
+    monkeypatch.setenv("TESSERA_CCX", "/nonexistent/ccx")
+    with pytest.raises(fem.SolverMissingError, match="TESSERA_CCX=/nonexistent/ccx"):
+        fem.analyse(blocks, fixed=["bottom"], load=fem.Load("top", force=(0, 0, -1)))
 
 
 def test_solver_failure_quotes_calculix(cubes):
@@ -265,3 +268,40 @@ def test_an_interlocked_tile_is_held_by_its_frame(pqp_pair):
     assert bonded.reaction[2] > contact.reaction[2]
     # The same mesh both ways.
     assert bonded.nodes == contact.nodes and bonded.elements == contact.elements
+
+
+@pytest.mark.parametrize("stage", ["meshing", "solving"])
+def test_cancel_stops_gmsh_or_calculix_and_leaves_nothing(cubes, tmp_path, monkeypatch, stage):
+    import threading
+
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    token = tessera.CancelToken()
+    outcome = {}
+
+    def job():
+        try:
+            fem.analyse(
+                tessera.Blocks.from_obj(cubes),
+                fixed=["bottom"],
+                load=fem.Load("top", displacement=(0.0, 0.0, -1e-3)),
+                size=0.1,  # long enough to be stopped midway
+                cancel=token,
+                progress=lambda msg: outcome.setdefault("stages", []).append(msg),
+            )
+            outcome["result"] = "finished"
+        except BaseException as e:  # noqa: BLE001 - the test looks at what came out
+            outcome["result"] = e
+
+    thread = threading.Thread(target=job)
+    thread.start()
+    while thread.is_alive() and not any(m.startswith(stage) for m in outcome.get("stages", [])):
+        thread.join(0.01)
+    token.cancel()
+    thread.join(60)
+    assert not thread.is_alive()
+    assert isinstance(outcome["result"], tessera.CancelledError), outcome["result"]
+    assert stage in str(outcome["result"])
+    assert list(tmp_path.iterdir()) == []  # no scratch folder left

@@ -153,6 +153,7 @@ class Result:
     cells: np.ndarray
     cell_block: np.ndarray
     block_names: list[str]
+    block_ids: list[int]
     displacement: np.ndarray
     stress: np.ndarray
     von_mises: np.ndarray
@@ -172,6 +173,14 @@ class Result:
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=2)
+
+    def block_field(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """The nodes of block `name` (positions, (n, 3)) and their von Mises stress."""
+        if name not in self.block_names:
+            raise tessera.UnknownTileError(f"block {name!r} was not meshed (meshed: {', '.join(self.block_names)})")
+        block = self.block_ids[self.block_names.index(name)]
+        nodes = np.unique(self.cells[self.cell_block == block])
+        return self.points[nodes], self.von_mises[nodes]
 
     def write_vtu(self, path: str | os.PathLike[str]) -> None:
         """The mesh (quadratic tetrahedra) with `displacement`, `stress` (xx yy zz xy yz zx),
@@ -211,7 +220,12 @@ def _write_atomic(path: Path, write: Callable[[str], None]) -> None:
 
 def ccx_path() -> str:
     """The CalculiX executable: `$TESSERA_CCX`, else `ccx` on the PATH."""
-    exe = os.environ.get("TESSERA_CCX") or shutil.which("ccx")
+    given = os.environ.get("TESSERA_CCX")
+    if given:
+        if not (os.path.isfile(given) and os.access(given, os.X_OK)):
+            raise SolverMissingError(f"TESSERA_CCX={given} is not an executable file (CalculiX's ccx)")
+        return given
+    exe = shutil.which("ccx")
     if not exe:
         raise SolverMissingError(
             "CalculiX is not installed: the `ccx` executable was not found on the PATH "
@@ -405,7 +419,44 @@ def _mesh_blocks(gmsh, blocks: list[dict[str, Any]], size: float) -> list[_Block
     return out
 
 
-def _mesh_in_subprocess(surfaces: list[dict[str, Any]], used: list[int], size: float) -> dict[int, _BlockMesh]:
+def _run(
+    args: list[str],
+    *,
+    cwd: Path | None = None,
+    env: dict[str, str] | None = None,
+    timeout: float | None = None,
+    cancel: Any = None,
+    what: str = "",
+) -> subprocess.CompletedProcess:
+    """Run a process to its end, its output captured to files (no pipe to fill), polled
+    every 50 ms: `cancel.cancelled` kills it (`tessera.CancelledError`), so does passing
+    `timeout` seconds (`subprocess.TimeoutExpired`)."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen(args, cwd=cwd, env=env, stdout=out, stderr=err, text=True)
+        start = time.monotonic()
+        try:
+            while True:
+                try:
+                    proc.wait(timeout=0.05)
+                    break
+                except subprocess.TimeoutExpired:
+                    pass
+                if cancel is not None and cancel.cancelled:
+                    raise tessera.CancelledError(f"cancelled while {what}")
+                if timeout is not None and time.monotonic() - start > timeout:
+                    raise subprocess.TimeoutExpired(args, timeout)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        out.seek(0)
+        err.seek(0)
+        return subprocess.CompletedProcess(args, proc.returncode, out.read(), err.read())
+
+
+def _mesh_in_subprocess(
+    surfaces: list[dict[str, Any]], used: list[int], size: float, cancel: Any = None
+) -> dict[int, _BlockMesh]:
     """Mesh the blocks `used` in a fresh Python process (`python -m tessera._mesher`).
 
     gmsh keeps state between sessions of one process (a second identical mesh can differ
@@ -426,8 +477,12 @@ def _mesh_in_subprocess(surfaces: list[dict[str, Any]], used: list[int], size: f
         arrays["meta"] = np.array(json.dumps(meta))
         np.savez(src, **arrays)
         python = os.environ.get("TESSERA_PYTHON") or sys.executable
-        run = subprocess.run(
-            [python, "-m", "tessera._mesher", str(src), str(dst)], capture_output=True, text=True
+        # The child imports what this process imports (the same tessera, the same gmsh),
+        # wherever a host put them.
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+        run = _run(
+            [python, "-m", "tessera._mesher", str(src), str(dst)], env=env, cancel=cancel, what="meshing"
         )
         if run.returncode != 0 or not dst.exists():
             lines = [ln for ln in run.stderr.strip().splitlines() if ln.strip()]
@@ -633,6 +688,7 @@ def analyse(
     workdir: str | os.PathLike[str] | None = None,
     progress: Callable[[str], None] | None = None,
     timeout: float | None = None,
+    cancel: tessera.CancelToken | None = None,
 ) -> Result:
     """Mesh the blocks of `source` (an `Assembly` with its grid, or `Blocks`), hold the
     `fixed` ones rigid ("ring", "boundary", a list of names, or "others": every block but
@@ -646,6 +702,8 @@ def analyse(
     free block's smallest side). `workdir`: keep the CalculiX files there (default: a
     temporary folder, removed). `threads`: CalculiX's threads (default: all cores).
     `timeout`: seconds CalculiX may take (`SolverError` past them; default no limit).
+    `cancel`: a `tessera.CancelToken`; cancelling it stops gmsh or CalculiX within 50 ms
+    (`tessera.CancelledError`; nothing is left behind). `progress(message)` hears each stage.
 
     Errors: `SolverMissingError` (no ccx or gmsh), `MeshingError`, `SolverError` (with
     CalculiX's own message; its files are kept and named), and the kernel's `InputError`s
@@ -686,7 +744,7 @@ def analyse(
     used = sorted(free | touching)
     say(f"meshing {len(used)} blocks (size {size:g})")
     t0 = time.perf_counter()
-    meshes = _mesh_in_subprocess(surfaces, used, size)
+    meshes = _mesh_in_subprocess(surfaces, used, size, cancel)
     mesh_seconds = time.perf_counter() - t0
 
     # Global numbering.
@@ -840,9 +898,7 @@ def analyse(
         say(f"solving: {n_nodes} nodes, {n_elems} elements, {len(slaves)} contact pairs")
         t1 = time.perf_counter()
         try:
-            run = subprocess.run(
-                [exe, "-i", "job"], cwd=work, capture_output=True, text=True, env=env, timeout=timeout
-            )
+            run = _run([exe, "-i", "job"], cwd=work, env=env, timeout=timeout, cancel=cancel, what="solving")
         except subprocess.TimeoutExpired:
             keep = True
             raise SolverError(f"CalculiX did not finish within {timeout:g} s (its files are in {work})") from None
@@ -943,6 +999,7 @@ def analyse(
         cells=cells,
         cell_block=cell_block,
         block_names=[surfaces[i]["name"] for i in used],
+        block_ids=list(used),
         displacement=disp,
         stress=stress,
         von_mises=vm,
