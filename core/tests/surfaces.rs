@@ -57,10 +57,16 @@ fn check_patches(surfaces: &[Surface]) {
             assert!(!p.partners.contains(&i), "{} touches itself", s.name);
         }
         assert_eq!(s.patches.iter().filter(|p| p.top).count(), 1, "{}: one top face", s.name);
+        // Every block here has a flat top (a box's, a tile's cap): the top face is it.
         let top = s.patches.iter().find(|p| p.top).expect("a top face");
         let highest = s.vertices.iter().map(|v| v.z).fold(f64::NEG_INFINITY, f64::max);
-        assert!(top.centroid.z <= highest + 1e-12);
-        assert!(s.patches.iter().all(|p| p.centroid.z <= top.centroid.z));
+        assert!(
+            (top.centroid.z - highest).abs() <= 1e-9 * highest.abs().max(1.0),
+            "{}: top at {}",
+            s.name,
+            top.centroid.z
+        );
+        assert!(top.normal.z > 1.0 - 1e-9, "{}: top face normal {}", s.name, top.normal);
         // Contacts are seen from both sides, with the same area.
         for p in &s.patches {
             for &j in &p.partners {

@@ -1,5 +1,5 @@
 """GUI commands of the workbench: add a preset object, add a loft of the selected curves,
-analyse the selected object's interlocking and equilibrium, export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
+analyse the selected object's interlocking and equilibrium, build its FEM analysis, export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
 
 from __future__ import annotations
 
@@ -181,11 +181,49 @@ class Equilibrium:
             App.Console.PrintWarning(f"Tessera: {obj.Label} does not stand: {obj.EquilibriumState}\n")
 
 
+class CreateFem:
+    """Build a native FEM analysis of the selected Tessera object."""
+
+    def GetResources(self):
+        return {
+            "Pixmap": icon("tessera_fem"),
+            "MenuText": "Create FEM analysis",
+            "ToolTip": "A FEM workbench analysis of the selected Tessera object: its middle tile pushed up out of "
+            "its frame (the other tiles touching it, held), CalculiX solver, PLA, gmsh mesh, fixed, displacement "
+            "and contact constraints from the kernel's interfaces; mesh and run it in the FEM workbench",
+        }
+
+    def IsActive(self) -> bool:
+        sel = Gui.Selection.getSelection()
+        return len(sel) == 1 and hasattr(getattr(sel[0], "Proxy", None), "assembly")
+
+    def Activated(self) -> None:
+        from PySide import QtGui
+
+        from . import fem
+
+        obj = Gui.Selection.getSelection()[0]
+        doc = obj.Document
+        doc.openTransaction("Tessera FEM analysis")
+        try:
+            analysis = fem.make_analysis(obj)
+        except Exception as error:  # noqa: BLE001 - shown to the user
+            doc.abortTransaction()
+            QtGui.QMessageBox.critical(Gui.getMainWindow(), "Tessera FEM analysis", str(error))
+            return
+        doc.commitTransaction()
+        App.Console.PrintMessage(
+            f"Tessera: {analysis.Label} built ({analysis.TesseraLoadedTile} pushed); mesh it and run CalculiX "
+            "in the FEM workbench\n"
+        )
+
+
 COMMANDS = {
     "Tessera_AddPreset": AddPreset(),
     "Tessera_AddCurves": AddCurves(),
     "Tessera_Interlock": Interlock(),
     "Tessera_Equilibrium": Equilibrium(),
+    "Tessera_CreateFem": CreateFem(),
     "Tessera_Export": Export(),
 }
 

@@ -7,6 +7,7 @@
 
 section_freecad() {
     need_cargo
+    need_ccx
     if ! command -v freecadcmd >/dev/null 2>&1; then
         say "apt-get install freecad-python3"
         local sudo=()
@@ -22,7 +23,11 @@ section_freecad() {
     local log status=0 home
     log=$(mktemp)
     home=$(mktemp -d)
-    HOME="$home" freecadcmd tests/freecad/test_workbench.py -M "$mod" 2>&1 | tee "$log" || status=$?
+    # FreeCAD's FEM mesher runs a gmsh executable: one made from the venv's gmsh module.
+    printf '#!%s\nimport sys\nimport gmsh\ngmsh.initialize(sys.argv, run=True)\ngmsh.finalize()\n' \
+        "$VENV/bin/python" >"$home/gmsh"
+    chmod +x "$home/gmsh"
+    HOME="$home" TESSERA_GMSH="$home/gmsh" freecadcmd tests/freecad/test_workbench.py -M "$mod" 2>&1 | tee "$log" || status=$?
     local passed=0 failed=0
     _freecad_count freecad "$log"
 

@@ -17,7 +17,7 @@ import Part
 
 import tessera
 import tessera_wb
-from tessera_wb import equilibrium, feature, interlock
+from tessera_wb import equilibrium, feature, fem, interlock
 
 #: Relative tolerance of the volume checks (Part volumes of planar solids are exact to
 #: rounding; the kernel's sums to 1e-9).
@@ -628,6 +628,87 @@ def interlocking_properties_survive_save_and_reopen():
     doc = App.openDocument(path)
     obj = doc.getObject("Tessera")
     assert list(obj.MovingSolids) == moving and obj.Interlocked is False
+    App.closeDocument(doc.Name)
+
+
+# ----------------------------------------------------------------------------- FEM
+
+
+def _gmsh_for_freecad() -> str:
+    """The gmsh executable FreeCAD's mesher runs: $TESSERA_GMSH (the test command makes one
+    from the venv's gmsh module), else gmsh on the PATH."""
+    import shutil
+
+    path = os.environ.get("TESSERA_GMSH") or shutil.which("gmsh")
+    assert path, "no gmsh executable: set TESSERA_GMSH (scripts/sections/50-freecad.sh does)"
+    params = App.ParamGet("User parameter:BaseApp/Preferences/Mod/Fem/Gmsh")
+    params.SetBool("UseStandardGmshLocation", False)
+    params.SetString("gmshBinaryPath", path)
+    return path
+
+
+@test
+def fem_analysis_is_native_and_solves():
+    """Create FEM analysis: a FEM workbench analysis that FreeCAD's own gmsh and CalculiX
+    tools mesh and solve; the pushed face moves as prescribed, the frame does not."""
+    from femmesh.gmshtools import GmshTools
+    from femtools import ccxtools
+
+    _gmsh_for_freecad()
+    doc = new_doc("fem")
+    obj = feature.make_preset(doc, "pent-quad-pent")
+    obj.GridX = 3
+    obj.GridY = 3
+    doc.recompute()
+    before = len(doc.Objects)
+    try:
+        fem.make_analysis(obj, material="cheese")
+    except fem.FemSetupError as e:
+        assert "cheese" in str(e)
+    else:
+        raise AssertionError("an unknown material was accepted")
+    assert len(doc.Objects) == before  # nothing left behind
+    analysis = fem.make_analysis(obj, displacement=0.001)
+    # The same tile tessera.fem would push.
+    assert analysis.TesseraLoadedTile == "tile_0_1_1"
+    kinds = [o.TypeId for o in analysis.Group]
+    for kind in ("Fem::FemSolverObjectPython", "App::MaterialObjectPython", "Fem::FemMeshObjectPython",
+                 "Fem::ConstraintFixed", "Fem::ConstraintDisplacement", "Fem::ConstraintContact"):
+        assert kind in kinds, f"{kind} missing from {sorted(set(kinds))}"
+    contacts = [o for o in analysis.Group if o.TypeId == "Fem::ConstraintContact"]
+    # One slave and one master face each (FreeCAD merges two faces of one object into one entry).
+    assert all(sum(len(subs) for _, subs in c.References) == 2 for c in contacts) and len(contacts) > 4
+    mesh = next(o for o in analysis.Group if o.TypeId == "Fem::FemMeshObjectPython")
+    # gmsh's warnings come back as text (ill-shaped tets on the loft's triangulated faces).
+    warnings = GmshTools(mesh).create_mesh()
+    assert mesh.FemMesh.VolumeCount > 100, warnings
+    solver = next(o for o in analysis.Group if o.TypeId == "Fem::FemSolverObjectPython")
+    tools = ccxtools.FemToolsCcx(analysis, solver)
+    tools.purge_results()
+    tools.run()
+    results = [o for o in analysis.Group if o.isDerivedFrom("Fem::FemResultObjectPython")]
+    assert len(results) == 1, [o.Name for o in analysis.Group]
+    result = results[0]
+    assert max(result.vonMises) > 0.0
+    nodes = mesh.FemMesh.Nodes
+    moved = dict(zip(result.NodeNumbers, result.DisplacementVectors))
+    geometry = mesh.Part
+    displacement = next(o for o in analysis.Group if o.TypeId == "Fem::ConstraintDisplacement")
+    (ref_obj, top_names), = displacement.References
+    fixed = next(o for o in analysis.Group if o.TypeId == "Fem::ConstraintFixed")
+    (fix_obj, fixed_names), = fixed.References
+    top = [geometry.Shape.getElement(n) for n in top_names]
+    frame = [geometry.Shape.getElement(n) for n in fixed_names[:50]]
+
+    def on(faces, p):
+        v = Part.Vertex(p)
+        return any(f.distToShape(v)[0] < 1e-6 for f in faces)
+
+    pushed = [moved[n] for n, p in nodes.items() if on(top, p)]
+    held = [moved[n] for n, p in list(nodes.items())[::7] if on(frame, p)]
+    assert len(pushed) > 3 and len(held) > 3
+    assert all(abs(d.z - 0.001) < 1e-9 and abs(d.x) < 1e-9 and abs(d.y) < 1e-9 for d in pushed)
+    assert all(d.Length < 1e-12 for d in held)
     App.closeDocument(doc.Name)
 
 

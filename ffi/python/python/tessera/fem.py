@@ -43,6 +43,7 @@ __all__ = [
     "SolverError",
     "Result",
     "analyse",
+    "select",
     "ccx_version",
 ]
 
@@ -119,8 +120,8 @@ class TileResult:
     #: Over the tile's slave contact nodes: `slave_nodes`, `closed` (pressure > 0), `sliding`
     #: (shear at the friction limit), `max_pressure`.
     contact: dict[str, Any] = field(default_factory=dict)
-    #: Per neighbour in contact: `with` (its name), `force` (the contact's resultant on this
-    #: tile, CalculiX's CF) and, where this tile is the slave side, `slave_nodes`, `closed`.
+    #: Per neighbour in contact: `with` (its name) and `force` (the contact's resultant on
+    #: this tile, CalculiX's CF; None where CalculiX printed none).
     contacts: list[dict[str, Any]] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
@@ -147,6 +148,8 @@ class Result:
     nodes: int
     elements: int
     solver: dict[str, Any]
+    #: What was not modelled as asked, and CalculiX's warnings (counted, the first quoted).
+    warnings: list[str]
     mesh_seconds: float
     size: float
     points: np.ndarray
@@ -169,6 +172,7 @@ class Result:
             "size": self.size,
             "mesh_seconds": self.mesh_seconds,
             "solver": self.solver,
+            "warnings": self.warnings,
         }
 
     def to_json(self) -> str:
@@ -206,6 +210,9 @@ def _write_atomic(path: Path, write: Callable[[str], None]) -> None:
         write(tmp)
         with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 is not what a plain write gives
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -255,7 +262,8 @@ def _gmsh():
 # (3,0) (3,2) (3,1); CalculiX C3D10 and VTK: (0,1) (1,2) (2,0) (0,3) (1,3) (2,3).
 _GMSH_TO_CCX = np.array([0, 1, 2, 3, 4, 5, 6, 7, 9, 8])
 _CCX_EDGES = [(0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3)]
-# C3D10 faces by their corners (CalculiX's S1..S4), each seen counter-clockwise from outside.
+# C3D10 faces by their corners (CalculiX's S1..S4; matched by sorted corners, so their
+# orientation does not matter).
 _CCX_FACES = np.array([[0, 1, 2], [0, 3, 1], [1, 3, 2], [2, 3, 0]])
 
 
@@ -395,6 +403,8 @@ def _mesh_blocks(gmsh, blocks: list[dict[str, Any]], size: float) -> list[_Block
             if np.any(np.linalg.norm(mid - half, axis=1) > 1e-9 * edge):
                 raise FemError(f"block {name}: unexpected node order of gmsh's quadratic tetrahedra")
         n = len(pts)
+        if n > 2_000_000:  # the face keys below are n^3 in an int64
+            raise MeshingError(f"block {name}: {n} nodes, more than 2 000 000 per block: use a larger size")
         keys = np.sort(tets[:, _CCX_FACES], axis=2)
         keys = ((keys[:, :, 0] * n + keys[:, :, 1]) * n + keys[:, :, 2]).ravel()
         order = np.argsort(keys)
@@ -672,6 +682,39 @@ def _pick_tile(name: str, surfaces: list[dict[str, Any]]) -> int:
     return names.index(name)
 
 
+def select(
+    source: tessera.Assembly | tessera.Blocks, tile: str, fixed: str | Sequence[str] = "ring"
+) -> tuple[list[dict[str, Any]], int, list[int]]:
+    """What an analysis of `source` with `tile` loaded and `fixed` held is made of: the
+    blocks' surfaces (`Assembly.surfaces`, with `fixed` marked), the loaded block's index
+    and the blocks that matter (the free ones and the fixed ones touching a free one), in
+    increasing order. `fixed="others"` holds every block but the loaded one. Every front end
+    (this module, FreeCAD's native analysis) decides through here.
+
+    Errors: `LoadError` when the loaded tile is fixed, `UnknownTileError`, and the kernel's
+    errors of the fixed choice."""
+    if fixed == "others":
+        surfaces = source.surfaces(fixed=[])
+        target = _pick_tile(tile, surfaces)
+        for i, s in enumerate(surfaces):
+            s["fixed"] = i != target
+    else:
+        if isinstance(fixed, str):
+            wanted = fixed if isinstance(source, tessera.Assembly) else [fixed]
+            surfaces = source.surfaces(fixed=wanted)
+        else:
+            surfaces = source.surfaces(fixed=list(fixed))
+        target = _pick_tile(tile, surfaces)
+    if surfaces[target]["fixed"]:
+        raise tessera.LoadError(f"the loaded tile {surfaces[target]['name']} is fixed: load a free tile")
+    free = {i for i, s in enumerate(surfaces) if not s["fixed"]}
+    touching: set[int] = set()
+    for i in free:
+        for p in surfaces[i]["patches"]:
+            touching.update(p["partners"])
+    return surfaces, target, sorted(free | touching)
+
+
 def analyse(
     source: tessera.Assembly | tessera.Blocks,
     *,
@@ -714,34 +757,14 @@ def analyse(
         raise tessera.InputError(f"friction {friction} must be 0 or above")
     if not (math.isfinite(penalty) and penalty > 0):
         raise tessera.InputError(f"penalty {penalty} must be above 0")
-    if fixed == "others":
-        surfaces = source.surfaces(fixed=[])
-        target = _pick_tile(load.tile, surfaces)
-        for i, s in enumerate(surfaces):
-            s["fixed"] = i != target
-    else:
-        if isinstance(fixed, str):
-            wanted = fixed if isinstance(source, tessera.Assembly) else [fixed]
-            surfaces = source.surfaces(fixed=wanted)
-        else:
-            surfaces = source.surfaces(fixed=list(fixed))
-        target = _pick_tile(load.tile, surfaces)
-    if surfaces[target]["fixed"]:
-        raise tessera.LoadError(f"the loaded tile {surfaces[target]['name']} is fixed: load a free tile")
+    surfaces, target, used = select(source, load.tile, fixed)
     if size is None:
         size = _default_size(surfaces)
     if not (math.isfinite(size) and size > 0):
         raise tessera.InputError(f"element size {size} must be above 0")
     exe = ccx_path()
     version = ccx_version()
-
-    # Blocks that matter: the free ones and the fixed ones touching a free one.
     free = {i for i, s in enumerate(surfaces) if not s["fixed"]}
-    touching = set()
-    for i in free:
-        for p in surfaces[i]["patches"]:
-            touching.update(p["partners"])
-    used = sorted(free | touching)
     say(f"meshing {len(used)} blocks (size {size:g})")
     t0 = time.perf_counter()
     meshes = _mesh_in_subprocess(surfaces, used, size, cancel)
@@ -786,8 +809,14 @@ def analyse(
         nset("NFIX", np.concatenate(fixed_nodes))
     top = [k for k, p in enumerate(surfaces[target]["patches"]) if p["top"]]
     tm = meshes[target]
-    top_nodes = np.concatenate([tm.face_nodes[k].ravel() for k in top if k in tm.face_nodes]) + node_offset[target]
-    nset("NLOAD", top_nodes)
+    top_nodes = np.concatenate([tm.face_nodes[k].ravel() for k in top if k in tm.face_nodes])
+    if tied and load.displacement is not None:
+        # CalculiX drops a tie on a node whose displacement is prescribed: the rim of the top
+        # face, where it meets a bonded neighbour, stays with the tie (bonded, not pushed).
+        bonded = [tm.face_nodes[k].ravel() for k, p in enumerate(tm.patches) if p["partners"] and k in tm.face_nodes]
+        if bonded:
+            top_nodes = np.setdiff1d(top_nodes, np.concatenate(bonded))
+    nset("NLOAD", top_nodes + node_offset[target])
 
     # Contact surfaces: for each touching pair, the patches of each side facing the other.
     def surface(name: str, i: int, j: int) -> bool:
@@ -810,20 +839,27 @@ def analyse(
     pairs = sorted(set(pairs))
     contact_lines: list[str] = []
     slaves: list[tuple[int, int]] = []
+    warnings: list[str] = []
     for i, j in pairs:
         # The slave side: a free block against a fixed one, else the lower index.
         slave, master = (i, j) if (i in free) else (j, i)
         sname, mname = f"S{slave}_{master}", f"M{master}_{slave}"
-        if surface(sname, slave, master) and surface(mname, master, slave):
+        n_lines = len(lines)
+        if not (surface(sname, slave, master) and surface(mname, master, slave)):
+            del lines[n_lines:]
+            warnings.append(
+                f"{surfaces[slave]['name']} / {surfaces[master]['name']}: the mesh has no faces on one side "
+                "of their contact; not modelled"
+            )
+        else:
             slaves.append((slave, master))
             if tied:
                 contact_lines += [f"*TIE, NAME=T{slave}_{master}, POSITION TOLERANCE={1e-3 * scale:.6g}", f"{sname},{mname}"]
             else:
-                # The two sides are separate meshes of one interface: where it is curved their
-                # facets cross by up to the chord height (size^2 / 8R). ADJUST moves the slave
-                # nodes onto the master surface first, so that this is no initial overclosure.
+                # No ADJUST: a shared interface starts closed node for node, and a gap between
+                # a user's blocks is theirs to keep.
                 contact_lines += [
-                    f"*CONTACT PAIR, INTERACTION=SI, TYPE=SURFACE TO SURFACE, ADJUST={0.2 * size:.14g}",
+                    "*CONTACT PAIR, INTERACTION=SI, TYPE=SURFACE TO SURFACE",
                     f"{sname},{mname}",
                 ]
     if not slaves and len(used) > 1:
@@ -839,13 +875,12 @@ def analyse(
         lines += [
             "*SURFACE INTERACTION, NAME=SI",
             "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR",
-            # sigma_inf, the tension the law keeps across large clearances (it pulls every
-            # open contact face): 1e-7 E, far below any stress a load makes.
+            # sigma_inf (only node-to-surface contact uses it; CalculiX wants a value): 1e-7 E.
             f"{stiffness:.14g},{1e-7 * mat.E:.14g}",
         ]
         if friction > 0:
-            # Stick slope: tangential stiffness, the penalty's order of magnitude.
-            lines += ["*FRICTION", f"{friction:.14g},{stiffness:.14g}"]
+            # Stick slope: a tenth of the normal penalty (as FreeCAD's writer takes it).
+            lines += ["*FRICTION", f"{friction:.14g},{0.1 * stiffness:.14g}"]
     lines += contact_lines
     lines += ["*STEP, INC=200", "*STATIC", "0.25,1.0,1e-6,0.25", "*BOUNDARY"]
     if fixed_nodes:
@@ -911,6 +946,9 @@ def analyse(
             quote = "; ".join(errors[-3:]) or "; ".join(log.strip().splitlines()[-2:]) or "no output"
             keep = True  # the files explain the failure: leave them for the user
             raise SolverError(f"CalculiX did not solve the model: {quote} (its files are in {work})")
+        ccx_warnings = [ln.strip() for ln in log.splitlines() if "*WARNING" in ln]
+        if ccx_warnings:
+            warnings.append(f"CalculiX: {len(ccx_warnings)} warnings, the first: {ccx_warnings[0]}")
         fields = _read_frd(frd, n_nodes)
         reaction = _read_totals(work / "job.dat", "NLOAD") or (math.nan, math.nan, math.nan)
         forces = _read_contact_forces(work / "job.dat")
@@ -955,12 +993,12 @@ def analyse(
                 partners.append({"with": surfaces[m if s == i else s]["name"]})
                 continue
             force = np.asarray(pair_force.get((s, m), (math.nan,) * 3)) * (1.0 if s == i else -1.0)
-            entry = {"with": surfaces[m if s == i else s]["name"], "force": force.tolist()}
+            entry = {
+                "with": surfaces[m if s == i else s]["name"],
+                "force": [float(f) if math.isfinite(f) else None for f in force],
+            }
             if s == i:
-                nodes_p = pair_nodes[(s, m)]
-                slave_nodes.append(nodes_p)
-                pressure = cstr[nodes_p, 0]
-                entry.update(slave_nodes=int(len(nodes_p)), closed=int((pressure > 0).sum()))
+                slave_nodes.append(pair_nodes[(s, m)])
             partners.append(entry)
         if slave_nodes and not tied:
             nodes_i = np.unique(np.concatenate(slave_nodes))
@@ -993,6 +1031,7 @@ def analyse(
         nodes=n_nodes,
         elements=n_elems,
         solver={"name": "CalculiX", "version": version, "seconds": seconds, "contact_pairs": len(slaves)},
+        warnings=warnings,
         mesh_seconds=mesh_seconds,
         size=size,
         points=points,
