@@ -304,3 +304,51 @@ def test_cancel_stops_gmsh_or_calculix_and_leaves_nothing(cubes, tmp_path, monke
     assert isinstance(outcome["result"], tessera.CancelledError), outcome["result"]
     assert stage in str(outcome["result"])
     assert list(tmp_path.iterdir()) == []  # no scratch folder left
+
+
+def test_self_weight_is_carried_by_the_contact(cubes):
+    # A cube resting on a rigid one under its own weight, friction holding it sideways: the
+    # contact carries rho g V upward (no other load: a zero force on the top face).
+    rho, g = 1e-3, 10.0
+    result = fem.analyse(
+        tessera.Blocks.from_obj(cubes),
+        fixed=["bottom"],
+        load=fem.Load("top", force=(0.0, 0.0, 0.0)),
+        friction=0.5,
+        material=fem.Material("test", 1000.0, 0.3, rho),
+        self_weight=True,
+        gravity=(0.0, 0.0, -g),
+        size=0.5,
+    )
+    (tile,) = result.tiles
+    (contact,) = tile.contacts
+    assert contact["force"] == pytest.approx([0.0, 0.0, rho * g * 1.0], abs=1e-3 * rho * g)
+    with pytest.raises(tessera.InputError, match="density"):
+        fem.analyse(
+            tessera.Blocks.from_obj(cubes),
+            fixed=["bottom"],
+            load=fem.Load("top", force=(0.0, 0.0, 0.0)),
+            material=fem.Material("test", 1000.0, 0.3),
+            self_weight=True,
+        )
+
+
+def test_cli_on_a_preset_grid(tmp_path):
+    report = tmp_path / "r.json"
+    run = subprocess.run(
+        [sys.executable, "-m", "tessera.fem", "pent-quad-pent", "--grid", "3x3", "--fixed", "others",
+         "--displace", "centre:0,0,0.001", "--friction", "0", "--report", str(report), "-q"],
+        capture_output=True, text=True,
+    )
+    assert run.returncode == 0, run.stderr
+    data = json.loads(report.read_text())
+    assert [t["name"] for t in data["tiles"]] == ["tile_0_1_1"] and data["reaction"][2] > 0
+    assert run.stderr == ""  # -q: no progress
+    for args, message in [
+        (["--mesh", "x.obj", "--displace", "a:0,0,1"], "--fixed"),
+        (["pent-quad-pent", "--grid", "3by3", "--displace", "centre:0,0,1"], "--grid"),
+        (["pent-quad-pent", "--set", "nx", "--displace", "centre:0,0,1"], "--set"),
+        (["pent-quad-pent", "--displace", "centre:0,0,1", "--report", "r.txt"], ".json"),
+    ]:
+        bad = subprocess.run([sys.executable, "-m", "tessera.fem", *args], capture_output=True, text=True)
+        assert bad.returncode in (1, 2) and message in bad.stderr, (args, bad.stderr)
