@@ -37,9 +37,13 @@ CASES = [
 ]
 
 
-def split(result: fem.Result, assembly_centre: np.ndarray) -> tuple[float, float]:
-    """Shares of the horizontal contact force magnitudes along x and along y."""
-    (tile,) = result.tiles
+def loaded(result: fem.Result) -> fem.TileResult:
+    return next(t for t in result.tiles if t.name == result.loaded)
+
+
+def split(result: fem.Result) -> tuple[float, float]:
+    """Shares of the loaded tile's horizontal contact force magnitudes along x and y."""
+    tile = loaded(result)
     fx = sum(abs(c["force"][0]) for c in tile.contacts)
     fy = sum(abs(c["force"][1]) for c in tile.contacts)
     total = fx + fy
@@ -51,23 +55,37 @@ def main() -> None:
     parser.add_argument("--size-factor", type=float, default=1.0, help="element size x this (default 1)")
     parser.add_argument("--json", help="write every figure here")
     parser.add_argument("--only", help="comma-separated preset names")
+    parser.add_argument(
+        "--frame",
+        choices=["others", "ring"],
+        default="others",
+        help="others: one free tile in a rigid frame (default); ring: the thesis's set-up, the outer "
+        "ring of a 3 x 3 grid held (abeille-flat: its 7 x 7 vault, the border held), every tile inside free",
+    )
     args = parser.parse_args()
     rows = []
     wanted = set(args.only.split(",")) if args.only else None
     for name, grid, params in CASES:
         if wanted and name not in wanted:
             continue
+        fixed = args.frame
+        if args.frame == "ring":
+            if name == "abeille-flat":
+                params, fixed = {"n": 7}, "boundary"
+            else:
+                grid = (3, 3)
         assembly = tessera.generate(name, grid, **params)
         thickness = assembly.domain[2]
         delta = 1e-3 * thickness
         surfaces = assembly.surfaces(fixed=[])
         size = fem._default_size(surfaces) * args.size_factor
-        row = {"preset": name, "grid": list(grid), "params": params, "delta": delta, "size": size}
+        row = {"preset": name, "grid": list(grid), "params": params, "delta": delta, "size": size,
+               "frame": fixed}
         for mode in ("interlocked", "bonded"):
             t0 = time.perf_counter()
             result = fem.analyse(
                 assembly,
-                fixed="others",
+                fixed=fixed,
                 load=fem.Load("centre", displacement=(0.0, 0.0, delta)),
                 friction=0.0,
                 tied=mode == "bonded",
@@ -75,7 +93,7 @@ def main() -> None:
                 size=size,
             )
             wall = time.perf_counter() - t0
-            (tile,) = result.tiles
+            tile = loaded(result)
             entry = {
                 "tile": tile.name,
                 "stiffness": result.reaction[2] / delta,
@@ -90,7 +108,8 @@ def main() -> None:
                 "elements_per_second": result.elements / wall,
             }
             if mode == "interlocked":
-                entry["x_share"], entry["y_share"] = split(result, np.zeros(3))
+                entry["x_share"], entry["y_share"] = split(result)
+                entry["free_tiles"] = len(result.tiles)
                 entry["neighbours_loaded"] = sum(
                     1 for c in tile.contacts if np.linalg.norm(c["force"]) > 0.05 * abs(result.reaction[2])
                 )

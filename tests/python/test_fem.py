@@ -255,7 +255,7 @@ def pqp_pair():
 def test_an_interlocked_tile_is_held_by_its_frame(pqp_pair):
     delta, contact, bonded = pqp_pair
     (tile,) = contact.tiles
-    assert tile.name == "tile_0_1_1"  # the middle of the 3x3 grid
+    assert tile.name == contact.loaded == "tile_0_1_1"  # the middle of the 3x3 grid
     # Newton: the contacts' forces balance the push (CalculiX's own integrals).
     total = np.sum([c["force"] for c in tile.contacts], axis=0)
     assert np.allclose(total, -np.asarray(contact.reaction), atol=1e-6 * abs(contact.reaction[2]))

@@ -142,6 +142,8 @@ class Result:
     nodal fields for `write_vtu`."""
 
     converged: bool
+    #: The loaded tile's name.
+    loaded: str
     reaction: tuple[float, float, float]
     max_von_mises: float
     tiles: list[TileResult]
@@ -164,6 +166,7 @@ class Result:
     def to_dict(self) -> dict[str, Any]:
         return {
             "converged": self.converged,
+            "loaded": self.loaded,
             "reaction": list(self.reaction),
             "max_von_mises": self.max_von_mises,
             "tiles": [t.to_dict() for t in self.tiles],
@@ -882,7 +885,10 @@ def analyse(
             # Stick slope: a tenth of the normal penalty (as FreeCAD's writer takes it).
             lines += ["*FRICTION", f"{friction:.14g},{0.1 * stiffness:.14g}"]
     lines += contact_lines
-    lines += ["*STEP, INC=200", "*STATIC", "0.25,1.0,1e-6,0.25", "*BOUNDARY"]
+    # One increment for the whole (small, linear) load: contact iterations are the cost, and
+    # four quarter steps took four times the iterations. CalculiX cuts back by itself when an
+    # increment does not converge.
+    lines += ["*STEP, INC=200", "*STATIC", "1.0,1.0,1e-6,1.0", "*BOUNDARY"]
     if fixed_nodes:
         lines.append("NFIX,1,3,0")
     if load.displacement is not None:
@@ -1025,6 +1031,7 @@ def analyse(
     free_vm = [t.max_von_mises for t in tiles]
     return Result(
         converged=True,
+        loaded=surfaces[target]["name"],
         reaction=tuple(float(r) for r in (reaction if load.displacement is not None else load.force)),
         max_von_mises=max(free_vm, default=0.0),
         tiles=tiles,
