@@ -206,7 +206,12 @@ def test_solver_failure_quotes_calculix(cubes):
             friction=0.0,
             size=0.5,
         )
-    assert "files are in" in str(info.value)
+    # CalculiX's files are kept for the user, and named: they exist (then this test tidies up).
+    kept = Path(str(info.value).rsplit("files are in ", 1)[1].rstrip(")"))
+    assert (kept / "job.inp").exists()
+    import shutil
+
+    shutil.rmtree(kept)
 
 
 def test_cli_report_and_vtu(cubes, tmp_path):
