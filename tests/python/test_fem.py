@@ -204,7 +204,7 @@ def test_solver_failure_quotes_calculix(cubes):
             fixed=["bottom"],
             load=fem.Load("top", force=(1.0, 0.0, -1.0)),
             friction=0.0,
-            size=0.5,
+            size=1.0,
         )
     # CalculiX's files are kept for the user, and named: they exist (then this test tidies up).
     kept = Path(str(info.value).rsplit("files are in ", 1)[1].rstrip(")"))

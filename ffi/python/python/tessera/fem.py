@@ -888,7 +888,7 @@ def analyse(
     # One increment for the whole (small, linear) load: contact iterations are the cost, and
     # four quarter steps took four times the iterations. CalculiX cuts back by itself when an
     # increment does not converge.
-    lines += ["*STEP, INC=200", "*STATIC", "1.0,1.0,1e-6,1.0", "*BOUNDARY"]
+    lines += ["*STEP, INC=200", "*STATIC", "1.0,1.0,1e-4,1.0", "*BOUNDARY"]
     if fixed_nodes:
         lines.append("NFIX,1,3,0")
     if load.displacement is not None:
