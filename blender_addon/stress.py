@@ -97,7 +97,7 @@ class Job:
 
         try:
             surfaces = self.kernel.surfaces(fixed=[])
-            size = fem._default_size(surfaces) * self.size_factor
+            size = fem.default_size(surfaces) * self.size_factor
             self.result = fem.analyse(
                 self.kernel,
                 load=self.load,

@@ -78,7 +78,7 @@ def main() -> None:
         thickness = assembly.domain[2]
         delta = 1e-3 * thickness
         surfaces = assembly.surfaces(fixed=[])
-        size = fem._default_size(surfaces) * args.size_factor
+        size = fem.default_size(surfaces) * args.size_factor
         row = {"preset": name, "grid": list(grid), "params": params, "delta": delta, "size": size,
                "frame": fixed}
         for mode in ("interlocked", "bonded"):

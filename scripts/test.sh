@@ -50,20 +50,23 @@ section_lint() {
     [[ $failed -eq 0 ]]
 }
 
-# Debian's voro++ CLI: the independent oracle of core/tests/voronoi3d.rs (cell volumes and
-# neighbours of random points) and the speed peer of scripts/bench_voropp.sh.
-need_voropp() {
-    if ! command -v voro++ >/dev/null 2>&1; then
-        say "apt-get install voro++"
+# `apt_need CMD PACKAGE`: install the Debian package PACKAGE unless CMD is on the PATH.
+apt_need() {
+    if ! command -v "$1" >/dev/null 2>&1; then
+        say "apt-get install $2"
         local sudo=()
         [[ $(id -u) -eq 0 ]] || sudo=(sudo)
         "${sudo[@]}" apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends voro++
+        DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends "$2"
     fi
 }
 
-# Unit, property, integration and CLI tests of every workspace crate (voro++ installed for
-# the Voronoi oracle).
+# Debian's voro++ CLI: the independent oracle of core/tests/voronoi3d.rs (cell volumes and
+# neighbours of random points) and the speed peer of scripts/bench_voropp.sh.
+need_voropp() {
+    apt_need voro++ voro++
+}
+
 section_rust() {
     need_cargo
     need_voropp

@@ -20,20 +20,18 @@ import Part
 
 from .solid import tile_solid
 
-#: Material presets as FreeCAD's material cards take them.
-MATERIALS = {
-    "pla": {"Name": "PLA", "YoungsModulus": "3500 MPa", "PoissonRatio": "0.36", "Density": "1240 kg/m^3"},
-    "concrete": {"Name": "Concrete", "YoungsModulus": "30000 MPa", "PoissonRatio": "0.2", "Density": "2400 kg/m^3"},
-    "alumina": {"Name": "Alumina", "YoungsModulus": "370000 MPa", "PoissonRatio": "0.22", "Density": "3950 kg/m^3"},
-}
+def _card(material) -> dict[str, str]:
+    """A FreeCAD material card of a `tessera.fem.Material` (N, mm, MPa, t/mm^3)."""
+    return {
+        "Name": material.name.upper() if len(material.name) <= 3 else material.name.capitalize(),
+        "YoungsModulus": f"{material.E} MPa",
+        "PoissonRatio": f"{material.nu}",
+        "Density": f"{material.rho * 1e12:g} kg/m^3",
+    }
 
 
 class FemSetupError(RuntimeError):
     """The analysis could not be set up (the message says why)."""
-
-
-def _young_mpa(card: dict[str, str]) -> float:
-    return float(App.Units.Quantity(card["YoungsModulus"]).getValueAs("MPa"))
 
 
 def make_analysis(
@@ -54,8 +52,8 @@ def make_analysis(
     the loaded tile's smallest side). Nothing is added to the document when it fails."""
     from tessera import fem
 
-    if material not in MATERIALS:
-        raise FemSetupError(f"unknown material {material!r}: one of {', '.join(MATERIALS)}")
+    if material not in fem.MATERIALS:
+        raise FemSetupError(f"unknown material {material!r}: one of {', '.join(fem.MATERIALS)}")
     if not (math.isfinite(friction) and friction >= 0):
         raise FemSetupError(f"friction {friction} must be 0 or above")
     doc = obj.Document
@@ -66,7 +64,7 @@ def make_analysis(
     if displacement is None:
         displacement = 1e-3 * thickness
     if size is None:
-        size = fem._default_size([surfaces[target]])
+        size = fem.default_size([surfaces[target]])
     # The solids, one per used block, their faces following the kernel's patches.
     solids = []
     face_base = {}
@@ -120,8 +118,8 @@ def make_analysis(
 
     import ObjectsFem
 
-    card = dict(MATERIALS[material])
-    young = _young_mpa(card)
+    card = _card(fem.MATERIALS[material])
+    young = fem.MATERIALS[material].E
     made = []
     try:
         geometry = doc.addObject("Part::Feature", f"{obj.Name}_FEMGeometry")
@@ -165,8 +163,8 @@ def make_analysis(
             setattr(disp, f"{axis}Fix", False)
             setattr(disp, f"{axis}Displacement", value)
         analysis.addObject(disp)
-        # Penalty 1000 E / L (MPa per mm), as tessera.fem's.
-        slope = 1000.0 * young / length
+        # The penalty of tessera.fem (MPa per mm).
+        slope = fem.PENALTY * young / length
         for n, (slave, master) in enumerate(pairs):
             c = ObjectsFem.makeConstraintContact(doc, f"TesseraContact{n:03d}")
             made.append(c)

@@ -9,13 +9,7 @@ SECTIONS+=(python)
 
 # CalculiX, the solver of `tessera.fem` (tests/python/test_fem.py runs it for real).
 need_ccx() {
-    if ! command -v ccx >/dev/null 2>&1; then
-        say "apt-get install calculix-ccx"
-        local sudo=()
-        [[ $(id -u) -eq 0 ]] || sudo=(sudo)
-        "${sudo[@]}" apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends calculix-ccx
-    fi
+    apt_need ccx calculix-ccx
 }
 
 section_python() {

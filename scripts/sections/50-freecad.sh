@@ -8,13 +8,7 @@
 section_freecad() {
     need_cargo
     need_ccx
-    if ! command -v freecadcmd >/dev/null 2>&1; then
-        say "apt-get install freecad-python3"
-        local sudo=()
-        [[ $(id -u) -eq 0 ]] || sudo=(sudo)
-        "${sudo[@]}" apt-get update -qq
-        DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends freecad-python3
-    fi
+    apt_need freecadcmd freecad-python3
     ensure_venv
     say "scripts/build_freecad_wb.sh"
     local mod

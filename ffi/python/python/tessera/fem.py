@@ -44,6 +44,8 @@ __all__ = [
     "Result",
     "analyse",
     "select",
+    "default_size",
+    "PENALTY",
     "ccx_version",
 ]
 
@@ -90,6 +92,10 @@ MATERIALS: dict[str, Material] = {
     "concrete": Material("concrete", 30000.0, 0.2, 2.4e-9),
     "alumina": Material("alumina", 370000.0, 0.22, 3.95e-9),
 }
+
+
+#: The contact penalty, in units of E / L (L: the median block diagonal).
+PENALTY = 1000.0
 
 
 @dataclass(frozen=True)
@@ -651,7 +657,7 @@ def _resolve_material(material: Material | str | tuple[float, float] | None) -> 
     return Material("custom", *vals)
 
 
-def _default_size(surfaces: list[dict[str, Any]]) -> float:
+def default_size(surfaces: list[dict[str, Any]]) -> float:
     """A third of the median over the free blocks of their bounding box's smallest side."""
     sides = []
     for s in surfaces:
@@ -729,7 +735,7 @@ def analyse(
     size: float | None = None,
     self_weight: bool = False,
     gravity: tuple[float, float, float] = (0.0, 0.0, -9810.0),
-    penalty: float = 1000.0,
+    penalty: float = PENALTY,
     threads: int | None = None,
     workdir: str | os.PathLike[str] | None = None,
     progress: Callable[[str], None] | None = None,
@@ -762,7 +768,7 @@ def analyse(
         raise tessera.InputError(f"penalty {penalty} must be above 0")
     surfaces, target, used = select(source, load.tile, fixed)
     if size is None:
-        size = _default_size(surfaces)
+        size = default_size(surfaces)
     if not (math.isfinite(size) and size > 0):
         raise tessera.InputError(f"element size {size} must be above 0")
     exe = ccx_path()
