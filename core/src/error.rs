@@ -153,6 +153,18 @@ pub enum Error {
     /// density, a load on a fixed tile, no gravity...).
     #[error("equilibrium: {0}")]
     Load(String),
+    /// A shell map (`--shell KIND:key=value,...`) that cannot be built: an unknown kind or
+    /// key, a value out of range, a grid that does not fit a closed seam, a thickness that
+    /// would fold the offset surfaces.
+    #[error("shell {kind}: {key}: {reason}")]
+    Shell {
+        /// The shell kind (`cylinder`, `sphere`, `saddle`, `torus`) or `spec`.
+        kind: String,
+        /// The key at fault (`radius`, `angle`, `grid`, `thickness`...).
+        key: String,
+        /// What is wrong, with the value that would fit.
+        reason: String,
+    },
     /// An output format that the exporters do not know.
     #[error("unknown output format for {0} (expected .obj, .stl, .ply, .3mf, .usda or .usdc)")]
     Format(PathBuf),
@@ -220,6 +232,7 @@ impl Error {
             Error::UnknownTile { .. } => "UnknownTile",
             Error::Mesh { .. } => "Mesh",
             Error::Load(_) => "Load",
+            Error::Shell { .. } => "Shell",
             Error::Format(_) => "Format",
             Error::Usd(_) => "Usd",
             Error::FeatureDisabled { .. } => "FeatureDisabled",
@@ -257,6 +270,7 @@ impl Error {
             Error::UnknownTile { name: "tile_99".into(), example: "tile_0_0_0".into(), count: 9 },
             Error::Mesh { block: "Cube.001".into(), reason: "is not closed".into() },
             Error::Load("friction -1 must be >= 0".into()),
+            Error::Shell { kind: "torus".into(), key: "r".into(), reason: "must be > 0".into() },
             Error::Format(PathBuf::from("x.dwg")),
             Error::Usd("bad prim path".into()),
             Error::FeatureDisabled {

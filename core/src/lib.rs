@@ -30,6 +30,7 @@ pub mod input;
 pub mod job;
 pub mod loft;
 pub mod preset;
+pub mod shell;
 pub mod tiles;
 
 pub use design::{assemble, build, CurveSet, Design, Source};

@@ -130,6 +130,7 @@ def test_every_kernel_error_variant_has_its_own_class_and_fields() -> None:
         "NoContact": {"tile": "tile_0"},
         "UnknownTile": {"name": "tile_99", "example": "tile_0_0_0", "count": 9},
         "FeatureDisabled": {"feature": "usd"},
+        "Shell": {"kind": "torus", "key": "r"},
     }
     for name, expected in fields.items():
         for key, value in expected.items():

@@ -17,6 +17,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::geom;
+use crate::shell::ShellAssembly;
 use crate::tiles::{Assembly, Neighbor, Tile};
 
 /// Largest distance (relative to `ℓ`) of a triangle's vertices from a contact polygon's plane
@@ -95,6 +96,11 @@ pub struct Blocks {
     pub(crate) boundary: Vec<bool>,
     /// Per block, its faces that touch no other block.
     pub(crate) faces: Vec<Vec<Face>>,
+    /// Per block, the lowest z of its faces on the outline of the grid (interfaces whose
+    /// neighbour is outside it); `None` without one (and for meshes).
+    pub(crate) outline_low: Vec<Option<f64>>,
+    /// Per grid axis, whether the grid closes on itself (a shell's full turn): no ring there.
+    pub(crate) closed: [bool; 2],
     /// The length unit `ℓ`: the largest block's bounding-box diagonal.
     pub(crate) length: f64,
     /// The blocks' meshes, for [`Blocks::surfaces`].
@@ -214,7 +220,8 @@ impl Blocks {
         let volumes: Vec<f64> = assembly.tiles.iter().map(Tile::volume).collect();
         // Faces on the outline of the grid (an interface to a tile outside it) are free too.
         let mut faces: Vec<Vec<Face>> = Vec::with_capacity(instances.len());
-        for inst in &instances {
+        let mut outline_low: Vec<Option<f64>> = vec![None; instances.len()];
+        for (n, inst) in instances.iter().enumerate() {
             let tile = &assembly.tiles[inst.tile];
             let mut own: Vec<Face> = free_faces[inst.tile]
                 .iter()
@@ -229,7 +236,10 @@ impl Blocks {
                     && (0..nx as i64).contains(&gx)
                     && (0..ny as i64).contains(&gy);
                 if !inside {
-                    if let Some(f) = face(t.map(|i| tile.vertices[i as usize] + inst.translation)) {
+                    let corners = t.map(|i| tile.vertices[i as usize] + inst.translation);
+                    let low = corners.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+                    outline_low[n] = Some(outline_low[n].map_or(low, |l: f64| l.min(low)));
+                    if let Some(f) = face(corners) {
                         own.push(f);
                     }
                 }
@@ -245,10 +255,84 @@ impl Blocks {
             contacts: out,
             boundary,
             faces,
+            outline_low,
+            closed: [false; 2],
             length,
             shapes: Shapes::Tiles {
                 tiles: std::sync::Arc::new(assembly.tiles.clone()),
                 placed: instances.iter().map(|i| (i.tile, i.translation)).collect(),
+            },
+        })
+    }
+
+    /// The blocks of a shell ([`ShellAssembly`]): every mapped tile, the interfaces of the
+    /// flat assembly (across a closed seam too) as contacts, one contact polygon per group of
+    /// coplanar interface triangles (a curved interface is many).
+    ///
+    /// Errors: [`Error::NoTiles`] for an empty shell.
+    pub fn from_shell(shell: &ShellAssembly) -> Result<Blocks> {
+        let count = shell.tiles.len();
+        let length = largest_diagonal(shell.tiles.iter().map(Tile::bounds));
+        if count == 0 || length <= 0.0 {
+            return Err(Error::NoTiles);
+        }
+        let per_tile: Vec<Vec<Piece>> = shell.tiles.par_iter().map(|t| pieces(t, length)).collect();
+        let mut contacts = Vec::new();
+        let mut boundary = vec![false; count];
+        for (a, tile_pieces) in per_tile.iter().enumerate() {
+            for piece in tile_pieces {
+                match shell.partner(a, Neighbor::Tile { id: piece.id, offset: piece.offset }) {
+                    None => boundary[a] = true,
+                    Some(b) if a < b => {
+                        contacts.push(Contact { a, b, normal: piece.normal, points: piece.points.clone() })
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+        let mut faces = Vec::with_capacity(count);
+        let mut outline_low = vec![None; count];
+        let mut partners: Vec<Vec<(u32, u32)>> = vec![Vec::new(); count];
+        for (a, tile) in shell.tiles.iter().enumerate() {
+            let mut own = Vec::new();
+            for (t, (tri, &neighbor)) in tile.triangles.iter().zip(&tile.neighbors).enumerate() {
+                let corners = tri.map(|i| tile.vertices[i as usize]);
+                match shell.partner(a, neighbor) {
+                    Some(b) => partners[a].push((t as u32, b as u32)),
+                    None => {
+                        if matches!(neighbor, Neighbor::Tile { .. }) {
+                            let low = corners.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+                            outline_low[a] = Some(outline_low[a].map_or(low, |l: f64| l.min(low)));
+                        }
+                        own.extend(face(corners));
+                    }
+                }
+            }
+            faces.push(own);
+        }
+        let references = shell
+            .tiles
+            .iter()
+            .map(|t| {
+                let (lo, hi) = t.bounds();
+                0.5 * (lo + hi)
+            })
+            .collect();
+        Ok(Blocks {
+            names: shell.names.clone(),
+            references,
+            centroids: shell.tiles.iter().map(Tile::centroid).collect(),
+            volumes: shell.tiles.iter().map(Tile::volume).collect(),
+            cells: Some((shell.instances.iter().map(|i| i.cell).collect(), shell.grid)),
+            contacts,
+            boundary,
+            faces,
+            outline_low,
+            closed: shell.map.closed,
+            length,
+            shapes: Shapes::Meshes {
+                meshes: shell.tiles.iter().map(|t| (t.vertices.clone(), t.triangles.clone())).collect(),
+                partners,
             },
         })
     }
@@ -335,6 +419,8 @@ impl Blocks {
             contacts,
             boundary: vec![false; count],
             faces,
+            outline_low: vec![None; count],
+            closed: [false; 2],
             length,
             shapes: Shapes::Meshes {
                 meshes: solids.into_iter().map(|s| (s.vertices, s.triangles)).collect(),

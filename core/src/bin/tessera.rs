@@ -292,11 +292,12 @@ fn parse_fixed(text: &str) -> std::result::Result<Fixed, String> {
     match text.trim() {
         "ring" => Ok(Fixed::Ring),
         "boundary" => Ok(Fixed::Boundary),
+        "rim" => Ok(Fixed::Rim),
         list => {
             let names: Vec<String> =
                 list.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
             if names.is_empty() {
-                Err(format!("'{text}' names no tile (give ring, boundary or tile names)"))
+                Err(format!("'{text}' names no tile (give ring, boundary, rim or tile names)"))
             } else {
                 Ok(Fixed::List(names))
             }

@@ -22,6 +22,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
+use crate::geom::Weld;
 use crate::input::Domain;
 use crate::input::Skeleton;
 use crate::job::Control;
@@ -113,7 +114,7 @@ pub fn build_with(
     })?;
 
     // Weld every kept vertex to a canonical position (in cell order).
-    let mut weld = Weld::new(&vbox, CELL_WELD * h);
+    let mut weld = Weld::new(vbox.size, [true, true, vbox.periodic_z], CELL_WELD * h);
     let mut keys: Vec<Vec<(u32, [i32; 3])>> =
         cells.iter().map(|c| c.verts.iter().map(|&v| weld.key(v)).collect()).collect();
     let mut canon = weld.positions;
@@ -493,133 +494,6 @@ impl Collapse {
     }
 }
 
-/// Canonical positions of welded vertices: a hash grid over the periodic box with buckets of
-/// at least twice the tolerance, so a point's tolerance ball meets at most two per axis.
-struct Weld {
-    size: DVec3,
-    periodic: [bool; 3],
-    buckets: [i64; 3],
-    bucket_size: DVec3,
-    tolerance: f64,
-    /// Per bucket, its first and last canonical vertex; `next` chains a bucket's vertices
-    /// in creation order (no allocation per bucket).
-    map: HashMap<[i64; 3], [u32; 2]>,
-    next: Vec<u32>,
-    positions: Vec<DVec3>,
-}
-
-impl Weld {
-    fn new(vbox: &VoronoiBox, tolerance: f64) -> Weld {
-        let size = vbox.size;
-        let count = |l: f64| ((l / (4.0 * tolerance)).floor().clamp(1.0, 1e15)) as i64;
-        let buckets = [count(size.x), count(size.y), count(size.z)];
-        let bucket_size =
-            DVec3::new(size.x / buckets[0] as f64, size.y / buckets[1] as f64, size.z / buckets[2] as f64);
-        Weld {
-            size,
-            periodic: [true, true, vbox.periodic_z],
-            buckets,
-            bucket_size,
-            tolerance,
-            map: HashMap::default(),
-            next: Vec::new(),
-            positions: Vec::new(),
-        }
-    }
-
-    /// The canonical vertex within the tolerance of `p` (created if none), and the periods
-    /// `k` with `p ~ canonical + k * size`.
-    fn key(&mut self, p: DVec3) -> (u32, [i32; 3]) {
-        let mut wrapped = p;
-        let mut shift = [0i32; 3];
-        for a in 0..3 {
-            if self.periodic[a] {
-                let k = (p[a] / self.size[a]).floor();
-                wrapped[a] = p[a] - k * self.size[a];
-                shift[a] = k as i32;
-            }
-        }
-        let cell = |a: usize, x: f64| ((x / self.bucket_size[a]).floor() as i64).clamp(-1, self.buckets[a]);
-        let home = [cell(0, wrapped.x), cell(1, wrapped.y), cell(2, wrapped.z)];
-        // Per axis, the home bucket and the neighbour on the side within the tolerance.
-        let mut options = [[home[0]; 2], [home[1]; 2], [home[2]; 2]];
-        for a in 0..3 {
-            let lo = home[a] as f64 * self.bucket_size[a];
-            let x = wrapped[a];
-            options[a][1] = if x - lo < self.tolerance * 2.0 {
-                home[a] - 1
-            } else if lo + self.bucket_size[a] - x < self.tolerance * 2.0 {
-                home[a] + 1
-            } else {
-                home[a]
-            };
-        }
-        let mut best: Option<(u32, [i32; 3])> = None;
-        'search: for &bx in dedup2(&options[0]) {
-            for &by in dedup2(&options[1]) {
-                for &bz in dedup2(&options[2]) {
-                    let b = self.wrap([bx, by, bz]);
-                    let Some(&[first, _]) = self.map.get(&b) else { continue };
-                    let mut g = first;
-                    while g != u32::MAX {
-                        let c = self.positions[g as usize];
-                        let mut d = wrapped - c;
-                        let mut k = [0i32; 3];
-                        for a in 0..3 {
-                            if self.periodic[a] {
-                                let m = (d[a] / self.size[a]).round();
-                                d[a] -= m * self.size[a];
-                                k[a] = m as i32;
-                            }
-                        }
-                        if d.length() <= self.tolerance {
-                            best = Some((g, k));
-                            break 'search;
-                        }
-                        g = self.next[g as usize];
-                    }
-                }
-            }
-        }
-        let (g, k) = best.unwrap_or_else(|| {
-            let g = self.positions.len() as u32;
-            self.positions.push(wrapped);
-            self.next.push(u32::MAX);
-            let b = self.wrap(home);
-            match self.map.entry(b) {
-                std::collections::hash_map::Entry::Occupied(mut e) => {
-                    let [_, last] = *e.get();
-                    self.next[last as usize] = g;
-                    e.get_mut()[1] = g;
-                }
-                std::collections::hash_map::Entry::Vacant(e) => {
-                    e.insert([g, g]);
-                }
-            }
-            (g, [0; 3])
-        });
-        (g, add(k, shift))
-    }
-
-    fn wrap(&self, b: [i64; 3]) -> [i64; 3] {
-        let mut out = b;
-        for a in 0..3 {
-            if self.periodic[a] {
-                out[a] = b[a].rem_euclid(self.buckets[a]);
-            }
-        }
-        out
-    }
-}
-
-fn dedup2(v: &[i64; 2]) -> &[i64] {
-    if v[0] == v[1] {
-        &v[..1]
-    } else {
-        &v[..]
-    }
-}
-
 /// Fail when samples of two different skeletons lie within `tolerance` in the periodic box.
 fn check_coincident(
     points: &[DVec3],
@@ -628,7 +502,7 @@ fn check_coincident(
     vbox: &VoronoiBox,
     tolerance: f64,
 ) -> Result<()> {
-    let mut weld = Weld::new(vbox, tolerance);
+    let mut weld = Weld::new(vbox.size, [true, true, vbox.periodic_z], tolerance);
     let mut owner: Vec<usize> = Vec::new();
     for (i, &p) in wrapped.iter().enumerate() {
         let (g, _) = weld.key(p);

@@ -97,12 +97,15 @@ class CoincidentSamplesError(InputError):
 class MeshError(InputError):
     """A block of a user's mesh that the analyses cannot take (open, overlapping...); `block`."""
 
+class ShellError(InputError):
+    """A shell map that cannot be built; `kind` and `key` name what is wrong."""
+
 class LoadError(InputError):
     """An equilibrium analysis whose material or loads are wrong (negative friction, a load on a fixed block...)."""
 "#;
 
 /// Names of the classes in [`CLASSES`], in the order of [`Kind`].
-pub const NAMES: [&str; 29] = [
+pub const NAMES: [&str; 30] = [
     "TesseraError",
     "InputError",
     "CurveError",
@@ -132,6 +135,7 @@ pub const NAMES: [&str; 29] = [
     "CoincidentSamplesError",
     "MeshError",
     "LoadError",
+    "ShellError",
 ];
 
 /// One exception class of [`NAMES`].
@@ -165,6 +169,7 @@ enum Kind {
     CoincidentSamples,
     Mesh,
     Load,
+    Shell,
 }
 
 static TYPES: GILOnceCell<Vec<Py<PyType>>> = GILOnceCell::new();
@@ -276,6 +281,9 @@ pub fn to_py(py: Python<'_>, error: Error) -> PyErr {
         Error::Usd(_) => raise(py, Kind::Usd, message, &[]),
         Error::Mesh { block, .. } => raise(py, Kind::Mesh, message, &[("block", obj(py, block))]),
         Error::Load(_) => raise(py, Kind::Load, message, &[]),
+        Error::Shell { kind, key, .. } => {
+            raise(py, Kind::Shell, message, &[("kind", obj(py, kind)), ("key", obj(py, key))])
+        }
         Error::FeatureDisabled { feature, .. } => {
             raise(py, Kind::FeatureDisabled, message, &[("feature", obj(py, &feature.to_string()))])
         } // No catch-all arm: a new kernel variant does not compile until it has its class.

@@ -13,20 +13,23 @@ use tessera_core::analysis::interlock::{Witness as CoreWitness, WitnessKind};
 
 use crate::error;
 
-/// The frame argument of `Assembly.interlock`: `"ring"`, `"boundary"` or tile names.
+/// The frame argument of `Assembly.interlock`: `"ring"`, `"boundary"`, `"rim"` or tile names.
 pub fn fixed_from_py(py: Python<'_>, fixed: &Bound<'_, PyAny>) -> PyResult<Fixed> {
     if let Ok(text) = fixed.downcast::<PyString>() {
         return match text.to_str()? {
             "ring" => Ok(Fixed::Ring),
             "boundary" => Ok(Fixed::Boundary),
+            "rim" => Ok(Fixed::Rim),
             other => Err(error::input(
                 py,
-                format!("fixed = {other:?}: expected \"ring\", \"boundary\" or a list of tile names"),
+                format!(
+                    "fixed = {other:?}: expected \"ring\", \"boundary\", \"rim\" or a list of tile names"
+                ),
             )),
         };
     }
     let names: Vec<String> = fixed.extract().map_err(|_| {
-        error::input(py, "fixed must be \"ring\", \"boundary\" or a list of tile names (str)".into())
+        error::input(py, "fixed must be \"ring\", \"boundary\", \"rim\" or a list of tile names (str)".into())
     })?;
     Ok(Fixed::List(names))
 }

@@ -72,7 +72,15 @@ pub enum Fixed {
     Boundary,
     /// Tiles by instance name ([`Assembly::instance_name`], e.g. `tile_3_0_2`).
     List(Vec<String>),
+    /// The tiles the assembly stands on: those whose faces on the outline reach its lowest
+    /// level (within [`RIM_REACH`] of the largest block's diagonal). A dome's or a vault's
+    /// springing; the whole outline of a flat slab.
+    Rim,
 }
+
+/// How close to the lowest point of the outline a [`Fixed::Rim`] tile's outline reaches,
+/// relative to the largest block's diagonal.
+pub const RIM_REACH: f64 = 1e-3;
 
 /// What to analyse.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -363,7 +371,16 @@ pub(crate) fn describe(fixed: &Fixed) -> String {
         Fixed::Ring => "the outer ring of grid cells".into(),
         Fixed::Boundary => "the tiles on the outline".into(),
         Fixed::List(names) => format!("the list of {} names", names.len()),
+        Fixed::Rim => "the rim (the tiles whose outline reaches the lowest level)".into(),
     }
+}
+
+/// The names of the blocks that `fixed` holds, in block order (what a front end shows
+/// before an analysis). Errors as [`analyse_blocks`]' frame: a grid frame of meshes, an
+/// unknown name.
+pub fn fixed_tiles(all: &Blocks, fixed: &Fixed) -> Result<Vec<String>> {
+    let set = fixed_set(all, fixed)?;
+    Ok(all.names.iter().zip(set).filter(|(_, f)| *f).map(|(n, _)| n.clone()).collect())
 }
 
 /// Which blocks are fixed (shared with the equilibrium analysis).
@@ -378,7 +395,17 @@ pub(crate) fn fixed_set(all: &Blocks, fixed: &Fixed) -> Result<Vec<bool>> {
     Ok(match fixed {
         Fixed::Ring => {
             let (cells, [nx, ny]) = all.cells.as_ref().ok_or_else(no_grid)?;
-            cells.iter().map(|c| c[0] == 0 || c[1] == 0 || c[0] + 1 == *nx || c[1] + 1 == *ny).collect()
+            let [cx, cy] = all.closed;
+            cells
+                .iter()
+                .map(|c| (!cx && (c[0] == 0 || c[0] + 1 == *nx)) || (!cy && (c[1] == 0 || c[1] + 1 == *ny)))
+                .collect()
+        }
+        Fixed::Rim => {
+            all.cells.as_ref().ok_or_else(no_grid)?;
+            let lowest = all.outline_low.iter().flatten().fold(f64::INFINITY, |m, &z| m.min(z));
+            let reach = RIM_REACH * all.length;
+            all.outline_low.iter().map(|low| low.is_some_and(|z| z <= lowest + reach)).collect()
         }
         Fixed::Boundary => {
             all.cells.as_ref().ok_or_else(no_grid)?;

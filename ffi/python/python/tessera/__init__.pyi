@@ -174,6 +174,12 @@ class LoadError(InputError):
     """An equilibrium analysis whose material or loads are wrong: negative friction or density,
     a load on a fixed block, nothing that loads the free blocks (`Error::Load`)."""
 
+class ShellError(InputError):
+    """A shell map that cannot be built (`Error::Shell`): an unknown kind or key, a value out
+    of range, a grid that does not fit a closed seam, a thickness that would fold."""
+    kind: str
+    key: str
+
 class CoincidentSamplesError(InputError):
     """Samples of two skeletons at one point: the interface between them is undefined
     (`Error::CoincidentSamples`)."""

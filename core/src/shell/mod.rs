@@ -1,0 +1,221 @@
+//! Curved shells: a flat assembly (its grid of domains, `W x H x T` each) mapped onto a
+//! shell around a base surface, `z` along the outward normal, centred on the surface.
+//!
+//! The map is smooth, so a flat face maps to a curved one: [`map_assembly`] refines the flat
+//! tiles ([`refine`]) until every point of a mapped triangle is within the tolerance of the
+//! mapped flat triangle, the same refinement on both sides of every interface (tiles stay
+//! conforming and closed: every mapped point is computed once and shared), and maps the
+//! vertices. A full turn of a cylinder or torus joins the grid to itself across the seam by
+//! periodicity. Rows that the shell repeats (around a cylinder, a dome, a torus) are refined
+//! identically, so their tiles are congruent by construction and exporters instance them.
+
+mod map;
+mod refine;
+
+use rustc_hash::FxHashMap as HashMap;
+
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+use crate::geom::Weld;
+use crate::job::Control;
+use crate::tiles::{Assembly, Instance, Neighbor, ShapeClasses, Tile, CONGRUENCE_TOLERANCE, MAX_TRIANGLES};
+pub use map::{Shell, ShellKind, ShellMap, MAX_SEAM_STRETCH};
+use refine::{Inst, Refiner};
+
+/// Distance, relative to the domain's diagonal, within which flat vertices of the placed
+/// tiles are one point (conforming tiles share theirs up to rounding).
+const WELD: f64 = 1e-9;
+
+/// A flat assembly mapped onto a shell: one mesh per placed tile.
+#[derive(Clone, Debug)]
+pub struct ShellAssembly {
+    /// The shell as asked for.
+    pub shell: Shell,
+    /// The shell resolved against the grid.
+    pub map: ShellMap,
+    /// Repetitions `[nx, ny]` of the flat domain.
+    pub grid: [usize; 2],
+    /// Tiles per flat domain.
+    pub tiles_per_domain: usize,
+    /// The placed tiles, in [`Assembly::instances`] order.
+    pub instances: Vec<Instance>,
+    /// Their names ([`Assembly::instance_name`]).
+    pub names: Vec<String>,
+    /// Their mapped meshes; each triangle keeps the neighbour tag of the flat face it
+    /// refines (a neighbour across a closed seam is at the cell `mod nx` or `mod ny`).
+    pub tiles: Vec<Tile>,
+}
+
+impl ShellAssembly {
+    /// Total volume of the mapped tiles.
+    pub fn volume(&self) -> f64 {
+        self.tiles.iter().map(Tile::volume).sum()
+    }
+
+    /// Triangles of all mapped tiles.
+    pub fn triangle_count(&self) -> u64 {
+        self.tiles.iter().map(|t| t.triangles.len() as u64).sum()
+    }
+
+    /// The named meshes, for the exporters.
+    pub fn placed_tiles(&self) -> Vec<(String, Tile)> {
+        self.names.iter().cloned().zip(self.tiles.iter().cloned()).collect()
+    }
+
+    /// The placed tile across `neighbor` from tile `index` (its index in [`Self::tiles`]),
+    /// `None` past the outline of the grid (a closed seam has none).
+    pub fn partner(&self, index: usize, neighbor: Neighbor) -> Option<usize> {
+        let Neighbor::Tile { id, offset } = neighbor else { return None };
+        if offset[2] != 0 || id >= self.tiles_per_domain {
+            return None;
+        }
+        let cell = self.instances[index].cell;
+        let mut at = [0usize; 2];
+        for a in 0..2 {
+            let n = self.grid[a] as i64;
+            let mut g = cell[a] as i64 + i64::from(offset[a]);
+            if self.map.closed[a] {
+                g = g.rem_euclid(n);
+            }
+            if !(0..n).contains(&g) {
+                return None;
+            }
+            at[a] = g as usize;
+        }
+        Some((at[1] * self.grid[0] + at[0]) * self.tiles_per_domain + id)
+    }
+
+    /// Congruence classes of the mapped tiles (mirror images included), within
+    /// [`CONGRUENCE_TOLERANCE`] of the shell's size.
+    pub fn shape_classes(&self) -> ShapeClasses {
+        let (lo, hi) = self
+            .tiles
+            .iter()
+            .map(Tile::bounds)
+            .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(a, b), (l, h)| {
+                (a.min(l), b.max(h))
+            });
+        crate::tiles::congruence_classes(&self.tiles, CONGRUENCE_TOLERANCE * (hi - lo).length(), true)
+    }
+}
+
+/// Map every placed tile of `assembly` onto `shell` (see the module documentation).
+///
+/// Errors: [`Error::Shell`] from [`ShellMap::new`]; [`Error::Budget`] when the refined
+/// meshes would pass [`MAX_TRIANGLES`]; [`Error::Cancelled`].
+pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Result<ShellAssembly> {
+    if assembly.tiles.is_empty() {
+        return Err(Error::NoTiles);
+    }
+    let domain = assembly.domain.size;
+    let map = ShellMap::new(shell, domain, assembly.grid)?;
+    let instances = assembly.instances();
+    // Estimate the refined size first: a triangle whose edges keep the chord error `tol`
+    // under curvature `k` has edges about sqrt(8 tol / k) long.
+    let cells = (assembly.grid[0] * assembly.grid[1]) as f64;
+    let area: f64 = assembly.tiles.iter().map(Tile::area).sum::<f64>() * cells;
+    let curvature = 1.0 / (map.min_radius - 0.5 * domain.z);
+    let edge = (8.0 * map.tolerance / curvature).sqrt();
+    let estimate = area / (0.433 * edge * edge) + assembly.triangle_count() as f64 * cells;
+    if estimate > MAX_TRIANGLES as f64 {
+        return Err(Error::Budget {
+            what: format!(
+                "estimated triangles of the {} shell over grid {}x{} at tolerance {:e}",
+                shell.kind.name(),
+                assembly.grid[0],
+                assembly.grid[1],
+                map.tolerance
+            ),
+            requested: estimate.min(u64::MAX as f64) as u64,
+            limit: MAX_TRIANGLES,
+        });
+    }
+    let ident = map.identification();
+    let weld_box = DVec3::new(
+        if ident[0] > 0.0 { ident[0] } else { map.extent.x },
+        if ident[1] > 0.0 { ident[1] } else { map.extent.y },
+        domain.z,
+    );
+    let mut weld = Weld::new(weld_box, [ident[0] > 0.0, ident[1] > 0.0, false], WELD * domain.length());
+    let placed: Vec<Vec<Inst>> = instances
+        .iter()
+        .map(|inst| {
+            assembly.tiles[inst.tile]
+                .vertices
+                .iter()
+                .map(|&v| {
+                    let (g, k) = weld.key(v + inst.translation);
+                    (g, [k[0], k[1]])
+                })
+                .collect()
+        })
+        .collect();
+    let mut refiner = Refiner::new(&map, std::mem::take(&mut weld.positions));
+    let budget = MAX_TRIANGLES as usize;
+    let mut total = 0usize;
+    // The mapped point of every placed point (a closed seam wraps its periods), computed
+    // once so that every tile holding it gets the same coordinates.
+    let mut mapped: HashMap<Inst, DVec3> = HashMap::default();
+    // Periods of `ident` per turn of a closed seam: nx (or ny) where the shell repeats per
+    // domain, 1 where only the whole grid closes.
+    let turn = [0, 1].map(|a| if map.invariant[a] { assembly.grid[a] as i32 } else { 1 });
+    let wrap = |(id, k): Inst| -> Inst {
+        let mut k = k;
+        for a in 0..2 {
+            if map.closed[a] {
+                k[a] = k[a].rem_euclid(turn[a]);
+            }
+        }
+        (id, k)
+    };
+    let mut tiles = Vec::with_capacity(instances.len());
+    let mut pieces: Vec<[Inst; 3]> = Vec::new();
+    for (n, inst) in instances.iter().enumerate() {
+        control.checkpoint(n as f64 / instances.len() as f64)?;
+        let flat = &assembly.tiles[inst.tile];
+        let mut out = Tile::default();
+        let mut local: HashMap<Inst, u32> = HashMap::default();
+        for (t, &neighbor) in flat.triangles.iter().zip(&flat.neighbors) {
+            pieces.clear();
+            let corners = t.map(|i| placed[n][i as usize]);
+            if !refiner.refine(corners, &mut pieces, budget.saturating_sub(total)) {
+                return Err(Error::Budget {
+                    what: format!(
+                        "triangles of the {} shell over grid {}x{}",
+                        shell.kind.name(),
+                        assembly.grid[0],
+                        assembly.grid[1]
+                    ),
+                    requested: (total + pieces.len()) as u64,
+                    limit: MAX_TRIANGLES,
+                });
+            }
+            total += pieces.len();
+            for piece in &pieces {
+                let tri = piece.map(|p| {
+                    let key = wrap(p);
+                    *local.entry(key).or_insert_with(|| {
+                        let point = *mapped.entry(key).or_insert_with(|| map.point(refiner.position(p)));
+                        out.vertices.push(point);
+                        (out.vertices.len() - 1) as u32
+                    })
+                });
+                out.triangles.push(tri);
+                out.neighbors.push(neighbor);
+            }
+        }
+        tiles.push(out);
+    }
+    control.report(1.0);
+    let names = instances.iter().map(|i| assembly.instance_name(i)).collect();
+    Ok(ShellAssembly {
+        shell: shell.clone(),
+        map,
+        grid: assembly.grid,
+        tiles_per_domain: assembly.tiles.len(),
+        instances,
+        names,
+        tiles,
+    })
+}
