@@ -5,6 +5,7 @@
 use serde::Serialize;
 
 use crate::preset::Recipe;
+use crate::shell::ShellReport;
 use crate::tiles::Neighbor;
 use crate::tiles::{Assembly, ShapeClasses, TopologyEvent};
 
@@ -79,6 +80,9 @@ pub struct Report {
     pub recipe: Option<Recipe>,
     /// One entry per tile of the domain.
     pub tiles: Vec<TileReport>,
+    /// The shell the assembly was mapped onto, with the checks of the mapped tiles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shell: Option<ShellReport>,
 }
 
 /// Check every tile of `assembly` and summarise the domain; `shapes` are its congruence
@@ -141,6 +145,7 @@ pub fn report(assembly: &Assembly, shapes: &ShapeClasses, recipe: Option<&Recipe
         clearance: 0.0,
         recipe: recipe.cloned(),
         tiles,
+        shell: None,
     }
 }
 
@@ -163,6 +168,10 @@ impl Report {
         );
         if broken > 0 {
             line.push_str(&format!(", {broken} tiles not closed/manifold/outward"));
+        }
+        if let Some(shell) = &self.shell {
+            line.push('\n');
+            line.push_str(&shell.summary());
         }
         line
     }

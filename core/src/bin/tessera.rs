@@ -7,9 +7,11 @@
 //! tessera generate --sites SITES.json [--grid NXxNY] -o OUT [--report R.json] ...
 //! tessera generate PRESET -o OUT.usda|OUT.usdc [--usd-layout instancer|instanceable|flat]
 //!                  [--units mm|cm|m|in|ft]
+//! tessera generate PRESET --shell KIND:key=value,... -o OUT   (cylinder, sphere, saddle, torus)
 //! tessera demo [-o DIR]
 //! tessera interlock PRESET|--sites SITES.json|--mesh BLOCKS.obj [--set key=value]... [--grid NXxNY]
-//!                   [--fixed ring|boundary|NAME,NAME...] [--report R.json] [--threads N]
+//!                   [--fixed ring|boundary|rim|NAME,NAME...] [--shell KIND:key=value,...]
+//!                   [--report R.json] [--threads N]
 //! tessera equilibrium PRESET|--sites SITES.json|--mesh BLOCKS.obj [--set key=value]... [--grid NXxNY]
 //!                   [--fixed ring|boundary|NAME,NAME...] [--friction MU] [--density RHO]
 //!                   [--gravity GX,GY,GZ] [--load TILE:FX,FY,FZ[@X,Y,Z]]... [--pressure TILE:P]...
@@ -42,6 +44,7 @@ use tessera_core::export::usd::{self, Layout, Units};
 use tessera_core::export::{self, ExportOptions};
 use tessera_core::job::{with_threads, Control};
 use tessera_core::preset::{self, Params};
+use tessera_core::shell::{map_assembly, Shell, ShellAssembly};
 use tessera_core::{Assembly, Error, Result, Source};
 
 /// The preset and grid of `tessera demo`.
@@ -103,6 +106,13 @@ struct GenerateArgs {
     /// .usdc: one prototype per unique shape, instanced).
     #[arg(short, long, value_name = "OUT")]
     output: PathBuf,
+    /// Map the assembly onto a curved shell, `z` along the outward normal:
+    /// `cylinder:radius=R[,angle=DEG|,turn=full][,length=L]`,
+    /// `sphere:radius=R,angle=DEG[,top=DEG][,sweep=DEG]` (a dome band from the rim at polar
+    /// angle `angle` up to the oculus at `top`), `saddle:a=A,b=B`, `torus:R=R,r=R`; any kind
+    /// takes `tolerance=T` (default 1e-3 of the smallest radius of curvature).
+    #[arg(long, value_name = "KIND:key=value,...", value_parser = parse_shell)]
+    shell: Option<Shell>,
     /// Also write the validation report as JSON.
     #[arg(long, value_name = "R.json")]
     report: Option<PathBuf>,
@@ -151,13 +161,25 @@ struct BlocksArgs {
     /// is not a tiling (abeille-flat: one vault)].
     #[arg(long, value_name = "NXxNY", value_parser = parse_grid)]
     grid: Option<Grid>,
-    /// The fixed blocks: `ring` (outer ring of grid cells), `boundary` (tiles on the outline:
-    /// for blocks that do not tile, those reaching the assembly's outer bounds, e.g. the
-    /// frame of the abeille-flat vault), or a comma-separated list of block names
-    /// (`tile_<i>_<gx>_<gy>`, or a mesh's object names) [default: ring; boundary for a preset
-    /// that is not a tiling].
-    #[arg(long, value_name = "ring|boundary|LIST", value_parser = parse_fixed)]
+    /// The fixed blocks: `ring` (outer ring of grid cells; none along a shell's closed seam),
+    /// `boundary` (tiles on the outline: for blocks that do not tile, those reaching the
+    /// assembly's outer bounds, e.g. the frame of the abeille-flat vault), `rim` (the tiles
+    /// whose outline reaches the lowest level: a dome's or vault's springing), or a
+    /// comma-separated list of block names (`tile_<i>_<gx>_<gy>`, or a mesh's object names)
+    /// [default: ring; boundary for a preset that is not a tiling; rim on a shell].
+    #[arg(long, value_name = "ring|boundary|rim|LIST", value_parser = parse_fixed)]
     fixed: Option<Fixed>,
+    /// Map the assembly onto a curved shell, `z` along the outward normal:
+    /// `cylinder:radius=R[,angle=DEG|,turn=full][,length=L]`,
+    /// `sphere:radius=R,angle=DEG[,top=DEG][,sweep=DEG]` (a dome band from the rim at polar
+    /// angle `angle` up to the oculus at `top`), `saddle:a=A,b=B`, `torus:R=R,r=R`; any kind
+    /// takes `tolerance=T` (default 1e-3 of the smallest radius of curvature).
+    #[arg(long, value_name = "KIND:key=value,...", value_parser = parse_shell)]
+    shell: Option<Shell>,
+}
+
+fn parse_shell(text: &str) -> std::result::Result<Shell, String> {
+    text.parse::<Shell>().map_err(|e| e.to_string())
 }
 
 /// Whether the preset named `name` (if one is) is a periodic tiling (every preset but
@@ -189,19 +211,31 @@ impl BlocksArgs {
     /// `--fixed`, or its default: the outer ring of grid cells, the boundary for a preset
     /// that is not a tiling (one vault held by its frame).
     fn fixed(&self) -> Fixed {
-        self.fixed.clone().unwrap_or(if is_tiling(&self.preset) { Fixed::Ring } else { Fixed::Boundary })
+        self.fixed.clone().unwrap_or(if self.shell.is_some() {
+            Fixed::Rim
+        } else if is_tiling(&self.preset) {
+            Fixed::Ring
+        } else {
+            Fixed::Boundary
+        })
     }
 
     /// The blocks (built in the job's thread pool).
     fn blocks(&self) -> Result<Blocks> {
         if let Some(path) = &self.mesh {
+            if self.shell.is_some() {
+                return Err(Error::Input("--shell maps generated tiles; it does not apply to --mesh".into()));
+            }
             return Blocks::from_obj(path, None);
         }
         let source = source(&self.preset, &self.sites, &self.set)?;
         let grid = self.grid();
         warn_if_repeated(&self.preset, grid);
         let assembly = tessera_core::build(&source, [grid.nx, grid.ny], control())?.assembly;
-        Blocks::from_assembly(&assembly)
+        match &self.shell {
+            Some(shell) => Blocks::from_shell(&map_assembly(&assembly, shell, control())?),
+            None => Blocks::from_assembly(&assembly),
+        }
     }
 }
 
@@ -498,9 +532,17 @@ fn generate(args: &GenerateArgs) -> Result<()> {
 
     with_threads(args.threads, || {
         let design = tessera_core::build(&source, [args.grid.nx, args.grid.ny], control())?;
-        let report = design.report(args.clearance);
+        let mut report = design.report(args.clearance);
         options.origin = design.origin.clone();
-        let mut staged = vec![Staged::export(&args.output, &design.assembly, &options)?];
+        let mut staged = Vec::new();
+        match &args.shell {
+            Some(shell) => {
+                let mapped = map_assembly(&design.assembly, shell, control())?;
+                report.shell = Some(mapped.report());
+                staged.push(Staged::export_shell(&args.output, &mapped, &options)?);
+            }
+            None => staged.push(Staged::export(&args.output, &design.assembly, &options)?),
+        }
         if let Some(path) = &args.report {
             staged.push(Staged::bytes(path, report.to_json().as_bytes())?);
         }
@@ -943,6 +985,12 @@ impl Staged {
     fn export(dest: &Path, assembly: &Assembly, options: &ExportOptions) -> Result<Staged> {
         let staged = Staged::new(dest);
         export::export(&staged.temp, assembly, options).map_err(|e| staged.rename_error(e))?;
+        Ok(staged)
+    }
+
+    fn export_shell(dest: &Path, shell: &ShellAssembly, options: &ExportOptions) -> Result<Staged> {
+        let staged = Staged::new(dest);
+        export::export_shell(&staged.temp, shell, options).map_err(|e| staged.rename_error(e))?;
         Ok(staged)
     }
 

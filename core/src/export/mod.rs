@@ -17,6 +17,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock};
 
 use crate::error::{Error, Result};
+use rayon::prelude::*;
+
+use crate::shell::ShellAssembly;
 use crate::tiles::{clearance, Assembly, Tile};
 use usd::{Layout, Origin, Units, UsdOptions};
 
@@ -113,6 +116,44 @@ pub fn export(path: &Path, assembly: &Assembly, options: &ExportOptions) -> Resu
         usd::write(path, assembly, &usd_options)
     } else {
         write_meshes(path, &assembly.placed_tiles())
+    }
+}
+
+/// Write every mapped tile of a shell to `path`, as [`export`] does for an assembly: meshes
+/// one object per tile, or a USD stage with one prototype per unique mapped shape (rows the
+/// shell repeats share one). Tiles are shrunk by `options.clearance` first, each on its own.
+pub fn export_shell(path: &Path, shell: &ShellAssembly, options: &ExportOptions) -> Result<()> {
+    let format = options.check(path)?;
+    let gap = options.clearance;
+    let shrunk;
+    let shell = if gap > 0.0 {
+        let tiles = shell
+            .tiles
+            .par_iter()
+            .zip(&shell.names)
+            .map(|(t, name)| {
+                clearance::shrink(t, gap).map_err(|e| match e {
+                    Error::Input(reason) => Error::Input(format!("clearance of {name}: {reason}")),
+                    other => other,
+                })
+            })
+            .collect::<Result<Vec<Tile>>>()?;
+        shrunk = ShellAssembly { tiles, ..shell.clone() };
+        &shrunk
+    } else {
+        shell
+    };
+    if usd::is_usd(format) {
+        let usd_options = UsdOptions {
+            units: options.units.unwrap_or_default(),
+            layout: options.usd_layout.unwrap_or_default(),
+            origin: options.origin.clone(),
+            clearance: options.shrunk_by + gap,
+        };
+        let bytes = usd::shell_to_bytes(format, shell, &usd_options)?;
+        write_atomic(path, |out| out.write_all(&bytes))
+    } else {
+        write_meshes(path, &shell.placed_tiles())
     }
 }
 

@@ -277,8 +277,9 @@ fn check_seam(kind: &str, what: &str, axis: char, n: usize, period: f64, c: f64)
         kind,
         "grid",
         format!(
-            "{n} domains of width {period} span {:.4} around a {what} of {c:.4}: a stretch of {:.1} % \
+            "{n} {} of width {period} span {:.4} around a {what} of {c:.4}: a stretch of {:.1} % \
              (at most {:.0} %); {counts}",
+            if n == 1 { "domain" } else { "domains" },
             n as f64 * period,
             (stretch - 1.0) * 100.0,
             MAX_SEAM_STRETCH * 100.0

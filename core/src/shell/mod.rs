@@ -15,12 +15,14 @@ mod refine;
 use rustc_hash::FxHashMap as HashMap;
 
 use glam::DVec3;
+use serde::Serialize;
 
 use crate::error::{Error, Result};
 use crate::geom::Weld;
 use crate::job::Control;
 use crate::tiles::{Assembly, Instance, Neighbor, ShapeClasses, Tile, CONGRUENCE_TOLERANCE, MAX_TRIANGLES};
 pub use map::{Shell, ShellKind, ShellMap, MAX_SEAM_STRETCH};
+
 use refine::{Inst, Refiner};
 
 /// Distance, relative to the domain's diagonal, within which flat vertices of the placed
@@ -97,6 +99,84 @@ impl ShellAssembly {
                 (a.min(l), b.max(h))
             });
         crate::tiles::congruence_classes(&self.tiles, CONGRUENCE_TOLERANCE * (hi - lo).length(), true)
+    }
+}
+
+/// The checks of a shell's mapped tiles, for the validation report.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ShellReport {
+    /// The spec ([`Shell`]'s text form, readable back).
+    pub spec: String,
+    /// Every mapped tile closed, 2-manifold, outward, one piece.
+    pub valid: bool,
+    /// The meshes' tolerance.
+    pub tolerance: f64,
+    /// Per grid axis x, y: whether the grid closes on itself across a seam.
+    pub closed: [bool; 2],
+    /// Mapped tiles.
+    pub tiles: usize,
+    /// Their triangles together.
+    pub triangles: u64,
+    /// Their volumes together.
+    pub volume: f64,
+    /// Congruence classes of the mapped tiles (what USD and the hosts instance).
+    pub unique_shapes: usize,
+    /// Names of the tiles that fail a check (empty when valid).
+    pub broken: Vec<String>,
+}
+
+impl ShellReport {
+    /// One line for a terminal.
+    pub fn summary(&self) -> String {
+        let seams = match self.closed {
+            [true, true] => ", closed in x and y",
+            [true, false] => ", closed in x",
+            [false, true] => ", closed in y",
+            _ => "",
+        };
+        format!(
+            "shell {}: {}{}: {} tiles, {} triangles, {} unique shapes, volume {:.6}, tolerance {:.3e}{seams}",
+            self.spec,
+            if self.valid { "valid" } else { "INVALID" },
+            if self.broken.is_empty() {
+                String::new()
+            } else {
+                format!(" ({} broken tiles)", self.broken.len())
+            },
+            self.tiles,
+            self.triangles,
+            self.unique_shapes,
+            self.volume,
+            self.tolerance,
+        )
+    }
+}
+
+impl ShellAssembly {
+    /// Check every mapped tile and count the unique shapes.
+    pub fn report(&self) -> ShellReport {
+        use rayon::prelude::*;
+        let broken: Vec<String> = self
+            .tiles
+            .par_iter()
+            .zip(&self.names)
+            .filter(|(t, _)| {
+                let c = t.check();
+                !(c.closed && c.manifold && c.outward && c.components == 1)
+            })
+            .map(|(_, n)| n.clone())
+            .collect();
+        ShellReport {
+            spec: self.shell.to_string(),
+            valid: broken.is_empty() && !self.tiles.is_empty(),
+            tolerance: self.map.tolerance,
+            closed: self.map.closed,
+            tiles: self.tiles.len(),
+            triangles: self.triangle_count(),
+            volume: self.volume(),
+            unique_shapes: self.shape_classes().classes.len(),
+            broken,
+        }
     }
 }
 

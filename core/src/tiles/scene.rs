@@ -12,6 +12,7 @@
 use glam::{DMat3, DMat4, DQuat, DVec3};
 
 use crate::error::{Error, Result};
+use crate::shell::ShellAssembly;
 use crate::tiles::{clearance, Assembly, RigidMap, ShapeClasses, Tile};
 
 /// One unique tile shape: the mesh of its congruence class's prototype, centred.
@@ -118,54 +119,100 @@ impl Scene {
     /// need not be searched again). Errors: [`Error::Geometry`] when `shapes` does not fit
     /// the assembly.
     pub fn plan_with(assembly: &Assembly, shapes: &ShapeClasses) -> Result<Scene> {
-        let mut prototypes = Vec::with_capacity(shapes.classes.len());
-        // For each domain tile: (class, map from the prototype onto it).
-        let mut tile_map: Vec<Option<(usize, RigidMap)>> = vec![None; assembly.tiles.len()];
-        for (k, class) in shapes.classes.iter().enumerate() {
-            let tile = assembly.tiles.get(class.prototype).ok_or_else(|| {
-                Error::Geometry(format!(
-                    "shape class {k} names tile {} which does not exist",
-                    class.prototype
-                ))
-            })?;
-            let centre = tile.centroid();
-            prototypes.push(Prototype {
-                name: format!("shape_{k}"),
-                tile: class.prototype,
-                centre,
-                mesh: tile.translated(-centre),
-                color: palette(k),
-            });
-            for &(member, map) in &class.members {
-                if let Some(slot) = tile_map.get_mut(member) {
-                    *slot = Some((k, map));
-                }
+        let placed: Vec<Placed> = assembly
+            .instances()
+            .iter()
+            .map(|i| Placed {
+                name: assembly.instance_name(i),
+                tile: i.tile,
+                cell: i.cell,
+                translation: i.translation,
+            })
+            .collect();
+        plan_tiles(&assembly.tiles, &placed, shapes, assembly.domain.size.length())
+    }
+
+    /// The stage of a shell: its congruence classes ([`ShellAssembly::shape_classes`]) as
+    /// prototypes (a prototype's `tile` is the index of a placed tile here), every mapped tile
+    /// placed by the rigid motion from its class's prototype. Rows the shell repeats share one
+    /// prototype.
+    pub fn plan_shell(shell: &ShellAssembly) -> Result<Scene> {
+        let placed: Vec<Placed> = shell
+            .names
+            .iter()
+            .zip(&shell.instances)
+            .enumerate()
+            .map(|(k, (name, i))| Placed {
+                name: name.clone(),
+                tile: k,
+                cell: i.cell,
+                translation: DVec3::ZERO,
+            })
+            .collect();
+        let size = shell
+            .tiles
+            .iter()
+            .map(Tile::bounds)
+            .fold(0.0_f64, |m, (lo, hi)| m.max(hi.abs().max(lo.abs()).length()));
+        plan_tiles(&shell.tiles, &placed, &shell.shape_classes(), size)
+    }
+}
+
+/// One tile to place: its name, the mesh it is a copy of (an index into the tiles) moved by
+/// `translation`, and its grid cell.
+struct Placed {
+    name: String,
+    tile: usize,
+    cell: [usize; 2],
+    translation: DVec3,
+}
+
+/// The scene of `tiles` grouped by `shapes`, placed as `placed`; positions snapped to zero
+/// within rounding of `size`.
+fn plan_tiles(tiles: &[Tile], placed: &[Placed], shapes: &ShapeClasses, size: f64) -> Result<Scene> {
+    let mut prototypes = Vec::with_capacity(shapes.classes.len());
+    // For each tile: (class, map from the prototype onto it).
+    let mut tile_map: Vec<Option<(usize, RigidMap)>> = vec![None; tiles.len()];
+    for (k, class) in shapes.classes.iter().enumerate() {
+        let tile = tiles.get(class.prototype).ok_or_else(|| {
+            Error::Geometry(format!("shape class {k} names tile {} which does not exist", class.prototype))
+        })?;
+        let centre = tile.centroid();
+        prototypes.push(Prototype {
+            name: format!("shape_{k}"),
+            tile: class.prototype,
+            centre,
+            mesh: tile.translated(-centre),
+            color: palette(k),
+        });
+        for &(member, map) in &class.members {
+            if let Some(slot) = tile_map.get_mut(member) {
+                *slot = Some((k, map));
             }
         }
-        let mut placements = Vec::with_capacity(assembly.tiles.len() * assembly.grid[0] * assembly.grid[1]);
-        for instance in assembly.instances() {
-            let (k, map) = tile_map[instance.tile].ok_or_else(|| {
-                Error::Geometry(format!("tile {} belongs to no shape class", instance.tile))
-            })?;
-            let (orientation, scale) = decompose(&map.rotation).ok_or_else(|| {
-                Error::Geometry(format!(
-                    "the map of shape class {k} onto tile {} is not a rigid motion",
-                    instance.tile
-                ))
-            })?;
-            let position = map.apply(prototypes[k].centre) + instance.translation;
-            placements.push(Placement {
-                name: assembly.instance_name(&instance),
-                tile: instance.tile,
-                cell: instance.cell,
-                prototype: k,
-                position: snap(position, ROUNDING * assembly.domain.size.length()),
-                orientation,
-                scale,
-            });
-        }
-        Ok(Scene { prototypes, placements })
     }
+    let mut placements = Vec::with_capacity(placed.len());
+    for p in placed {
+        let (k, map) = tile_map
+            .get(p.tile)
+            .copied()
+            .flatten()
+            .ok_or_else(|| Error::Geometry(format!("tile {} belongs to no shape class", p.tile)))?;
+        let (orientation, scale) = decompose(&map.rotation).ok_or_else(|| {
+            Error::Geometry(format!("the map of shape class {k} onto tile {} is not a rigid motion", p.tile))
+        })?;
+        let position = map.apply(prototypes[k].centre) + p.translation;
+        placements.push(Placement {
+            name: p.name.clone(),
+            tile: p.tile,
+            cell: p.cell,
+            prototype: k,
+            position: snap(position, ROUNDING * size),
+            orientation,
+            scale,
+        });
+    }
+    Ok(Scene { prototypes, placements })
 }
 
 impl Scene {

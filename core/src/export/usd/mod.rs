@@ -33,6 +33,7 @@ use serde::{Deserialize, Serialize};
 use super::Format;
 use crate::error::{Error, Result};
 use crate::preset::Recipe;
+use crate::shell::ShellAssembly;
 use crate::tiles::scene::Scene;
 use crate::tiles::Assembly;
 use crate::tiles::Tile;
@@ -198,6 +199,17 @@ pub fn to_bytes(format: Format, assembly: &Assembly, options: &UsdOptions) -> Re
     encode(format, &Content::Assembly { assembly, scene: &scene }, options)
 }
 
+/// The file contents of a shell in `format`: its congruence classes as prototypes (rows
+/// the shell repeats share one), every mapped tile placed, the shell's spec recorded.
+pub fn shell_to_bytes(format: Format, shell: &ShellAssembly, options: &UsdOptions) -> Result<Vec<u8>> {
+    check_options(options)?;
+    if !is_usd(format) {
+        return Err(Error::Input(format!("{format:?} is not a USD format")));
+    }
+    let scene = Scene::plan_shell(shell)?;
+    encode(format, &Content::Shell { shell, scene: &scene }, options)
+}
+
 /// Named meshes (as [`super::write_meshes`] takes them) as a flat USD stage, one Mesh each.
 pub(super) fn write_meshes(path: &Path, format: Format, meshes: &[(String, Tile)]) -> Result<()> {
     let options = UsdOptions { layout: Layout::Flat, ..UsdOptions::default() };
@@ -227,6 +239,8 @@ fn check_options(options: &UsdOptions) -> Result<()> {
 enum Content<'a> {
     /// An assembly with its instancing plan.
     Assembly { assembly: &'a Assembly, scene: &'a Scene },
+    /// A shell with its instancing plan.
+    Shell { shell: &'a ShellAssembly, scene: &'a Scene },
     /// Named meshes without congruence information (always flat).
     Meshes(&'a [(String, Tile)]),
 }

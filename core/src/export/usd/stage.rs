@@ -145,26 +145,12 @@ fn build(content: &Content, options: &UsdOptions) -> Result<LayerBuilder> {
     let world = layer.prim("", "World", Specifier::Def, "Xform")?;
     recipe(&mut layer, &world, content, options)?;
     match content {
-        Content::Assembly { assembly, scene } => match options.layout {
-            Layout::PointInstancer => point_instancer(&mut layer, &world, scene)?,
-            Layout::Instanceable => instanceable(&mut layer, &world, scene)?,
-            Layout::Flat => {
-                let tiles = layer.prim(&world, "Tiles", Specifier::Def, "Xform")?;
-                let placed = assembly.placed_tiles();
-                for (placement, (name, tile)) in scene.placements.iter().zip(&placed) {
-                    let color = scene.prototypes[placement.prototype].color;
-                    let prim = layer.prim(&tiles, name, Specifier::Def, "Mesh")?;
-                    mesh(&mut layer, &prim, tile, color)?;
-                    layer.attr(
-                        &prim,
-                        "tessera:shape",
-                        "int",
-                        Value::Int(index(placement.prototype)?),
-                        CUSTOM,
-                    )?;
-                }
-            }
-        },
+        Content::Assembly { assembly, scene } => {
+            placed(&mut layer, &world, scene, options, || assembly.placed_tiles())?
+        }
+        Content::Shell { shell, scene } => {
+            placed(&mut layer, &world, scene, options, || shell.placed_tiles())?
+        }
         Content::Meshes(meshes) => {
             let tiles = layer.prim(&world, "Tiles", Specifier::Def, "Xform")?;
             for (i, (name, tile)) in meshes.iter().enumerate() {
@@ -182,6 +168,31 @@ fn build(content: &Content, options: &UsdOptions) -> Result<LayerBuilder> {
     ])
 }
 
+/// `/World/Tiles` of an instancing plan in the layout of `options`; the flat layout writes
+/// every placed mesh of `meshes` (in placement order).
+fn placed(
+    layer: &mut LayerBuilder,
+    world: &str,
+    scene: &Scene,
+    options: &UsdOptions,
+    meshes: impl FnOnce() -> Vec<(String, Tile)>,
+) -> Result<()> {
+    match options.layout {
+        Layout::PointInstancer => point_instancer(layer, world, scene),
+        Layout::Instanceable => instanceable(layer, world, scene),
+        Layout::Flat => {
+            let tiles = layer.prim(world, "Tiles", Specifier::Def, "Xform")?;
+            for (placement, (name, tile)) in scene.placements.iter().zip(&meshes()) {
+                let color = scene.prototypes[placement.prototype].color;
+                let prim = layer.prim(&tiles, name, Specifier::Def, "Mesh")?;
+                mesh(layer, &prim, tile, color)?;
+                layer.attr(&prim, "tessera:shape", "int", Value::Int(index(placement.prototype)?), CUSTOM)?;
+            }
+            Ok(())
+        }
+    }
+}
+
 /// The `tessera:*` custom attributes of `/World`: generator, layout, units, grid, clearance
 /// and the recipe (preset and every parameter, or the sites file and its JSON).
 fn recipe(layer: &mut LayerBuilder, world: &str, content: &Content, options: &UsdOptions) -> Result<()> {
@@ -190,6 +201,11 @@ fn recipe(layer: &mut LayerBuilder, world: &str, content: &Content, options: &Us
     layer.attr(world, "tessera:generator", "string", text(&generator), CUSTOM)?;
     layer.attr(world, "tessera:layout", "string", text(options.layout.name()), CUSTOM)?;
     layer.attr(world, "tessera:units", "string", text(options.units.name()), CUSTOM)?;
+    if let Content::Shell { shell, .. } = content {
+        let grid = gf::vec2i(index(shell.grid[0])?, index(shell.grid[1])?);
+        layer.attr(world, "tessera:grid", "int2", Value::Vec2i(grid), CUSTOM)?;
+        layer.attr(world, "tessera:shell", "string", text(&shell.shell.to_string()), CUSTOM)?;
+    }
     if let Content::Assembly { assembly, .. } = content {
         let grid = gf::vec2i(index(assembly.grid[0])?, index(assembly.grid[1])?);
         layer.attr(world, "tessera:grid", "int2", Value::Vec2i(grid), CUSTOM)?;
