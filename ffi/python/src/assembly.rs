@@ -319,6 +319,40 @@ impl Assembly {
         Ok(Interlock(analysis))
     }
 
+    /// The assembly mapped onto a curved shell, `z` along the outward normal, centred on the
+    /// surface: `spec` is `"KIND:key=value,..."` as the CLI's `--shell` (`"cylinder:radius=3,
+    /// turn=full"`, `"sphere:radius=5,angle=60"`, `"saddle:a=4,b=4"`, `"torus:R=4,r=1.5"`), or
+    /// the kind alone with the keys as keyword arguments (`shell("sphere", radius=5,
+    /// angle=60)`; angles in degrees). Raises ShellError naming the key at fault and what fits.
+    #[pyo3(signature = (spec, *, progress = None, cancel = None, threads = None, **keys))]
+    fn shell<'py>(
+        &self,
+        py: Python<'py>,
+        spec: &str,
+        progress: Option<Bound<'py, PyAny>>,
+        cancel: Option<Bound<'py, CancelToken>>,
+        threads: Option<i64>,
+        keys: Option<Bound<'py, PyDict>>,
+    ) -> PyResult<crate::shell::Shell> {
+        let mut text = spec.to_string();
+        if let Some(keys) = keys.filter(|k| !k.is_empty()) {
+            let mut items = Vec::new();
+            for (key, value) in keys.iter() {
+                let key: String = key.extract()?;
+                let value = value.str()?.to_string();
+                items.push(format!("{key}={value}"));
+            }
+            text.push(if text.contains(':') { ',' } else { ':' });
+            text.push_str(&items.join(","));
+        }
+        let shell: tessera_core::shell::Shell = text.parse().map_err(|e| error::to_py(py, e))?;
+        let options = Options::new(py, progress, cancel.as_ref(), threads)?;
+        let core = self.core();
+        let mapped =
+            job::run(py, &options, move |control| tessera_core::shell::map_assembly(&core, &shell, control))?;
+        Ok(crate::shell::Shell::new(mapped, self.origin.clone()))
+    }
+
     /// Every placed tile's surface split into patches for a finite element model, with the
     /// tiles of `fixed` marked (`tessera_core::analysis::surfaces`): per block a dict `name`,
     /// `fixed`, `vertices` (n, 3), `triangles` (m, 3), `patch` (m,) and `patches` (list of

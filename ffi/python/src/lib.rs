@@ -15,6 +15,7 @@ mod interlock;
 mod job;
 mod preset;
 mod scene;
+mod shell;
 
 use std::path::PathBuf;
 
@@ -232,6 +233,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<interlock::Interlock>()?;
     m.add_class::<equilibrium::Equilibrium>()?;
     m.add_class::<equilibrium::Blocks>()?;
+    m.add_class::<shell::Shell>()?;
     m.add_class::<interlock::Witness>()?;
     m.add_class::<interlock::Motion>()?;
     m.add_class::<interlock::Opening>()?;
@@ -268,6 +270,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "TileFreedom",
         "Equilibrium",
         "Blocks",
+        "Shell",
     ];
     all.extend(error::NAMES);
     m.add("__all__", all)?;

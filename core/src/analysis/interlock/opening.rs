@@ -13,6 +13,10 @@ pub(super) fn step_to_boundary(v: &[f64], dv: &[f64]) -> f64 {
 pub(super) const IPM_ITERATIONS: usize = 80;
 /// Relative residual and gap at which the interior-point method stops.
 pub(super) const IPM_TOLERANCE: f64 = 1e-10;
+/// Complementarity below which the method has stalled (no step improves it further).
+const IPM_STALLED: f64 = 1e-16;
+/// Relative dual residual accepted once the method has stalled with the gap closed.
+const IPM_DUAL_FLOOR: f64 = 1e-6;
 
 /// The opening linear program `max Σ (N x)  s.t.  N x >= 0, -1 <= x <= 1`, by a primal-dual
 /// interior-point method (Mehrotra predictor-corrector) on the normal equations: each step
@@ -56,11 +60,17 @@ pub(super) fn opening_lp(rows: &[Row], n: usize) -> Result<(Vec<f64>, f64)> {
         let dual: f64 = -h.iter().zip(&z).map(|(a, b)| a * b).sum::<f64>();
         let rp = r_p.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
         let rd = r_d.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        if rp <= IPM_TOLERANCE
-            && rd <= IPM_TOLERANCE * (1.0 + q_norm)
-            && (primal - dual).abs() <= IPM_TOLERANCE * (1.0 + primal.abs()) * n as f64
-        {
+        let gap_closed =
+            rp <= IPM_TOLERANCE && (primal - dual).abs() <= IPM_TOLERANCE * (1.0 + primal.abs()) * n as f64;
+        // Many nearly parallel contact rows (a curved interface as thousands of small
+        // triangles) leave the dual residual at the accuracy of the normal equations while
+        // the gap closes; once the complementarity has stalled, that residual is accepted.
+        let stalled = mu <= IPM_STALLED && rd <= IPM_DUAL_FLOOR * (1.0 + q_norm);
+        if gap_closed && (rd <= IPM_TOLERANCE * (1.0 + q_norm) || stalled) {
             converged = true;
+            break;
+        }
+        if !mu.is_finite() {
             break;
         }
         let w: Vec<f64> = (0..total).map(|i| z[i] / s[i]).collect();

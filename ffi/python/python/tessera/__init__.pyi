@@ -676,6 +676,74 @@ class Blocks:
         """Rigid-block equilibrium with the named blocks held (see
         `Assembly.equilibrium`)."""
 
+class Shell:
+    """An assembly mapped onto a curved shell (`Assembly.shell`): one closed mesh per placed
+    tile, `z` along the base surface's outward normal, conforming across every interface and
+    closed seam, every point within `tolerance` of the mapped exact tile."""
+
+    @property
+    def spec(self) -> str:
+        """The spec, as `Assembly.shell` reads it back (`"sphere:radius=5,angle=60"`)."""
+    @property
+    def kind(self) -> Literal["cylinder", "sphere", "saddle", "torus"]:
+        """The surface kind."""
+    @property
+    def tolerance(self) -> float:
+        """Largest distance of a mesh point from the mapped exact tile."""
+    @property
+    def closed(self) -> tuple[bool, bool]:
+        """Per grid axis (x, y): whether the grid closes on itself across a seam."""
+    @property
+    def grid(self) -> tuple[int, int]:
+        """`(nx, ny)` of the flat assembly."""
+    @property
+    def names(self) -> list[str]:
+        """Names of the mapped tiles (`tile_<i>_<gx>_<gy>`)."""
+    @property
+    def cells(self) -> list[tuple[int, tuple[int, int]]]:
+        """Per mapped tile: its tile index in the domain and its grid cell."""
+    @property
+    def volume(self) -> float:
+        """Total volume of the mapped tiles."""
+    @property
+    def triangle_count(self) -> int:
+        """Triangles of all mapped tiles."""
+    def __len__(self) -> int: ...
+    def mesh(self, index: int | str) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]:
+        """Mapped tile `index` (or its name) as read-only `(vertices (n, 3), triangles (m, 3))`,
+        counter-clockwise seen from outside. `UnknownTileError` for a name that is none."""
+    def report(self) -> dict[str, Any]:
+        """The checks of the mapped tiles (the `shell` entry of the CLI's report): `spec`,
+        `valid`, `tolerance`, `closed`, `tiles`, `triangles`, `volume`, `unique_shapes`,
+        `broken`."""
+    def scene(self) -> Scene:
+        """The placement plan: one centred prototype per unique mapped shape (rows the shell
+        repeats share one) and per mapped tile the rigid motion onto it."""
+    def blocks(self) -> Blocks:
+        """The mapped tiles as blocks for the analyses; their frames are `"ring"` (none along a
+        closed seam), `"boundary"`, `"rim"` (the tiles the shell stands on) or names."""
+    def interlock(
+        self,
+        *,
+        fixed: Literal["ring", "boundary", "rim"] | Sequence[str] | None = None,
+        single: bool = True,
+        progress: Progress | None = None,
+        cancel: CancelToken | None = None,
+        threads: int | None = None,
+    ) -> Interlock:
+        """Whether the mapped tiles interlock with `fixed` held (default `"rim"`: a dome's or
+        a vault's springing)."""
+    def export(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        clearance: float | None = None,
+        usd_layout: Literal["instancer", "instanceable", "flat"] | None = None,
+        units: Literal["mm", "cm", "m", "in", "ft"] | None = None,
+    ) -> None:
+        """Write every mapped tile to `path` (format by extension), atomically; USD gets one
+        prototype per unique mapped shape and records the spec as `tessera:shell`."""
+
 class Interlock:
     """The verdict of `Assembly.interlock` and its evidence (rigid blocks, first order)."""
 
@@ -798,6 +866,24 @@ class Assembly:
         test every free tile on its own. Runs with the GIL released, progress and cancel as
         `generate`. Errors: `NoTilesError`, `NoFixedTileError`, `NoFreeTileError`,
         `NoContactError`, `UnknownTileError` (all `InterlockError`, an `InputError`)."""
+    def shell(
+        self,
+        spec: str,
+        *,
+        progress: Progress | None = None,
+        cancel: CancelToken | None = None,
+        threads: int | None = None,
+        **keys: float | str,
+    ) -> Shell:
+        """The assembly mapped onto a curved shell, `z` along the outward normal, centred on
+        the surface. `spec` is `"KIND:key=value,..."` as the CLI's `--shell`
+        (`"cylinder:radius=3,turn=full"`, `"cylinder:radius=3,angle=120,length=8"`,
+        `"sphere:radius=5,angle=60[,top=10][,sweep=180]"`, `"saddle:a=4,b=4"`,
+        `"torus:R=4,r=1.5"`; angles in degrees; `tolerance=` on any), or the kind alone with the
+        keys as keyword arguments (`shell("sphere", radius=5, angle=60)`). A full turn joins
+        the grid to itself when it fits the circumference within 10 %. `ShellError` (with
+        `kind`, `key`) names what is wrong and what would fit: the counts that close a seam, the
+        rows below the pole, the thickness that does not fold."""
     def surfaces(
         self, *, fixed: Literal["ring", "boundary"] | Sequence[str] = "ring"
     ) -> list[dict[str, Any]]:

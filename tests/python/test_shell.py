@@ -1,0 +1,125 @@
+"""`Assembly.shell`: an assembly mapped onto a curved shell from Python. The checks are
+computed here with numpy: every mapped tile closed and outward, its points inside the
+spherical shell it was mapped into, the placement plan reproducing every mapped tile from
+its prototype, the exports read back (OBJ by hand, USD with pxr), the analyses and the
+named errors."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tessera
+
+
+@pytest.fixture(scope="module")
+def dome() -> tessera.Shell:
+    a = tessera.generate("pa2d", grid=(9, 2))
+    return a.shell("sphere", radius=3.8, angle=80, tolerance=0.02)
+
+
+def signed_volume(v: np.ndarray, t: np.ndarray) -> float:
+    a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def closed(t: np.ndarray) -> bool:
+    """Every directed edge once and its reverse once."""
+    edges = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    directed = {tuple(e) for e in edges.tolist()}
+    return len(directed) == len(edges) and all((b, a) in directed for a, b in directed)
+
+
+def test_a_dome_is_closed_tiles_inside_its_spherical_shell(dome: tessera.Shell) -> None:
+    assert len(dome) == 72 and dome.kind == "sphere" and dome.closed == (True, False)
+    assert dome.spec == "sphere:radius=3.8,angle=80,tolerance=0.02"
+    total = 0.0
+    for i in range(len(dome)):
+        v, t = dome.mesh(i)
+        assert not v.flags.writeable
+        assert closed(t), dome.names[i]
+        vol = signed_volume(v, t)
+        assert vol > 0, dome.names[i]
+        total += vol
+        # Inside the spherical shell of mid-radius 3.8 and thickness 1; below the rim by at
+        # most a domain's height (tiles of the first row reach past the grid's outline).
+        r = np.linalg.norm(v, axis=1)
+        assert r.min() >= 3.3 - 1e-9 and r.max() <= 4.3 + 1e-9, dome.names[i]
+        polar = np.degrees(np.arccos(v[:, 2] / r))
+        assert polar.max() <= 80 + np.degrees(2.0 / 3.8) + 1e-6
+    assert total == pytest.approx(dome.volume, rel=1e-9)
+    report = dome.report()
+    assert report["valid"] and report["tiles"] == 72 and report["broken"] == []
+    assert dome.mesh("tile_0_0_0")[0].shape == dome.mesh(0)[0].shape
+    with pytest.raises(tessera.UnknownTileError):
+        dome.mesh("tile_99")
+
+
+def test_the_spec_and_keywords_give_the_same_shell(dome: tessera.Shell) -> None:
+    a = tessera.generate("pa2d", grid=(9, 2))
+    again = a.shell("sphere:radius=3.8,angle=80,tolerance=0.02")
+    assert again.names == dome.names
+    for i in (0, 40, 71):
+        assert np.array_equal(again.mesh(i)[0], dome.mesh(i)[0])
+
+
+def test_the_scene_places_every_tile_from_one_prototype_per_ring(dome: tessera.Shell) -> None:
+    scene = dome.scene()
+    assert len(scene.prototypes) == dome.report()["unique_shapes"]
+    # One shape per tile of the domain and ring of cells at most (4 tiles, 2 rows).
+    assert len(scene.prototypes) <= 8
+    for k, placement in enumerate(scene.placements):
+        proto = scene.prototypes[placement.shape]
+        local = proto.mirrored_vertices if placement.mirror else proto.vertices
+        m = placement.matrix
+        placed = local @ m[:3, :3].T + m[:3, 3]
+        v, _ = dome.mesh(k)
+        assert placed.shape == v.shape
+        # Every placed point on a vertex of the mapped tile (nearest, by broadcasting).
+        d = np.linalg.norm(placed[:, None, :] - v[None, :, :], axis=2).min(axis=1)
+        assert d.max() < 1e-6, (placement.name, d.max())
+
+
+def test_the_dome_held_at_its_rim_interlocks(dome: tessera.Shell) -> None:
+    result = dome.interlock(single=False)
+    assert result.interlocked
+    assert len(result.fixed) == 9 and all(n.endswith("_0") for n in result.fixed)
+    blocks = dome.blocks()
+    assert blocks.names == dome.names
+    loose = blocks.interlock(fixed=[result.fixed[0]], single=False)
+    assert not loose.interlocked and loose.witness is not None
+
+
+def test_exports_read_back(dome: tessera.Shell, tmp_path: Path) -> None:
+    obj = tmp_path / "dome.obj"
+    dome.export(obj)
+    objects = [line.split()[1] for line in obj.read_text().splitlines() if line.startswith("o ")]
+    assert objects == dome.names
+    if tessera.usd_available():
+        from pxr import Usd, UsdGeom
+
+        usda = tmp_path / "dome.usda"
+        dome.export(usda, units="m")
+        stage = Usd.Stage.Open(str(usda))
+        world = stage.GetPrimAtPath("/World")
+        assert world.GetAttribute("tessera:shell").Get() == dome.spec
+        assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0
+        instancer = UsdGeom.PointInstancer(stage.GetPrimAtPath("/World/Tiles"))
+        assert len(instancer.GetProtoIndicesAttr().Get()) == 72
+        assert len(instancer.GetPrototypesRel().GetTargets()) == dome.report()["unique_shapes"]
+
+
+def test_bad_specs_are_named_shell_errors() -> None:
+    a = tessera.generate("pa2d", grid=(4, 2))
+    with pytest.raises(tessera.ShellError, match="nx = 9..10 fit") as info:
+        a.shell("cylinder", radius=3, turn="full")
+    assert info.value.kind == "cylinder" and info.value.key == "grid"
+    with pytest.raises(tessera.ShellError, match="unknown kind") as info:
+        a.shell("cone")
+    assert info.value.key == "kind"
+    with pytest.raises(tessera.ShellError, match="pole"):
+        a.shell("sphere:radius=3,angle=60")
+    token = tessera.CancelToken()
+    token.cancel()
+    with pytest.raises(tessera.CancelledError):
+        a.shell("cylinder", radius=2, cancel=token)
