@@ -67,6 +67,13 @@ class Plan:
     shape_of: list[int] = field(default_factory=list)
     seconds: float = 0.0
     timings: dict[str, float] = field(default_factory=dict)
+    # The assembly mapped onto the recipe's shell (`tessera.Shell`), None when flat: what the
+    # tiles show, what the analyses and the exporters use.
+    shell: Any = None
+
+    def shown(self) -> Any:
+        """What the tiles in the scene are: the shell when there is one, else the assembly."""
+        return self.shell if self.shell is not None else self.assembly
 
 
 # ----------------------------------------------------------------------------- kernel
@@ -102,11 +109,24 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
     mesh per unique shape and one for its mirror image (the kernel's convention: reflected in
     the local plane z = 0), each tile placed by a proper rigid motion."""
     start = time.perf_counter()
+    import tessera
+
     assembly = kernel_call(props, progress)
-    kernel_done = time.perf_counter()
     report = assembly.report()
     gap = decimal_value(props.clearance) if props.clearance > 0.0 else 0.0
-    plan_scene = assembly.scene(clearance=gap)
+    spec = props.shell_spec()
+    shell = None
+    if spec is not None:
+        if gap > 0.0:
+            raise tessera.InputError(
+                "clearance is not shown on a shell: set it to 0 here and give it to Export (which shrinks each mapped tile)"
+            )
+        shell = assembly.shell(spec, progress=progress)
+        report["shell"] = shell.report()
+        plan_scene = shell.scene()
+    else:
+        plan_scene = assembly.scene(clearance=gap)
+    kernel_done = time.perf_counter()
     if gap > 0.0:
         report["clearance"] = gap
     prototypes = plan_scene.prototypes
@@ -126,9 +146,10 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
         report=report,
         meshes=meshes,
         placements=placements,
-        shape_of=list(assembly.shape_of()),
+        shape_of=[p.shape for p in plan_scene.placements] if shell is not None else list(assembly.shape_of()),
         seconds=end - start,
         timings={"kernel": kernel_done - start, "analysis": end - kernel_done},
+        shell=shell,
     )
 
 
@@ -324,6 +345,7 @@ def recipe_key(props: Any) -> str:
             props.tolerance,
             props.layers,
             props.hermite,
+            props.shell_spec(),
         ],
         sort_keys=True,
     )

@@ -66,7 +66,9 @@ def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -
     plan = assembly.current_plan(root, progress)
     state = root.tessera.equilibrium
     loads = loads_of(root, plan.assembly)
-    result = plan.assembly.equilibrium(
+    # A shell's tiles keep the flat assembly's names: loads and frame carry over.
+    target = plan.shell.blocks() if plan.shell is not None else plan.assembly
+    result = target.equilibrium(
         fixed=state.fixed.lower(),
         friction=scene.decimal_value(state.friction),
         density=scene.decimal_value(state.density),

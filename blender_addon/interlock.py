@@ -63,7 +63,8 @@ def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -
     frame setting; raises `tessera.TesseraError` without touching the scene."""
     plan = assembly.current_plan(root, progress)
     fixed = root.tessera.interlock.fixed.lower()
-    return plan.assembly, plan.assembly.interlock(fixed=fixed, single=True, progress=progress)
+    # Tile objects are found by the flat assembly's instances; a shell's tiles keep their names.
+    return plan.assembly, plan.shown().interlock(fixed=fixed, single=True, progress=progress)
 
 
 def apply(root: bpy.types.Object, kernel: Any, result: Any, seconds: float) -> None:

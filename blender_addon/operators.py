@@ -281,7 +281,7 @@ class TESSERA_OT_export(Operator, ExportHelper):
                 plan = assembly.current_plan(root, progress)
                 progress(0.5)
                 usd = {"usd_layout": self.usd_layout, "units": self.units} if self.file_format in _USD else {}
-                plan.assembly.export(path, clearance=gap if gap > 0.0 else None, **usd)
+                plan.shown().export(path, clearance=gap if gap > 0.0 else None, **usd)
         except tessera.TesseraError as e:
             self.report({"ERROR"}, scene.error_text(e))
             return {"CANCELLED"}

@@ -130,6 +130,7 @@ class TesseraInterlock(PropertyGroup):
         items=[
             ("RING", "Ring of Cells", "Every tile of the outer ring of grid cells"),
             ("BOUNDARY", "Boundary Tiles", "Every tile with a face on the outline of the assembly"),
+            ("RIM", "Rim", "The tiles the assembly stands on: a dome's or vault's springing"),
         ],
         default="RING",
     )
@@ -295,6 +296,7 @@ class TesseraEquilibrium(PropertyGroup):
         items=[
             ("RING", "Ring of Cells", "Every tile of the outer ring of grid cells"),
             ("BOUNDARY", "Boundary Tiles", "Every tile with a face on the outline of the assembly"),
+            ("RIM", "Rim", "The tiles the assembly stands on: a dome's or vault's springing"),
         ],
         default="RING",
     )
@@ -533,6 +535,67 @@ class TesseraObject(PropertyGroup):
         update=_on_recipe_change,
     )
 
+    # A curved shell the flat assembly is mapped onto (kernel: tessera.Assembly.shell).
+    shell_kind: EnumProperty(  # type: ignore[valid-type]
+        name="Shell",
+        description="Map the flat assembly onto a curved shell, z along the outward normal",
+        items=[
+            ("NONE", "Flat", "The flat assembly"),
+            ("CYLINDER", "Cylinder", "Around a cylinder about the y axis: an arch or barrel vault, or a full turn"),
+            ("SPHERE", "Dome", "A spherical band about the z axis from the rim up to an oculus"),
+            ("SADDLE", "Saddle", "A hyperbolic paraboloid over the grid"),
+            ("TORUS", "Torus", "A torus about the z axis, closed in both directions"),
+        ],
+        default="NONE",
+        update=_on_recipe_change,
+    )
+    shell_radius: FloatProperty(  # type: ignore[valid-type]
+        name="Radius", description="Radius of the mid-surface", default=5.0, min=1e-6,
+        subtype="DISTANCE", update=_on_recipe_change,
+    )
+    shell_full: BoolProperty(  # type: ignore[valid-type]
+        name="Full Turn", description="A whole turn, joined across its seam (the grid must fit it)",
+        default=False, update=_on_recipe_change,
+    )
+    shell_angle: FloatProperty(  # type: ignore[valid-type]
+        name="Arc", description="The cylinder's arc (0: the arc whose length is the grid's width)",
+        default=0.0, min=0.0, max=6.283185307179586, subtype="ANGLE", update=_on_recipe_change,
+    )
+    shell_length: FloatProperty(  # type: ignore[valid-type]
+        name="Length", description="Length along the cylinder's axis (0: the grid's height)",
+        default=0.0, min=0.0, subtype="DISTANCE", update=_on_recipe_change,
+    )
+    shell_rim: FloatProperty(  # type: ignore[valid-type]
+        name="Rim", description="Polar angle of the dome's rim, from the pole",
+        default=1.0471975511965976, min=1e-3, max=3.141592653589793, subtype="ANGLE", update=_on_recipe_change,
+    )
+    shell_top: FloatProperty(  # type: ignore[valid-type]
+        name="Oculus", description="Polar angle of the dome's oculus (0: the meridian is as long as the grid is high)",
+        default=0.0, min=0.0, max=3.141592653589793, subtype="ANGLE", update=_on_recipe_change,
+    )
+    shell_a: FloatProperty(  # type: ignore[valid-type]
+        name="a", description="The saddle's radius of curvature along x at its centre",
+        default=10.0, subtype="DISTANCE", update=_on_recipe_change,
+    )
+    shell_b: FloatProperty(  # type: ignore[valid-type]
+        name="b", description="The saddle's radius of curvature along y at its centre",
+        default=10.0, subtype="DISTANCE", update=_on_recipe_change,
+    )
+    shell_major: FloatProperty(  # type: ignore[valid-type]
+        name="R", description="Radius of the torus's centre circle", default=5.0, min=1e-6,
+        subtype="DISTANCE", update=_on_recipe_change,
+    )
+    shell_minor: FloatProperty(  # type: ignore[valid-type]
+        name="r", description="Radius of the torus's tube", default=1.5, min=1e-6,
+        subtype="DISTANCE", update=_on_recipe_change,
+    )
+    shell_tolerance: FloatProperty(  # type: ignore[valid-type]
+        name="Shell Tolerance",
+        description="Largest distance of a mesh point from the mapped exact tile (0: 1e-3 of the "
+        "smallest radius of curvature)",
+        default=0.0, min=0.0, soft_max=0.1, precision=5, step=0.01, update=_on_recipe_change,
+    )
+
     # The last build: its report, or why it failed (the tiles then stay as they were).
     error: StringProperty(name="Error")  # type: ignore[valid-type]
     report: PointerProperty(type=TesseraReport)  # type: ignore[valid-type]
@@ -564,6 +627,34 @@ class TesseraObject(PropertyGroup):
     def preset_params(self) -> PropertyGroup | None:
         """The parameter group of the selected preset (None if it is not registered)."""
         return getattr(self.params, preset_id(self.preset), None)
+
+    def shell_spec(self) -> str | None:
+        """The kernel's shell spec of the recipe (`Assembly.shell`), None when flat."""
+        kind = self.shell_kind
+        if kind == "NONE":
+            return None
+        deg = math.degrees
+        keys: list[str] = []
+        if kind == "CYLINDER":
+            keys.append(f"radius={decimal_value(self.shell_radius)!r}")
+            if self.shell_full:
+                keys.append("turn=full")
+            elif self.shell_angle > 0.0:
+                keys.append(f"angle={deg(self.shell_angle)!r}")
+            if self.shell_length > 0.0:
+                keys.append(f"length={decimal_value(self.shell_length)!r}")
+        elif kind == "SPHERE":
+            keys.append(f"radius={decimal_value(self.shell_radius)!r}")
+            keys.append(f"angle={deg(self.shell_rim)!r}")
+            if self.shell_top > 0.0:
+                keys.append(f"top={deg(self.shell_top)!r}")
+        elif kind == "SADDLE":
+            keys += [f"a={decimal_value(self.shell_a)!r}", f"b={decimal_value(self.shell_b)!r}"]
+        else:
+            keys += [f"R={decimal_value(self.shell_major)!r}", f"r={decimal_value(self.shell_minor)!r}"]
+        if self.shell_tolerance > 0.0:
+            keys.append(f"tolerance={decimal_value(self.shell_tolerance)!r}")
+        return f"{kind.lower()}:{','.join(keys)}"
 
     def param_values(self) -> dict[str, float]:
         """The selected preset's parameters as the kernel takes them."""

@@ -78,6 +78,11 @@ class Job:
 
         self.root_name = root.name
         plan = assembly.current_plan(root)
+        if plan.shell is not None:
+            raise tessera.InputError(
+                "Analyse Stress meshes flat assemblies only: set Shell to Flat (the kernel's shell meshes "
+                "can be analysed from Python through Shell.blocks().surfaces())"
+            )
         self.kernel = plan.assembly
         state = root.tessera.stress
         self.tile = loaded_tile(root, self.kernel)

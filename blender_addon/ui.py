@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import textwrap
+from typing import Any
 
 import bpy
 from bpy.types import Menu, Panel, UILayout
@@ -51,6 +52,31 @@ class _SidebarPanel:
     bl_category = "Tessera"
 
 
+def _draw_shell(layout: bpy.types.UILayout, props: Any) -> None:
+    """The shell the flat assembly is mapped onto, with the keys of its kind."""
+    col = layout.column(align=True)
+    col.prop(props, "shell_kind")
+    kind = props.shell_kind
+    if kind == "CYLINDER":
+        col.prop(props, "shell_radius")
+        col.prop(props, "shell_full")
+        if not props.shell_full:
+            col.prop(props, "shell_angle")
+        col.prop(props, "shell_length")
+    elif kind == "SPHERE":
+        col.prop(props, "shell_radius")
+        col.prop(props, "shell_rim")
+        col.prop(props, "shell_top")
+    elif kind == "SADDLE":
+        col.prop(props, "shell_a")
+        col.prop(props, "shell_b")
+    elif kind == "TORUS":
+        col.prop(props, "shell_major")
+        col.prop(props, "shell_minor")
+    if kind != "NONE":
+        col.prop(props, "shell_tolerance")
+
+
 class VIEW3D_PT_tessera(_SidebarPanel, Panel):
     """The recipe of the active assembly: source, preset parameters, grid, clearance"""
 
@@ -96,6 +122,7 @@ class VIEW3D_PT_tessera(_SidebarPanel, Panel):
         col = layout.column(align=True)
         col.prop(props, "grid")
         col.prop(props, "clearance")
+        _draw_shell(layout, props)
         layout.prop(props, "placement")
         layout.prop(props, "colour_by")
         if props.error:

@@ -485,6 +485,7 @@ fn shell_errors_name_what_fits() {
     }
     // The spec reads back as written.
     let s: Shell = "sphere:radius=6,angle=70,top=20,tolerance=0.01".parse().expect("spec");
+    assert_eq!(s.to_string(), "sphere:radius=6,angle=70,top=20,tolerance=0.01");
     assert_eq!(s.to_string().parse::<Shell>().expect("round trip"), s);
 }
 

@@ -193,7 +193,16 @@ impl FromStr for Shell {
 impl fmt::Display for Shell {
     /// The spec that [`Shell::from_str`] reads back.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let deg = |r: f64| r.to_degrees();
+        // Degrees as written: the radians round-trip within 1e-9 of a degree.
+        let deg = |r: f64| {
+            let d = r.to_degrees();
+            let rounded = (d * 1e9).round() / 1e9;
+            if (rounded - d).abs() <= 1e-9 * d.abs().max(1.0) {
+                rounded
+            } else {
+                d
+            }
+        };
         match &self.kind {
             ShellKind::Cylinder { radius, angle, full, length } => {
                 write!(f, "cylinder:radius={radius}")?;

@@ -20,6 +20,7 @@ use serde::Serialize;
 use crate::error::{Error, Result};
 use crate::geom::Weld;
 use crate::job::Control;
+use crate::tiles::scene::{plan_tiles, Placed, Scene};
 use crate::tiles::{Assembly, Instance, Neighbor, ShapeClasses, Tile, CONGRUENCE_TOLERANCE, MAX_TRIANGLES};
 pub use map::{Shell, ShellKind, ShellMap, MAX_SEAM_STRETCH};
 
@@ -86,6 +87,33 @@ impl ShellAssembly {
             at[a] = g as usize;
         }
         Some((at[1] * self.grid[0] + at[0]) * self.tiles_per_domain + id)
+    }
+
+    /// The placement plan of the stage and the hosts: the congruence classes of the mapped
+    /// tiles as prototypes (a prototype's `tile` is the index of a mapped tile here; a
+    /// placement's `tile` is its tile in the domain, as for a flat assembly), every
+    /// mapped tile placed by the rigid motion from its class's prototype. Rows the shell
+    /// repeats share one prototype.
+    pub fn scene(&self) -> Result<Scene> {
+        let placed: Vec<Placed> = self
+            .names
+            .iter()
+            .zip(&self.instances)
+            .enumerate()
+            .map(|(k, (name, i))| Placed {
+                name: name.clone(),
+                mesh: k,
+                tile: i.tile,
+                cell: i.cell,
+                translation: DVec3::ZERO,
+            })
+            .collect();
+        let size = self
+            .tiles
+            .iter()
+            .map(Tile::bounds)
+            .fold(0.0_f64, |m, (lo, hi)| m.max(hi.abs().max(lo.abs()).length()));
+        plan_tiles(&self.tiles, &placed, &self.shape_classes(), size)
     }
 
     /// Congruence classes of the mapped tiles (mirror images included), within
@@ -180,6 +208,30 @@ impl ShellAssembly {
     }
 }
 
+/// A triangle up to the periods the shell repeats by: its corners' canonical points in
+/// sorted order and the offsets of the second and third from the first.
+type TriKey = ([u32; 3], [[i32; 2]; 2]);
+
+/// The class of triangle `t`, the offset of its first sorted corner, and whether sorting
+/// reversed its orientation.
+fn tri_key(t: [Inst; 3]) -> (TriKey, [i32; 2], bool) {
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&i, &j| (t[i].0, t[i].1).cmp(&(t[j].0, t[j].1)));
+    // An odd permutation of the corners reverses the orientation.
+    let flipped = matches!(order, [0, 2, 1] | [2, 1, 0] | [1, 0, 2]);
+    let [a, b, c] = order.map(|i| t[i]);
+    let rel = |p: Inst| [p.1[0] - a.1[0], p.1[1] - a.1[1]];
+    (([a.0, b.0, c.0], [rel(b), rel(c)]), a.1, flipped)
+}
+
+fn budget_error(shell: &Shell, grid: [usize; 2], requested: u64) -> Error {
+    Error::Budget {
+        what: format!("triangles of the {} shell over grid {}x{}", shell.kind.name(), grid[0], grid[1]),
+        requested,
+        limit: MAX_TRIANGLES,
+    }
+}
+
 /// Map every placed tile of `assembly` onto `shell` (see the module documentation).
 ///
 /// Errors: [`Error::Shell`] from [`ShellMap::new`]; [`Error::Budget`] when the refined
@@ -232,13 +284,50 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
         })
         .collect();
     let mut refiner = Refiner::new(&map, std::mem::take(&mut weld.positions));
+    // Phase 1 (in order, one refinement per triangle class): the sub-triangles of every
+    // distinct placed triangle up to the periods the shell repeats by, in the canonical
+    // orientation of its sorted corners, corners relative to the first.
+    let mut patterns: Vec<Vec<[Inst; 3]>> = Vec::new();
+    let mut class_of: HashMap<TriKey, u32> = HashMap::default();
+    let mut uses: Vec<u64> = Vec::new();
+    // Per placed tile and triangle: (pattern, offset of its first sorted corner, flipped).
+    let mut placed_tris: Vec<Vec<(u32, [i32; 2], bool)>> = Vec::with_capacity(instances.len());
     let budget = MAX_TRIANGLES as usize;
-    let mut total = 0usize;
-    // The mapped point of every placed point (a closed seam wraps its periods), computed
-    // once so that every tile holding it gets the same coordinates.
-    let mut mapped: HashMap<Inst, DVec3> = HashMap::default();
-    // Periods of `ident` per turn of a closed seam: nx (or ny) where the shell repeats per
-    // domain, 1 where only the whole grid closes.
+    let mut pieces: Vec<[Inst; 3]> = Vec::new();
+    for (n, inst) in instances.iter().enumerate() {
+        control.checkpoint(0.5 * n as f64 / instances.len() as f64)?;
+        let flat = &assembly.tiles[inst.tile];
+        let mut own = Vec::with_capacity(flat.triangles.len());
+        for t in &flat.triangles {
+            let corners = t.map(|i| placed[n][i as usize]);
+            let (key, anchor, flipped) = tri_key(corners);
+            let class = match class_of.get(&key) {
+                Some(&c) => c,
+                None => {
+                    pieces.clear();
+                    let canonical = [(key.0[0], [0, 0]), (key.0[1], key.1[0]), (key.0[2], key.1[1])];
+                    if !refiner.refine(canonical, &mut pieces, budget) {
+                        return Err(budget_error(shell, assembly.grid, pieces.len() as u64));
+                    }
+                    let c = patterns.len() as u32;
+                    patterns.push(pieces.clone());
+                    uses.push(0);
+                    class_of.insert(key, c);
+                    c
+                }
+            };
+            uses[class as usize] += 1;
+            own.push((class, anchor, flipped));
+        }
+        placed_tris.push(own);
+    }
+    let total: u64 = patterns.iter().zip(&uses).map(|(p, &u)| p.len() as u64 * u).sum();
+    if total > MAX_TRIANGLES {
+        return Err(budget_error(shell, assembly.grid, total));
+    }
+    // Phase 2 (per tile, in parallel): instantiate the patterns. A mapped point is a pure
+    // function of its placed identity (a closed seam wraps its periods), so every tile holding
+    // it computes the same coordinates and the tiles stay conforming.
     let turn = [0, 1].map(|a| if map.invariant[a] { assembly.grid[a] as i32 } else { 1 });
     let wrap = |(id, k): Inst| -> Inst {
         let mut k = k;
@@ -249,44 +338,37 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
         }
         (id, k)
     };
-    let mut tiles = Vec::with_capacity(instances.len());
-    let mut pieces: Vec<[Inst; 3]> = Vec::new();
-    for (n, inst) in instances.iter().enumerate() {
-        control.checkpoint(n as f64 / instances.len() as f64)?;
-        let flat = &assembly.tiles[inst.tile];
-        let mut out = Tile::default();
-        let mut local: HashMap<Inst, u32> = HashMap::default();
-        for (t, &neighbor) in flat.triangles.iter().zip(&flat.neighbors) {
-            pieces.clear();
-            let corners = t.map(|i| placed[n][i as usize]);
-            if !refiner.refine(corners, &mut pieces, budget.saturating_sub(total)) {
-                return Err(Error::Budget {
-                    what: format!(
-                        "triangles of the {} shell over grid {}x{}",
-                        shell.kind.name(),
-                        assembly.grid[0],
-                        assembly.grid[1]
-                    ),
-                    requested: (total + pieces.len()) as u64,
-                    limit: MAX_TRIANGLES,
-                });
-            }
-            total += pieces.len();
-            for piece in &pieces {
-                let tri = piece.map(|p| {
-                    let key = wrap(p);
-                    *local.entry(key).or_insert_with(|| {
-                        let point = *mapped.entry(key).or_insert_with(|| map.point(refiner.position(p)));
-                        out.vertices.push(point);
-                        (out.vertices.len() - 1) as u32
-                    })
-                });
-                out.triangles.push(tri);
-                out.neighbors.push(neighbor);
-            }
-        }
-        tiles.push(out);
-    }
+    let refiner = &refiner;
+    let map_ref = &map;
+    let tiles: Vec<Tile> = {
+        use rayon::prelude::*;
+        placed_tris
+            .par_iter()
+            .zip(&instances)
+            .map(|(own, inst)| {
+                let flat = &assembly.tiles[inst.tile];
+                let mut out = Tile::default();
+                let mut local: HashMap<Inst, u32> = HashMap::default();
+                for (&(class, anchor, flipped), &neighbor) in own.iter().zip(&flat.neighbors) {
+                    for piece in &patterns[class as usize] {
+                        let mut tri = piece.map(|(id, k)| {
+                            let key = wrap((id, [k[0] + anchor[0], k[1] + anchor[1]]));
+                            *local.entry(key).or_insert_with(|| {
+                                out.vertices.push(map_ref.point(refiner.position(key)));
+                                (out.vertices.len() - 1) as u32
+                            })
+                        });
+                        if flipped {
+                            tri.swap(1, 2);
+                        }
+                        out.triangles.push(tri);
+                        out.neighbors.push(neighbor);
+                    }
+                }
+                out
+            })
+            .collect()
+    };
     control.report(1.0);
     let names = instances.iter().map(|i| assembly.instance_name(i)).collect();
     Ok(ShellAssembly {

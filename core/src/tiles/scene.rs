@@ -12,7 +12,6 @@
 use glam::{DMat3, DMat4, DQuat, DVec3};
 
 use crate::error::{Error, Result};
-use crate::shell::ShellAssembly;
 use crate::tiles::{clearance, Assembly, RigidMap, ShapeClasses, Tile};
 
 /// One unique tile shape: the mesh of its congruence class's prototype, centred.
@@ -124,6 +123,7 @@ impl Scene {
             .iter()
             .map(|i| Placed {
                 name: assembly.instance_name(i),
+                mesh: i.tile,
                 tile: i.tile,
                 cell: i.cell,
                 translation: i.translation,
@@ -131,45 +131,26 @@ impl Scene {
             .collect();
         plan_tiles(&assembly.tiles, &placed, shapes, assembly.domain.size.length())
     }
-
-    /// The stage of a shell: its congruence classes ([`ShellAssembly::shape_classes`]) as
-    /// prototypes (a prototype's `tile` is the index of a placed tile here), every mapped tile
-    /// placed by the rigid motion from its class's prototype. Rows the shell repeats share one
-    /// prototype.
-    pub fn plan_shell(shell: &ShellAssembly) -> Result<Scene> {
-        let placed: Vec<Placed> = shell
-            .names
-            .iter()
-            .zip(&shell.instances)
-            .enumerate()
-            .map(|(k, (name, i))| Placed {
-                name: name.clone(),
-                tile: k,
-                cell: i.cell,
-                translation: DVec3::ZERO,
-            })
-            .collect();
-        let size = shell
-            .tiles
-            .iter()
-            .map(Tile::bounds)
-            .fold(0.0_f64, |m, (lo, hi)| m.max(hi.abs().max(lo.abs()).length()));
-        plan_tiles(&shell.tiles, &placed, &shell.shape_classes(), size)
-    }
 }
 
 /// One tile to place: its name, the mesh it is a copy of (an index into the tiles) moved by
-/// `translation`, and its grid cell.
-struct Placed {
-    name: String,
-    tile: usize,
-    cell: [usize; 2],
-    translation: DVec3,
+/// `translation`, its tile in the domain and its grid cell.
+pub(crate) struct Placed {
+    pub(crate) name: String,
+    pub(crate) mesh: usize,
+    pub(crate) tile: usize,
+    pub(crate) cell: [usize; 2],
+    pub(crate) translation: DVec3,
 }
 
 /// The scene of `tiles` grouped by `shapes`, placed as `placed`; positions snapped to zero
 /// within rounding of `size`.
-fn plan_tiles(tiles: &[Tile], placed: &[Placed], shapes: &ShapeClasses, size: f64) -> Result<Scene> {
+pub(crate) fn plan_tiles(
+    tiles: &[Tile],
+    placed: &[Placed],
+    shapes: &ShapeClasses,
+    size: f64,
+) -> Result<Scene> {
     let mut prototypes = Vec::with_capacity(shapes.classes.len());
     // For each tile: (class, map from the prototype onto it).
     let mut tile_map: Vec<Option<(usize, RigidMap)>> = vec![None; tiles.len()];
@@ -194,12 +175,12 @@ fn plan_tiles(tiles: &[Tile], placed: &[Placed], shapes: &ShapeClasses, size: f6
     let mut placements = Vec::with_capacity(placed.len());
     for p in placed {
         let (k, map) = tile_map
-            .get(p.tile)
+            .get(p.mesh)
             .copied()
             .flatten()
-            .ok_or_else(|| Error::Geometry(format!("tile {} belongs to no shape class", p.tile)))?;
+            .ok_or_else(|| Error::Geometry(format!("tile {} belongs to no shape class", p.mesh)))?;
         let (orientation, scale) = decompose(&map.rotation).ok_or_else(|| {
-            Error::Geometry(format!("the map of shape class {k} onto tile {} is not a rigid motion", p.tile))
+            Error::Geometry(format!("the map of shape class {k} onto tile {} is not a rigid motion", p.mesh))
         })?;
         let position = map.apply(prototypes[k].centre) + p.translation;
         placements.push(Placement {

@@ -10,7 +10,6 @@ use tessera_core::analysis::interlock::{self, Fixed};
 use tessera_core::export::usd::{Layout, Origin, Units};
 use tessera_core::export::{self, ExportOptions};
 use tessera_core::shell::ShellAssembly;
-use tessera_core::tiles::scene::Scene;
 
 use crate::assembly::frozen_array;
 use crate::equilibrium::Blocks;
@@ -142,7 +141,7 @@ impl Shell {
     /// repeats share one) and per mapped tile the rigid motion onto it.
     fn scene(&self, py: Python<'_>) -> PyResult<crate::scene::Scene> {
         let core = self.core.clone();
-        let plan = job::run(py, &Options::default(), move |_| Scene::plan_shell(&core))?;
+        let plan = job::run(py, &Options::default(), move |_| core.scene())?;
         crate::scene::Scene::new(py, &plan)
     }
 

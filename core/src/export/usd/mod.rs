@@ -206,7 +206,7 @@ pub fn shell_to_bytes(format: Format, shell: &ShellAssembly, options: &UsdOption
     if !is_usd(format) {
         return Err(Error::Input(format!("{format:?} is not a USD format")));
     }
-    let scene = Scene::plan_shell(shell)?;
+    let scene = shell.scene()?;
     encode(format, &Content::Shell { shell, scene: &scene }, options)
 }
 
