@@ -19,7 +19,7 @@ import tessera
 #: Property group of the analysis.
 GROUP = "Equilibrium"
 #: The frames the kernel knows.
-FRAMES = ["ring", "boundary"]
+FRAMES = ["ring", "boundary", "rim"]
 #: `EquilibriumState` of an object never analysed (or recomputed since).
 NOT_ANALYSED = "not analysed"
 #: The longest force cylinder, as a fraction of the largest tile's diagonal.
@@ -126,9 +126,12 @@ def analyse(obj, loads: list | None = None) -> tessera.Equilibrium:
     if loads is None:
         loads = [(name, local((0.0, 0.0, -float(obj.LoadForce)))) for name in obj.LoadTiles] if obj.LoadForce else []
     try:
-        assembly = proxy.assembly(obj)
-        assembly.set_grid(int(obj.GridX), int(obj.GridY))
-        result = assembly.equilibrium(
+        from .feature import placed  # feature imports this module
+
+        assembly, shown = placed(obj)
+        # A shell's mapped tiles are blocks with the assembly's instance names.
+        target = shown.blocks() if shown is not assembly else assembly
+        result = target.equilibrium(
             fixed=obj.EquilibriumFixed,
             friction=float(obj.Friction),
             density=float(obj.Density),

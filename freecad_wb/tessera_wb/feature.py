@@ -81,6 +81,10 @@ class TesseraFeature:
             "Gap between neighbouring tiles (printing clearance; every tile shrunk by the kernel)",
         ):
             obj.Clearance = (0.0, 0.0, 1e6, 0.01)
+        _prop(obj, "App::PropertyString", "Shell", GROUP_ASSEMBLY,
+              "Map the tiles onto a curved shell, z along the outward normal: KIND:key=value,... as "
+              "`tessera generate --shell` (cylinder:radius=3,turn=full; sphere:radius=5,angle=60; "
+              "saddle:a=4,b=4; torus:R=4,r=1.5); empty: flat")
         _prop(obj, "App::PropertyString", "Status", GROUP_RESULT, "Result of the last recompute, or its error",
               READ_ONLY | OUTPUT)
         _prop(obj, "App::PropertyInteger", "TileCount", GROUP_RESULT, "Placed tiles (solids)", READ_ONLY | OUTPUT)
@@ -121,13 +125,13 @@ class TesseraFeature:
         """Rebuild the Shape; any error propagates (FreeCAD shows it, the Shape stays)."""
         try:
             start = time.perf_counter()
-            assembly = self.assembly(obj)
-            # The kernel's budget of placed tiles applies to the grid of solids too.
-            assembly.set_grid(int(obj.GridX), int(obj.GridY))
+            assembly, shown = placed(obj)
             report = assembly.report()
+            if shown is not assembly:
+                report["shell"] = shown.report()
             kernel = time.perf_counter() - start
             start = time.perf_counter()
-            shape, shapes, tiles = build_shape(assembly, float(obj.Clearance), self._cache())
+            shape, shapes, tiles = build_shape(shown, float(obj.Clearance), self._cache())
             shaping = time.perf_counter() - start
         except Exception as error:  # noqa: BLE001 - every failure becomes the object's error
             message = f"{type(error).__name__}: {error}"
@@ -149,6 +153,13 @@ class TesseraFeature:
             f"ok: {len(assembly)} tiles per domain x {obj.GridX}x{obj.GridY}, {report['unique_shapes']} shapes, "
             f"{kind}, volume error {report['volume_error']:.1e}; kernel {kernel:.2f} s, Part {shaping:.2f} s"
         )
+        if "shell" in report:
+            shell = report["shell"]
+            obj.UniqueShapes = int(shell["unique_shapes"])
+            obj.Status += (
+                f"; shell {shell['spec']}: {shell['triangles']} triangles, {shell['unique_shapes']} shapes, "
+                f"volume {shell['volume']:.6g}"
+            )
 
     def onDocumentRestored(self, obj) -> None:
         """Add properties that newer versions of the workbench define."""
@@ -335,7 +346,23 @@ def curve_points(source, deflection: float) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- shapes
 
-def build_shape(assembly: tessera.Assembly, clearance: float, cache: dict | None = None):
+def placed(obj) -> tuple[tessera.Assembly, tessera.Assembly | tessera.Shell]:
+    """The kernel's assembly of `obj` with its grid, and what its solids show: the assembly
+    mapped onto `obj.Shell` when that is set (`tessera.Shell`), else the assembly itself."""
+    assembly = obj.Proxy.assembly(obj)
+    # The kernel's budget of placed tiles applies to the grid of solids too.
+    assembly.set_grid(int(obj.GridX), int(obj.GridY))
+    spec = str(getattr(obj, "Shell", "") or "").strip()
+    if not spec:
+        return assembly, assembly
+    if float(obj.Clearance) > 0.0:
+        raise tessera.InputError(
+            "a shell's solids are not shrunk: set Clearance to 0 (Export with the CLI's --clearance shrinks the mapped tiles)"
+        )
+    return assembly, assembly.shell(spec)
+
+
+def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, cache: dict | None = None):
     """The compound of one `Part.Solid` per placed tile, in `instances()` order, from the
     kernel's placement plan (`Assembly.scene()`): one solid per unique shape (and one for
     its mirror image, the prototype reflected in its local plane z = 0), each placed tile a
@@ -345,10 +372,12 @@ def build_shape(assembly: tessera.Assembly, clearance: float, cache: dict | None
     `cache` (a dict kept by the caller) holds the last prototype solids under a digest of
     the kernel's prototype meshes: a recompute whose shapes did not change (the grid, say)
     only places them again."""
-    scene = assembly.scene(clearance=clearance)
+    # A shell's tiles are curved: their triangles merge into faces where coplanar only.
+    flat = isinstance(assembly, tessera.Assembly)
+    scene = assembly.scene(clearance=clearance) if flat else assembly.scene()
     prototypes = scene.prototypes
-    tiles = assembly.tiles
-    key = _digest(prototypes, tiles, clearance)
+    tags = [t.neighbors for t in assembly.tiles] if flat else [None] * len(assembly)
+    key = _digest(prototypes, tags, clearance)
     if cache is not None and cache.get("key") == key:
         solids = cache["solids"]
     else:
@@ -362,17 +391,17 @@ def build_shape(assembly: tessera.Assembly, clearance: float, cache: dict | None
         if solid is None:
             proto = prototypes[p.shape]
             # Faces merge by neighbour tag; a shrunk tile keeps the triangle order of its tile.
-            tags = tiles[proto.tile].neighbors
+            tag = tags[proto.tile]
             if p.mirror:
-                solid = solid_mod.tile_solid(proto.mirrored_vertices, proto.mirrored_triangles, tags, proto.tile)
+                solid = solid_mod.tile_solid(proto.mirrored_vertices, proto.mirrored_triangles, tag, proto.tile)
             else:
-                solid = solid_mod.tile_solid(proto.vertices, proto.triangles, tags, proto.tile)
+                solid = solid_mod.tile_solid(proto.vertices, proto.triangles, tag, proto.tile)
             solids[(p.shape, p.mirror)] = solid
         placed.append(solid.transformed(App.Matrix(*p.matrix.ravel().tolist())))
     return Part.Compound(placed), [p.shape for p in scene.placements], [p.tile for p in scene.placements]
 
 
-def _digest(prototypes, tiles, clearance: float) -> bytes:
+def _digest(prototypes, tags, clearance: float) -> bytes:
     """A digest of what the cached solids are built from: the prototype meshes, their tiles'
     neighbour tags (which merge triangles into faces) and the clearance."""
     h = hashlib.blake2b(digest_size=20)
@@ -381,7 +410,8 @@ def _digest(prototypes, tiles, clearance: float) -> bytes:
         h.update(np.array([proto.tile], dtype=np.int64).tobytes())
         h.update(proto.vertices.tobytes())
         h.update(proto.triangles.tobytes())
-        h.update(tiles[proto.tile].neighbors.tobytes())
+        if tags[proto.tile] is not None:
+            h.update(tags[proto.tile].tobytes())
     return h.digest()
 
 
@@ -395,13 +425,13 @@ def export(obj, path: str, usd_layout: str | None = None, units: str | None = No
     """Write the placed tiles of the Tessera object `obj` (its recipe, grid and clearance)
     to `path` with the kernel's exporter, format by extension (.obj, .stl, .ply, .3mf, .usda,
     .usdc), atomically. USD: `usd_layout` (instancer, instanceable, flat) and `units`
-    (default "mm", FreeCAD's length unit) as `tessera.Assembly.export` takes them."""
-    assembly = obj.Proxy.assembly(obj)
-    assembly.set_grid(int(obj.GridX), int(obj.GridY))
+    (default "mm", FreeCAD's length unit) as `tessera.Assembly.export` takes them. With a
+    `Shell`, the mapped tiles (one prototype per unique mapped shape in USD)."""
+    _, shown = placed(obj)
     options = {}
     if os.path.splitext(path)[1].lower() in USD_EXTENSIONS:
         options = {"usd_layout": usd_layout or "instancer", "units": units or "mm"}
-    assembly.export(path, clearance=float(obj.Clearance) or None, **options)
+    shown.export(path, clearance=float(obj.Clearance) or None, **options)
 
 
 # ----------------------------------------------------------------------------- creation

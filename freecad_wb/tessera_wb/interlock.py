@@ -14,7 +14,7 @@ import tessera
 #: Property group of the analysis.
 GROUP = "Interlocking"
 #: The frames the kernel knows, as `InterlockFixed` offers them.
-FRAMES = ["ring", "boundary"]
+FRAMES = ["ring", "boundary", "rim"]
 #: `InterlockState` of an object never analysed (or recomputed since).
 NOT_ANALYSED = "not analysed"
 
@@ -40,8 +40,8 @@ def setup(obj) -> None:
     """Add the analysis properties that `obj` lacks (new objects and older documents)."""
     if "InterlockFixed" not in obj.PropertiesList:
         obj.addProperty("App::PropertyEnumeration", "InterlockFixed", GROUP,
-                        "Frame held by the analysis: ring (outer ring of grid cells) or boundary "
-                        "(tiles on the outline)", _OUTPUT)
+                        "Frame held by the analysis: ring (outer ring of grid cells), boundary "
+                        "(tiles on the outline) or rim (the tiles a shell stands on)", _OUTPUT)
         obj.InterlockFixed = FRAMES
     for name, kind, doc in RESULTS:
         if name not in obj.PropertiesList:
@@ -72,9 +72,11 @@ def analyse(obj, fixed: str | list[str] | None = None) -> tessera.Interlock:
     setup(obj)
     frame = obj.InterlockFixed if fixed is None else fixed
     try:
-        assembly = proxy.assembly(obj)
-        assembly.set_grid(int(obj.GridX), int(obj.GridY))
-        result = assembly.interlock(fixed=frame)
+        from .feature import placed  # feature imports this module
+
+        # A shell's mapped tiles keep the assembly's instance names.
+        assembly, shown = placed(obj)
+        result = shown.interlock(fixed=frame)
     except tessera.TesseraError as error:
         App.Console.PrintError(f"Tessera interlocking of {obj.Label}: {error}\n")
         raise

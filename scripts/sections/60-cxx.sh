@@ -1,8 +1,9 @@
 # shellcheck shell=bash
 # C++: build the static library and generated header of ffi/cxx (`cargo build --release -p
 # tessera-cxx`), compile the sample host (ffi/cxx/examples/host.cpp) and the error-path test
-# (ffi/cxx/tests/errors.cpp) and the sites-file test (ffi/cxx/tests/sites.cpp: the C++ API
-# gives the CLI's tiles for tests/data/*.json) with g++ using the README's exact line, and
+# (ffi/cxx/tests/errors.cpp), the sites-file test (ffi/cxx/tests/sites.cpp: the C++ API
+# gives the CLI's tiles for tests/data/*.json) and the shell test (ffi/cxx/tests/shell.cpp:
+# the CLI's tiles of a dome) with g++ using the README's exact line, and
 # run them.
 # Cost: the crate's release build (the kernel is shared with the rust section) plus ~20 s.
 
@@ -26,7 +27,10 @@ section_cxx() {
         stem=$(basename "$file" .json)
         target/release/tessera generate --sites "$file" -o "$out/cli-$stem.obj" --report "$out/cli-$stem.json" >/dev/null
     done
-    for program in examples/host tests/errors tests/sites; do
+    # The CLI's mapped tiles of a shell, which the C++ API must reproduce (tests/shell.cpp).
+    target/release/tessera generate pa2d --grid 9x2 --shell sphere:radius=3.8,angle=80,tolerance=0.02 \
+        -o "$out/cli-dome.obj" >/dev/null
+    for program in examples/host tests/errors tests/sites tests/shell; do
         local name
         name=$(basename "$program")
         say "g++ ffi/cxx/$program.cpp"

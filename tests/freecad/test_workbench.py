@@ -12,6 +12,7 @@ import tempfile
 import traceback
 
 import FreeCAD as App
+import numpy as np
 import Import
 import Part
 
@@ -532,6 +533,55 @@ def equilibrium_errors_are_named_and_change_nothing():
 
 
 # ----------------------------------------------------------------------------- interlocking
+
+
+@test
+def shell_property_maps_the_solids_onto_a_dome():
+    doc = new_doc("shell")
+    obj = feature.make_preset(doc, "pa2d")
+    obj.GridX, obj.GridY = 9, 2
+    spec = "sphere:radius=3.8,angle=80,tolerance=0.05"
+    obj.Shell = spec
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    assert "shell sphere" in obj.Status, obj.Status
+    expected = tessera.generate("pa2d", (9, 2)).shell(spec)
+    check_solids(obj, len(expected))
+    # The solids are the kernel's mapped tiles: volumes and points inside the spherical shell.
+    for i, s in enumerate(obj.Shape.Solids):
+        v, t = expected.mesh(i)
+        a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
+        mesh_volume = float((a * np.cross(b, c)).sum() / 6.0)
+        assert close(s.Volume, mesh_volume), (i, s.Volume, mesh_volume)
+        for vertex in s.Vertexes:
+            r = vertex.Point.Length
+            assert 3.3 - 1e-6 <= r <= 4.3 + 1e-6, (i, r)
+    assert close(volume_sum(obj), expected.volume)
+    assert obj.UniqueShapes == expected.report()["unique_shapes"]
+    # Held at its rim, the dome interlocks; the verdict is the kernel's.
+    result = interlock.analyse(obj, "rim")
+    assert result.interlocked and obj.Interlocked is True and obj.FixedTiles == 9
+    # A spec that cannot be built is the object's error and keeps the last good shape.
+    solids = len(obj.Shape.Solids)
+    obj.Shell = "cylinder:radius=5,turn=full"
+    doc.recompute()
+    assert not obj.isValid() and "nx = " in obj.Status, obj.Status
+    assert len(obj.Shape.Solids) == solids
+    # Saved and reopened, the document recomputes the same shell.
+    obj.Shell = spec
+    doc.recompute()
+    path = os.path.join(TMP, "shell.FCStd")
+    doc.saveAs(path)
+    volume = volume_sum(obj)
+    App.closeDocument(doc.Name)
+    doc = App.openDocument(path)
+    obj = doc.getObject("Tessera")
+    assert obj.Shell == spec
+    obj.touch()
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    assert close(volume_sum(obj), volume)
+    App.closeDocument(doc.Name)
 
 
 @test

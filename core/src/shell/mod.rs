@@ -154,6 +154,11 @@ pub struct ShellReport {
 }
 
 impl ShellReport {
+    /// The report as pretty-printed JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a shell report has string keys and finite or null numbers")
+    }
+
     /// One line for a terminal.
     pub fn summary(&self) -> String {
         let seams = match self.closed {

@@ -18,7 +18,9 @@ use std::path::Path;
 use glam::DVec3;
 use tessera_core::export::{self, ExportOptions};
 use tessera_core::input::Interpolation;
+use tessera_core::job::Control;
 use tessera_core::preset;
+use tessera_core::shell::{map_assembly, ShellAssembly};
 use tessera_core::{CurveSet, Design, Error, Neighbor, Source, Tile};
 
 /// The types and functions C++ sees (namespace `tessera`). The only unsafe code of the
@@ -251,6 +253,89 @@ pub mod ffi {
         /// Write every placed tile to `path` (.obj, .stl, .ply, .3mf) atomically, each tile
         /// shrunk by `clearance` (>= 0; 0 for none). On error nothing is left at `path`.
         fn export_to(self: &Assembly, path: &str, clearance: f64) -> Result<()>;
+
+        /// An assembly mapped onto a curved shell (the CLI's `--shell`).
+        type Shell;
+        /// The assembly, with its grid, mapped onto the shell `spec` (`KIND:key=value,...`:
+        /// `cylinder:radius=3,turn=full`, `sphere:radius=5,angle=60`, `saddle:a=4,b=4`,
+        /// `torus:R=4,r=1.5`). Throws the kernel's shell error naming the key at fault.
+        fn shell(self: &Assembly, spec: &str) -> Result<Box<Shell>>;
+        /// The spec as the kernel reads it back.
+        fn spec(self: &Shell) -> String;
+        /// Mapped tiles (one per placed tile of the assembly).
+        fn tile_count(self: &Shell) -> usize;
+        /// Name of mapped tile `tile` (`tile_<i>_<gx>_<gy>`).
+        fn tile_name(self: &Shell, tile: usize) -> Result<String>;
+        /// Vertices of mapped tile `tile`: flat `x, y, z` triples.
+        fn tile_vertices(self: &Shell, tile: usize) -> Result<Vec<f64>>;
+        /// Triangles of mapped tile `tile`: flat vertex index triples, counter-clockwise
+        /// from outside.
+        fn tile_triangles(self: &Shell, tile: usize) -> Result<Vec<u32>>;
+        /// Total volume of the mapped tiles.
+        fn volume(self: &Shell) -> f64;
+        /// Triangles of all mapped tiles.
+        fn triangle_count(self: &Shell) -> u64;
+        /// The checks of the mapped tiles (the `shell` entry of the CLI's report) as JSON.
+        fn report_json(self: &Shell) -> Result<String>;
+        /// Write every mapped tile to `path` atomically, as the CLI's `generate --shell`.
+        fn export_to(self: &Shell, path: &str, clearance: f64) -> Result<()>;
+    }
+}
+
+/// A kernel shell (`tessera_core::shell::ShellAssembly`) and the recipe it came from.
+pub struct Shell {
+    core: ShellAssembly,
+    origin: tessera_core::export::usd::Origin,
+}
+
+impl Shell {
+    fn mesh(&self, tile: usize) -> Result<&Tile, Error> {
+        self.core.tiles.get(tile).ok_or_else(|| {
+            Error::Input(format!("tile {tile} is past the {} mapped tiles", self.core.tiles.len()))
+        })
+    }
+
+    fn spec(&self) -> String {
+        self.core.shell.to_string()
+    }
+
+    fn tile_count(&self) -> usize {
+        self.core.tiles.len()
+    }
+
+    fn tile_name(&self, tile: usize) -> Result<String, Error> {
+        guarded(|| {
+            self.mesh(tile)?;
+            Ok(self.core.names[tile].clone())
+        })
+    }
+
+    fn tile_vertices(&self, tile: usize) -> Result<Vec<f64>, Error> {
+        guarded(|| Ok(self.mesh(tile)?.vertices.iter().flat_map(|v| v.to_array()).collect()))
+    }
+
+    fn tile_triangles(&self, tile: usize) -> Result<Vec<u32>, Error> {
+        guarded(|| Ok(self.mesh(tile)?.triangles.iter().flatten().copied().collect()))
+    }
+
+    fn volume(&self) -> f64 {
+        infallible(0.0, || self.core.volume())
+    }
+
+    fn triangle_count(&self) -> u64 {
+        infallible(0, || self.core.triangle_count())
+    }
+
+    fn report_json(&self) -> Result<String, Error> {
+        guarded(|| Ok(self.core.report().to_json()))
+    }
+
+    fn export_to(&self, path: &str, gap: f64) -> Result<(), Error> {
+        guarded(|| {
+            let options =
+                ExportOptions { clearance: gap, origin: self.origin.clone(), ..ExportOptions::default() };
+            export::export_shell(Path::new(path), &self.core, &options)
+        })
     }
 }
 
@@ -564,6 +649,14 @@ impl Assembly {
 
     fn report_json(&self) -> Result<String, Error> {
         guarded(|| Ok(self.design.report(0.0).to_json()))
+    }
+
+    fn shell(&self, spec: &str) -> Result<Box<Shell>, Error> {
+        guarded(|| {
+            let shell: tessera_core::shell::Shell = spec.parse()?;
+            let core = map_assembly(&self.design.assembly, &shell, Control::default())?;
+            Ok(Box::new(Shell { core, origin: self.design.origin.clone() }))
+        })
     }
 
     fn export_to(&self, path: &str, gap: f64) -> Result<(), Error> {

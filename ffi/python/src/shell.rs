@@ -131,9 +131,7 @@ impl Shell {
     /// The checks of the mapped tiles (the `shell` entry of the CLI's report) as a dict.
     fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let core = self.core.clone();
-        let json = job::run(py, &Options::default(), move |_| {
-            serde_json::to_string(&core.report()).map_err(|e| tessera_core::Error::Geometry(e.to_string()))
-        })?;
+        let json = job::run(py, &Options::default(), move |_| Ok(core.report().to_json()))?;
         py.import("json")?.call_method1("loads", (json,))
     }
 
