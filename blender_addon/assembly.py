@@ -112,7 +112,6 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
     import tessera
 
     assembly = kernel_call(props, progress)
-    report = assembly.report()
     gap = decimal_value(props.clearance) if props.clearance > 0.0 else 0.0
     spec = props.shell_spec()
     shell = None
@@ -122,11 +121,13 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
                 "clearance is not shown on a shell: set it to 0 here and give it to Export (which shrinks each mapped tile)"
             )
         shell = assembly.shell(spec, progress=progress)
+    kernel_done = time.perf_counter()
+    report = assembly.report()
+    if shell is not None:
         report["shell"] = shell.report()
         plan_scene = shell.scene()
     else:
         plan_scene = assembly.scene(clearance=gap)
-    kernel_done = time.perf_counter()
     if gap > 0.0:
         report["clearance"] = gap
     prototypes = plan_scene.prototypes

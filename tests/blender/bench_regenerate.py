@@ -8,7 +8,9 @@ step (and the best total): kernel (tessera.generate), analysis (report, shape cl
 into the mesh datablocks through foreach_set), objects (tile objects, report, colours), and
 depsgraph (Blender evaluating the changed scene: view_layer.update()). Cases: the 8 x 8
 grid of the default 4 x 4 domain (1024 placed tiles) as linked duplicates and as collection
-instances, and one 8 x 8 domain (n = 8, rows = 8, 64 tiles).
+instances, one 8 x 8 domain (n = 8, rows = 8, 64 tiles), and a 6 x 2 grid on a dome (the
+Shell setting: a sphere band of radius 5.5, rim at 80 degrees, shell tolerance 0.02; kernel =
+the flat tiles and their map onto the shell).
 """
 
 from __future__ import annotations
@@ -58,14 +60,18 @@ def main() -> None:
     bpy = blender_env.install(blender_env.addon_zip())
     import tessera
 
+    import math
+
+    dome = {"shell_tolerance": 0.02, "shell_radius": 5.5, "shell_rim": math.radians(80), "shell_kind": "SPHERE"}
     cases = [
-        ("grid 8x8 of 4x4, duplicates", {}, (8, 8), "DUPLICATES"),
-        ("grid 8x8 of 4x4, instances", {}, (8, 8), "INSTANCES"),
-        ("domain 8x8, duplicates", {"n": 8, "rows": 8}, (1, 1), "DUPLICATES"),
+        ("grid 8x8 of 4x4, duplicates", {}, (8, 8), "DUPLICATES", {}),
+        ("grid 8x8 of 4x4, instances", {}, (8, 8), "INSTANCES", {}),
+        ("domain 8x8, duplicates", {"n": 8, "rows": 8}, (1, 1), "DUPLICATES", {}),
+        ("dome 6x2 of 4x4, duplicates", {}, (6, 2), "DUPLICATES", dome),
     ]
     print(f"tessera {tessera.__version__}, Blender {bpy.app.version_string}, median of {args.repeat} (ms)")
     print(f"{'case':32s}" + "".join(f"{k:>10s}" for k in [*STEPS, "total", "best"]))
-    for label, params, grid, placement in cases:
+    for label, params, grid, placement, shell in cases:
         bpy.ops.wm.read_homefile(use_empty=True)
         bpy.ops.object.tessera_add_preset(preset="hex-quad-hex")
         root = bpy.context.active_object
@@ -73,6 +79,10 @@ def main() -> None:
             setattr(root.tessera.preset_params(), key, value)
         root.tessera.placement = placement
         root.tessera.grid = grid
+        for key, value in shell.items():
+            setattr(root.tessera, key, value)
+        if root.tessera.error:
+            raise RuntimeError(root.tessera.error)
         bpy.context.view_layer.update()
         result = measure(bpy, root, args.repeat)
         objects = len(root.children)

@@ -95,6 +95,12 @@ impl ShellAssembly {
     /// mapped tile placed by the rigid motion from its class's prototype. Rows the shell
     /// repeats share one prototype.
     pub fn scene(&self) -> Result<Scene> {
+        self.scene_with(&self.shape_classes())
+    }
+
+    /// [`ShellAssembly::scene`] with the congruence classes given ([`Self::shape_classes`],
+    /// computed once by a caller that also wants the report).
+    pub fn scene_with(&self, shapes: &ShapeClasses) -> Result<Scene> {
         let placed: Vec<Placed> = self
             .names
             .iter()
@@ -113,7 +119,7 @@ impl ShellAssembly {
             .iter()
             .map(Tile::bounds)
             .fold(0.0_f64, |m, (lo, hi)| m.max(hi.abs().max(lo.abs()).length()));
-        plan_tiles(&self.tiles, &placed, &self.shape_classes(), size)
+        plan_tiles(&self.tiles, &placed, shapes, size)
     }
 
     /// Congruence classes of the mapped tiles (mirror images included), within
@@ -188,6 +194,11 @@ impl ShellReport {
 impl ShellAssembly {
     /// Check every mapped tile and count the unique shapes.
     pub fn report(&self) -> ShellReport {
+        self.report_with(&self.shape_classes())
+    }
+
+    /// [`ShellAssembly::report`] with the congruence classes given.
+    pub fn report_with(&self, shapes: &ShapeClasses) -> ShellReport {
         use rayon::prelude::*;
         let broken: Vec<String> = self
             .tiles
@@ -207,7 +218,7 @@ impl ShellAssembly {
             tiles: self.tiles.len(),
             triangles: self.triangle_count(),
             volume: self.volume(),
-            unique_shapes: self.shape_classes().classes.len(),
+            unique_shapes: shapes.classes.len(),
             broken,
         }
     }
