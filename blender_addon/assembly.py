@@ -118,7 +118,7 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
     if spec is not None:
         if gap > 0.0:
             raise tessera.InputError(
-                "clearance is not shown on a shell: set it to 0 here and give it to Export (which shrinks each mapped tile)"
+                "a shell's tiles are not shrunk for printing yet: set Clearance to 0 (see docs/shells.md)"
             )
         shell = assembly.shell(spec, progress=progress)
     kernel_done = time.perf_counter()

@@ -357,7 +357,7 @@ def placed(obj) -> tuple[tessera.Assembly, tessera.Assembly | tessera.Shell]:
         return assembly, assembly
     if float(obj.Clearance) > 0.0:
         raise tessera.InputError(
-            "a shell's solids are not shrunk: set Clearance to 0 (Export with the CLI's --clearance shrinks the mapped tiles)"
+            "a shell's solids are not shrunk for printing yet: set Clearance to 0 (see docs/shells.md)"
         )
     return assembly, assembly.shell(spec)
 

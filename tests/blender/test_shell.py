@@ -72,9 +72,9 @@ def test_a_shell_that_cannot_be_built_keeps_the_scene_and_flat_restores_the_tile
         w = world_vertices(ob)
         rho = np.hypot(w[:, 0], w[:, 2])
         assert rho.min() > 8 / (2 * math.pi) - 0.5 - 1e-4 and rho.max() < 8 / (2 * math.pi) + 0.5 + 1e-4
-    # Clearance is refused on a shell (Export shrinks the mapped tiles instead).
+    # Clearance is refused on a shell (shrinking curved tiles does not work yet).
     root.tessera.clearance = 0.01
-    assert "clearance" in root.tessera.error
+    assert "clearance" in root.tessera.error.lower(), root.tessera.error
     root.tessera.clearance = 0.0
     root.tessera.shell_kind = "NONE"
     assert not root.tessera.error
