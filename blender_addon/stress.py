@@ -80,8 +80,8 @@ class Job:
         plan = assembly.current_plan(root)
         if plan.shell is not None:
             raise tessera.InputError(
-                "Analyse Stress meshes flat assemblies only: set Shell to Flat (the kernel's shell meshes "
-                "can be analysed from Python through Shell.blocks().surfaces())"
+                "Analyse Stress meshes flat assemblies only: set Shell to Flat (a shell is analysed "
+                "from Python: tessera.fem.analyse(shell.blocks(), ...))"
             )
         self.kernel = plan.assembly
         state = root.tessera.stress

@@ -123,3 +123,23 @@ def test_bad_specs_are_named_shell_errors() -> None:
     token.cancel()
     with pytest.raises(tessera.CancelledError):
         a.shell("cylinder", radius=2, cancel=token)
+
+
+def test_a_tile_of_a_vault_pushed_in_fem_is_in_equilibrium() -> None:
+    """`tessera.fem` on a shell's blocks (CalculiX for real): the crown tile of a cylinder
+    vault pushed down with the others held reaches the prescribed displacement, and the
+    contact forces on it balance the load (static equilibrium of the free body)."""
+    from tessera import fem
+
+    shell = tessera.generate("pa2d", grid=(3, 1)).shell("cylinder", radius=4, tolerance=0.05)
+    result = fem.analyse(
+        shell.blocks(), load=fem.Load("tile_1_1_0", displacement=(0.0, 0.0, -0.01)), fixed="others", size=0.4
+    )
+    assert result.converged and result.loaded == "tile_1_1_0"
+    (loaded,) = [t for t in result.tiles if t.name == "tile_1_1_0"]
+    assert 0.01 * (1 - 1e-6) <= loaded.max_displacement < 0.05
+    assert result.reaction[2] < 0 and loaded.max_von_mises > 0
+    forces = [c["force"] for c in loaded.contacts]
+    assert forces and all(f is not None for f in forces)
+    total = np.sum(np.asarray(forces, dtype=float), axis=0) + np.asarray(result.reaction)
+    assert np.linalg.norm(total) <= 0.05 * np.linalg.norm(result.reaction), (total, result.reaction)
