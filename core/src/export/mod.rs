@@ -95,6 +95,17 @@ impl ExportOptions {
         }
         Ok(format)
     }
+
+    /// The USD exporter's options: defaults filled in, the clearance recorded as the gap the
+    /// tiles were already shrunk by plus the one applied now.
+    fn usd(&self) -> UsdOptions {
+        UsdOptions {
+            units: self.units.unwrap_or_default(),
+            layout: self.usd_layout.unwrap_or_default(),
+            origin: self.origin.clone(),
+            clearance: self.shrunk_by + self.clearance,
+        }
+    }
 }
 
 /// Write every placed tile of `assembly` to `path`, format by extension, atomically: meshes
@@ -107,13 +118,7 @@ pub fn export(path: &Path, assembly: &Assembly, options: &ExportOptions) -> Resu
     let shrunk = if gap > 0.0 { Some(clearance::shrink_assembly(assembly, gap)?) } else { None };
     let assembly = shrunk.as_ref().unwrap_or(assembly);
     if usd::is_usd(format) {
-        let usd_options = UsdOptions {
-            units: options.units.unwrap_or_default(),
-            layout: options.usd_layout.unwrap_or_default(),
-            origin: options.origin.clone(),
-            clearance: options.shrunk_by + gap,
-        };
-        usd::write(path, assembly, &usd_options)
+        usd::write(path, assembly, &options.usd())
     } else {
         write_meshes(path, &assembly.placed_tiles())
     }
@@ -138,19 +143,13 @@ pub fn export_shell(path: &Path, shell: &ShellAssembly, options: &ExportOptions)
                 })
             })
             .collect::<Result<Vec<Tile>>>()?;
-        shrunk = ShellAssembly { tiles, ..shell.clone() };
+        shrunk = shell.with_tiles(tiles);
         &shrunk
     } else {
         shell
     };
     if usd::is_usd(format) {
-        let usd_options = UsdOptions {
-            units: options.units.unwrap_or_default(),
-            layout: options.usd_layout.unwrap_or_default(),
-            origin: options.origin.clone(),
-            clearance: options.shrunk_by + gap,
-        };
-        let bytes = usd::shell_to_bytes(format, shell, &usd_options)?;
+        let bytes = usd::shell_to_bytes(format, shell, &options.usd())?;
         write_atomic(path, |out| out.write_all(&bytes))
     } else {
         write_meshes(path, &shell.placed_tiles())

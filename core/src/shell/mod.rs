@@ -12,6 +12,8 @@
 mod map;
 mod refine;
 
+use std::sync::OnceLock;
+
 use rustc_hash::FxHashMap as HashMap;
 
 use glam::DVec3;
@@ -48,6 +50,9 @@ pub struct ShellAssembly {
     /// Their mapped meshes; each triangle keeps the neighbour tag of the flat face it
     /// refines (a neighbour across a closed seam is at the cell `mod nx` or `mod ny`).
     pub tiles: Vec<Tile>,
+    /// The congruence classes of `tiles`, found on first use (the report and the scene share
+    /// them).
+    shapes: OnceLock<ShapeClasses>,
 }
 
 impl ShellAssembly {
@@ -95,12 +100,6 @@ impl ShellAssembly {
     /// mapped tile placed by the rigid motion from its class's prototype. Rows the shell
     /// repeats share one prototype.
     pub fn scene(&self) -> Result<Scene> {
-        self.scene_with(&self.shape_classes())
-    }
-
-    /// [`ShellAssembly::scene`] with the congruence classes given ([`Self::shape_classes`],
-    /// computed once by a caller that also wants the report).
-    pub fn scene_with(&self, shapes: &ShapeClasses) -> Result<Scene> {
         let placed: Vec<Placed> = self
             .names
             .iter()
@@ -119,20 +118,26 @@ impl ShellAssembly {
             .iter()
             .map(Tile::bounds)
             .fold(0.0_f64, |m, (lo, hi)| m.max(hi.abs().max(lo.abs()).length()));
-        plan_tiles(&self.tiles, &placed, shapes, size)
+        plan_tiles(&self.tiles, &placed, self.shape_classes(), size)
     }
 
     /// Congruence classes of the mapped tiles (mirror images included), within
-    /// [`CONGRUENCE_TOLERANCE`] of the shell's size.
-    pub fn shape_classes(&self) -> ShapeClasses {
-        let (lo, hi) = self
-            .tiles
-            .iter()
-            .map(Tile::bounds)
-            .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(a, b), (l, h)| {
-                (a.min(l), b.max(h))
-            });
-        crate::tiles::congruence_classes(&self.tiles, CONGRUENCE_TOLERANCE * (hi - lo).length(), true)
+    /// [`CONGRUENCE_TOLERANCE`] of the shell's size; found once.
+    pub fn shape_classes(&self) -> &ShapeClasses {
+        self.shapes.get_or_init(|| {
+            let (lo, hi) =
+                self.tiles.iter().map(Tile::bounds).fold(
+                    (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                    |(a, b), (l, h)| (a.min(l), b.max(h)),
+                );
+            crate::tiles::congruence_classes(&self.tiles, CONGRUENCE_TOLERANCE * (hi - lo).length(), true)
+        })
+    }
+
+    /// This shell with other meshes for its tiles (the same tiles shrunk, say), keeping the
+    /// congruence classes found so far: shrinking commutes with rigid motions.
+    pub(crate) fn with_tiles(&self, tiles: Vec<Tile>) -> ShellAssembly {
+        ShellAssembly { tiles, ..self.clone() }
     }
 }
 
@@ -194,11 +199,6 @@ impl ShellReport {
 impl ShellAssembly {
     /// Check every mapped tile and count the unique shapes.
     pub fn report(&self) -> ShellReport {
-        self.report_with(&self.shape_classes())
-    }
-
-    /// [`ShellAssembly::report`] with the congruence classes given.
-    pub fn report_with(&self, shapes: &ShapeClasses) -> ShellReport {
         use rayon::prelude::*;
         let broken: Vec<String> = self
             .tiles
@@ -218,7 +218,7 @@ impl ShellAssembly {
             tiles: self.tiles.len(),
             triangles: self.triangle_count(),
             volume: self.volume(),
-            unique_shapes: shapes.classes.len(),
+            unique_shapes: self.shape_classes().classes.len(),
             broken,
         }
     }
@@ -395,5 +395,6 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
         instances,
         names,
         tiles,
+        shapes: OnceLock::new(),
     })
 }

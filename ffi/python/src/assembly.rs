@@ -421,18 +421,34 @@ impl Assembly {
         usd_layout: Option<&str>,
         units: Option<&str>,
     ) -> PyResult<()> {
-        let to_py = |e| error::to_py(py, e);
-        let options = ExportOptions {
-            clearance: clearance.unwrap_or(0.0),
-            usd_layout: usd_layout.map(Layout::from_name).transpose().map_err(to_py)?,
-            units: units.map(Units::from_name).transpose().map_err(to_py)?,
-            origin: self.origin.clone(),
-            shrunk_by: self.clearance,
-        };
-        options.check(&path).map_err(to_py)?;
+        let options =
+            export_options(py, &path, clearance, usd_layout, units, self.origin.clone(), self.clearance)?;
         let core = self.core();
         job::run(py, &Options::default(), move |_| export::export(&path, &core, &options))
     }
+}
+
+/// The export options of Python's `export(path, clearance=, usd_layout=, units=)`, checked
+/// against `path` before any work (`Assembly.export`, `Shell.export`).
+pub fn export_options(
+    py: Python<'_>,
+    path: &std::path::Path,
+    clearance: Option<f64>,
+    usd_layout: Option<&str>,
+    units: Option<&str>,
+    origin: Origin,
+    shrunk_by: f64,
+) -> PyResult<ExportOptions> {
+    let to_py = |e| error::to_py(py, e);
+    let options = ExportOptions {
+        clearance: clearance.unwrap_or(0.0),
+        usd_layout: usd_layout.map(Layout::from_name).transpose().map_err(to_py)?,
+        units: units.map(Units::from_name).transpose().map_err(to_py)?,
+        origin,
+        shrunk_by,
+    };
+    options.check(path).map_err(to_py)?;
+    Ok(options)
 }
 
 /// Grid counts from Python integers: a negative count cannot be one (named as given); the

@@ -2,17 +2,16 @@
 //! tiles as numpy arrays, its report, its placement plan, the analyses and the exporters.
 
 use std::path::PathBuf;
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
 use pyo3::prelude::*;
 use tessera_core::analysis::blocks::Blocks as CoreBlocks;
 use tessera_core::analysis::interlock::{self, Fixed};
-use tessera_core::export::usd::{Layout, Origin, Units};
-use tessera_core::export::{self, ExportOptions};
+use tessera_core::export;
+use tessera_core::export::usd::Origin;
 use tessera_core::shell::ShellAssembly;
-use tessera_core::ShapeClasses;
 
-use crate::assembly::frozen_array;
+use crate::assembly::{export_options, frozen_array};
 use crate::equilibrium::Blocks;
 use crate::error;
 use crate::interlock::{fixed_from_py, Interlock};
@@ -24,22 +23,11 @@ use crate::job::{self, CancelToken, Options};
 pub struct Shell {
     pub(crate) core: Arc<ShellAssembly>,
     origin: Origin,
-    /// The congruence classes of the mapped tiles, found once for the report and the scene.
-    shapes: OnceLock<Arc<ShapeClasses>>,
 }
 
 impl Shell {
     pub fn new(core: ShellAssembly, origin: Origin) -> Shell {
-        Shell { core: Arc::new(core), origin, shapes: OnceLock::new() }
-    }
-
-    fn classes(&self, py: Python<'_>) -> PyResult<Arc<ShapeClasses>> {
-        if let Some(shapes) = self.shapes.get() {
-            return Ok(shapes.clone());
-        }
-        let core = self.core.clone();
-        let shapes = job::run(py, &Options::default(), move |_| Ok(Arc::new(core.shape_classes())))?;
-        Ok(self.shapes.get_or_init(|| shapes).clone())
+        Shell { core: Arc::new(core), origin }
     }
 }
 
@@ -142,16 +130,16 @@ impl Shell {
 
     /// The checks of the mapped tiles (the `shell` entry of the CLI's report) as a dict.
     fn report<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let (core, shapes) = (self.core.clone(), self.classes(py)?);
-        let json = job::run(py, &Options::default(), move |_| Ok(core.report_with(&shapes).to_json()))?;
+        let core = self.core.clone();
+        let json = job::run(py, &Options::default(), move |_| Ok(core.report().to_json()))?;
         py.import("json")?.call_method1("loads", (json,))
     }
 
     /// The placement plan: one centred prototype per unique mapped shape (rows the shell
     /// repeats share one) and per mapped tile the rigid motion onto it.
     fn scene(&self, py: Python<'_>) -> PyResult<crate::scene::Scene> {
-        let (core, shapes) = (self.core.clone(), self.classes(py)?);
-        let plan = job::run(py, &Options::default(), move |_| core.scene_with(&shapes))?;
+        let core = self.core.clone();
+        let plan = job::run(py, &Options::default(), move |_| core.scene())?;
         crate::scene::Scene::new(py, &plan)
     }
 
@@ -200,15 +188,7 @@ impl Shell {
         usd_layout: Option<&str>,
         units: Option<&str>,
     ) -> PyResult<()> {
-        let to_py = |e| error::to_py(py, e);
-        let options = ExportOptions {
-            clearance: clearance.unwrap_or(0.0),
-            usd_layout: usd_layout.map(Layout::from_name).transpose().map_err(to_py)?,
-            units: units.map(Units::from_name).transpose().map_err(to_py)?,
-            origin: self.origin.clone(),
-            shrunk_by: 0.0,
-        };
-        options.check(&path).map_err(to_py)?;
+        let options = export_options(py, &path, clearance, usd_layout, units, self.origin.clone(), 0.0)?;
         let core = self.core.clone();
         job::run(py, &Options::default(), move |_| export::export_shell(&path, &core, &options))
     }
