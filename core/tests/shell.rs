@@ -549,3 +549,22 @@ fn a_dome_held_at_its_rim_interlocks_and_one_held_tile_does_not() {
     let p = penetration(&blocks, witness);
     assert!(p < 1e-6, "the witness penetrates at a rate {p}");
 }
+
+#[test]
+fn the_rim_frame_of_meshes_is_a_named_error() {
+    let cube = |name: &str, x: f64| {
+        let v = |i: usize| DVec3::new(x + (i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64);
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let triangles = quads.iter().flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]]).collect();
+        tessera_core::analysis::blocks::MeshBlock {
+            name: name.into(),
+            vertices: (0..8).map(v).collect(),
+            triangles,
+        }
+    };
+    let blocks = Blocks::from_meshes(vec![cube("a", 0.0), cube("b", 1.0)], None).expect("two cubes");
+    match interlock::fixed_tiles(&blocks, &Fixed::Rim) {
+        Err(Error::NoFixedTile(m)) => assert!(m.contains("rim") && m.contains("name the fixed ones"), "{m}"),
+        other => panic!("expected a named error, got {other:?}"),
+    }
+}
