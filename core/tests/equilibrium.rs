@@ -485,3 +485,102 @@ fn a_load_along_the_interlocking_witness_is_carried_only_so_far() {
     let r = equilibrium::analyse(&hqh, &options, Control::default()).expect("equilibrium");
     assert_eq!(r.load_factor_kind, LoadFactor::Unbounded, "{}", r.summary());
 }
+
+/// A `b` x `b` x `b` cube resting on a wide fixed slab, pushed down by `load` at `(e, 0)`
+/// from the centre of its top face, with compressive strength `strength`.
+fn crushed_cube(b: f64, load: f64, e: f64, strength: f64) -> Equilibrium {
+    let slab = prism(
+        "slab",
+        &[DVec2::new(-2.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 0.0), DVec2::new(-2.0, 0.0)],
+        4.0,
+    );
+    let mut cube = prism("cube", &[DVec2::ZERO, DVec2::new(b, 0.0), DVec2::new(b, b), DVec2::new(0.0, b)], b);
+    cube.vertices.iter_mut().for_each(|v| v.y += 1.0);
+    let blocks = Blocks::from_meshes(vec![slab, cube], None).expect("blocks");
+    let top = DVec3::new(0.5 * b + e, 1.0 + 0.5 * b, b);
+    let options = Options {
+        fixed: Fixed::List(vec!["slab".into()]),
+        friction: 0.8,
+        loads: vec![Load { tile: "cube".into(), force: DVec3::new(0.0, 0.0, -load), point: Some(top) }],
+        strength: Some(strength),
+        ..Options::default()
+    };
+    equilibrium::analyse_blocks(&blocks, &options, Control::default()).expect("equilibrium")
+}
+
+/// Limited compressive strength against the closed form: the four corners of the b x b
+/// contact each carry at most strength b^2 / 4; with the weight W at the centre and the load
+/// P at eccentricity e, the two corners on the loaded side reach their share first, at
+/// λ = (strength b^2 - W) / (P (1 + 2 e / b)). Without a strength the same load is carried at
+/// any size.
+#[test]
+fn a_crushing_contact_limits_the_load_factor_as_the_closed_form_says() {
+    let (b, p, strength) = (1.0, 10.0, 100.0);
+    let weight = 9.81 * b * b * b;
+    for e in [0.0, 0.1, 0.25, 0.4] {
+        let r = crushed_cube(b, p, e, strength);
+        let expected = (strength * b * b - weight) / (p * (1.0 + 2.0 * e / b));
+        assert_eq!(r.load_factor_kind, LoadFactor::Finite, "e = {e}");
+        let got = r.load_factor.expect("finite");
+        assert!(
+            (got - expected).abs() < 1e-5 * expected,
+            "e = {e}: load factor {got}, closed form {expected}"
+        );
+        assert!(r.stands, "at factor 1 the cube is far from crushing");
+        let c = &r.contacts[0];
+        assert!((c.area - b * b).abs() < 1e-12, "contact area {}", c.area);
+    }
+    // At the limit the loaded side's corners are at their share: stress use 1.
+    let limit = crushed_cube(b, 10.0 * p, 0.25, strength);
+    assert!(!limit.stands && limit.state == "limit");
+    assert!((limit.contacts[0].strength_use - 1.0).abs() < 1e-5, "{}", limit.contacts[0].strength_use);
+    // The weight alone crushes a weaker cube.
+    let weak = crushed_cube(b, p, 0.0, 0.5 * weight);
+    assert!(!weak.stands);
+    assert_eq!(weak.load_factor_kind, LoadFactor::FailsUnderWeight);
+    // Unlimited strength: no limit.
+    let slab = prism(
+        "slab",
+        &[DVec2::new(-2.0, -1.0), DVec2::new(3.0, -1.0), DVec2::new(3.0, 0.0), DVec2::new(-2.0, 0.0)],
+        4.0,
+    );
+    let mut cube = prism("cube", &[DVec2::ZERO, DVec2::new(b, 0.0), DVec2::new(b, b), DVec2::new(0.0, b)], b);
+    cube.vertices.iter_mut().for_each(|v| v.y += 1.0);
+    let blocks = Blocks::from_meshes(vec![slab, cube], None).expect("blocks");
+    let options = Options {
+        fixed: Fixed::List(vec!["slab".into()]),
+        loads: vec![Load { tile: "cube".into(), force: DVec3::new(0.0, 0.0, -p), point: None }],
+        ..Options::default()
+    };
+    let free = equilibrium::analyse_blocks(&blocks, &options, Control::default()).expect("equilibrium");
+    assert_eq!(free.load_factor_kind, LoadFactor::Unbounded);
+    // A bad strength is named.
+    let bad = Options { strength: Some(-1.0), ..options };
+    match equilibrium::analyse_blocks(&blocks, &bad, Control::default()) {
+        Err(Error::Load(m)) => assert!(m.contains("compressive strength -1"), "{m}"),
+        other => panic!("expected a load error, got {other:?}"),
+    }
+}
+
+/// The interlocked hexagonal loft carries a centre-tile push at any size with rigid blocks;
+/// with a compressive strength the factor is finite and grows in proportion to it (the limit
+/// state is crushing, and the weight is small against it).
+#[test]
+fn strength_makes_an_interlocked_assembly_fail_by_crushing() {
+    let hqh = build(&Source::preset("hex-quad-hex"), [3, 3], Control::default()).expect("hqh").assembly;
+    let blocks = Blocks::from_assembly(&hqh).expect("blocks");
+    let centre = "tile_5_1_1".to_string();
+    let with = |strength: Option<f64>| {
+        let options = Options {
+            loads: vec![Load { tile: centre.clone(), force: DVec3::new(0.0, 0.0, 1.0), point: None }],
+            density: 0.0,
+            strength,
+            ..Options::default()
+        };
+        equilibrium::analyse_blocks(&blocks, &options, Control::default()).expect("equilibrium")
+    };
+    assert_eq!(with(None).load_factor_kind, LoadFactor::Unbounded);
+    let one = with(Some(1.0)).load_factor.expect("finite with a strength");
+    let ten = with(Some(10.0)).load_factor.expect("finite with a strength");
+    assert!(one > 0.0 && (ten / one - 10.0).abs() < 1e-4 * 10.0, "{one} {ten}");
+}

@@ -127,3 +127,37 @@ fn bad_input_is_named_and_leaves_no_report() {
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr.contains("block 'column'") && stderr.contains("not closed"), "{stderr}");
 }
+
+#[test]
+fn a_compressive_strength_makes_the_load_factor_finite() {
+    // The 1 x 1 x 2 column (weight 2 x 9.81) pushed down by 10 at its centroid on a floor of
+    // strength 100: the contact carries 100 x 1, so λ = (100 - 19.62) / 10.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let obj = dir.path().join("column.obj");
+    let report = dir.path().join("eq.json");
+    column_obj(&obj, 2.0);
+    let run = |strength: &str, report: &Path| {
+        tessera()
+            .args(["equilibrium", "--mesh"])
+            .arg(&obj)
+            .args(["--fixed", "floor", "--load", "column:0,0,-10", "--strength", strength, "--report"])
+            .arg(report)
+            .output()
+            .expect("run tessera")
+    };
+    let out = run("100", &report);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("JSON");
+    let factor = json["load_factor"].as_f64().expect("a finite load factor");
+    assert!((factor - (100.0 - 2.0 * 9.81) / 10.0).abs() < 1e-5, "{factor}");
+    let contact = &json["contacts"][0];
+    assert!((contact["area"].as_f64().expect("area") - 1.0).abs() < 1e-12);
+    // At factor 1 the contact carries 29.62 of its 100: a quarter-share per corner.
+    let used = contact["strength_use"].as_f64().expect("strength use");
+    assert!((used - 0.2962).abs() < 1e-4, "{used}");
+    let bad = run("0", &dir.path().join("bad.json"));
+    assert_eq!(bad.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("compressive strength 0 must be a number > 0"));
+    assert!(!dir.path().join("bad.json").exists());
+}

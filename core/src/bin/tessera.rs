@@ -276,6 +276,10 @@ struct EquilibriumArgs {
     /// A horizontal acceleration of every free block as a fraction of g along x (and y).
     #[arg(long, value_name = "AX[,AY]", value_parser = parse_lateral, allow_hyphen_values = true)]
     lateral: Option<[f64; 2]>,
+    /// Compressive strength of the blocks (force per area): a contact polygon carries at most
+    /// strength x area, so the load factor is finite (default: unlimited strength).
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
+    strength: Option<f64>,
     /// Also write the analysis as JSON.
     #[arg(long, value_name = "R.json")]
     report: Option<PathBuf>,
@@ -592,6 +596,7 @@ fn equilibrium_command(args: &EquilibriumArgs) -> Result<bool> {
         loads: args.loads.clone(),
         pressures: args.pressures.clone(),
         lateral: args.lateral.unwrap_or([0.0, 0.0]),
+        strength: args.strength,
     };
     with_threads(args.threads, || {
         let blocks = args.blocks.blocks()?;

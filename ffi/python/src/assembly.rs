@@ -383,7 +383,8 @@ impl Assembly {
     /// acceleration as a fraction of g, `ax` or `(ax, ay)`), with friction coefficient
     /// `friction` and the `fixed` tiles held, and by what factor can the live load grow?
     #[pyo3(signature = (*, fixed = None, friction = 0.6, density = 1.0, gravity = None, loads = None,
-                        pressures = None, lateral = None, progress = None, cancel = None, threads = None))]
+                        pressures = None, lateral = None, strength = None, progress = None, cancel = None,
+                        threads = None))]
     #[allow(clippy::too_many_arguments)]
     fn equilibrium<'py>(
         &self,
@@ -395,12 +396,13 @@ impl Assembly {
         loads: Option<Bound<'py, PyAny>>,
         pressures: Option<Bound<'py, PyAny>>,
         lateral: Option<Bound<'py, PyAny>>,
+        strength: Option<f64>,
         progress: Option<Bound<'py, PyAny>>,
         cancel: Option<Bound<'py, CancelToken>>,
         threads: Option<i64>,
     ) -> PyResult<crate::equilibrium::Equilibrium> {
         let analysis_options = crate::equilibrium::options_from_py(
-            py, fixed, friction, density, gravity, loads, pressures, lateral,
+            py, fixed, friction, density, gravity, loads, pressures, lateral, strength,
         )?;
         let options = Options::new(py, progress, cancel.as_ref(), threads)?;
         let core = self.core();

@@ -88,7 +88,7 @@ impl Equilibrium {
 
     /// Forces on every contact polygon with a free block: dicts with `a`, `b`, `normal`,
     /// `centre`, `force` (from a onto b), `normal_force`, `shear_force`, `pressure_centre`,
-    /// `eccentricity`, `friction_use`.
+    /// `eccentricity`, `friction_use`, `area`, `strength_use`.
     #[getter]
     fn contacts<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
         self.0
@@ -106,6 +106,8 @@ impl Equilibrium {
                 d.set_item("pressure_centre", tuple(c.pressure_centre))?;
                 d.set_item("eccentricity", c.eccentricity)?;
                 d.set_item("friction_use", c.friction_use)?;
+                d.set_item("area", c.area)?;
+                d.set_item("strength_use", c.strength_use)?;
                 Ok(d)
             })
             .collect()
@@ -178,6 +180,7 @@ pub fn options_from_py(
     loads: Option<Bound<'_, PyAny>>,
     pressures: Option<Bound<'_, PyAny>>,
     lateral: Option<Bound<'_, PyAny>>,
+    strength: Option<f64>,
 ) -> PyResult<equilibrium::Options> {
     let fixed = match &fixed {
         None => Fixed::Ring,
@@ -247,6 +250,7 @@ pub fn options_from_py(
         loads: load_list,
         pressures: pressure_list,
         lateral,
+        strength,
     })
 }
 
@@ -348,7 +352,8 @@ impl Blocks {
     /// Rigid-block equilibrium with friction (see `Assembly.equilibrium`); `fixed` names
     /// the fixed blocks.
     #[pyo3(signature = (*, fixed, friction = 0.6, density = 1.0, gravity = None, loads = None,
-                        pressures = None, lateral = None, progress = None, cancel = None, threads = None))]
+                        pressures = None, lateral = None, strength = None, progress = None, cancel = None,
+                        threads = None))]
     #[allow(clippy::too_many_arguments)]
     fn equilibrium<'py>(
         &self,
@@ -360,12 +365,22 @@ impl Blocks {
         loads: Option<Bound<'py, PyAny>>,
         pressures: Option<Bound<'py, PyAny>>,
         lateral: Option<Bound<'py, PyAny>>,
+        strength: Option<f64>,
         progress: Option<Bound<'py, PyAny>>,
         cancel: Option<Bound<'py, CancelToken>>,
         threads: Option<i64>,
     ) -> PyResult<Equilibrium> {
-        let options =
-            options_from_py(py, Some(fixed), friction, density, gravity, loads, pressures, lateral)?;
+        let options = options_from_py(
+            py,
+            Some(fixed),
+            friction,
+            density,
+            gravity,
+            loads,
+            pressures,
+            lateral,
+            strength,
+        )?;
         let job_options = JobOptions::new(py, progress, cancel.as_ref(), threads)?;
         let blocks = self.0.clone();
         let analysis = job::run(py, &job_options, move |control| {

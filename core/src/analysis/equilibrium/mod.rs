@@ -109,6 +109,15 @@ pub struct Options {
     /// A horizontal acceleration of every free block, as fractions of `|g|` along x and y
     /// (projected normal to gravity): live load, so the load factor is the largest one.
     pub lateral: [f64; 2],
+    /// Compressive strength of the material (force per area, in the units of the loads and
+    /// lengths), or `None` for blocks of unlimited strength. With a strength, the normal
+    /// force at each of the `n` corners of a contact polygon of area `A` is at most
+    /// `strength x A / n`, its share of the polygon (the limited-compressive-strength model
+    /// of rigid-block limit analysis, e.g. Portioli et al. 2014): a centred resultant carries
+    /// `strength x A`, an eccentric one less, so every load factor is finite: how much the
+    /// assembly carries before a contact crushes or a mechanism forms.
+    #[serde(default)]
+    pub strength: Option<f64>,
 }
 
 impl Default for Options {
@@ -121,6 +130,7 @@ impl Default for Options {
             loads: Vec::new(),
             pressures: Vec::new(),
             lateral: [0.0, 0.0],
+            strength: None,
         }
     }
 }
@@ -149,6 +159,11 @@ pub struct ContactForce {
     pub eccentricity: f64,
     /// `shear / (μ normal)`: 1 where the contact is about to slide (0 when unloaded).
     pub friction_use: f64,
+    /// The polygon's area.
+    pub area: f64,
+    /// The largest corner force over its share of `strength x area`: 1 where the contact
+    /// crushes (0 without a strength).
+    pub strength_use: f64,
 }
 
 /// How a solve went.
@@ -421,7 +436,8 @@ fn analyse_with(
     }
     control.checkpoint(0.1)?;
 
-    let problem = Problem::new(blocks, &column, &free, options.friction, reference, &dead, &live);
+    let problem =
+        Problem::new(blocks, &column, &free, options.friction, options.strength, reference, &dead, &live);
     let mut solver_log = Vec::new();
     let has_live = live_size > 0.0;
 
@@ -510,6 +526,9 @@ fn check_options(options: &Options) -> Result<()> {
     if let Some(a) = options.lateral.iter().find(|a| !a.is_finite()) {
         return Err(bad("lateral acceleration", *a, "finite"));
     }
+    if let Some(s) = options.strength.filter(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err(bad("compressive strength", s, "a number > 0 (or none for unlimited strength)"));
+    }
     for load in &options.loads {
         if !load.force.is_finite() || !load.point.unwrap_or_default().is_finite() {
             return Err(Error::Load(format!("the load on {} must be finite", load.tile)));
@@ -563,14 +582,19 @@ struct Problem<'a> {
     /// Per contact polygon in the problem (touching a free block): the pair of blocks and
     /// the range of its points (consecutive).
     spans: Vec<((usize, usize), std::ops::Range<usize>)>,
+    /// Per point, the largest normal force (scaled by the reference force) a compressive
+    /// strength allows it; empty without a strength.
+    crushing: Vec<f64>,
 }
 
 impl<'a> Problem<'a> {
+    #[allow(clippy::too_many_arguments)]
     fn new(
         blocks: &'a Blocks,
         column: &[usize],
         free: &'a [usize],
         friction: f64,
+        strength: Option<f64>,
         reference: f64,
         dead: &[[DVec3; 2]],
         live: &[[DVec3; 2]],
@@ -584,6 +608,7 @@ impl<'a> Problem<'a> {
         let mut columns = Vec::with_capacity(count);
         let mut frames = Vec::with_capacity(contacts);
         let mut spans = Vec::with_capacity(contacts);
+        let mut crushing = Vec::new();
         let centroids: Vec<[f64; 3]> =
             free.iter().map(|&i| (blocks.centroids[i] / length).to_array()).collect();
         for (k, c) in blocks.contacts.iter().enumerate() {
@@ -596,6 +621,10 @@ impl<'a> Problem<'a> {
             let n_scaled = if friction > 0.0 { c.normal / friction } else { c.normal };
             frames.push([n_scaled.x, n_scaled.y, n_scaled.z, t1.x, t1.y, t1.z, t2.x, t2.y, t2.z]);
             spans.push(((c.a, c.b), columns.len()..columns.len() + c.points.len()));
+            if let Some(strength) = strength {
+                let share = strength * polygon_area(&c.points, c.normal) / c.points.len() as f64;
+                crushing.extend(std::iter::repeat_n(share / reference, c.points.len()));
+            }
             for &p in &c.points {
                 let mut point = socp::PointColumns {
                     blocks: [0; 2],
@@ -638,6 +667,7 @@ impl<'a> Problem<'a> {
             live: flatten(live),
             friction,
             spans,
+            crushing,
         }
     }
 
@@ -735,6 +765,7 @@ impl<'a> Problem<'a> {
         let m = self.points.len();
         let mut t = Vec::with_capacity(3 * m);
         let mut cones = Vec::new();
+        let mut b = vec![0.0; 3 * m];
         if self.friction > 0.0 {
             for j in 0..m {
                 let row = first + 3 * j;
@@ -743,7 +774,6 @@ impl<'a> Problem<'a> {
                 t.push((row + 2, 3 * j + 2, -1.0));
                 cones.push(SecondOrderConeT(3));
             }
-            (t, vec![0.0; 3 * m], cones)
         } else {
             // No friction: f_n >= 0, tangential parts zero.
             for j in 0..m {
@@ -755,8 +785,16 @@ impl<'a> Problem<'a> {
                 t.push((first + 2 * m + j, 3 * j, -1.0));
             }
             cones.push(NonnegativeConeT(m));
-            (t, vec![0.0; 3 * m], cones)
         }
+        // Crushing: f_n + s = the point's share of strength x area, s >= 0.
+        if !self.crushing.is_empty() {
+            for j in 0..m {
+                t.push((first + 3 * m + j, 3 * j, 1.0));
+            }
+            b.extend_from_slice(&self.crushing);
+            cones.push(NonnegativeConeT(m));
+        }
+        (t, b, cones)
     }
 
     fn solve_stands(&self, log: &mut Vec<Solve>) -> Result<Outcome> {
@@ -866,7 +904,9 @@ impl<'a> Problem<'a> {
     /// converge (the caller then uses clarabel) or without friction (its cones are not
     /// second-order cones).
     fn solve_fast(&self, has_live: bool, log: &mut Vec<Solve>) -> Option<(Outcome, Option<Limit>)> {
-        if self.friction <= 0.0 || self.points.is_empty() {
+        // The normal-equations method knows friction cones, not the crushing rows that couple
+        // a polygon's points: with a strength, clarabel solves.
+        if self.friction <= 0.0 || self.points.is_empty() || !self.crushing.is_empty() {
             return None;
         }
         let mu = self.friction;
@@ -1075,8 +1115,12 @@ impl<'a> Problem<'a> {
         let mut shear = vec![DVec3::ZERO; contacts.len()];
         let mut moment = vec![DVec3::ZERO; contacts.len()];
         let mut used = vec![false; contacts.len()];
+        let mut crushed = vec![0.0_f64; contacts.len()];
         for (j, p) in self.points.iter().enumerate() {
             let fn_ = x[3 * j].max(0.0) * reference;
+            if let Some(&share) = self.crushing.get(j) {
+                crushed[p.contact] = crushed[p.contact].max(fn_ / (share * reference));
+            }
             normal[p.contact] += fn_;
             shear[p.contact] += (x[3 * j + 1] * p.frame[1] + x[3 * j + 2] * p.frame[2]) * reference;
             moment[p.contact] += fn_ * p.position;
@@ -1088,6 +1132,7 @@ impl<'a> Problem<'a> {
             .filter(|(k, _)| used[*k])
             .map(|(k, c)| {
                 let centre = polygon_centroid(&c.points, c.normal);
+                let area = polygon_area(&c.points, c.normal);
                 let pressure_centre = if normal[k] > 0.0 { moment[k] / normal[k] } else { centre };
                 let s = shear[k].length();
                 ContactForce {
@@ -1105,10 +1150,18 @@ impl<'a> Problem<'a> {
                     } else {
                         0.0
                     },
+                    area,
+                    strength_use: crushed[k],
                 }
             })
             .collect()
     }
+}
+
+/// Area of a planar polygon (corners counter-clockwise about `normal`).
+fn polygon_area(points: &[DVec3], normal: DVec3) -> f64 {
+    let n = points.len();
+    (0..n).map(|k| 0.5 * points[k].cross(points[(k + 1) % n]).dot(normal)).sum::<f64>().abs()
 }
 
 /// Area centroid of a convex polygon (corners in order).

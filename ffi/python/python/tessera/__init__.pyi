@@ -614,7 +614,7 @@ class Equilibrium:
     def contacts(self) -> list[dict[str, Any]]:
         """Per contact polygon with a free block: `a`, `b`, `normal` (out of a), `centre`,
         `force` (a onto b), `normal_force`, `shear_force`, `pressure_centre`,
-        `eccentricity`, `friction_use` (shear / (mu normal))."""
+        `eccentricity`, `friction_use` (shear / (mu normal)), `area`, `strength_use` (largest corner force over its share of strength x area; 0 without a strength)."""
     @property
     def mechanism(self) -> list[Motion]:
         """The failure mechanism (when it does not stand) or the collapse mechanism at a
@@ -669,6 +669,7 @@ class Blocks:
         loads: Sequence[tuple[str, tuple[float, float, float]] | tuple[str, tuple[float, float, float], tuple[float, float, float]]] | None = None,
         pressures: dict[str, float] | Sequence[tuple[str, float]] | None = None,
         lateral: float | tuple[float, float] | None = None,
+        strength: float | None = None,
         progress: Progress | None = None,
         cancel: CancelToken | None = None,
         threads: int | None = None,
@@ -905,6 +906,7 @@ class Assembly:
         loads: Sequence[tuple[str, tuple[float, float, float]] | tuple[str, tuple[float, float, float], tuple[float, float, float]]] | None = None,
         pressures: dict[str, float] | Sequence[tuple[str, float]] | None = None,
         lateral: float | tuple[float, float] | None = None,
+        strength: float | None = None,
         progress: Progress | None = None,
         cancel: CancelToken | None = None,
         threads: int | None = None,
@@ -914,9 +916,11 @@ class Assembly:
         the live load, with the `fixed` tiles held and friction coefficient `friction`, and
         by what factor can the live load grow? Live load: `loads` as `(tile, force)` or
         `(tile, force, point)` (the centroid by default), `pressures` on free upward faces,
-        `lateral` a horizontal acceleration as a fraction of g. GIL released, progress and
-        cancel as `generate`. Errors: `LoadError`, `UnknownTileError`, `NoFixedTileError`,
-        `NoFreeTileError`, `NoContactError`."""
+        `lateral` a horizontal acceleration as a fraction of g. `strength`: the compressive
+        strength (force per area; default unlimited): each corner of a contact polygon of
+        area A carries at most strength x A / corners, so the load factor is finite (crushing).
+        GIL released, progress and cancel as `generate`. Errors: `LoadError`,
+        `UnknownTileError`, `NoFixedTileError`, `NoFreeTileError`, `NoContactError`."""
     def export(
         self,
         path: str | os.PathLike[str],
