@@ -8,7 +8,8 @@ properties to one kernel call and the result to linked-duplicate objects.
 
 Modules: `properties` (what is stored on objects), `assembly` (build in memory, then into
 the scene), `transfer` (numpy arrays into meshes), `curves` (curve objects as control
-curves), `operators`, `ui` (menus and panels).
+curves), `interlock`, `equilibrium`, `stress` and `explore` (the analyses and studies),
+`operators`, `ui` (menus and panels).
 """
 
 from __future__ import annotations

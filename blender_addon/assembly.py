@@ -406,6 +406,42 @@ def regenerate_from_property(ob: bpy.types.Object) -> None:
         _rebuilding = False
 
 
+def apply_recipe(root: bpy.types.Object, preset: str, params: dict[str, float]) -> None:
+    """Set the assembly's source to `preset` with `params` (a kernel recipe, e.g. a study
+    trial's) and rebuild once. The build runs in memory first: on failure every property is
+    put back and the scene is as it was (the kernel's error is raised)."""
+    from . import properties
+
+    global _rebuilding
+    props = root.tessera
+    group = getattr(props.params, properties.preset_id(preset), None)
+    if group is None:
+        import tessera
+
+        raise tessera.UnknownPresetError(f"unknown preset {preset!r} (this add-on has {properties.preset_names()})")
+    keys = properties.param_keys(preset)
+    before = (props.source, props.preset, {k: getattr(group, k) for k in keys})
+    _rebuilding = True
+    try:
+        props.source = "PRESET"
+        props.preset = preset
+        for k, v in params.items():
+            if k in keys:
+                current = getattr(group, k)
+                setattr(group, k, int(round(v)) if isinstance(current, int) else float(v))
+        with scene.ProgressBar() as progress:
+            plan = build_plan(props, progress)
+    except BaseException:
+        props.source, props.preset = before[0], before[1]
+        for k, v in before[2].items():
+            setattr(group, k, v)
+        raise
+    finally:
+        _rebuilding = False
+    props.error = ""
+    apply_plan(root, plan)
+
+
 def create(
     context: bpy.types.Context,
     name: str,

@@ -11,7 +11,7 @@ from bpy.props import EnumProperty, FloatProperty, StringProperty
 from bpy.types import Operator
 from bpy_extras.io_utils import ExportHelper
 
-from . import assembly, curves, equilibrium, interlock, scene, stress
+from . import assembly, curves, equilibrium, explore, interlock, scene, stress
 
 # The kernel's export formats (`tessera.Assembly.export` picks the format by extension).
 EXPORT_FORMATS = [
@@ -555,6 +555,132 @@ class TESSERA_OT_stress_clear(Operator):
         return {"FINISHED"}
 
 
+class TESSERA_OT_explore(Operator):
+    """Run the study file on the active assembly's Explore panel (tessera.explore: optuna searches the family for the study's goals), in the background: Esc or Cancel stops it after the running batch, Resume continues it"""
+
+    bl_idname = "object.tessera_explore"
+    bl_label = "Run Study"
+    bl_options = {"REGISTER"}
+
+    _timer = None
+    _root_name = ""
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and not root.tessera.explore.running
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        """In the foreground (scripts, background mode)."""
+        root = _active_assembly(context)
+        assert root is not None
+        if explore.run(root) is not None:
+            self.report({"ERROR"}, root.tessera.explore.error)
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"{root.name}: {root.tessera.explore.summary}")
+        return {"FINISHED"}
+
+    def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        state = root.tessera.explore
+        state.error = ""
+        try:
+            job = explore.Job(root).start()
+        except Exception as e:  # a bad study file: named, nothing ran
+            state.error = scene.error_text(e)
+            self.report({"ERROR"}, state.error)
+            return {"CANCELLED"}
+        explore.jobs[root.name] = job
+        state.running = True
+        state.finished, state.total = 0, job.total
+        self._root_name = root.name
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.25, window=context.window)
+        wm.modal_handler_add(self)
+        wm.progress_begin(0.0, 1.0)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        root = bpy.data.objects.get(self._root_name)
+        job = explore.jobs.get(self._root_name)
+        if root is None or job is None:
+            self._stop(context)
+            return {"CANCELLED"}
+        if event.type == "ESC":
+            job.cancel()
+        if event.type == "TIMER":
+            state = root.tessera.explore
+            state.finished, state.total = job.finished, job.total
+            context.window_manager.progress_update(job.finished / max(job.total, 1))
+            for area in context.screen.areas if context.screen else ():
+                area.tag_redraw()
+            if job.poll():
+                self._stop(context)
+                del explore.jobs[self._root_name]
+                if explore.finish(root, job) is not None:
+                    self.report({"WARNING"}, state.error)
+                    return {"CANCELLED"}
+                self.report({"INFO"}, f"{root.name}: {state.summary}")
+                return {"FINISHED"}
+        return {"PASS_THROUGH"}
+
+    def _stop(self, context: bpy.types.Context) -> None:
+        wm = context.window_manager
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+        wm.progress_end()
+
+
+class TESSERA_OT_explore_cancel(Operator):
+    """Stop the running study of the active assembly after its running batch (finished trials are kept: Resume continues)"""
+
+    bl_idname = "object.tessera_explore_cancel"
+    bl_label = "Stop Study"
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and root.name in explore.jobs
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        explore.jobs[root.name].cancel()
+        return {"FINISHED"}
+
+
+class TESSERA_OT_explore_apply(Operator):
+    """Set the active assembly's preset and parameters to the selected trial's design and rebuild (on error nothing changes)"""
+
+    bl_idname = "object.tessera_explore_apply"
+    bl_label = "Apply Trial"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and len(root.tessera.explore.rows) > 0 and not root.tessera.explore.running
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        import tessera
+
+        root = _active_assembly(context)
+        assert root is not None
+        state = root.tessera.explore
+        try:
+            explore.apply(root, state.index)
+        except tessera.TesseraError as e:
+            state.error = scene.error_text(e)
+            self.report({"ERROR"}, state.error)
+            return {"CANCELLED"}
+        state.error = ""
+        row = state.rows[state.index]
+        self.report({"INFO"}, f"{root.name}: trial {row.trial} applied ({row.params})")
+        return {"FINISHED"}
+
+
 classes = (
     TESSERA_OT_add_preset,
     TESSERA_OT_add_from_curves,
@@ -569,4 +695,7 @@ classes = (
     TESSERA_OT_stress,
     TESSERA_OT_stress_cancel,
     TESSERA_OT_stress_clear,
+    TESSERA_OT_explore,
+    TESSERA_OT_explore_cancel,
+    TESSERA_OT_explore_apply,
 )

@@ -338,6 +338,62 @@ class TesseraEquilibrium(PropertyGroup):
     error: StringProperty(name="Error")  # type: ignore[valid-type]
 
 
+# ----------------------------------------------------------------------------- explore
+
+
+class TesseraExploreRow(PropertyGroup):
+    """One finished trial of a study, as the Explore list shows it."""
+
+    trial: IntProperty(name="Trial")  # type: ignore[valid-type]
+    status: StringProperty(name="Status")  # type: ignore[valid-type]
+    feasible: BoolProperty(name="Feasible")  # type: ignore[valid-type]
+    # The first objective, for the list's order; all of them as text.
+    value: FloatProperty(name="Objective", precision=5)  # type: ignore[valid-type]
+    values: StringProperty(name="Objectives")  # type: ignore[valid-type]
+    params: StringProperty(name="Parameters")  # type: ignore[valid-type]
+    # The kernel's recipe of the trial (JSON: {"preset", "params"}), what Apply sets.
+    recipe: StringProperty(name="Recipe")  # type: ignore[valid-type]
+    error: StringProperty(name="Error")  # type: ignore[valid-type]
+
+
+class TesseraExplore(PropertyGroup):
+    """The study of the Explore panel on an assembly and its results."""
+
+    study: StringProperty(  # type: ignore[valid-type]
+        name="Study",
+        description="The study file (TOML, docs/explore.md): the family, the goals, the search",
+        subtype="FILE_PATH",
+    )
+    output: StringProperty(  # type: ignore[valid-type]
+        name="Output",
+        description="Folder of the study's storage and results (study.db, results.csv, best/); "
+        "empty: a folder beside the study file named after it",
+        subtype="DIR_PATH",
+    )
+    trials: IntProperty(  # type: ignore[valid-type]
+        name="Trials", description="Trials to reach (0: the study's own count)", default=0, min=0, soft_max=500
+    )
+    workers: IntProperty(  # type: ignore[valid-type]
+        name="Workers",
+        description="Evaluations at once (1: in Blender's process, using every core)",
+        default=1,
+        min=1,
+        soft_max=16,
+    )
+    resume: BoolProperty(  # type: ignore[valid-type]
+        name="Resume", description="Continue the study stored in the output folder (finished trials are kept)"
+    )
+    running: BoolProperty(name="Running")  # type: ignore[valid-type]
+    finished: IntProperty(name="Finished trials")  # type: ignore[valid-type]
+    total: IntProperty(name="Trials in all")  # type: ignore[valid-type]
+    preset: StringProperty(name="Study preset")  # type: ignore[valid-type]
+    objectives: StringProperty(name="Objectives")  # type: ignore[valid-type]
+    summary: StringProperty(name="Summary")  # type: ignore[valid-type]
+    error: StringProperty(name="Error")  # type: ignore[valid-type]
+    rows: CollectionProperty(type=TesseraExploreRow)  # type: ignore[valid-type]
+    index: IntProperty(name="Selected trial", default=0)  # type: ignore[valid-type]
+
+
 # ----------------------------------------------------------------------------- stress
 
 
@@ -602,6 +658,7 @@ class TesseraObject(PropertyGroup):
     interlock: PointerProperty(type=TesseraInterlock)  # type: ignore[valid-type]
     equilibrium: PointerProperty(type=TesseraEquilibrium)  # type: ignore[valid-type]
     stress: PointerProperty(type=TesseraStress)  # type: ignore[valid-type]
+    explore: PointerProperty(type=TesseraExplore)  # type: ignore[valid-type]
 
     # Tile objects: which tile of the domain, which grid cell, which shape class.
     tile: IntProperty(name="Tile", default=-1)  # type: ignore[valid-type]
@@ -664,7 +721,16 @@ class TesseraObject(PropertyGroup):
         return {key: decimal_value(getattr(group, key)) for key in param_keys(self.preset)}
 
 
-_classes = (TesseraEvent, TesseraReport, TesseraInterlock, TesseraEquilibrium, TesseraStress, TesseraCurveRef)
+_classes = (
+    TesseraEvent,
+    TesseraReport,
+    TesseraInterlock,
+    TesseraEquilibrium,
+    TesseraExploreRow,
+    TesseraExplore,
+    TesseraStress,
+    TesseraCurveRef,
+)
 
 
 def register() -> None:

@@ -6,7 +6,7 @@ import textwrap
 from typing import Any
 
 import bpy
-from bpy.types import Menu, Panel, UILayout
+from bpy.types import Menu, Panel, UILayout, UIList
 
 from . import properties, scene
 from .operators import EXPORT_FORMATS, _load_factor_text
@@ -346,6 +346,60 @@ class VIEW3D_PT_tessera_stress(_SidebarPanel, Panel):
             row.prop(state, f"legend_{i}", text="")
             row.label(text=f"{state.max_von_mises * i / 4:.4g}")
 
+class TESSERA_UL_explore(UIList):
+    """The trials of a study, best first by its first objective."""
+
+    bl_idname = "TESSERA_UL_explore"
+
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
+        row = layout.row(align=True)
+        if item.status != "complete":
+            row.label(text=f"#{item.trial} failed: {item.error}", icon="ERROR")
+            return
+        row.label(text=f"#{item.trial}", icon="CHECKMARK" if item.feasible else "CANCEL")
+        row.label(text=item.values)
+        row.label(text=item.params)
+
+
+class VIEW3D_PT_tessera_explore(_SidebarPanel, Panel):
+    """Search a tile family for a study's goals (tessera.explore) and apply a found design"""
+
+    bl_label = "Explore"
+    bl_parent_id = "VIEW3D_PT_tessera"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        return scene.assembly_of(context.active_object) is not None
+
+    def draw(self, context: bpy.types.Context) -> None:
+        root = scene.assembly_of(context.active_object)
+        assert root is not None
+        state = root.tessera.explore
+        layout = self.layout
+        col = layout.column()
+        col.use_property_split = True
+        col.use_property_decorate = False
+        for name in ("study", "output", "trials", "workers", "resume"):
+            col.prop(state, name)
+        row = layout.row(align=True)
+        if state.running:
+            row.label(text=f"{state.finished} / {state.total} trials", icon="SORTTIME")
+            row.operator("object.tessera_explore_cancel", text="Stop", icon="CANCEL")
+        else:
+            row.operator("object.tessera_explore", icon="VIEWZOOM")
+        if state.error:
+            box = layout.box()
+            box.alert = True
+            _wrapped(box, context, state.error, icon="ERROR")
+        if not state.rows:
+            return
+        layout.label(text=state.summary)
+        layout.label(text=f"By {state.objectives}")
+        layout.template_list("TESSERA_UL_explore", "", state, "rows", state, "index", rows=6)
+        layout.operator("object.tessera_explore_apply", icon="CHECKMARK")
+
+
 class VIEW3D_PT_tessera_export(_SidebarPanel, Panel):
     """Export the placed tiles with the kernel's exporters"""
 
@@ -398,6 +452,8 @@ classes = (
     VIEW3D_PT_tessera_interlock,
     VIEW3D_PT_tessera_equilibrium,
     VIEW3D_PT_tessera_stress,
+    TESSERA_UL_explore,
+    VIEW3D_PT_tessera_explore,
     VIEW3D_PT_tessera_export,
     OBJECT_PT_tessera_tile,
 )

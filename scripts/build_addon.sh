@@ -28,6 +28,26 @@ mkdir -p "$stage/wheels"
 cp blender_addon/*.py blender_addon/blender_manifest.toml "$stage/"
 cp "$wheel" "$stage/wheels/"
 
+# The Explore panel runs `tessera.explore`, which needs optuna (and cmaes for CMA-ES):
+# bundle their wheels for Blender's Python (3.11) and the kernel wheel's platform. numpy is
+# Blender's own; scipy (quasi-random samplers) and matplotlib (plots) are not bundled: the
+# panel names them when a study needs them. Downloads go through pip's cache.
+case "$(basename "$wheel")" in
+    *linux*x86_64*) platforms=(manylinux_2_28_x86_64 manylinux_2_17_x86_64 manylinux2014_x86_64) ;;
+    *linux*aarch64*) platforms=(manylinux_2_28_aarch64 manylinux_2_17_aarch64 manylinux2014_aarch64) ;;
+    *) platforms=() ;;
+esac
+if [[ ${#platforms[@]} -gt 0 ]]; then
+    args=()
+    for p in "${platforms[@]}"; do args+=(--platform "$p"); done
+    "$PY" -m pip download --quiet --disable-pip-version-check --only-binary=:all: --dest "$stage/wheels" \
+        --python-version 3.11 --implementation cp "${args[@]}" "optuna>=4.5,<5" "cmaes>=0.11" >&2 ||
+        { echo "build_addon.sh: could not download optuna's wheels for the Explore panel (offline?)" >&2; exit 1; }
+    rm -f "$stage"/wheels/numpy-*.whl
+else
+    echo "build_addon.sh: no Explore dependencies for $(basename "$wheel") (linux only): the panel will say so" >&2
+fi
+
 # Version and platform come from the wheel (tessera-<version>-<py>-<abi>-<platform>.whl).
 version=$("$PY" - "$stage" "$(basename "$wheel")" <<'PY'
 import re
@@ -58,7 +78,8 @@ text = manifest.read_text()
 blender_version = re.sub(r"[^0-9.]", "", version.split("+")[0]) or "0.1.0"
 text = re.sub(r'(?m)^version = ".*"$', f'version = "{blender_version}"', text)
 text = re.sub(r"(?m)^platforms = \[.*\]$", "platforms = [" + ", ".join(f'"{p}"' for p in sorted(set(platforms))) + "]", text)
-text = re.sub(r"(?m)^wheels = \[.*\]$", f'wheels = ["./wheels/{wheel}"]', text)
+wheels = sorted(p.name for p in (stage / "wheels").glob("*.whl"))
+text = re.sub(r"(?m)^wheels = \[.*\]$", "wheels = [" + ", ".join(f'"./wheels/{w}"' for w in wheels) + "]", text)
 manifest.write_text(text)
 print(blender_version)
 PY
