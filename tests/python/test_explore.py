@@ -95,7 +95,18 @@ def test_the_same_seed_gives_the_same_trials_on_one_two_workers_and_dask(tmp_pat
         n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
     ) as cluster, distributed.Client(cluster) as client:
         dask = tx.run(study, tmp_path / "dask", dask=client)
+        # The CLI's --dask ADDRESS connects to the same cluster.
+        (tmp_path / "toy.toml").write_text((STUDIES / "graded-toy.toml").read_text().replace("trials = 24", "trials = 12"))
+        cli = subprocess.run(
+            [sys.executable, "-m", "tessera.explore", str(tmp_path / "toy.toml"), "-o", str(tmp_path / "cli"),
+             "--dask", cluster.scheduler_address, "--no-progress"],
+            capture_output=True, text=True, timeout=300,
+        )
+        assert cli.returncode == 0, cli.stderr
+        assert "Dask" in cli.stdout
     assert trials_of(one) == trials_of(dask)
+    rows = list(csv.DictReader((tmp_path / "cli" / "results.csv").open()))
+    assert [(int(r["trial"]), float(r["shift_max"])) for r in rows] == [(t.number, t.params["shift_max"]) for t in one.trials]
     assert "Dask" in dask.workers
     assert (tmp_path / "one" / "results.csv").read_text().splitlines()[0] == (
         tmp_path / "dask" / "results.csv"
