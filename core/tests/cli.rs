@@ -891,7 +891,8 @@ fn every_example_runs_through_the_cli() {
                 let locked = tessera(&["interlock", "--mesh", &file, "--fixed", "Ground"]);
                 assert!(matches!(locked.status.code(), Some(0 | 3)), "a verdict: {}", stderr(&locked));
             }
-            "README.md" | "script.py" => {}
+            // Study files and their sites template: tests/python/test_explore.py runs every one.
+            "README.md" | "script.py" | "studies" => {}
             other => panic!("examples/{other}: no test runs it"),
         }
         seen.push(name);
@@ -908,6 +909,7 @@ fn every_example_runs_through_the_cli() {
             "recipe.json",
             "script.py",
             "skeletons.json",
+            "studies",
             "weave.json"
         ]
     );

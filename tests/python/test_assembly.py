@@ -121,11 +121,13 @@ def test_clearance_shrinks_the_exported_tiles(hqh: tessera.Assembly, tmp_path: P
     hqh.export(plain)
     hqh.export(shrunk, clearance=0.01)
 
-    def extent(path: Path) -> float:
+    def extent(path: Path) -> np.ndarray:
         v = np.array([list(map(float, l.split()[1:4])) for l in path.read_text().splitlines() if l.startswith("v ")])
-        return float(np.ptp(v[:, 2]))
+        return np.ptp(v, axis=0)
 
-    assert extent(shrunk) < extent(plain)
+    # The shared faces move in (the outline shrinks); the caps stay (the slab keeps its height).
+    assert (extent(shrunk)[:2] < extent(plain)[:2]).all()
+    assert extent(shrunk)[2] == extent(plain)[2]
     assert len(re.findall(r"^o ", shrunk.read_text(), flags=re.M)) == len(hqh)
 
 

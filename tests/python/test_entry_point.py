@@ -216,9 +216,11 @@ def test_scene_and_palette_reject_bad_values() -> None:
         a.scene(clearance=10.0)
     with pytest.raises(OverflowError):
         tessera.palette(-1)
-    # A good clearance shrinks every prototype: each shrunk shape is smaller than its tile.
+    # A good clearance shrinks every prototype across its shared faces (x and y); the caps
+    # stay, so its height is the tile's.
     shrunk = a.scene(clearance=0.01)
     plain = a.scene()
     for s, p in zip(shrunk.prototypes, plain.prototypes):
         span = lambda v: v.max(axis=0) - v.min(axis=0)  # noqa: E731
-        assert np.all(span(s.vertices) < span(p.vertices))
+        assert np.all(span(s.vertices)[:2] < span(p.vertices)[:2])
+        assert abs(span(s.vertices)[2] - span(p.vertices)[2]) < 1e-12

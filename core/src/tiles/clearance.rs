@@ -1,9 +1,18 @@
 //! Printing clearance: a tile shrunk so that neighbours printed side by side end `gap` apart.
 //!
-//! Every face plane moves inward by `gap / 2`; each vertex moves to the least-squares meeting
-//! point of its moved incident planes (a vertex offset of the polyhedral surface). Where the
-//! planes meet in one point (convex corners, edges, flat faces) this is the exact inward
-//! offset; elsewhere it is the closest compromise. Connectivity and neighbour tags are kept.
+//! Only the faces a tile shares with another tile move (inward, by `gap / 2` along their
+//! normal); the caps and other free faces stay where they are, so a slab keeps its thickness.
+//! Connectivity and neighbour tags are kept. Two methods:
+//!
+//! - **Convex slices** (every loft tile, convex blocks): the tile is sliced at the height of
+//!   every vertex, each slice (a convex polygon) is replaced by its exact inward offset, each
+//!   edge moved by `gap / 2 / |n_xy|` where `n` is the 3D normal of the face it lies on (so the
+//!   face moves `gap / 2` along its own normal), and each vertex follows its edge. Edges that
+//!   vanish collapse; nothing folds, whatever the triangulation of the sides.
+//! - **Vertex offset** (any other tile): each vertex moves to the least-squares meeting point of
+//!   its moved incident planes (exact at edges and convex corners), and the vertices inside a
+//!   smooth or flat region slide along it as the discrete harmonic extension of their region's
+//!   boundary motion, so a face's triangles follow its moving edges instead of folding.
 
 use glam::{DMat3, DVec2, DVec3};
 
@@ -12,7 +21,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::geom;
 use crate::tiles::Assembly;
-use crate::tiles::Tile;
+use crate::tiles::{Neighbor, Tile};
 
 /// Eigenvalues of a vertex's normal matrix, normalised to trace 1 by the fan's area, below
 /// which a direction counts as unconstrained (pseudo-inverse): a fan whose normals spread by
@@ -22,6 +31,44 @@ const PSEUDO_INVERSE_CUTOFF: f64 = 1e-3;
 /// Largest vertex displacement, in gaps: bounds needle-sharp vertices (a cone apex of
 /// half-angle below about 7 degrees would otherwise move by more than `4 * gap`).
 const MAX_DISPLACEMENT_GAPS: f64 = 4.0;
+
+/// A corner's least-squares point may fall short of a moved plane by this fraction of the
+/// largest displacement before the feasible point replaces it.
+const CORNER_SLACK: f64 = 1e-4;
+
+/// The slice method corrects a vertex whose moved planes it misses by more than this fraction
+/// of the gap (a face that meets the slice at that vertex only); smaller misses are the turn
+/// of a twisted face along a slice edge, which correcting would only over-offset.
+const SLICE_SLACK: f64 = 1e-4;
+
+/// Sweeps of Dykstra's projections at a corner.
+const DYKSTRA_SWEEPS: usize = 500;
+
+/// Rounds of edge collapse after the slice method's correction.
+const SLICE_COLLAPSE_ROUNDS: usize = 32;
+
+/// Rounds of edge collapse the vertex offset tries before a gap counts as too large.
+const COLLAPSE_ROUNDS: usize = 64;
+
+/// The slice method accepts slivers turned over by less than this many gaps in height (where
+/// a slice's edge vanishes: far below any print resolution).
+const FOLD_GAPS: f64 = 0.01;
+
+/// Conjugate-gradient iterations and relative residual of the harmonic extension.
+const HARMONIC_ITERATIONS: usize = 4000;
+const HARMONIC_TOLERANCE: f64 = 1e-10;
+
+/// A slice point farther than this (relative to the tile's largest extent) inside its slice's
+/// convex hull makes the slice non-convex. Curved faces meshed within a loft's tolerance
+/// (1e-3 of the spacing by default) slice into polylines that bow inward by up to about that
+/// much; such points keep their small distance to the moved edge. A real reflex corner (two
+/// merged cells, a hole) is far deeper.
+const CONVEX_SLACK: f64 = 2e-3;
+
+/// The smallest horizontal part `|n_xy|` of a side face's normal the slice method divides by:
+/// a face flatter than about 84 degrees from vertical would need a horizontal move of more
+/// than ten times the gap.
+const MIN_HORIZONTAL_NORMAL: f64 = 0.1;
 
 /// A printing clearance must be finite and `>= 0` ([`Error::Input`] naming it otherwise).
 pub fn check_gap(gap: f64) -> Result<()> {
@@ -65,66 +112,647 @@ pub fn shrink(tile: &Tile, gap: f64) -> Result<Tile> {
         return Ok(tile.clone());
     }
     validate(tile)?;
+    if let Some(slices) = convex_slices(tile) {
+        return shrink_slices(tile, gap, &slices);
+    }
+    shrink_vertices(tile, gap)
+}
 
+/// The vertex-offset method of [`shrink`] (module doc), with edge collapse: where a feature
+/// is narrower than the gap (a short edge between two corners) the exact offset merges
+/// vertices, so the shortest edge of every triangle that would turn over is collapsed (when
+/// the mesh stays a closed 2-manifold: the link condition) and the offset is solved again,
+/// for up to [`COLLAPSE_ROUNDS`] rounds. Each vertex goes to the least-squares meeting point
+/// of the moved planes of its incident original faces.
+fn shrink_vertices(tile: &Tile, gap: f64) -> Result<Tile> {
     let n = tile.vertices.len();
-    let mut normal_matrix = vec![DMat3::ZERO; n];
-    let mut normal_sum = vec![DVec3::ZERO; n];
-    let mut weight = vec![0.0; n];
-    for t in &tile.triangles {
-        let [a, b, c] = t.map(|i| tile.vertices[i as usize]);
-        let cross = (b - a).cross(c - a);
-        let twice_area = cross.length();
-        if twice_area == 0.0 {
+    let offset = 0.5 * gap;
+    // Per original triangle: unit normal, plane constant, area, how far it moves.
+    let planes: Vec<(DVec3, f64, f64, f64)> = tile
+        .triangles
+        .iter()
+        .zip(&tile.neighbors)
+        .map(|(t, neighbor)| {
+            let [a, b, c] = t.map(|i| tile.vertices[i as usize]);
+            let cross = (b - a).cross(c - a);
+            let normal = cross.normalize_or_zero();
+            let moves = if matches!(neighbor, Neighbor::Tile { .. }) { offset } else { 0.0 };
+            (normal, normal.dot(a), 0.5 * cross.length(), moves)
+        })
+        .collect();
+    let mut triangles: Vec<[u32; 3]> = tile.triangles.clone();
+    let mut origin: Vec<usize> = (0..triangles.len()).collect();
+    let mut reference = tile.vertices.clone();
+    let mut rank_of = vec![0usize; n];
+    let fold = FOLD_GAPS * gap;
+    let limit = MAX_DISPLACEMENT_GAPS * gap;
+    for _round in 0..COLLAPSE_ROUNDS {
+        let positions = offset_positions(n, &triangles, &origin, &planes, &reference, limit, &mut rank_of);
+        let cross = |t: &[u32; 3]| {
+            let [a, b, c] = t.map(|i| positions[i as usize]);
+            (b - a).cross(c - a)
+        };
+        let flipped: Vec<usize> = (0..triangles.len())
+            .filter(|&k| {
+                let normal = planes[origin[k]].0;
+                if normal == DVec3::ZERO {
+                    return false;
+                }
+                let after = cross(&triangles[k]);
+                if after.dot(normal) > 0.0 {
+                    return false;
+                }
+                let [a, b, c] = triangles[k].map(|i| positions[i as usize]);
+                let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+                after.length() > fold * longest || after.dot(normal) < -fold * longest
+            })
+            .collect();
+        if flipped.is_empty() {
+            return finish_shrunk(tile, gap, &triangles, &origin, &positions);
+        }
+        // Collapse the shortest edge of each turned triangle; the merged vertex starts from the
+        // more constrained one (a corner over an edge point), or the midpoint.
+        let (merged, moved) =
+            collapse_edges(n, &mut triangles, &mut origin, &flipped, &reference, |a, b, reference| {
+                match rank_of[a].cmp(&rank_of[b]) {
+                    std::cmp::Ordering::Greater => reference[a],
+                    std::cmp::Ordering::Less => reference[b],
+                    std::cmp::Ordering::Equal => 0.5 * (reference[a] + reference[b]),
+                }
+            });
+        if merged == 0 {
+            break;
+        }
+        for (a, p) in moved {
+            reference[a] = p;
+        }
+    }
+    Err(Error::Input(format!(
+        "gap {gap} too large for this tile: its faces fold where features are narrower than the gap \
+         (the vertex offset of a tile without convex horizontal slices; try a smaller gap)"
+    )))
+}
+
+/// Collapse the shortest edge (in `points`) of each triangle of `folded` whose collapse keeps
+/// the mesh a closed 2-manifold (the link condition: the edge's ends share exactly the two
+/// opposite vertices), at most one per neighbourhood per call: the second end merges into the
+/// first, which moves to `place(first, second, points)`; the two triangles of the edge go.
+/// Returns how many edges collapsed.
+fn collapse_edges(
+    n: usize,
+    triangles: &mut Vec<[u32; 3]>,
+    origin: &mut Vec<usize>,
+    folded: &[usize],
+    points: &[DVec3],
+    place: impl Fn(usize, usize, &[DVec3]) -> DVec3,
+) -> (usize, Vec<(usize, DVec3)>) {
+    let mut around: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for t in triangles.iter() {
+        for k in 0..3 {
+            around[t[k] as usize].push(t[(k + 1) % 3]);
+            around[t[k] as usize].push(t[(k + 2) % 3]);
+        }
+    }
+    for list in &mut around {
+        list.sort_unstable();
+        list.dedup();
+    }
+    let mut touched = vec![false; n];
+    let mut merge: Vec<(u32, u32)> = Vec::new();
+    for &k in folded {
+        let t = triangles[k];
+        let (a, b) = (0..3)
+            .map(|e| (t[e], t[(e + 1) % 3]))
+            .min_by(|p, q| {
+                let lp = points[p.0 as usize].distance(points[p.1 as usize]);
+                let lq = points[q.0 as usize].distance(points[q.1 as usize]);
+                lp.total_cmp(&lq)
+            })
+            .expect("three edges");
+        if touched[a as usize] || touched[b as usize] {
             continue;
         }
-        let normal = cross / twice_area;
-        let area = 0.5 * twice_area;
+        let common =
+            around[a as usize].iter().filter(|v| around[b as usize].binary_search(v).is_ok()).count();
+        if common != 2 || triangles.len() <= 4 {
+            continue;
+        }
+        for v in around[a as usize].iter().chain(&around[b as usize]) {
+            touched[*v as usize] = true;
+        }
+        touched[a as usize] = true;
+        touched[b as usize] = true;
+        merge.push((a, b));
+    }
+    let mut into: Vec<u32> = (0..n as u32).collect();
+    let mut moved = Vec::with_capacity(merge.len());
+    for &(a, b) in &merge {
+        moved.push((a as usize, place(a as usize, b as usize, points)));
+        into[b as usize] = a;
+    }
+    let mut kept = Vec::with_capacity(triangles.len());
+    let mut kept_origin = Vec::with_capacity(triangles.len());
+    for (t, &o) in triangles.iter().zip(origin.iter()) {
+        let t = t.map(|i| into[i as usize]);
+        if t[0] != t[1] && t[1] != t[2] && t[2] != t[0] {
+            kept.push(t);
+            kept_origin.push(o);
+        }
+    }
+    *triangles = kept;
+    *origin = kept_origin;
+    (merge.len(), moved)
+}
+
+/// The offset positions of [`shrink_vertices`] for the current `triangles` (each with the
+/// original face it came from): per vertex the least-squares meeting point of its faces'
+/// moved planes (`rank_of` gets the rank used), and inside a flat or smooth region (rank 1)
+/// a slide along it that follows the region's edges (the tangential part of the harmonic
+/// extension of the constrained vertices' motion).
+fn offset_positions(
+    n: usize,
+    triangles: &[[u32; 3]],
+    origin: &[usize],
+    planes: &[(DVec3, f64, f64, f64)],
+    reference: &[DVec3],
+    limit: f64,
+    rank_of: &mut [usize],
+) -> Vec<DVec3> {
+    let mut normal_matrix = vec![DMat3::ZERO; n];
+    let mut normal_sum = vec![DVec3::ZERO; n];
+    let mut plane_sum = vec![DVec3::ZERO; n];
+    let mut weight = vec![0.0; n];
+    for (t, &o) in triangles.iter().zip(origin) {
+        let (normal, constant, area, moves) = planes[o];
+        if area == 0.0 || normal == DVec3::ZERO {
+            continue;
+        }
         let outer = DMat3::from_cols(normal * normal.x, normal * normal.y, normal * normal.z);
         for &i in t {
             let i = i as usize;
+            // The moved plane n . x = c - o, relative to the vertex's reference point.
+            let residual = constant - moves - normal.dot(reference[i]);
             normal_matrix[i] += outer * area;
             normal_sum[i] += normal * area;
+            plane_sum[i] += normal * (area * residual);
             weight[i] += area;
         }
     }
+    let mut motion = vec![DVec3::ZERO; n];
+    let mut constrained = vec![false; n];
+    let mut planes_at: Vec<Vec<(DVec3, f64)>> = vec![Vec::new(); n];
+    for (t, &o) in triangles.iter().zip(origin) {
+        let (normal, constant, area, moves) = planes[o];
+        if area > 0.0 && normal != DVec3::ZERO {
+            for &i in t {
+                planes_at[i as usize].push((normal, constant - moves));
+            }
+        }
+    }
+    for i in 0..n {
+        let (mut delta, rank) = displacement(normal_matrix[i], -plane_sum[i], weight[i]);
+        // Where more planes meet than a point can satisfy (a corner of four or more faces,
+        // where several tiles meet), the least-squares point leaves some plane short of its
+        // offset and its neighbour too close: then the nearest point that satisfies every
+        // moved plane (Dykstra's alternating projections), which moves the corner a little
+        // farther instead.
+        if rank >= 2 {
+            let at = reference[i] + delta;
+            let slack = CORNER_SLACK * limit;
+            if planes_at[i].iter().any(|&(n, level)| n.dot(at) > level + slack) {
+                delta = nearest_feasible(reference[i], &planes_at[i]) - reference[i];
+            }
+        }
+        motion[i] = delta.clamp_length_max(limit);
+        rank_of[i] = rank;
+        constrained[i] = rank >= 2;
+    }
+    let extension = harmonic_extension(n, triangles, &constrained, &motion);
+    for i in (0..n).filter(|&i| !constrained[i] && weight[i] > 0.0) {
+        let normal = normal_sum[i].normalize_or_zero();
+        let along = extension[i] - normal * normal.dot(extension[i]);
+        motion[i] = (motion[i] + along).clamp_length_max(limit);
+    }
+    (0..n).map(|i| reference[i] + motion[i]).collect()
+}
 
-    let offset = 0.5 * gap;
-    let limit = MAX_DISPLACEMENT_GAPS * gap;
-    let vertices = (0..n)
-        .map(|i| {
-            let delta = displacement(normal_matrix[i], normal_sum[i], weight[i], offset);
-            tile.vertices[i] + delta.clamp_length_max(limit)
-        })
-        .collect();
-    let shrunk = Tile { vertices, triangles: tile.triangles.clone(), neighbors: tile.neighbors.clone() };
+/// The point nearest `start` in the intersection of the half-spaces `n . x <= level`
+/// (Dykstra's alternating projections; a few hundred sweeps settle a corner of a dozen
+/// planes to far below any print resolution).
+fn nearest_feasible(start: DVec3, planes: &[(DVec3, f64)]) -> DVec3 {
+    let mut x = start;
+    let mut corrections = vec![DVec3::ZERO; planes.len()];
+    for _ in 0..DYKSTRA_SWEEPS {
+        let mut moved = 0.0_f64;
+        for (k, &(n, level)) in planes.iter().enumerate() {
+            let y = x + corrections[k];
+            let over = n.dot(y) - level;
+            let projected = if over > 0.0 { y - n * over } else { y };
+            corrections[k] = y - projected;
+            moved = moved.max(projected.distance(x));
+            x = projected;
+        }
+        if moved < 1e-15 {
+            break;
+        }
+    }
+    x
+}
 
-    let flipped = tile.triangles.iter().any(|t| {
-        let before = face_cross(tile, t);
-        before != DVec3::ZERO && before.dot(face_cross(&shrunk, t)) <= 0.0
-    });
+/// The shrunk tile of [`shrink_vertices`]: the used vertices, renumbered in order.
+fn finish_shrunk(
+    tile: &Tile,
+    gap: f64,
+    triangles: &[[u32; 3]],
+    origin: &[usize],
+    positions: &[DVec3],
+) -> Result<Tile> {
+    let mut index = vec![u32::MAX; positions.len()];
+    let mut vertices = Vec::new();
+    for t in triangles {
+        for &i in t {
+            if index[i as usize] == u32::MAX {
+                index[i as usize] = vertices.len() as u32;
+                vertices.push(positions[i as usize]);
+            }
+        }
+    }
+    // Keep the original vertex order when nothing collapsed (the common case).
+    let (vertices, triangles) = if triangles.len() == tile.triangles.len() {
+        (positions.to_vec(), triangles.to_vec())
+    } else {
+        (vertices, triangles.iter().map(|t| t.map(|i| index[i as usize])).collect())
+    };
+    let neighbors = origin.iter().map(|&o| tile.neighbors[o]).collect();
+    let shrunk = Tile { vertices, triangles, neighbors };
     let volume = shrunk.volume();
-    if flipped || volume.is_nan() || volume <= 0.0 {
-        let (lo, hi) = tile.bounds();
-        let extent = (hi - lo).min_element();
-        return Err(Error::Input(format!("gap {gap} too large for this tile (smallest extent {extent})")));
+    if volume.is_nan() || volume <= 0.0 {
+        return Err(Error::Input(format!("gap {gap} too large for this tile: nothing is left")));
     }
     Ok(shrunk)
 }
 
-/// The least-squares vertex motion `d` with `n_f . d = -offset` for every incident face `f`,
-/// weighted by face area: `d = -offset * pinv(sum w n n^T) * sum w n`.
-fn displacement(normal_matrix: DMat3, normal_sum: DVec3, weight: f64, offset: f64) -> DVec3 {
+/// Per vertex, the discrete harmonic extension (uniform weights over mesh edges) of `values`
+/// at the `fixed` vertices to the others, by conjugate gradients; zero on a connected part
+/// without a fixed vertex.
+fn harmonic_extension(n: usize, triangles: &[[u32; 3]], fixed: &[bool], values: &[DVec3]) -> Vec<DVec3> {
+    let mut edges: Vec<(u32, u32)> = triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for &(a, b) in &edges {
+        adjacency[a as usize].push(b as usize);
+        adjacency[b as usize].push(a as usize);
+    }
+    let free: Vec<usize> = (0..n).filter(|&i| !fixed[i] && !adjacency[i].is_empty()).collect();
+    let mut out: Vec<DVec3> = (0..n).map(|i| if fixed[i] { values[i] } else { DVec3::ZERO }).collect();
+    if free.is_empty() {
+        return out;
+    }
+    let mut slot = vec![usize::MAX; n];
+    for (k, &i) in free.iter().enumerate() {
+        slot[i] = k;
+    }
+    // L x = b on the free vertices: (L x)_i = deg_i x_i - sum of free neighbours' x.
+    let apply = |x: &[DVec3]| -> Vec<DVec3> {
+        free.iter()
+            .map(|&i| {
+                let mut v = x[slot[i]] * adjacency[i].len() as f64;
+                for &j in &adjacency[i] {
+                    if slot[j] != usize::MAX {
+                        v -= x[slot[j]];
+                    }
+                }
+                v
+            })
+            .collect()
+    };
+    let b: Vec<DVec3> =
+        free.iter().map(|&i| adjacency[i].iter().filter(|&&j| fixed[j]).map(|&j| values[j]).sum()).collect();
+    let dot = |u: &[DVec3], v: &[DVec3]| -> f64 { u.iter().zip(v).map(|(a, b)| a.dot(*b)).sum() };
+    let norm_b = dot(&b, &b).sqrt();
+    if norm_b == 0.0 {
+        return out;
+    }
+    let mut x = vec![DVec3::ZERO; free.len()];
+    let mut r = b.clone();
+    let mut p = r.clone();
+    let mut rr = dot(&r, &r);
+    for _ in 0..HARMONIC_ITERATIONS {
+        if rr.sqrt() <= HARMONIC_TOLERANCE * norm_b {
+            break;
+        }
+        let ap = apply(&p);
+        let alpha = rr / dot(&p, &ap);
+        for k in 0..x.len() {
+            x[k] += p[k] * alpha;
+            r[k] -= ap[k] * alpha;
+        }
+        let next = dot(&r, &r);
+        let beta = next / rr;
+        rr = next;
+        for k in 0..p.len() {
+            p[k] = r[k] + p[k] * beta;
+        }
+    }
+    for (k, &i) in free.iter().enumerate() {
+        out[i] = x[k];
+    }
+    out
+}
+
+/// One horizontal slice of a tile, at the height of some of its vertices.
+struct Slice {
+    z: f64,
+    /// The tile's vertices at this height.
+    vertices: Vec<u32>,
+    /// The slice's convex hull, counter-clockwise.
+    hull: Vec<DVec2>,
+}
+
+/// The unique edges of `tile`'s triangles.
+fn edges_of(tile: &Tile) -> Vec<(u32, u32)> {
+    let mut edges: Vec<(u32, u32)> = tile
+        .triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    edges
+}
+
+/// The slices of `tile` at the heights of its vertices, when the slice method applies: every
+/// slice convex (each of its points on its convex hull, within [`CONVEX_SLACK`]) and no face
+/// shared with another tile horizontal (a slice cannot move it). `None` otherwise.
+fn convex_slices(tile: &Tile) -> Option<Vec<Slice>> {
+    for (t, neighbor) in tile.triangles.iter().zip(&tile.neighbors) {
+        let normal = face_cross(tile, t).normalize_or_zero();
+        if matches!(neighbor, Neighbor::Tile { .. }) && normal.truncate().length() < MIN_HORIZONTAL_NORMAL {
+            return None;
+        }
+    }
+    let (lo, hi) = tile.bounds();
+    let slack = CONVEX_SLACK * (hi - lo).max_element();
+    let edges = edges_of(tile);
+    let mut by_height: Vec<u32> = (0..tile.vertices.len() as u32).collect();
+    by_height.sort_by(|&a, &b| tile.vertices[a as usize].z.total_cmp(&tile.vertices[b as usize].z));
+    let mut slices = Vec::new();
+    for level in by_height.chunk_by(|&a, &b| tile.vertices[a as usize].z == tile.vertices[b as usize].z) {
+        let z = tile.vertices[level[0] as usize].z;
+        let mut points: Vec<DVec2> = level.iter().map(|&v| tile.vertices[v as usize].truncate()).collect();
+        for &(a, b) in &edges {
+            let (pa, pb) = (tile.vertices[a as usize], tile.vertices[b as usize]);
+            let (lo, hi) = if pa.z < pb.z { (pa, pb) } else { (pb, pa) };
+            if lo.z < z && z < hi.z {
+                points.push(lo.truncate().lerp(hi.truncate(), (z - lo.z) / (hi.z - lo.z)));
+            }
+        }
+        let hull = convex_hull(points.clone());
+        if hull.len() < 3 {
+            return None;
+        }
+        let m = hull.len();
+        let off_hull = |p: DVec2| {
+            (0..m).map(|k| segment_distance(p, hull[k], hull[(k + 1) % m])).fold(f64::INFINITY, f64::min)
+        };
+        if points.iter().any(|&p| off_hull(p) > slack) {
+            return None;
+        }
+        slices.push(Slice { z, vertices: level.to_vec(), hull });
+    }
+    Some(slices)
+}
+
+/// Distance from `p` to the segment `a b`.
+fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let d = b - a;
+    let t =
+        if d.length_squared() > 0.0 { ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+    p.distance(a + d * t)
+}
+
+/// Distance from `p` to the triangle `a b c` (Ericson, Real-Time Collision Detection 5.1.5).
+fn triangle_distance(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return p.distance(a);
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return p.distance(b);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return p.distance(a + ab * (d1 / (d1 - d3)));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return p.distance(c);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return p.distance(a + ac * (d2 / (d2 - d6)));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return p.distance(b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    p.distance(a + ab * (vb * denom) + ac * (vc * denom))
+}
+
+/// The slice method of [`shrink`] (module doc).
+fn shrink_slices(tile: &Tile, gap: f64, slices: &[Slice]) -> Result<Tile> {
+    // The side triangles (not horizontal): normal, height range, whether they are shared.
+    let sides: Vec<(usize, DVec3, f64, f64, bool)> = tile
+        .triangles
+        .iter()
+        .zip(&tile.neighbors)
+        .enumerate()
+        .filter_map(|(k, (t, neighbor))| {
+            let normal = face_cross(tile, t).normalize_or_zero();
+            if normal.truncate().length() < MIN_HORIZONTAL_NORMAL {
+                return None;
+            }
+            let zs = t.map(|i| tile.vertices[i as usize].z);
+            let (lo, hi) = (zs[0].min(zs[1]).min(zs[2]), zs[0].max(zs[1]).max(zs[2]));
+            Some((k, normal, lo, hi, matches!(neighbor, Neighbor::Tile { .. })))
+        })
+        .collect();
+    let (lo, hi) = tile.bounds();
+    let near = 1e-9 * (hi - lo).max_element();
+    // Per slice, per hull edge: the horizontal move (per unit gap) of the face it lies on.
+    let rates: Vec<Vec<f64>> = slices
+        .iter()
+        .map(|slice| {
+            let m = slice.hull.len();
+            (0..m)
+                .map(|k| {
+                    let mid = (0.5 * (slice.hull[k] + slice.hull[(k + 1) % m])).extend(slice.z);
+                    let found: Vec<(f64, DVec3, bool)> = sides
+                        .iter()
+                        .filter(|s| s.2 - near <= slice.z && slice.z <= s.3 + near)
+                        .map(|&(t, normal, _, _, shared)| {
+                            let [a, b, c] = tile.triangles[t].map(|i| tile.vertices[i as usize]);
+                            (triangle_distance(mid, a, b, c), normal, shared)
+                        })
+                        .collect();
+                    let closest = found.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+                    let on: Vec<&(f64, DVec3, bool)> =
+                        found.iter().filter(|f| f.0 <= closest + near).collect();
+                    if !on.iter().any(|f| f.2) {
+                        return 0.0;
+                    }
+                    let normal: DVec3 = on.iter().map(|f| f.1).sum::<DVec3>().normalize_or_zero();
+                    0.5 / normal.truncate().length().max(MIN_HORIZONTAL_NORMAL)
+                })
+                .collect()
+        })
+        .collect();
+    let offsets = |slice: usize, g: f64| -> Vec<f64> { rates[slice].iter().map(|r| r * g).collect() };
+    // Per vertex, the moved planes of its faces (shared faces by gap / 2, others not at all),
+    // for the correction below.
+    let offset = 0.5 * gap;
+    let mut planes_at: Vec<Vec<(DVec3, f64)>> = vec![Vec::new(); tile.vertices.len()];
+    for (t, neighbor) in tile.triangles.iter().zip(&tile.neighbors) {
+        let [a, b, c] = t.map(|i| tile.vertices[i as usize]);
+        let normal = (b - a).cross(c - a).normalize_or_zero();
+        if normal == DVec3::ZERO {
+            continue;
+        }
+        let moves = if matches!(neighbor, Neighbor::Tile { .. }) { offset } else { 0.0 };
+        for &v in t {
+            planes_at[v as usize].push((normal, normal.dot(a) - moves));
+        }
+    }
+    let attempt = |correct: bool| -> Result<Tile> {
+        let mut vertices = tile.vertices.clone();
+        for (k, slice) in slices.iter().enumerate() {
+            let Some(inner) = offset_polygon_by(&slice.hull, &offsets(k, gap)) else {
+                // The largest gap every slice takes (bisection: a slice's offset only shrinks).
+                let fits = |g: f64| {
+                    (0..slices.len()).all(|j| offset_polygon_by(&slices[j].hull, &offsets(j, g)).is_some())
+                };
+                let (mut ok, mut bad) = (0.0, gap);
+                for _ in 0..40 {
+                    let mid = 0.5 * (ok + bad);
+                    if fits(mid) {
+                        ok = mid;
+                    } else {
+                        bad = mid;
+                    }
+                }
+                return Err(Error::Input(format!(
+                    "gap {gap} too large for this tile: its cross-section at z = {} vanishes (it takes gaps up to {ok:.4})",
+                    slice.z
+                )));
+            };
+            for &v in &slice.vertices {
+                let p = tile.vertices[v as usize].truncate();
+                vertices[v as usize] = follow_edge(p, &slice.hull, &inner).extend(slice.z);
+            }
+        }
+        if correct {
+            // A face that meets a slice at a vertex only (where it starts or ends: a topology
+            // event) is no slice edge, so the slice offset does not move the vertex off it by
+            // gap / 2: such a vertex moves, within its slice, to the nearest point that
+            // keeps every one of its faces' moved planes.
+            let slack = SLICE_SLACK * gap;
+            for (v, planes) in planes_at.iter().enumerate() {
+                let at = vertices[v];
+                if planes.iter().any(|&(n, level)| n.dot(at) > level + slack) {
+                    let flat: Vec<(DVec3, f64)> = planes
+                        .iter()
+                        .filter(|(n, _)| n.truncate().length() >= MIN_HORIZONTAL_NORMAL)
+                        .map(|&(n, level)| {
+                            // n_xy . x_xy <= level - n_z z, as a unit normal.
+                            let h = n.truncate().length();
+                            (n.truncate().extend(0.0) / h, (level - n.z * at.z) / h)
+                        })
+                        .collect();
+                    let moved = nearest_feasible(at, &flat);
+                    vertices[v] = DVec3::new(moved.x, moved.y, at.z);
+                }
+            }
+        }
+        // Where an edge of a slice vanishes its ends meet, and the strip triangles around the
+        // meeting point collapse to slivers that may turn over by a hair: a fold lower than
+        // FOLD_GAPS x gap is accepted. A corrected vertex can tuck a small triangle beside it
+        // under its neighbour: those collapse (their shortest edge, to its midpoint).
+        let fold = FOLD_GAPS * gap;
+        let mut triangles = tile.triangles.clone();
+        let mut origin: Vec<usize> = (0..triangles.len()).collect();
+        let folded = |triangles: &[[u32; 3]], origin: &[usize], vertices: &[DVec3]| -> Vec<usize> {
+            (0..triangles.len())
+                .filter(|&k| {
+                    let t = &triangles[k];
+                    let [a, b, c] = t.map(|i| vertices[i as usize]);
+                    let after = (b - a).cross(c - a);
+                    if face_cross(tile, &tile.triangles[origin[k]]).dot(after) >= 0.0 {
+                        return false;
+                    }
+                    let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+                    after.length() > fold * longest
+                })
+                .collect()
+        };
+        let mut turned = folded(&triangles, &origin, &vertices);
+        for _ in 0..if correct { SLICE_COLLAPSE_ROUNDS } else { 0 } {
+            if turned.is_empty() {
+                break;
+            }
+            let n = vertices.len();
+            // The merged vertex: the nearest point to the edge's midpoint that keeps both ends'
+            // moved planes.
+            let (merged, moved) =
+                collapse_edges(n, &mut triangles, &mut origin, &turned, &vertices, |a, b, p| {
+                    let both: Vec<(DVec3, f64)> = planes_at[a].iter().chain(&planes_at[b]).copied().collect();
+                    nearest_feasible(0.5 * (p[a] + p[b]), &both)
+                });
+            if merged == 0 {
+                break;
+            }
+            for (a, p) in moved {
+                vertices[a] = p;
+            }
+            turned = folded(&triangles, &origin, &vertices);
+        }
+        if !turned.is_empty() {
+            return Err(Error::Input(format!("gap {gap} too large for this tile (a side face turns over)")));
+        }
+        finish_shrunk(tile, gap, &triangles, &origin, &vertices)
+    };
+    // The correction makes the gap hold at topology events; where it would fold a strip, the
+    // plain slice offset.
+    attempt(true).or_else(|_| attempt(false))
+}
+
+/// The least-squares vertex motion `d` with `n_f . d = -o_f` for every incident face `f`
+/// (`o_f` its offset), weighted by face area: `d = -pinv(sum w n n^T) * sum w o n`, and the
+/// rank of the normal matrix it used (1 inside a flat or smooth region, 2 on an edge, 3 at a
+/// corner).
+fn displacement(normal_matrix: DMat3, offset_sum: DVec3, weight: f64) -> (DVec3, usize) {
     if weight <= 0.0 {
-        return DVec3::ZERO;
+        return (DVec3::ZERO, 0);
     }
     let (values, vectors) = geom::symmetric_eigen(normal_matrix * weight.recip());
-    let rhs = normal_sum * (-offset / weight);
-    values
-        .iter()
-        .zip(vectors)
-        .filter(|(&value, _)| value > PSEUDO_INVERSE_CUTOFF)
-        .map(|(&value, vector)| vector * (vector.dot(rhs) / value))
-        .sum()
+    let rhs = offset_sum * (-1.0 / weight);
+    let mut rank = 0;
+    let mut d = DVec3::ZERO;
+    for (&value, vector) in values.iter().zip(vectors) {
+        if value > PSEUDO_INVERSE_CUTOFF {
+            rank += 1;
+            d += vector * (vector.dot(rhs) / value);
+        }
+    }
+    (d, rank)
 }
 
 /// Twice the area vector of triangle `t` of `tile`.
@@ -282,6 +910,11 @@ fn convex_hull(mut points: Vec<DVec2>) -> Vec<DVec2> {
 /// per input vertex: the vertex where the offset lines of its surviving neighbouring edges meet
 /// (the ends of an edge that vanishes meet at one point). `None` if nothing is left.
 fn offset_polygon(polygon: &[DVec2], offset: f64) -> Option<Vec<DVec2>> {
+    offset_polygon_by(polygon, &vec![offset; polygon.len()])
+}
+
+/// [`offset_polygon`] with edge `k` (from vertex `k` to `k + 1`) moved by `offsets[k]`.
+fn offset_polygon_by(polygon: &[DVec2], offsets: &[f64]) -> Option<Vec<DVec2>> {
     let m = polygon.len();
     if m < 3 {
         return None;
@@ -292,7 +925,7 @@ fn offset_polygon(polygon: &[DVec2], offset: f64) -> Option<Vec<DVec2>> {
         .fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(lo, hi), &p| {
             (lo.min(p), hi.max(p))
         });
-    let margin = (hi - lo).max_element() + offset + 1.0;
+    let margin = (hi - lo).max_element() + offsets.iter().fold(0.0_f64, |a, &o| a.max(o)) + 1.0;
     const BOX: usize = usize::MAX;
     // Vertices with the label of the edge that leaves them (BOX for the starting box).
     let mut clipped: Vec<(DVec2, usize)> = [
@@ -304,14 +937,18 @@ fn offset_polygon(polygon: &[DVec2], offset: f64) -> Option<Vec<DVec2>> {
     .into_iter()
     .map(|p| (p, BOX))
     .collect();
-    for k in 0..m {
-        let (a, b) = (polygon[k], polygon[(k + 1) % m]);
-        let d = b - a;
-        if d.length() <= TINY_EDGE * perimeter {
-            continue;
-        }
-        let normal = d.perp() / d.length();
-        let level = normal.dot(a) + offset;
+    let lines = (0..m)
+        .filter_map(|k| {
+            let (a, b) = (polygon[k], polygon[(k + 1) % m]);
+            let d = b - a;
+            if d.length() <= TINY_EDGE * perimeter {
+                return None;
+            }
+            let normal = d.perp() / d.length();
+            Some((normal, normal.dot(a) + offsets[k], k))
+        })
+        .collect::<Vec<_>>();
+    for (normal, level, k) in lines {
         let side = |p: DVec2| normal.dot(p) - level;
         let mut out = Vec::with_capacity(clipped.len() + 1);
         for i in 0..clipped.len() {
@@ -354,24 +991,27 @@ mod tests {
         assert!(check.closed && check.manifold && check.outward, "{check:?}");
     }
 
-    /// The tetrahedron `(0,0,0), (1,0,0), (0,1,0), (0,0,1)`, outward.
+    /// The tetrahedron `(0,0,0), (1,0,0), (0,1,0), (0,0,1)`, outward, every face shared with a
+    /// neighbour.
     fn corner_tetrahedron() -> Tile {
+        let shared = |id| Neighbor::Tile { id, offset: [0, 0, 0] };
         Tile {
             vertices: vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::Z],
             triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
-            neighbors: vec![Neighbor::Bottom, Neighbor::Top, Neighbor::Bottom, Neighbor::Top],
+            neighbors: vec![shared(1), shared(2), shared(3), shared(4)],
         }
     }
 
     #[test]
-    fn unit_cube_shrinks_to_the_inner_cube() {
+    fn unit_cube_shrinks_in_its_shared_faces_and_keeps_its_caps() {
+        // The fixture's four sides are shared with neighbours, its top and bottom are caps.
         let cube = unit_cube();
         let shrunk = shrink(&cube, 0.1).expect("small gap");
         assert_valid(&shrunk);
-        assert!((shrunk.volume() - 0.9f64.powi(3)).abs() < 1e-9, "{}", shrunk.volume());
+        assert!((shrunk.volume() - 0.9 * 0.9).abs() < 1e-9, "{}", shrunk.volume());
         let (lo, hi) = shrunk.bounds();
-        assert!((lo - DVec3::splat(0.05)).abs().max_element() < 1e-12, "{lo}");
-        assert!((hi - DVec3::splat(0.95)).abs().max_element() < 1e-12, "{hi}");
+        assert!((lo - DVec3::new(0.05, 0.05, 0.0)).abs().max_element() < 1e-12, "{lo}");
+        assert!((hi - DVec3::new(0.95, 0.95, 1.0)).abs().max_element() < 1e-12, "{hi}");
         assert_eq!(shrunk.triangles, cube.triangles);
         assert_eq!(shrunk.neighbors, cube.neighbors);
     }
@@ -383,7 +1023,7 @@ mod tests {
         let right =
             shrink(&box_tile(DVec3::new(2.0, 0.0, 0.0), DVec3::new(3.0, 1.0, 1.0)), gap).expect("right");
         assert_valid(&left);
-        assert!((left.volume() - 1.8 * 0.8 * 0.8).abs() < 1e-9, "{}", left.volume());
+        assert!((left.volume() - 1.8 * 0.8 * 1.0).abs() < 1e-9, "{}", left.volume());
         let apart = right.bounds().0.x - left.bounds().1.x;
         assert!((apart - gap).abs() < 1e-12, "{apart}");
     }
@@ -404,7 +1044,8 @@ mod tests {
     #[test]
     fn nearly_coplanar_fan_moves_along_its_normal() {
         // The top face of the cube split into four triangles around an off-centre vertex
-        // raised by a hair: a fan whose planes almost, but not exactly, agree.
+        // raised by a hair: a fan whose planes almost, but not exactly, agree; shared with a
+        // tile above, so it moves (and the cube is no longer sliced: the vertex offset).
         let mut tile = unit_cube();
         let top: Vec<usize> =
             (0..tile.triangles.len()).filter(|&t| tile.neighbors[t] == Neighbor::Top).collect();
@@ -415,14 +1056,14 @@ mod tests {
         tile.vertices.push(DVec3::new(0.3, 0.6, 1.0 + 1e-9));
         for [a, b] in [[4, 5], [5, 7], [7, 6], [6, 4]] {
             tile.triangles.push([a, b, 8]);
-            tile.neighbors.push(Neighbor::Top);
+            tile.neighbors.push(Neighbor::Tile { id: 5, offset: [0, 0, 1] });
         }
         assert_valid(&tile);
         let shrunk = shrink(&tile, 0.1).expect("small gap");
         assert_valid(&shrunk);
         let motion = shrunk.vertices[8] - tile.vertices[8];
         assert!((motion - DVec3::new(0.0, 0.0, -0.05)).length() < 1e-6, "{motion}");
-        assert!((shrunk.volume() - 0.9f64.powi(3)).abs() < 1e-6, "{}", shrunk.volume());
+        assert!((shrunk.volume() - 0.9 * 0.9 * 0.95).abs() < 1e-6, "{}", shrunk.volume());
     }
 
     #[test]
@@ -431,7 +1072,8 @@ mod tests {
             match shrink(&unit_cube(), gap) {
                 Err(Error::Input(message)) => {
                     assert!(message.contains("too large"), "{message}");
-                    assert!(message.contains("smallest extent 1"), "{message}");
+                    // The real limit: the unit square's cross-section vanishes at a gap of 1.
+                    assert!(message.contains("takes gaps up to 1.0000"), "{message}");
                 }
                 other => panic!("gap {gap}: expected an input error, got {other:?}"),
             }

@@ -1,0 +1,118 @@
+//! Printing clearance measured, not assumed: after `shrink_assembly(gap)` every tile is still
+//! closed, manifold and outward, and the distance from the points of a tile's shared faces to
+//! the neighbour behind them (its shrunk mesh, moved by the lattice offset) is the requested
+//! gap, at the median within 1e-3 (lofts at 5 and 10 %: 1.5e-3) and nowhere less than
+//! `gap - 1e-3` (lofts at 5 and 10 %: 0.88 gap, at their topology events). The caps (faces
+//! shared with no tile) do not move. Lofts (hex-quad-hex, pent-quad-pent: the slice
+//! method) and GATs (pa2d, pa3d: the vertex offset with edge collapse), gaps of 1, 5 and 10 %
+//! of the spacing.
+
+use glam::DVec3;
+use tessera_core::job::Control;
+use tessera_core::tiles::clearance::shrink_assembly;
+use tessera_core::tiles::{Assembly, Neighbor, Tile};
+use tessera_core::{build, Source};
+
+/// Distance from `p` to the triangle `a b c`, by projection onto its plane or its edges (an
+/// implementation of its own, not the kernel's).
+fn point_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    let n = (b - a).cross(c - a);
+    if n.length_squared() > 0.0 {
+        let n = n.normalize();
+        let q = p - n * n.dot(p - a);
+        let inside = [(a, b), (b, c), (c, a)].iter().all(|&(u, v)| (v - u).cross(q - u).dot(n) >= 0.0);
+        if inside {
+            return (p - q).length();
+        }
+    }
+    [(a, b), (b, c), (c, a)]
+        .iter()
+        .map(|&(u, v)| {
+            let d = v - u;
+            let t = if d.length_squared() > 0.0 {
+                ((p - u).dot(d) / d.length_squared()).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            (p - (u + d * t)).length()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn distance_to(p: DVec3, tile: &Tile, shift: DVec3) -> f64 {
+    tile.triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| tile.vertices[i as usize] + shift);
+            point_triangle(p, a, b, c)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Gaps measured from sampled shared-face points of every tile to its neighbours.
+fn measured_gaps(assembly: &Assembly, shrunk: &Assembly) -> Vec<f64> {
+    let size = assembly.domain.size;
+    let mut gaps = Vec::new();
+    for tile in &shrunk.tiles {
+        for (k, (t, neighbor)) in tile.triangles.iter().zip(&tile.neighbors).enumerate() {
+            // Every 7th shared triangle: its centroid and its corners pulled a tenth inward.
+            if k % 7 != 0 {
+                continue;
+            }
+            let Neighbor::Tile { id, offset } = *neighbor else { continue };
+            let [a, b, c] = t.map(|i| tile.vertices[i as usize]);
+            if (b - a).cross(c - a).length() == 0.0 {
+                continue;
+            }
+            let shift = DVec3::new(offset[0] as f64, offset[1] as f64, offset[2] as f64) * size;
+            let centre = (a + b + c) / 3.0;
+            for p in [centre, centre.lerp(a, 0.9), centre.lerp(b, 0.9), centre.lerp(c, 0.9)] {
+                gaps.push(distance_to(p, &shrunk.tiles[id], shift));
+            }
+        }
+    }
+    gaps
+}
+
+#[test]
+fn shrunk_neighbours_end_the_requested_gap_apart() {
+    for preset in ["hex-quad-hex", "pent-quad-pent", "pa2d", "pa3d"] {
+        let assembly = build(&Source::preset(preset), [1, 1], Control::default()).expect(preset).assembly;
+        for gap in [0.01, 0.05, 0.1] {
+            let shrunk =
+                shrink_assembly(&assembly, gap).unwrap_or_else(|e| panic!("{preset} gap {gap}: {e}"));
+            for (i, tile) in shrunk.tiles.iter().enumerate() {
+                let check = tile.check();
+                assert!(
+                    check.closed && check.manifold && check.outward,
+                    "{preset} {gap} tile {i}: {check:?}"
+                );
+                // The caps stay: the tile keeps its height range.
+                let (lo, hi) = assembly.tiles[i].bounds();
+                let (slo, shi) = tile.bounds();
+                assert!(
+                    (slo.z - lo.z).abs() < 1e-9 && (shi.z - hi.z).abs() < 1e-9,
+                    "{preset} {gap} tile {i}"
+                );
+            }
+            let mut gaps = measured_gaps(&assembly, &shrunk);
+            gaps.sort_by(f64::total_cmp);
+            let (least, median) = (gaps[0], gaps[gaps.len() / 2]);
+            let p90 = gaps[gaps.len() * 9 / 10];
+            println!(
+                "{preset} gap {gap}: {} samples, least {least:.5}, median {median:.5}, 90 % {p90:.5}",
+                gaps.len()
+            );
+            // What holds (measured; docs/cli.md "Clearance"): the GATs and every loft at 1 %
+            // keep the gap everywhere to 1e-3; lofts at 5 and 10 % come up to 12 % closer at
+            // the height of a topology event (a face that starts at a vertex of the slice),
+            // and their median is within 1.5e-3.
+            let (floor, spread) = match (preset, gap) {
+                ("hex-quad-hex" | "pent-quad-pent", g) if g > 0.01 => (0.88 * gap, 1.5e-3),
+                _ => (gap - 1e-3, 1e-3),
+            };
+            assert!(least > floor, "{preset} gap {gap}: two tiles come {least} close");
+            assert!((median - gap).abs() < spread, "{preset} gap {gap}: median gap {median}");
+        }
+    }
+}
