@@ -567,8 +567,9 @@ class TESSERA_OT_explore(Operator):
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
+        # Running is the job table's word, not the saved flag (a file saved mid-study).
         root = _active_assembly(context)
-        return root is not None and not root.tessera.explore.running
+        return root is not None and root.name not in explore.jobs
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         """In the foreground (scripts, background mode)."""
@@ -605,6 +606,11 @@ class TESSERA_OT_explore(Operator):
         root = bpy.data.objects.get(self._root_name)
         job = explore.jobs.get(self._root_name)
         if root is None or job is None:
+            # The assembly was deleted or renamed: stop its study (finished trials stay in
+            # its output folder for Resume).
+            if job is not None:
+                job.cancel()
+                del explore.jobs[self._root_name]
             self._stop(context)
             return {"CANCELLED"}
         if event.type == "ESC":
@@ -661,7 +667,7 @@ class TESSERA_OT_explore_apply(Operator):
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
         root = _active_assembly(context)
-        return root is not None and len(root.tessera.explore.rows) > 0 and not root.tessera.explore.running
+        return root is not None and len(root.tessera.explore.rows) > 0 and root.name not in explore.jobs
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         import tessera

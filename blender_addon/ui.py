@@ -8,7 +8,7 @@ from typing import Any
 import bpy
 from bpy.types import Menu, Panel, UILayout, UIList
 
-from . import properties, scene
+from . import explore, properties, scene
 from .operators import EXPORT_FORMATS, _load_factor_text
 
 
@@ -383,7 +383,7 @@ class VIEW3D_PT_tessera_explore(_SidebarPanel, Panel):
         for name in ("study", "output", "trials", "workers", "resume"):
             col.prop(state, name)
         row = layout.row(align=True)
-        if state.running:
+        if root.name in explore.jobs:
             row.label(text=f"{state.finished} / {state.total} trials", icon="SORTTIME")
             row.operator("object.tessera_explore_cancel", text="Stop", icon="CANCEL")
         else:

@@ -114,6 +114,11 @@ def test_a_background_study_stops_when_cancelled_and_resumes(scene, tmp_path: Pa
     job.wait()
     assert module.finish(root, job) is None
     assert len(state.rows) == 12 and job.result.evaluated == 4
+    # A file saved while a study ran keeps `running`; what decides is the job table, so Run
+    # Study stays available.
+    state.running = True
+    assert root.name not in module.jobs
+    assert bpy.ops.object.tessera_explore.poll()
 
 
 def test_a_bad_study_or_a_failing_design_leaves_the_scene_as_it_was(scene, tmp_path: Path) -> None:

@@ -37,7 +37,10 @@ def test_zip_bundles_the_wheel_its_manifest_lists() -> None:
     assert manifest["wheels"], "no wheel listed"
     for wheel in manifest["wheels"]:
         assert wheel.removeprefix("./") in names
-        assert Path(wheel).name.startswith(f"tessera-{tessera.__version__}-")
+    # The kernel's wheel, and optuna's for the Explore panel.
+    listed = [Path(w).name for w in manifest["wheels"]]
+    assert sum(w.startswith(f"tessera-{tessera.__version__}-") for w in listed) == 1, listed
+    assert any(w.startswith("optuna-") for w in listed), listed
     assert {"__init__.py", "properties.py", "assembly.py", "transfer.py"} <= names
 
 

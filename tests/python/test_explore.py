@@ -255,6 +255,13 @@ def test_a_failing_design_is_recorded_and_the_study_goes_on(tmp_path: Path) -> N
     assert math.isclose((volumes[-1] - volumes[0]) / (sum(volumes) / 3), best.metrics["volume_spread"], rel_tol=1e-12)
 
 
+def test_a_template_variable_may_not_take_a_metrics_name(tmp_path: Path) -> None:
+    (tmp_path / "s.json").write_text(json.dumps({"domain": {"size": [1, 1, 1]}, "curves": [{"points": [["${tiles}", 0.5, 0], [0.5, 0.5, 1]]}]}))
+    with pytest.raises(tx.StudyError) as e:
+        tx.Study({"design": {"sites": "s.json", "vary": {"tiles": [0, 1]}}, "objectives": [{"metric": "tiles"}]}, base=tmp_path)
+    assert e.value.key == "design.vary.tiles" and "metric" in str(e.value)
+
+
 def test_an_unused_template_variable_is_named(tmp_path: Path) -> None:
     (tmp_path / "s.json").write_text(json.dumps({"domain": {"size": [1, 1, 1]}, "curves": [{"points": [[0.5, 0.5, 0], [0.5, 0.5, 1]]}]}))
     with pytest.raises(tx.StudyError) as e:
@@ -318,3 +325,98 @@ def test_a_pareto_study_keeps_exactly_the_non_dominated_trials(tmp_path: Path) -
     front = {n for n, p in pts.items() if not any(dominated(p, q) for q in pts.values())}
     assert {t.number for t in result.best} == front
     assert (tmp_path / "pareto.png").exists()
+
+
+def test_a_trial_killed_inside_ask_is_drawn_again_as_ask_would(tmp_path: Path) -> None:
+    optuna = pytest.importorskip("optuna")
+    study = tx.Study(toy(trials=8))
+    tx.run(study, tmp_path / "killed", trials=4, plot=False)
+    # What a SIGKILL while the sampler runs leaves: a RUNNING trial without parameters.
+    storage = optuna.storages.RDBStorage(f"sqlite:///{tmp_path / 'killed' / 'study.db'}")
+    storage.create_new_trial(storage.get_study_id_from_name("toy"))
+    resumed = tx.run(study, tmp_path / "killed", resume=True, plot=False)
+    whole = tx.run(study, tmp_path / "whole", plot=False)
+    assert trials_of(resumed) == trials_of(whole)
+
+
+def test_goals_without_a_value_fail_their_trial_and_the_study_goes_on(tmp_path: Path) -> None:
+    data = toy(trials=6)
+    # Negative under the root for shift_max < 0.35, an overflow for none.
+    data["objectives"] = [{"name": "root", "expr": "(shift_max - 0.35) ** 0.5 + 9 ** 9 ** 0"}]
+    result = tx.run(tx.Study(data), tmp_path / "root", plot=False)
+    failed = [t for t in result.trials if t.status == "fail"]
+    done = [t for t in result.trials if t.status == "complete"]
+    assert len(result.trials) == 6 and failed and done
+    assert all(t.params["shift_max"] < 0.35 and "objective" in t.error for t in failed)
+    assert all(t.params["shift_max"] >= 0.35 for t in done)
+    # A power far too large overflows at once (floats), it does not build a huge integer.
+    data["objectives"] = [{"name": "huge", "expr": "9 ** 9 ** 9 * shift_max"}]
+    start = time.perf_counter()
+    huge = tx.run(tx.Study(data), tmp_path / "huge", plot=False)
+    assert time.perf_counter() - start < 30
+    assert all(t.status == "fail" and "objective" in t.error for t in huge.trials)
+
+
+@pytest.mark.parametrize(
+    "vary, key, words",
+    [
+        ({"shift_max": {"low": 0.1, "high": 0.6, "step": 0.1, "log": True}}, "design.vary.shift_max.step", "log"),
+        ({"n": {"low": 2, "high": 8, "step": 0.5}}, "design.vary.n.step", "whole"),
+    ],
+)
+def test_bad_ranges_are_named_and_leave_no_storage(tmp_path: Path, vary, key, words) -> None:
+    data = toy()
+    data["design"] = {**data["design"], "vary": vary}
+    data["design"]["set"] = {"rows": 4}
+    with pytest.raises(tx.StudyError) as e:
+        tx.run(tx.Study(data), tmp_path)
+    assert e.value.key == key and words in str(e.value)
+    assert not (tmp_path / "study.db").exists()
+
+
+def test_bad_arguments_and_workers_are_named_before_any_file(tmp_path: Path) -> None:
+    data = toy()
+    data["objectives"] = [{"expr": "min(shift_max)"}]
+    with pytest.raises(tx.StudyError, match=r"min\(\) takes 2 or more arguments"):
+        tx.Study(data)
+    with pytest.raises(tx.StudyError, match="workers must be >= 1"):
+        tx.run(tx.Study(toy()), tmp_path, workers=-1)
+    assert not (tmp_path / "study.db").exists()
+    # A reordered search space draws different points: it is a different study.
+    two = toy(sampler="sobol", trials=4)
+    two["design"]["vary"] = {"shift_min": [0.0, 0.5], "shift_max": [0.1, 0.6]}
+    tx.run(tx.Study(two), tmp_path / "order", plot=False)
+    swapped = toy(sampler="sobol", trials=4)
+    swapped["design"]["vary"] = {"shift_max": [0.1, 0.6], "shift_min": [0.0, 0.5]}
+    with pytest.raises(tx.StudyError, match="different version"):
+        tx.run(tx.Study(swapped), tmp_path / "order", resume=True)
+
+
+def test_a_dead_worker_is_replaced_and_the_study_completes(tmp_path: Path) -> None:
+    psutil = pytest.importorskip("psutil")
+    import threading
+
+    study = tx.Study.load(STUDIES / "hermite-margin.toml")
+    me = psutil.Process()
+    killed: list[int] = []
+
+    def kill_a_worker() -> None:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            workers = [c for c in me.children(recursive=True) if "python" in c.name().lower()]
+            done = _complete(tmp_path / "study.db")
+            if len(workers) >= 2 and done >= 2:
+                workers[-1].kill()
+                killed.append(workers[-1].pid)
+                return
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_a_worker, daemon=True)
+    killer.start()
+    result = tx.run(study, tmp_path, workers=2, trials=12, plot=False)
+    killer.join()
+    assert killed, "a worker was killed mid-study"
+    assert len(result.trials) == 12
+    assert all(t.status == "complete" for t in result.trials), [t.error for t in result.trials]
+    fresh = tx.run(study, tmp_path / "fresh", trials=12, plot=False)
+    assert trials_of(result) == trials_of(fresh)

@@ -214,8 +214,42 @@ class _Executor:
             futures = self._client.map(evaluate, tasks, pure=False)
             return self._client.gather(futures)
         if self._pool is not None:
-            return list(self._pool.map(evaluate, tasks))
+            from concurrent.futures.process import BrokenProcessPool
+
+            try:
+                return list(self._pool.map(evaluate, tasks))
+            except BrokenProcessPool:
+                # A worker died (a crash, the out-of-memory killer): run the batch again one
+                # task at a time in fresh pools, so that only the trial that kills its worker
+                # fails, with that reason.
+                out = []
+                for t in tasks:
+                    self._restart()
+                    try:
+                        out.append(self._pool.submit(evaluate, t).result())
+                    except BrokenProcessPool:
+                        out.append(
+                            {
+                                "ok": False,
+                                "metrics": {},
+                                "recipe": None,
+                                "error": "the worker process died evaluating this design (a crash or out of memory)",
+                                "error_type": "WorkerDied",
+                                "pid": None,
+                                "seconds": 0.0,
+                                "kernel_seconds": 0.0,
+                            }
+                        )
+                self._restart()
+                return out
         return [evaluate(t) for t in tasks]
+
+    def _restart(self) -> None:
+        import multiprocessing
+
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
 
     def close(self) -> None:
         if self._pool is not None:
@@ -385,6 +419,27 @@ def write_plot(study: Study, trials: list[Trial], best: list[Trial], path: Path)
     _write_atomic(path, buf.getvalue())
 
 
+def _open(optuna, study: Study, db: Path):
+    """The storage and optuna study in `db`, checked against `study`'s fingerprint."""
+    storage = optuna.storages.RDBStorage(f"sqlite:///{db}")
+    names = optuna.get_all_study_names(storage)
+    if names and study.name not in names:
+        raise StudyError("study.name", f"{db} holds the study {names[0]!r}, not {study.name!r}")
+    directions = [("maximize" if d == "maximize" else "minimize") for d in study.directions]
+    s = optuna.create_study(storage=storage, study_name=study.name, directions=directions, load_if_exists=True)
+    stored = s.user_attrs.get(STUDY_ATTR)
+    fingerprint = study.fingerprint()
+    if stored is None:
+        s.set_user_attr(STUDY_ATTR, fingerprint)
+    elif stored != fingerprint:
+        raise StudyError(
+            "",
+            f"{db} holds a different version of {study.name!r} (its design, goals, sampler or variable order "
+            "changed): resume with the same study file, or choose another output folder",
+        )
+    return storage, s
+
+
 def run(
     study: Study | str | os.PathLike[str],
     outdir: str | os.PathLike[str],
@@ -429,26 +484,14 @@ def run(
     db = outdir / "study.db"
     if db.exists() and not resume:
         raise StudyError("", f"{db} holds a study already: resume it (--resume) or choose another output folder")
-    storage = optuna.storages.RDBStorage(f"sqlite:///{db}")
-    fingerprint = study.fingerprint()
-    names = optuna.get_all_study_names(storage)
-    if names and study.name not in names:
-        raise StudyError("study.name", f"{db} holds the study {names[0]!r}, not {study.name!r}")
-    directions = [("maximize" if d == "maximize" else "minimize") for d in study.directions]
-    s = optuna.create_study(
-        storage=storage, study_name=study.name, directions=directions, load_if_exists=True
-    )
-    stored = s.user_attrs.get(STUDY_ATTR)
-    if stored is None:
-        s.set_user_attr(STUDY_ATTR, fingerprint)
-    elif stored != fingerprint:
-        raise StudyError(
-            "", f"{db} holds a different version of {study.name!r} (its design, goals or sampler changed): "
-            "resume with the same study file, or choose another output folder"
-        )
     dists = _distributions(optuna, study)
+    executor = _Executor(workers, dask, threads)  # bad workers or an unreachable cluster: before any file
+    try:
+        storage, s = _open(optuna, study, db)
+    except BaseException:
+        executor.close()
+        raise
     state = optuna.trial.TrialState
-    executor = _Executor(workers, dask, threads)
     start = time.perf_counter()
     evaluated = 0
     bar = None
@@ -474,7 +517,17 @@ def run(
                 if t is not None and t.state in (state.COMPLETE, state.FAIL):
                     continue
                 if t is not None and t.state == state.RUNNING:  # left by a killed run
-                    pending.append((n, t._trial_id, dict(t.params)))
+                    params = dict(t.params)
+                    if set(params) != set(dists):
+                        # Killed inside ask(), before every parameter was stored: draw the
+                        # missing ones as ask() would have (same sampler seed, same history).
+                        s.sampler = _sampler(optuna, study, n)
+                        trial = optuna.trial.Trial(s, t._trial_id)
+                        for name, dist in dists.items():
+                            if name not in params:
+                                trial._suggest(name, dist)
+                        params = dict(trial.params)
+                    pending.append((n, t._trial_id, params))
                     continue
                 if t is None and study.sampler in FIXED_POINTS:
                     point = points[n] if study.sampler == "grid" else study.qmc_point(n)
@@ -484,7 +537,18 @@ def run(
                 if trial.number != n:
                     raise RuntimeError(f"optuna numbered trial {trial.number}, expected {n}: {db} is inconsistent")
                 pending.append((n, trial._trial_id, dict(trial.params)))
-            results = executor.map([_task(study, p) for _, _, p in pending])
+            tasks, results = [], {}
+            for i, (_, _, p) in enumerate(pending):
+                try:
+                    tasks.append((i, _task(study, p)))
+                except (ValueError, ArithmeticError, TypeError) as e:  # a template expression
+                    results[i] = {
+                        "ok": False, "metrics": {}, "recipe": None, "error": f"template: {e}",
+                        "error_type": type(e).__name__, "pid": None, "seconds": 0.0, "kernel_seconds": 0.0,
+                    }
+            for (i, _), r in zip(tasks, executor.map([t for _, t in tasks])):
+                results[i] = r
+            results = [results[i] for i in range(len(pending))]
             for (n, trial_id, params), r in zip(pending, results):
                 evaluated += 1
                 attrs = {
@@ -502,9 +566,10 @@ def run(
                         values, constraints = _goals(study, params, r)
                         if any(math.isnan(v) for v in values):
                             raise ValueError("an objective is NaN")
-                    except (ArithmeticError, ValueError) as e:
+                    except Exception as e:  # noqa: BLE001 - a goal without a value fails its trial
                         attrs["error"] = f"objective: {e}"
                         values = None
+                        constraints = None
                 # One write for the record (each is a SQLite transaction); the constraints
                 # apart, where optuna's samplers read them.
                 storage.set_trial_user_attr(trial_id, RECORD, attrs)
@@ -549,6 +614,8 @@ def run(
         "sampler": study.sampler,
         "seed": study.seed,
         "batch": study.batch,
+        "design": {"preset": study.preset, "sites": str(study.template_path) if study.template_path else None,
+                   "grid": list(study.grid)},
         "trials": len(all_trials),
         "complete": sum(t.status == "complete" for t in all_trials),
         "failed": sum(t.status == "fail" for t in all_trials),

@@ -86,13 +86,36 @@ _FUNCTIONS = {
     "atan2": math.atan2,
     "hypot": math.hypot,
 }
+# How many arguments each function takes: (least, most).
+_ARITY = {
+    "abs": (1, 1),
+    "min": (2, 64),
+    "max": (2, 64),
+    "sqrt": (1, 1),
+    "exp": (1, 1),
+    "log": (1, 1),
+    "log10": (1, 1),
+    "sin": (1, 1),
+    "cos": (1, 1),
+    "tan": (1, 1),
+    "atan2": (2, 2),
+    "hypot": (2, 2),
+}
 _CONSTANTS = {"pi": math.pi, "inf": math.inf}
+
+
+def _power(a: float, b: float) -> float:
+    # Floats, so that a huge power overflows at once instead of building a huge integer.
+    r = math.pow(float(a), float(b))
+    return r
+
+
 _BINARY = {
     ast.Add: lambda a, b: a + b,
     ast.Sub: lambda a, b: a - b,
     ast.Mult: lambda a, b: a * b,
     ast.Div: lambda a, b: a / b,
-    ast.Pow: lambda a, b: a**b,
+    ast.Pow: _power,
     ast.Mod: lambda a, b: a % b,
 }
 _UNARY = {ast.USub: lambda a: -a, ast.UAdd: lambda a: a}
@@ -134,13 +157,24 @@ class Expression:
                 raise StudyError(
                     key, f"only the functions {', '.join(sorted(_FUNCTIONS))} may be called in {self.text!r}"
                 )
+            least, most = _ARITY[node.func.id]
+            if not least <= len(node.args) <= most or any(isinstance(a, ast.Starred) for a in node.args):
+                want = str(least) if least == most else f"{least} or more"
+                raise StudyError(key, f"{node.func.id}() takes {want} arguments in {self.text!r}")
             for a in node.args:
                 self._check(a, names, key)
         else:
             raise StudyError(key, f"{self.text!r}: only arithmetic on numbers and names is allowed")
 
     def __call__(self, values: dict[str, float]) -> float:
-        return float(self._eval(self._tree, values))
+        """The value; `ValueError` (or another `ArithmeticError`) when it has none (a log of
+        a negative number, an overflow, a division by zero)."""
+        try:
+            return float(self._eval(self._tree, values))
+        except (ValueError, ArithmeticError):
+            raise
+        except TypeError as e:  # e.g. a complex intermediate
+            raise ValueError(f"{self.text!r}: {e}") from None
 
     def _eval(self, node: ast.AST, values: dict[str, float]) -> float:
         if isinstance(node, ast.Constant):
@@ -186,8 +220,9 @@ class Variable:
             return self.values[min(int(u * len(self.values)), len(self.values) - 1)]
         assert self.low is not None and self.high is not None
         if self.integer:
-            k = int(math.floor(self.low + u * (self.high - self.low + 1)))
-            return float(min(k, int(self.high)))
+            step = int(self.step or 1)
+            count = int(self.high - self.low) // step + 1
+            return float(self.low + step * min(int(u * count), count - 1))
         if self.log:
             return math.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
         v = self.low + u * (self.high - self.low)
@@ -372,6 +407,8 @@ class Study:
             self.fixed = {}
         self.variables: list[Variable] = []
         for k, v in vary.items():
+            if k in METRICS:
+                raise StudyError(f"design.vary.{k}", f"{k!r} is a metric's name: name the variable otherwise")
             self.variables.append(self._read_variable(k, v, specs.get(k)))
         if self.template is not None:
             names = {v.name for v in self.variables}
@@ -383,7 +420,7 @@ class Study:
             # The template must parse once filled (kernel errors now, not at evaluation).
             try:
                 tessera.from_sites(json.dumps(self.fill({v.name: v.from_unit(0.5) for v in self.variables})))
-            except tessera.TesseraError as e:
+            except (tessera.TesseraError, ValueError, ArithmeticError) as e:
                 raise StudyError("design.sites", f"the template filled at mid-range does not build: {e}") from None
 
     def _in_range(self, spec: Any, value: float, key: str) -> None:
@@ -433,6 +470,10 @@ class Study:
             step = _number(step, f"{key}.step")
             if step <= 0:
                 raise StudyError(f"{key}.step", "must be positive")
+            if log:
+                raise StudyError(f"{key}.step", "a log range takes no step")
+            if integer and step != int(step):
+                raise StudyError(f"{key}.step", f"{name} is a whole number: the step must be whole, got {step:g}")
         return Variable(name, low, high, integer, log, step)
 
     def _walk_template(self, node: Any, names: set[str], used: set[str], key: str) -> None:
@@ -563,6 +604,8 @@ class Study:
             data.get("study", {}).pop("trials", None)
         data.get("study", {}).pop("description", None)
         data["study"] = {**data.get("study", {}), "name": self.name}
+        # The order of the variables decides the quasi-random and grid points.
+        data["variable_order"] = [v.name for v in self.variables]
         if self.template is not None:
             data["template"] = self.template
         text = json.dumps(data, sort_keys=True, default=str)
