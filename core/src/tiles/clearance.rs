@@ -396,12 +396,7 @@ fn finish_shrunk(
 /// at the `fixed` vertices to the others, by conjugate gradients; zero on a connected part
 /// without a fixed vertex.
 fn harmonic_extension(n: usize, triangles: &[[u32; 3]], fixed: &[bool], values: &[DVec3]) -> Vec<DVec3> {
-    let mut edges: Vec<(u32, u32)> = triangles
-        .iter()
-        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
-        .collect();
-    edges.sort_unstable();
-    edges.dedup();
+    let edges = edges_of(triangles);
     let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); n];
     for &(a, b) in &edges {
         adjacency[a as usize].push(b as usize);
@@ -473,10 +468,9 @@ struct Slice {
     hull: Vec<DVec2>,
 }
 
-/// The unique edges of `tile`'s triangles.
-fn edges_of(tile: &Tile) -> Vec<(u32, u32)> {
-    let mut edges: Vec<(u32, u32)> = tile
-        .triangles
+/// The unique edges of `triangles`.
+fn edges_of(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
+    let mut edges: Vec<(u32, u32)> = triangles
         .iter()
         .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
         .collect();
@@ -497,20 +491,8 @@ fn convex_slices(tile: &Tile) -> Option<Vec<Slice>> {
     }
     let (lo, hi) = tile.bounds();
     let slack = CONVEX_SLACK * (hi - lo).max_element();
-    let edges = edges_of(tile);
-    let mut by_height: Vec<u32> = (0..tile.vertices.len() as u32).collect();
-    by_height.sort_by(|&a, &b| tile.vertices[a as usize].z.total_cmp(&tile.vertices[b as usize].z));
     let mut slices = Vec::new();
-    for level in by_height.chunk_by(|&a, &b| tile.vertices[a as usize].z == tile.vertices[b as usize].z) {
-        let z = tile.vertices[level[0] as usize].z;
-        let mut points: Vec<DVec2> = level.iter().map(|&v| tile.vertices[v as usize].truncate()).collect();
-        for &(a, b) in &edges {
-            let (pa, pb) = (tile.vertices[a as usize], tile.vertices[b as usize]);
-            let (lo, hi) = if pa.z < pb.z { (pa, pb) } else { (pb, pa) };
-            if lo.z < z && z < hi.z {
-                points.push(lo.truncate().lerp(hi.truncate(), (z - lo.z) / (hi.z - lo.z)));
-            }
-        }
+    for (z, level, points) in levels(tile) {
         let hull = convex_hull(points.clone());
         if hull.len() < 3 {
             return None;
@@ -522,9 +504,33 @@ fn convex_slices(tile: &Tile) -> Option<Vec<Slice>> {
         if points.iter().any(|&p| off_hull(p) > slack) {
             return None;
         }
-        slices.push(Slice { z, vertices: level.to_vec(), hull });
+        slices.push(Slice { z, vertices: level, hull });
     }
     Some(slices)
+}
+
+/// `tile` cut at the height of every vertex, from the bottom up: the height, the vertices at
+/// it, and the cut's points (those vertices and the crossings of the edges that span it).
+fn levels(tile: &Tile) -> Vec<(f64, Vec<u32>, Vec<DVec2>)> {
+    let edges = edges_of(&tile.triangles);
+    let mut by_height: Vec<u32> = (0..tile.vertices.len() as u32).collect();
+    by_height.sort_by(|&a, &b| tile.vertices[a as usize].z.total_cmp(&tile.vertices[b as usize].z));
+    by_height
+        .chunk_by(|&a, &b| tile.vertices[a as usize].z == tile.vertices[b as usize].z)
+        .map(|level| {
+            let z = tile.vertices[level[0] as usize].z;
+            let mut points: Vec<DVec2> =
+                level.iter().map(|&v| tile.vertices[v as usize].truncate()).collect();
+            for &(a, b) in &edges {
+                let (pa, pb) = (tile.vertices[a as usize], tile.vertices[b as usize]);
+                let (lo, hi) = if pa.z < pb.z { (pa, pb) } else { (pb, pa) };
+                if lo.z < z && z < hi.z {
+                    points.push(lo.truncate().lerp(hi.truncate(), (z - lo.z) / (hi.z - lo.z)));
+                }
+            }
+            (z, level.to_vec(), points)
+        })
+        .collect()
 }
 
 /// Distance from `p` to the segment `a b`.
@@ -819,31 +825,13 @@ pub fn shrink_sides(tile: &Tile, gap: f64) -> Result<Tile> {
     }
     validate(tile)?;
     let offset = 0.5 * gap;
-    let mut edges: Vec<(u32, u32)> = tile
-        .triangles
-        .iter()
-        .flat_map(|t| (0..3).map(move |k| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]))))
-        .collect();
-    edges.sort_unstable();
-    edges.dedup();
-    let mut by_height: Vec<u32> = (0..tile.vertices.len() as u32).collect();
-    by_height.sort_by(|&a, &b| tile.vertices[a as usize].z.total_cmp(&tile.vertices[b as usize].z));
     let mut vertices = tile.vertices.clone();
-    for level in by_height.chunk_by(|&a, &b| tile.vertices[a as usize].z == tile.vertices[b as usize].z) {
-        let z = tile.vertices[level[0] as usize].z;
-        let mut slice: Vec<DVec2> = level.iter().map(|&v| tile.vertices[v as usize].truncate()).collect();
-        for &(a, b) in &edges {
-            let (pa, pb) = (tile.vertices[a as usize], tile.vertices[b as usize]);
-            let (lo, hi) = if pa.z < pb.z { (pa, pb) } else { (pb, pa) };
-            if lo.z < z && z < hi.z {
-                slice.push(lo.truncate().lerp(hi.truncate(), (z - lo.z) / (hi.z - lo.z)));
-            }
-        }
+    for (z, level, slice) in levels(tile) {
         let hull = convex_hull(slice);
         let inner = offset_polygon(&hull, offset).ok_or_else(|| {
             Error::Input(format!("gap {gap} too large for this tile: its cross-section at z = {z} vanishes"))
         })?;
-        for &v in level {
+        for &v in &level {
             let p = tile.vertices[v as usize].truncate();
             vertices[v as usize] = follow_edge(p, &hull, &inner).extend(z);
         }
