@@ -30,8 +30,12 @@ USD_LAYOUTS = [
      "(exact placement in every reader)"),
     ("flat", "Flat", "Every tile its own Mesh, no instancing"),
 ]
-# `tessera.Assembly.export(units=)`: the length one Blender unit stands for (metersPerUnit).
-USD_UNITS = [
+# `tessera.Assembly.export(units=)`: the length one Blender unit stands for (USD's metersPerUnit,
+# 3MF's unit; STL, OBJ and PLY are written in millimetres). "AUTO" is what Blender's own
+# exporters do: USD in metres, the mesh formats one unit as one millimetre.
+EXPORT_UNITS = [
+    ("AUTO", "Automatic", "USD: 1 unit = 1 m (Blender's unit, re-imports at the same size); "
+     "3MF, STL, OBJ, PLY: 1 unit = 1 mm, as Blender's STL and OBJ exporters write it"),
     ("m", "Metres", "1 unit = 1 m (Blender's default: re-imports at the same size)"),
     ("cm", "Centimetres", "1 unit = 1 cm"),
     ("mm", "Millimetres", "1 unit = 1 mm (3D printing, CAD)"),
@@ -239,7 +243,10 @@ class TESSERA_OT_export(Operator, ExportHelper):
         name="USD Layout", description="How the tiles are placed in the USD stage", items=USD_LAYOUTS
     )
     units: EnumProperty(  # type: ignore[valid-type]
-        name="Units", description="The length one Blender unit stands for (USD metersPerUnit)", items=USD_UNITS
+        name="Units",
+        description="The length one Blender unit stands for: USD's metersPerUnit, 3MF's unit; "
+        "STL, OBJ and PLY are written in millimetres",
+        items=EXPORT_UNITS,
     )
 
     def draw(self, context: bpy.types.Context) -> None:
@@ -247,9 +254,15 @@ class TESSERA_OT_export(Operator, ExportHelper):
         layout.use_property_split = True
         layout.prop(self, "file_format")
         layout.prop(self, "clearance")
+        layout.prop(self, "units")
         if self.file_format in _USD:
             layout.prop(self, "usd_layout")
-            layout.prop(self, "units")
+
+    def export_units(self) -> str:
+        """The kernel's units for the chosen format ("AUTO": metres for USD, else millimetres)."""
+        if self.units == "AUTO":
+            return "m" if self.file_format in _USD else "mm"
+        return str(self.units)
 
     def check(self, context: bpy.types.Context) -> bool:
         self.filename_ext = _EXTENSION[self.file_format]
@@ -280,8 +293,8 @@ class TESSERA_OT_export(Operator, ExportHelper):
             with scene.ProgressBar(wm) as progress:
                 plan = assembly.current_plan(root, progress)
                 progress(0.5)
-                usd = {"usd_layout": self.usd_layout, "units": self.units} if self.file_format in _USD else {}
-                plan.shown().export(path, clearance=gap if gap > 0.0 else None, **usd)
+                usd = {"usd_layout": self.usd_layout} if self.file_format in _USD else {}
+                plan.shown().export(path, clearance=gap if gap > 0.0 else None, units=self.export_units(), **usd)
         except tessera.TesseraError as e:
             self.report({"ERROR"}, scene.error_text(e))
             return {"CANCELLED"}

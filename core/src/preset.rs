@@ -56,6 +56,10 @@ pub struct ParamSpec {
     pub max: f64,
     /// Whether the value must be a whole number.
     pub integer: bool,
+    /// The step a host's spin box should take: 2 for a count that must always be even, 1 for
+    /// other integers, 0 for reals (any value in range). A rule that depends on another
+    /// parameter (metamaterial's `ny`, even only for `base` 0) keeps the step 1.
+    pub step: f64,
     /// What the parameter does, one line.
     pub doc: &'static str,
 }
@@ -143,11 +147,16 @@ impl Recipe {
 }
 
 const fn real(key: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> ParamSpec {
-    ParamSpec { key, default, min, max, integer: false, doc }
+    ParamSpec { key, default, min, max, integer: false, step: 0.0, doc }
 }
 
 const fn int(key: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> ParamSpec {
-    ParamSpec { key, default, min, max, integer: true, doc }
+    ParamSpec { key, default, min, max, integer: true, step: 1.0, doc }
+}
+
+/// A count that must be even (its default and minimum are).
+const fn even(key: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> ParamSpec {
+    ParamSpec { key, default, min, max, integer: true, step: 2.0, doc }
 }
 
 /// Largest count of sites per row, rows or cells: keeps presets within seconds and memory.
@@ -168,7 +177,7 @@ const LAYERS: ParamSpec =
 const THICKNESS: ParamSpec = real("thickness", 1.0, MIN_LENGTH, MAX_LENGTH, "thickness T of the shell");
 const N: ParamSpec = int("n", 4.0, 2.0, MAX_COUNT, "sites per row");
 const ROWS: ParamSpec =
-    int("rows", 4.0, 2.0, MAX_COUNT, "rows of sites (even: alternate rows move in opposite directions)");
+    even("rows", 4.0, 2.0, MAX_COUNT, "rows of sites (even: alternate rows move in opposite directions)");
 const SPACING: ParamSpec =
     real("a", 1.0, MIN_LENGTH, MAX_LENGTH, "site spacing a along a row (rows are a sqrt(3)/2 apart)");
 const NX: ParamSpec = int("nx", 1.0, 1.0, MAX_COUNT, "unit cells in x");
@@ -319,7 +328,7 @@ impl Kind {
             Kind::PentQuadPent => vec![NX, NY, CELL, THICKNESS],
             Kind::Scutoid => vec![
                 int("n", 4.0, 3.0, MAX_COUNT, "sites per row"),
-                int("rows", 4.0, 4.0, MAX_COUNT, "rows of sites (even)"),
+                even("rows", 4.0, 4.0, MAX_COUNT, "rows of sites (even)"),
                 SPACING,
                 real(
                     "pull",
@@ -378,14 +387,14 @@ impl Kind {
             ],
             Kind::Graded => vec![
                 N,
-                int("rows", 6.0, 2.0, MAX_COUNT, "rows of sites (even), the direction of the gradient"),
+                even("rows", 6.0, 2.0, MAX_COUNT, "rows of sites (even), the direction of the gradient"),
                 SPACING,
                 real("shift_min", 0.1, 0.0, 1.0, "shift of row 0 over the thickness, in a (0: prism)"),
                 real("shift_max", 0.5, 0.0, 1.0, "shift of the last row, in a (0.5: hex-quad-hex)"),
                 THICKNESS,
             ],
             Kind::Grouped => vec![
-                int("n", 4.0, 2.0, MAX_COUNT, "sites per row (even: tiles are merged in pairs)"),
+                even("n", 4.0, 2.0, MAX_COUNT, "sites per row (even: tiles are merged in pairs)"),
                 ROWS,
                 SPACING,
                 THICKNESS,
@@ -911,6 +920,48 @@ mod tests {
             }
             let recipe = resolve(spec.name, &Params::new()).expect("defaults resolve");
             assert_eq!(recipe.params.len(), spec.params.len());
+        }
+    }
+
+    /// The step hosts give their spin boxes agrees with the rules `resolve` applies: from the
+    /// default, one step up is accepted and one unit up is refused exactly for even counts.
+    #[test]
+    fn steps_agree_with_the_validation_rules() {
+        // Rules that depend on another parameter keep the step 1 (see `ParamSpec::step`).
+        let conditional = [("metamaterial", "ny")];
+        for spec in presets() {
+            for p in &spec.params {
+                match (p.integer, p.step) {
+                    (false, step) => assert_eq!(step, 0.0, "{} {}", spec.name, p.key),
+                    (true, step) => {
+                        assert!(step == 1.0 || step == 2.0, "{} {}", spec.name, p.key);
+                        if step == 2.0 {
+                            assert!(p.default % 2.0 == 0.0 && p.min % 2.0 == 0.0, "{} {}", spec.name, p.key);
+                        }
+                        if conditional.contains(&(spec.name, p.key)) {
+                            assert_eq!(step, 1.0, "{} {}", spec.name, p.key);
+                            continue;
+                        }
+                        let at = |value: f64| {
+                            let given: Params = [(p.key.to_string(), value)].into_iter().collect();
+                            resolve(spec.name, &given).is_ok()
+                        };
+                        if p.default + step <= p.max {
+                            assert!(at(p.default + step), "{} {}: one step up is refused", spec.name, p.key);
+                        }
+                        if step == 2.0 {
+                            assert!(
+                                !at(p.default + 1.0),
+                                "{} {}: an odd value is accepted",
+                                spec.name,
+                                p.key
+                            );
+                        } else if p.default + 1.0 <= p.max {
+                            assert!(at(p.default + 1.0), "{} {}: needs step 2", spec.name, p.key);
+                        }
+                    }
+                }
+            }
         }
     }
 

@@ -235,7 +235,7 @@ class TesseraPreset(TesseraFeature):
             if p.integer:
                 obj.addProperty("App::PropertyIntegerConstraint", prop, GROUP_PRESET, p.doc)
                 lo, hi = max(int(p.min), -INT_LIMIT), min(int(p.max), INT_LIMIT)
-                setattr(obj, prop, (int(p.default), lo, hi, 1))
+                setattr(obj, prop, (int(p.default), lo, hi, max(1, int(p.step))))
             else:
                 obj.addProperty("App::PropertyFloatConstraint", prop, GROUP_PRESET, p.doc)
                 step = _step(p.min, p.max, p.default)
@@ -424,13 +424,14 @@ USD_EXTENSIONS = (".usda", ".usdc")
 def export(obj, path: str, usd_layout: str | None = None, units: str | None = None) -> None:
     """Write the placed tiles of the Tessera object `obj` (its recipe, grid and clearance)
     to `path` with the kernel's exporter, format by extension (.obj, .stl, .ply, .3mf, .usda,
-    .usdc), atomically. USD: `usd_layout` (instancer, instanceable, flat) and `units`
-    (default "mm", FreeCAD's length unit) as `tessera.Assembly.export` takes them. With a
+    .usdc), atomically, with `units` (default "mm", FreeCAD's length unit) as
+    `tessera.Assembly.export` takes them (USD's metersPerUnit, 3MF's unit, STL / OBJ / PLY
+    scaled to millimetres) and for USD `usd_layout` (instancer, instanceable, flat). With a
     `Shell`, the mapped tiles (one prototype per unique mapped shape in USD)."""
     _, shown = placed(obj)
-    options = {}
+    options = {"units": units or "mm"}
     if os.path.splitext(path)[1].lower() in USD_EXTENSIONS:
-        options = {"usd_layout": usd_layout or "instancer", "units": units or "mm"}
+        options["usd_layout"] = usd_layout or "instancer"
     shown.export(path, clearance=float(obj.Clearance) or None, **options)
 
 

@@ -35,6 +35,31 @@ def test_export_writes_every_placed_tile(scene, tmp_path: Path, fmt: str) -> Non
         assert data.startswith(b"PK")
 
 
+def stl_points(path: Path) -> np.ndarray:
+    data = path.read_bytes()
+    (count,) = struct.unpack_from("<I", data, 80)
+    rows = np.frombuffer(
+        data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]), count=count, offset=84
+    )
+    return rows["v"].reshape(-1, 3).astype(np.float64)
+
+
+def test_export_units_scale_stl_to_millimetres_and_name_the_3mf_unit(scene, tmp_path: Path) -> None:
+    """Automatic writes one Blender unit as one millimetre (as Blender's STL exporter); Centimetres
+    writes ten; a 3MF package names its unit instead of scaling."""
+    import zipfile
+
+    add_preset("hex-quad-hex")
+    auto, cm = tmp_path / "auto.stl", tmp_path / "cm.stl"
+    assert bpy.ops.export_mesh.tessera(filepath=str(auto), file_format="STL") == {"FINISHED"}
+    assert bpy.ops.export_mesh.tessera(filepath=str(cm), file_format="STL", units="cm") == {"FINISHED"}
+    assert np.allclose(stl_points(cm), 10.0 * stl_points(auto), rtol=1e-6)
+    package = tmp_path / "in.3mf"
+    assert bpy.ops.export_mesh.tessera(filepath=str(package), file_format="3MF", units="in") == {"FINISHED"}
+    with zipfile.ZipFile(package) as z:
+        assert 'unit="inch"' in z.read("3D/3dmodel.model").decode()
+
+
 def stl_volume(path: Path) -> float:
     """The enclosed volume of a binary STL (sum of the triangles' signed tetrahedra)."""
     data = path.read_bytes()

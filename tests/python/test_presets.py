@@ -30,10 +30,14 @@ def test_preset_description(spec: tessera.PresetSpec) -> None:
         assert p.min <= p.default <= p.max
         assert isinstance(p.integer, bool) and p.doc
         assert not p.integer or float(p.default).is_integer()
+        assert p.step in ((1.0, 2.0) if p.integer else (0.0,))
+        if p.step == 2.0:  # an even count: the kernel refuses the odd value next to the default
+            with pytest.raises(tessera.ParameterError, match="even"):
+                tessera.generate(spec.name, (1, 1), **{p.key: p.default + 1})
         assert spec.param(p.key).default == p.default
     d = spec.to_dict()
     assert d["name"] == spec.name and len(d["params"]) == len(keys)
-    assert set(d["params"][0]) == {"key", "default", "min", "max", "integer", "doc"}
+    assert set(d["params"][0]) == {"key", "default", "min", "max", "integer", "step", "doc"}
     assert d["engine"] == spec.engine
     assert spec.defaults() == {p.key: p.default for p in spec.params}
     assert tessera.preset(spec.name).name == spec.name

@@ -3,6 +3,7 @@ unique shape, one instance per placed tile, the stage's units and recipe, named 
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from pxr import Usd, UsdGeom
 
@@ -85,11 +86,31 @@ def test_clearance_is_recorded_and_shrinks_the_prototypes(scutoid: tessera.Assem
     assert extent(b) < extent(a)
 
 
+def stl_points(path: Path) -> "np.ndarray":
+    data = path.read_bytes()
+    records = np.frombuffer(data[84:], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
+    return records["v"].reshape(-1, 3).astype(np.float64)
+
+
+def test_units_scale_unitless_formats_to_millimetres_and_name_the_3mf_unit(
+    scutoid: tessera.Assembly, tmp_path: Path
+) -> None:
+    import zipfile
+
+    scutoid.export(tmp_path / "mm.stl")
+    scutoid.export(tmp_path / "in.stl", units="in")
+    assert np.allclose(stl_points(tmp_path / "in.stl"), 25.4 * stl_points(tmp_path / "mm.stl"), rtol=1e-6)
+    scutoid.export(tmp_path / "cm.3mf", units="cm")
+    with zipfile.ZipFile(tmp_path / "cm.3mf") as package:
+        model = package.read("3D/3dmodel.model").decode()
+    assert 'unit="centimeter"' in model
+
+
 def test_usd_options_are_checked(scutoid: tessera.Assembly, tmp_path: Path) -> None:
     with pytest.raises(tessera.InputError, match="usd_layout"):
         scutoid.export(tmp_path / "x.obj", usd_layout="flat")
-    with pytest.raises(tessera.InputError, match="units"):
-        scutoid.export(tmp_path / "x.stl", units="cm")
+    with pytest.raises(tessera.InputError, match="furlongs"):
+        scutoid.export(tmp_path / "x.stl", units="furlongs")
     with pytest.raises(tessera.InputError, match="instancer"):
         scutoid.export(tmp_path / "x.usda", usd_layout="sideways")
     with pytest.raises(tessera.InputError, match="mm"):

@@ -282,13 +282,70 @@ def test_clearance_is_recorded_and_shrinks_the_instanced_tiles(tmp_path):
     assert total < 4.0 * math.sqrt(3) * 2.0  # the domain volume: the gap removed some
 
 
-def test_usd_options_with_a_mesh_output_are_an_error(tmp_path):
+def test_usd_layout_with_a_mesh_output_is_an_error(tmp_path):
     out = tmp_path / "x.obj"
-    for option, value in [("--usd-layout", "flat"), ("--units", "cm")]:
-        result = run_cli("generate", "pent-quad-pent", option, value, "-o", str(out), check=False)
-        assert result.returncode == 1, result.stderr
-        assert option in result.stderr and ".usda" in result.stderr
-        assert not out.exists()
+    result = run_cli("generate", "pent-quad-pent", "--usd-layout", "flat", "-o", str(out), check=False)
+    assert result.returncode == 1, result.stderr
+    assert "--usd-layout" in result.stderr and ".usda" in result.stderr
+    assert not out.exists()
+
+
+#: Metres per unit of the 3MF model's `unit` attribute (3MF Core 1.x, section 3.3).
+THREE_MF_METRES = {"micron": 1e-6, "millimeter": 1e-3, "centimeter": 1e-2, "meter": 1.0, "inch": 0.0254, "foot": 0.3048}
+
+
+def world_points_in_metres(path) -> np.ndarray:
+    """Every vertex of a written file in metres, read as a slicer or DCC tool would: USD by pxr
+    (world transforms, metersPerUnit), 3MF by its model's unit, STL / OBJ / PLY as
+    millimetres (they carry no unit)."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    suffix = path.suffix
+    if suffix in (".usda", ".usdc"):
+        stage = Usd.Stage.Open(str(path))
+        points = np.concatenate([t.points for t in world_tiles(stage)])
+        return points * UsdGeom.GetStageMetersPerUnit(stage)
+    if suffix == ".3mf":
+        with zipfile.ZipFile(path) as package:
+            root = ET.fromstring(package.read("3D/3dmodel.model"))
+        ns = {"m": "http://schemas.microsoft.com/3dmanufacturing/core/2015/02"}
+        scale = THREE_MF_METRES[root.get("unit", "millimeter")]
+        vertices = root.findall(".//m:vertex", ns)
+        return np.array([[float(v.get(a)) for a in "xyz"] for v in vertices]) * scale
+    if suffix == ".stl":
+        data = path.read_bytes()
+        count = int.from_bytes(data[80:84], "little")
+        records = np.frombuffer(data[84:], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
+        assert len(records) == count
+        return records["v"].reshape(-1, 3).astype(np.float64) * 1e-3
+    if suffix == ".obj":
+        points = [[float(x) for x in line.split()[1:4]] for line in path.read_text().splitlines() if line.startswith("v ")]
+        return np.array(points) * 1e-3
+    if suffix == ".ply":
+        data = path.read_bytes()
+        end = data.index(b"end_header\n") + len(b"end_header\n")
+        header = data[:end].decode()
+        (count,) = [int(line.split()[2]) for line in header.splitlines() if line.startswith("element vertex")]
+        return np.frombuffer(data[end : end + 24 * count], dtype="<f8").reshape(-1, 3) * 1e-3
+    raise AssertionError(suffix)
+
+
+@pytest.mark.parametrize("units,metres", [("mm", 1e-3), ("cm", 1e-2), ("in", 0.0254), ("ft", 0.3048), ("m", 1.0)])
+def test_every_format_gives_the_part_the_same_size_in_the_world(tmp_path, units: str, metres: float):
+    """--units says what one model unit is; read back by pxr, by the 3MF unit and as the
+    millimetres of unitless formats, every file spans the model's bounds times that length."""
+    model = tmp_path / "model.obj"  # the model in its own units: mm, the default, is a factor 1
+    run_cli("generate", "pent-quad-pent", "--grid", "2x1", "-o", str(model))
+    lo = world_points_in_metres(model).min(axis=0) * 1e3
+    hi = world_points_in_metres(model).max(axis=0) * 1e3
+    for suffix in [".usda", ".usdc", ".3mf", ".stl", ".obj", ".ply"]:
+        path = tmp_path / f"tiles-{units}{suffix}"
+        run_cli("generate", "pent-quad-pent", "--grid", "2x1", "--units", units, "-o", str(path))
+        points = world_points_in_metres(path)
+        scale = 1e-6 if suffix == ".stl" else 1e-9  # STL stores f32
+        assert np.allclose(points.min(axis=0), lo * metres, rtol=scale, atol=scale * metres), suffix
+        assert np.allclose(points.max(axis=0), hi * metres, rtol=scale, atol=scale * metres), suffix
 
 
 @pytest.mark.parametrize("fmt", FORMATS)

@@ -3,10 +3,9 @@
 //! ```text
 //! tessera presets [--params]
 //! tessera generate PRESET [--set key=value]... [--grid NXxNY] -o OUT [--report R.json]
-//!                  [--clearance GAP] [--threads N]
+//!                  [--clearance GAP] [--units mm|cm|m|in|ft] [--threads N]
 //! tessera generate --sites SITES.json [--grid NXxNY] -o OUT [--report R.json] ...
 //! tessera generate PRESET -o OUT.usda|OUT.usdc [--usd-layout instancer|instanceable|flat]
-//!                  [--units mm|cm|m|in|ft]
 //! tessera generate PRESET --shell KIND:key=value,... -o OUT   (cylinder, sphere, saddle, torus)
 //! tessera demo [-o DIR]
 //! tessera interlock PRESET|--sites SITES.json|--mesh BLOCKS.obj [--set key=value]... [--grid NXxNY]
@@ -18,6 +17,9 @@
 //!                   [--lateral AX[,AY]] [--report R.json] [--threads N]
 //! tessera voronoi --points PTS.txt --domain W,H,T [--periodic xy|xyz] -o CELLS.json [--threads N]
 //! ```
+//!
+//! Every command that runs a job takes `--progress auto|always|never`: a bar on stderr when it
+//! is a terminal (auto), also a line at every tenth into a pipe (always), or none.
 //!
 //! Errors print `error: <message>` to stderr and exit with 1 (usage errors: 2); a failed
 //! command leaves none of its output files behind. `interlock` and `equilibrium` exit with 0
@@ -37,6 +39,9 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
 
 use clap::{Args, Parser, Subcommand};
+
+#[path = "cli/progress.rs"]
+mod progress;
 use tessera_core::analysis::blocks::Blocks;
 use tessera_core::analysis::equilibrium::{self, Load, Pressure};
 use tessera_core::analysis::interlock::{self, Fixed};
@@ -58,6 +63,10 @@ const DEMO_FORMATS: [&str; 4] = ["obj", "stl", "ply", "3mf"];
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Progress on stderr: `auto` draws a bar when stderr is a terminal, `always` also prints
+    /// a line at every tenth into a pipe or a log, `never` shows none.
+    #[arg(long, global = true, value_enum, value_name = "WHEN", default_value_t = progress::When::Auto)]
+    progress: progress::When,
 }
 
 #[derive(Subcommand)]
@@ -126,8 +135,8 @@ struct GenerateArgs {
     /// [default: instancer]
     #[arg(long, value_name = "LAYOUT", value_parser = parse_layout)]
     usd_layout: Option<Layout>,
-    /// USD only: the length of one model unit, the stage's metersPerUnit (mm cm m in ft)
-    /// [default: mm].
+    /// The length of one model unit (mm cm m in ft) [default: mm]: the USD stage's
+    /// metersPerUnit and the 3MF model's unit; OBJ, STL and PLY are written in millimetres.
     #[arg(long, value_name = "UNITS", value_parser = parse_units)]
     units: Option<Units>,
 }
@@ -231,9 +240,11 @@ impl BlocksArgs {
         let source = source(&self.preset, &self.sites, &self.set)?;
         let grid = self.grid();
         warn_if_repeated(&self.preset, grid);
-        let assembly = tessera_core::build(&source, [grid.nx, grid.ny], control())?.assembly;
+        let built = if self.shell.is_some() { 0.3 } else { 0.5 };
+        let assembly =
+            tessera_core::build(&source, [grid.nx, grid.ny], control("building", 0.0, built))?.assembly;
         match &self.shell {
-            Some(shell) => Blocks::from_shell(&map_assembly(&assembly, shell, control())?),
+            Some(shell) => Blocks::from_shell(&map_assembly(&assembly, shell, control("mapping", 0.3, 0.5))?),
             None => Blocks::from_assembly(&assembly),
         }
     }
@@ -430,9 +441,11 @@ fn install_signal_handlers() {
     export::watch_interrupt(stop);
 }
 
-/// The job control of every command: cancelled by the signals above.
-fn control() -> Control<'static> {
-    Control { cancel: STOP.get().map(|s| &**s), progress: None }
+/// The job control of every command: cancelled by the signals above, its progress shown as
+/// `phase`, filling the part `lo..hi` of the command's progress bar.
+fn control(phase: &'static str, lo: f64, hi: f64) -> Control<'static> {
+    progress::phase(phase, lo, hi);
+    Control { cancel: STOP.get().map(|s| &**s), progress: Some(&progress::report) }
 }
 
 /// The signal that stopped the job, if one did: its name and number.
@@ -451,6 +464,17 @@ fn stopped_by() -> Option<(&'static str, usize)> {
 fn main() -> ExitCode {
     install_signal_handlers();
     let cli = Cli::parse();
+    let name = match &cli.command {
+        Command::Presets { .. } => None,
+        Command::Generate(_) => Some("generate"),
+        Command::Voronoi(_) => Some("voronoi"),
+        Command::Demo { .. } => Some("demo"),
+        Command::Interlock(_) => Some("interlock"),
+        Command::Equilibrium(_) => Some("equilibrium"),
+    };
+    if let Some(name) = name {
+        progress::start(name, cli.progress);
+    }
     let verdict = |yes: bool| if yes { ExitCode::SUCCESS } else { ExitCode::from(VERDICT_NO) };
     let outcome = match cli.command {
         Command::Presets { params } => list_presets(params).map(|()| ExitCode::SUCCESS),
@@ -460,6 +484,7 @@ fn main() -> ExitCode {
         Command::Interlock(args) => interlock_command(&args).map(verdict),
         Command::Equilibrium(args) => equilibrium_command(&args).map(verdict),
     };
+    progress::finish(outcome.is_ok());
     match (outcome, stopped_by()) {
         (Ok(code), _) => code,
         (Err(_), Some((name, sig))) => {
@@ -481,7 +506,11 @@ fn list_presets(params: bool) -> Result<()> {
         text.push_str(&format!("{}\t{}\n", spec.name, one_line(spec.description)));
         if params {
             for p in &spec.params {
-                let kind = if p.integer { "integer" } else { "real" };
+                let kind = match (p.integer, p.step) {
+                    (true, 2.0) => "even integer",
+                    (true, _) => "integer",
+                    (false, _) => "real",
+                };
                 text.push_str(&format!(
                     "    {} = {}  ({kind} in [{}, {}])  {}\n",
                     p.key,
@@ -503,6 +532,7 @@ fn one_line(text: &str) -> String {
 
 /// Write to stdout; a closed pipe (`tessera presets | head`) is not an error.
 fn print(text: &str) -> Result<()> {
+    progress::clear();
     match io::stdout().lock().write_all(text.as_bytes()) {
         Err(e) if e.kind() != io::ErrorKind::BrokenPipe => {
             Err(Error::Write { path: PathBuf::from("<stdout>"), source: e })
@@ -535,17 +565,29 @@ fn generate(args: &GenerateArgs) -> Result<()> {
     warn_if_repeated(&args.preset, args.grid);
 
     with_threads(args.threads, || {
-        let design = tessera_core::build(&source, [args.grid.nx, args.grid.ny], control())?;
+        let built = if args.shell.is_some() { 0.6 } else { 0.9 };
+        let design =
+            tessera_core::build(&source, [args.grid.nx, args.grid.ny], control("building", 0.0, built))?;
         let mut report = design.report(args.clearance);
         options.origin = design.origin.clone();
         let mut staged = Vec::new();
         match &args.shell {
             Some(shell) => {
-                let mapped = map_assembly(&design.assembly, shell, control())?;
+                let mapped = map_assembly(&design.assembly, shell, control("mapping", 0.6, 0.9))?;
                 report.shell = Some(mapped.report());
-                staged.push(Staged::export_shell(&args.output, &mapped, &options)?);
+                staged.push(Staged::export_shell(
+                    &args.output,
+                    &mapped,
+                    &options,
+                    control("writing", 0.9, 1.0),
+                )?);
             }
-            None => staged.push(Staged::export(&args.output, &design.assembly, &options)?),
+            None => staged.push(Staged::export(
+                &args.output,
+                &design.assembly,
+                &options,
+                control("writing", 0.9, 1.0),
+            )?),
         }
         if let Some(path) = &args.report {
             staged.push(Staged::bytes(path, report.to_json().as_bytes())?);
@@ -570,7 +612,7 @@ fn interlock_command(args: &InterlockArgs) -> Result<bool> {
     with_threads(args.threads, || {
         let blocks = args.blocks.blocks()?;
         let options = interlock::Options { fixed: args.blocks.fixed(), single: !args.no_single };
-        let analysis = interlock::analyse_blocks(&blocks, &options, control())?;
+        let analysis = interlock::analyse_blocks(&blocks, &options, control("interlocking", 0.5, 1.0))?;
         let mut text = String::new();
         if let Some(path) = &args.report {
             commit(vec![Staged::bytes(path, analysis.to_json().as_bytes())?])?;
@@ -600,7 +642,7 @@ fn equilibrium_command(args: &EquilibriumArgs) -> Result<bool> {
     };
     with_threads(args.threads, || {
         let blocks = args.blocks.blocks()?;
-        let analysis = equilibrium::analyse_blocks(&blocks, &options, control())?;
+        let analysis = equilibrium::analyse_blocks(&blocks, &options, control("equilibrium", 0.5, 1.0))?;
         let mut text = String::new();
         if let Some(path) = &args.report {
             commit(vec![Staged::bytes(path, analysis.to_json().as_bytes())?])?;
@@ -842,7 +884,10 @@ fn pipeline<T: Send>(
         let make = &make;
         scope.spawn(move || {
             for start in (0..n).step_by(VORONOI_BATCH) {
-                let batch = pool.install(|| diagram.map_range(start..start + VORONOI_BATCH, control(), make));
+                let (lo, hi) =
+                    (start as f64 / n as f64, ((start + VORONOI_BATCH) as f64 / n as f64).min(1.0));
+                let control = control("cells", lo, hi);
+                let batch = pool.install(|| diagram.map_range(start..start + VORONOI_BATCH, control, make));
                 let failed = batch.is_err();
                 // The consumer hung up (a write failed): stop.
                 if send.send(batch).is_err() || failed {
@@ -866,7 +911,11 @@ fn pipeline<T: Send>(
 /// `tessera demo`: the demo assembly in every mesh format plus its report, in `dir`.
 fn demo(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| Error::Write { path: dir.to_path_buf(), source })?;
-    let design = tessera_core::build(&Source::preset(DEMO_PRESET), [DEMO_GRID.nx, DEMO_GRID.ny], control())?;
+    let design = tessera_core::build(
+        &Source::preset(DEMO_PRESET),
+        [DEMO_GRID.nx, DEMO_GRID.ny],
+        control("building", 0.0, 0.9),
+    )?;
     let report = design.report(0.0);
     let options = ExportOptions { origin: design.origin.clone(), ..ExportOptions::default() };
     let mut extensions = DEMO_FORMATS.to_vec();
@@ -876,9 +925,12 @@ fn demo(dir: &Path) -> Result<()> {
         extensions.extend(["usda", "usdc"]);
     }
     let mut staged = Vec::new();
-    for extension in extensions {
+    let files = extensions.len() as f64;
+    for (k, extension) in extensions.into_iter().enumerate() {
         let path = dir.join(format!("{DEMO_PRESET}.{extension}"));
-        staged.push(Staged::export(&path, &design.assembly, &options)?);
+        let part = |k: usize| 0.9 + 0.1 * k as f64 / files;
+        let control = control("writing", part(k), part(k + 1));
+        staged.push(Staged::export(&path, &design.assembly, &options, control)?);
     }
     staged.push(Staged::bytes(&dir.join("report.json"), report.to_json().as_bytes())?);
     let written: Vec<PathBuf> = staged.iter().map(|s| s.dest.clone()).collect();
@@ -987,15 +1039,21 @@ impl Staged {
         Staged { temp, dest: dest.to_path_buf(), committed: false }
     }
 
-    fn export(dest: &Path, assembly: &Assembly, options: &ExportOptions) -> Result<Staged> {
+    fn export(dest: &Path, assembly: &Assembly, options: &ExportOptions, control: Control) -> Result<Staged> {
         let staged = Staged::new(dest);
-        export::export(&staged.temp, assembly, options).map_err(|e| staged.rename_error(e))?;
+        export::export_with(&staged.temp, assembly, options, control).map_err(|e| staged.rename_error(e))?;
         Ok(staged)
     }
 
-    fn export_shell(dest: &Path, shell: &ShellAssembly, options: &ExportOptions) -> Result<Staged> {
+    fn export_shell(
+        dest: &Path,
+        shell: &ShellAssembly,
+        options: &ExportOptions,
+        control: Control,
+    ) -> Result<Staged> {
         let staged = Staged::new(dest);
-        export::export_shell(&staged.temp, shell, options).map_err(|e| staged.rename_error(e))?;
+        export::export_shell_with(&staged.temp, shell, options, control)
+            .map_err(|e| staged.rename_error(e))?;
         Ok(staged)
     }
 

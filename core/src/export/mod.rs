@@ -17,11 +17,86 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock};
 
 use crate::error::{Error, Result};
+use crate::job::Control;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::shell::ShellAssembly;
 use crate::tiles::{clearance, Assembly, Tile};
-use usd::{Layout, Origin, Units, UsdOptions};
+use usd::{Layout, Origin, UsdOptions};
+
+/// The length one model unit stands for: the USD stage's `metersPerUnit`, the 3MF model's
+/// `unit`; OBJ, STL and PLY carry no unit and are written in millimetres, the unit slicers
+/// and CAD tools read them in, so a file of any format has the same size in the world.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Units {
+    /// 1 unit = 1 mm (`metersPerUnit = 0.001`), the unit of 3D printing and CAD.
+    #[default]
+    Millimetres,
+    /// 1 unit = 1 cm (`metersPerUnit = 0.01`), the USD default.
+    Centimetres,
+    /// 1 unit = 1 m (`metersPerUnit = 1`).
+    Metres,
+    /// 1 unit = 1 inch (`metersPerUnit = 0.0254`).
+    Inches,
+    /// 1 unit = 1 foot (`metersPerUnit = 0.3048`).
+    Feet,
+}
+
+impl Units {
+    /// Every unit, in the order of [`Units::NAMES`].
+    pub const ALL: [Units; 5] =
+        [Units::Millimetres, Units::Centimetres, Units::Metres, Units::Inches, Units::Feet];
+
+    /// The short names accepted by [`Units::from_name`] (`mm`, `cm`, `m`, `in`, `ft`).
+    pub const NAMES: [&'static str; 5] = ["mm", "cm", "m", "in", "ft"];
+
+    /// The stage's `metersPerUnit` for this unit.
+    pub fn meters_per_unit(self) -> f64 {
+        match self {
+            Units::Millimetres => 0.001,
+            Units::Centimetres => 0.01,
+            Units::Metres => 1.0,
+            Units::Inches => 0.0254,
+            Units::Feet => 0.3048,
+        }
+    }
+
+    /// Millimetres in one unit: the factor OBJ, STL and PLY coordinates are multiplied by.
+    pub fn millimetres_per_unit(self) -> f64 {
+        match self {
+            Units::Millimetres => 1.0,
+            Units::Centimetres => 10.0,
+            Units::Metres => 1000.0,
+            Units::Inches => 25.4,
+            Units::Feet => 304.8,
+        }
+    }
+
+    /// The 3MF model's `unit` attribute for this unit (3MF Core 1.x: `millimeter`,
+    /// `centimeter`, `meter`, `inch`, `foot`).
+    pub fn three_mf_name(self) -> &'static str {
+        match self {
+            Units::Millimetres => "millimeter",
+            Units::Centimetres => "centimeter",
+            Units::Metres => "meter",
+            Units::Inches => "inch",
+            Units::Feet => "foot",
+        }
+    }
+
+    /// The short name (`mm`, `cm`, `m`, `in`, `ft`).
+    pub fn name(self) -> &'static str {
+        Units::NAMES[self as usize]
+    }
+
+    /// The unit of a short name, or [`Error::Input`] listing the known ones.
+    pub fn from_name(name: &str) -> Result<Units> {
+        Units::NAMES.iter().position(|n| n.eq_ignore_ascii_case(name)).map(|i| Units::ALL[i]).ok_or_else(
+            || Error::Input(format!("unknown units '{name}' (expected one of {})", Units::NAMES.join(" "))),
+        )
+    }
+}
 
 /// A mesh file format, chosen by the extension of the output path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -64,7 +139,9 @@ pub struct ExportOptions {
     pub clearance: f64,
     /// USD only: how tiles are placed (default: a PointInstancer).
     pub usd_layout: Option<Layout>,
-    /// USD only: the length of one model unit (default: millimetres).
+    /// The length of one model unit (default: millimetres): USD's `metersPerUnit`, 3MF's
+    /// `unit`; OBJ, STL and PLY are written in millimetres (coordinates scaled by
+    /// [`Units::millimetres_per_unit`]).
     pub units: Option<Units>,
     /// USD only: the recipe recorded in the file.
     pub origin: Origin,
@@ -82,14 +159,9 @@ impl ExportOptions {
         clearance::check_gap(self.clearance)?;
         if usd::is_usd(format) {
             usd::available()?;
-        } else if self.usd_layout.is_some() || self.units.is_some() {
-            let option = if self.usd_layout.is_some() {
-                "the USD layout (usd_layout, --usd-layout)"
-            } else {
-                "the USD units (units, --units)"
-            };
+        } else if self.usd_layout.is_some() {
             return Err(Error::Input(format!(
-                "{option} applies to .usda / .usdc outputs, not {}",
+                "the USD layout (usd_layout, --usd-layout) applies to .usda / .usdc outputs, not {}",
                 path.display()
             )));
         }
@@ -113,14 +185,28 @@ impl ExportOptions {
 /// a USD stage (one prototype per unique shape, instanced). Tiles are shrunk by
 /// `options.clearance` first. On error nothing is left at `path`.
 pub fn export(path: &Path, assembly: &Assembly, options: &ExportOptions) -> Result<()> {
+    export_with(path, assembly, options, Control::default())
+}
+
+/// [`export`], reporting the fraction of the meshes written to `control` (a USD stage: when
+/// it is encoded and when it is written).
+pub fn export_with(
+    path: &Path,
+    assembly: &Assembly,
+    options: &ExportOptions,
+    control: Control,
+) -> Result<()> {
     let format = options.check(path)?;
     let gap = options.clearance;
     let shrunk = if gap > 0.0 { Some(clearance::shrink_assembly(assembly, gap)?) } else { None };
     let assembly = shrunk.as_ref().unwrap_or(assembly);
     if usd::is_usd(format) {
-        usd::write(path, assembly, &options.usd())
+        control.report(0.0);
+        usd::write(path, assembly, &options.usd())?;
+        control.report(1.0);
+        Ok(())
     } else {
-        write_meshes(path, &assembly.placed_tiles())
+        write_meshes_with(path, &assembly.placed_tiles(), options.units.unwrap_or_default(), control)
     }
 }
 
@@ -128,6 +214,16 @@ pub fn export(path: &Path, assembly: &Assembly, options: &ExportOptions) -> Resu
 /// one object per tile, or a USD stage with one prototype per unique mapped shape (rows the
 /// shell repeats share one). Tiles are shrunk by `options.clearance` first, each on its own.
 pub fn export_shell(path: &Path, shell: &ShellAssembly, options: &ExportOptions) -> Result<()> {
+    export_shell_with(path, shell, options, Control::default())
+}
+
+/// [`export_shell`], reporting the fraction of the meshes written to `control`.
+pub fn export_shell_with(
+    path: &Path,
+    shell: &ShellAssembly,
+    options: &ExportOptions,
+    control: Control,
+) -> Result<()> {
     let format = options.check(path)?;
     let gap = options.clearance;
     let shrunk;
@@ -152,7 +248,7 @@ pub fn export_shell(path: &Path, shell: &ShellAssembly, options: &ExportOptions)
         let bytes = usd::shell_to_bytes(format, shell, &options.usd())?;
         write_atomic(path, |out| out.write_all(&bytes))
     } else {
-        write_meshes(path, &shell.placed_tiles())
+        write_meshes_with(path, &shell.placed_tiles(), options.units.unwrap_or_default(), control)
     }
 }
 
@@ -162,16 +258,43 @@ pub fn export_shell(path: &Path, shell: &ShellAssembly, options: &ExportOptions)
 /// the format), so a bad mesh is reported as [`Error::Input`] naming it and no file is made.
 /// USD paths get a flat stage, one Mesh per entry; [`usd::write`] instances an assembly.
 pub fn write_meshes(path: &Path, meshes: &[(String, Tile)]) -> Result<()> {
+    write_meshes_in(path, meshes, Units::Millimetres)
+}
+
+/// [`write_meshes`] with the length of one model unit: recorded in a 3MF package (its
+/// `unit`) and a USD stage (`metersPerUnit`); OBJ, STL and PLY coordinates are converted to
+/// millimetres, so every format gives the part the same size.
+pub fn write_meshes_in(path: &Path, meshes: &[(String, Tile)], units: Units) -> Result<()> {
+    write_meshes_with(path, meshes, units, Control::default())
+}
+
+/// [`write_meshes_in`], reporting the fraction of the meshes written to `control`.
+pub fn write_meshes_with(
+    path: &Path,
+    meshes: &[(String, Tile)],
+    units: Units,
+    control: Control,
+) -> Result<()> {
     let format = Format::from_path(path)?;
+    let factor = match format {
+        Format::Obj | Format::Stl | Format::Ply => units.millimetres_per_unit(),
+        Format::ThreeMf | Format::Usda | Format::Usdc => 1.0,
+    };
+    let scaled: Cow<[(String, Tile)]> = if factor == 1.0 {
+        Cow::Borrowed(meshes)
+    } else {
+        Cow::Owned(meshes.par_iter().map(|(name, tile)| (name.clone(), tile.scaled(factor))).collect())
+    };
+    let meshes = &*scaled;
     validate(format, meshes)?;
     if usd::is_usd(format) {
-        return usd::write_meshes(path, format, meshes);
+        return usd::write_meshes(path, format, meshes, units);
     }
     write_atomic(path, |out| match format {
-        Format::Obj => obj::write(out, meshes),
-        Format::Stl => stl::write(out, meshes),
-        Format::Ply => ply::write(out, meshes),
-        Format::ThreeMf => threemf::write(out, meshes),
+        Format::Obj => obj::write(out, meshes, units, control),
+        Format::Stl => stl::write(out, meshes, units, control),
+        Format::Ply => ply::write(out, meshes, units, control),
+        Format::ThreeMf => threemf::write(out, meshes, units, control),
         Format::Usda | Format::Usdc => Err(io::Error::other("USD layers are encoded by export::usd")),
     })
 }
@@ -658,6 +781,51 @@ mod tests {
             assert!(std::fs::metadata(&path).expect("file exists").len() > 0, "{name}");
         }
         assert_eq!(entries(dir.path()), ["t.3mf", "t.obj", "t.ply", "t.stl"]);
+    }
+
+    #[test]
+    fn units_scale_unitless_formats_to_millimetres_and_name_the_3mf_unit() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let meshes = cube_and_box();
+        let model: Vec<glam::DVec3> = meshes.iter().flat_map(|(_, t)| t.vertices.clone()).collect();
+        for units in Units::ALL {
+            let obj = dir.path().join(format!("t-{}.obj", units.name()));
+            write_meshes_in(&obj, &meshes, units).expect("obj");
+            let text = std::fs::read_to_string(&obj).expect("read obj");
+            let written: Vec<glam::DVec3> = text
+                .lines()
+                .filter_map(|l| l.strip_prefix("v "))
+                .map(|l| {
+                    let x: Vec<f64> = l.split(' ').map(|w| w.parse().expect("number")).collect();
+                    glam::DVec3::new(x[0], x[1], x[2])
+                })
+                .collect();
+            assert_eq!(written.len(), model.len());
+            for (w, m) in written.iter().zip(&model) {
+                assert!((*w - *m * units.millimetres_per_unit()).length() < 1e-9, "{units:?}: {w} vs {m}");
+            }
+            assert!(text.contains("# units: mm"), "{text}");
+            let package = dir.path().join(format!("t-{}.3mf", units.name()));
+            write_meshes_in(&package, &meshes, units).expect("3mf");
+            let mut zip = zip::ZipArchive::new(File::open(&package).expect("open")).expect("zip");
+            let mut model_part = String::new();
+            io::Read::read_to_string(&mut zip.by_name("3D/3dmodel.model").expect("part"), &mut model_part)
+                .expect("read part");
+            let unit = format!(r#"unit="{}""#, units.three_mf_name());
+            assert!(model_part.contains(&unit), "{units:?}");
+            // 3MF keeps the model's coordinates: the unit is said, not applied.
+            let first = model.first().expect("vertices");
+            assert!(
+                model_part.contains(&format!(r#"<vertex x="{}" y="{}" z="{}"/>"#, first.x, first.y, first.z))
+            );
+        }
+        assert_eq!(Units::Inches.millimetres_per_unit() * 1e-3, Units::Inches.meters_per_unit());
+        for units in Units::ALL {
+            assert!(
+                (units.millimetres_per_unit() * 1e-3 - units.meters_per_unit()).abs() < 1e-15,
+                "{units:?}"
+            );
+        }
     }
 
     #[test]

@@ -1,16 +1,25 @@
 //! Wavefront OBJ: one `o <name>` object per mesh, `v` lines in shortest round-trip f64
-//! form, `f` lines with global 1-based indices.
+//! form (millimetres: OBJ has no unit, the caller has scaled the meshes), `f` lines with
+//! global 1-based indices.
 
 use std::io::{self, Write};
 
-use super::clean_name;
+use super::{clean_name, Units};
+use crate::job::Control;
 use crate::tiles::Tile;
 
 /// Write `meshes` as OBJ text (validated by the caller: indices in range, finite vertices).
-pub(super) fn write(out: &mut dyn Write, meshes: &[(String, Tile)]) -> io::Result<()> {
+pub(super) fn write(
+    out: &mut dyn Write,
+    meshes: &[(String, Tile)],
+    units: Units,
+    control: Control,
+) -> io::Result<()> {
     writeln!(out, "# tessera")?;
+    writeln!(out, "# units: mm (1 model unit = {} mm)", units.millimetres_per_unit())?;
     let mut base: u64 = 1;
     for (index, (name, tile)) in meshes.iter().enumerate() {
+        control.report(index as f64 / meshes.len() as f64);
         writeln!(out, "o {}", clean_name(name, index))?;
         for v in &tile.vertices {
             writeln!(out, "v {} {} {}", v.x, v.y, v.z)?;
@@ -104,9 +113,9 @@ mod tests {
     }
 
     #[test]
-    fn obj_of_no_meshes_is_just_the_header() {
+    fn obj_of_no_meshes_is_just_the_header_and_its_unit() {
         let mut out = Vec::new();
-        write(&mut out, &[]).expect("in-memory write");
-        assert_eq!(out, b"# tessera\n");
+        write(&mut out, &[], Units::Millimetres, Control::default()).expect("in-memory write");
+        assert_eq!(out, b"# tessera\n# units: mm (1 model unit = 1 mm)\n");
     }
 }

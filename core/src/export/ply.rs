@@ -1,20 +1,28 @@
 //! PLY, `binary_little_endian 1.0`: every mesh's vertices as doubles in one vertex element,
 //! faces as `list uchar uint` with global indices plus an `int tile` (the mesh index), and a
-//! `comment tile <i> <name>` header line per mesh.
+//! `comment tile <i> <name>` header line per mesh; coordinates in millimetres (PLY has no
+//! unit; the caller has scaled the meshes), said by a `comment units mm` line.
 
 use std::io::{self, Write};
 
-use super::clean_name;
+use super::{clean_name, Units};
+use crate::job::Control;
 use crate::tiles::Tile;
 
 /// Write `meshes` as one binary PLY (validated by the caller: indices in range, at most
 /// `u32::MAX` vertices and `i32::MAX` meshes).
-pub(super) fn write(out: &mut dyn Write, meshes: &[(String, Tile)]) -> io::Result<()> {
+pub(super) fn write(
+    out: &mut dyn Write,
+    meshes: &[(String, Tile)],
+    units: Units,
+    control: Control,
+) -> io::Result<()> {
     let vertices: usize = meshes.iter().map(|(_, t)| t.vertices.len()).sum();
     let faces: usize = meshes.iter().map(|(_, t)| t.triangles.len()).sum();
     writeln!(out, "ply")?;
     writeln!(out, "format binary_little_endian 1.0")?;
     writeln!(out, "comment tessera")?;
+    writeln!(out, "comment units mm (1 model unit = {} mm)", units.millimetres_per_unit())?;
     for (index, (name, _)) in meshes.iter().enumerate() {
         writeln!(out, "comment tile {index} {}", clean_name(name, index))?;
     }
@@ -28,7 +36,9 @@ pub(super) fn write(out: &mut dyn Write, meshes: &[(String, Tile)]) -> io::Resul
     writeln!(out, "end_header")?;
 
     let range = |what: &str| io::Error::new(io::ErrorKind::InvalidInput, format!("{what} out of PLY range"));
-    for (_, tile) in meshes {
+    let n = meshes.len() as f64;
+    for (index, (_, tile)) in meshes.iter().enumerate() {
+        control.report(0.5 * index as f64 / n);
         for v in &tile.vertices {
             for x in v.to_array() {
                 out.write_all(&x.to_le_bytes())?;
@@ -39,6 +49,7 @@ pub(super) fn write(out: &mut dyn Write, meshes: &[(String, Tile)]) -> io::Resul
     let mut record = [0u8; 17];
     record[0] = 3;
     for (index, (_, tile)) in meshes.iter().enumerate() {
+        control.report(0.5 + 0.5 * index as f64 / n);
         let id = i32::try_from(index).map_err(|_| range("mesh index"))?;
         record[13..17].copy_from_slice(&id.to_le_bytes());
         for t in &tile.triangles {
@@ -77,7 +88,8 @@ mod tests {
         let nv: usize = meshes.iter().map(|(_, t)| t.vertices.len()).sum();
         let nf: usize = meshes.iter().map(|(_, t)| t.triangles.len()).sum();
         let expected = format!(
-            "ply\nformat binary_little_endian 1.0\ncomment tessera\ncomment tile 0 cube\n\
+            "ply\nformat binary_little_endian 1.0\ncomment tessera\ncomment units mm (1 model unit = 1 mm)\n\
+             comment tile 0 cube\n\
              comment tile 1 box\nelement vertex {nv}\nproperty double x\nproperty double y\n\
              property double z\nelement face {nf}\nproperty list uchar uint vertex_indices\n\
              property int tile\nend_header\n"

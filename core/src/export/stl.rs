@@ -1,28 +1,39 @@
 //! Binary STL: an 80-byte header, the triangle count, then per triangle the f32 unit normal,
-//! three f32 vertices and a zero attribute word, little endian; every mesh in one soup.
+//! three f32 vertices and a zero attribute word, little endian; every mesh in one soup, in
+//! millimetres (STL has no unit; the caller has scaled the meshes).
 
 use std::io::{self, Write};
 
+use super::Units;
+use crate::job::Control;
 use crate::tiles::Tile;
 
 /// The header; it must not begin with `solid`, which readers take for ASCII STL.
-const HEADER: &[u8] = b"tessera binary STL";
+const HEADER: &str = "tessera binary STL, millimetres";
 
 /// Bytes per triangle record: 12 f32 and one u16.
 const RECORD: usize = 50;
 
 /// Write `meshes` as one binary STL (validated by the caller: indices in range, coordinates
 /// within f32, at most `u32::MAX` triangles).
-pub(super) fn write(out: &mut dyn Write, meshes: &[(String, Tile)]) -> io::Result<()> {
+pub(super) fn write(
+    out: &mut dyn Write,
+    meshes: &[(String, Tile)],
+    units: Units,
+    control: Control,
+) -> io::Result<()> {
     let mut header = [0u8; 80];
-    header[..HEADER.len()].copy_from_slice(HEADER);
+    let text = format!("{HEADER} (1 model unit = {} mm)", units.millimetres_per_unit());
+    let text = &text.as_bytes()[..text.len().min(80)];
+    header[..text.len()].copy_from_slice(text);
     out.write_all(&header)?;
     let count: usize = meshes.iter().map(|(_, t)| t.triangles.len()).sum();
     let count = u32::try_from(count)
         .map_err(|_| io::Error::new(io::ErrorKind::InvalidInput, "too many triangles for STL"))?;
     out.write_all(&count.to_le_bytes())?;
     let mut record = [0u8; RECORD];
-    for (_, tile) in meshes {
+    for (index, (_, tile)) in meshes.iter().enumerate() {
+        control.report(index as f64 / meshes.len() as f64);
         for t in &tile.triangles {
             let [a, b, c] = t.map(|i| tile.vertices[i as usize]);
             let normal = (b - a).cross(c - a).normalize_or_zero();
@@ -86,7 +97,7 @@ mod tests {
     #[test]
     fn stl_of_no_meshes_is_header_and_zero_count() {
         let mut out = Vec::new();
-        write(&mut out, &[]).expect("in-memory write");
+        write(&mut out, &[], Units::Millimetres, Control::default()).expect("in-memory write");
         assert_eq!(out.len(), 84);
         assert_eq!(&out[80..], &[0, 0, 0, 0]);
     }

@@ -1,13 +1,14 @@
 //! 3MF (3MF Core Specification 1.x): an OPC ZIP package with `[Content_Types].xml`,
 //! `_rels/.rels` and the model part `3D/3dmodel.model` holding one mesh object and one build
-//! item per tile, in millimetres.
+//! item per tile, in the model's `unit` (millimetres unless told otherwise).
 
 use std::io::{self, Cursor, Write};
 
 use zip::write::SimpleFileOptions;
 use zip::{CompressionMethod, ZipWriter};
 
-use super::clean_name;
+use super::{clean_name, Units};
+use crate::job::Control;
 use crate::tiles::Tile;
 
 /// Namespace of the 3MF core model (`http://schemas.microsoft.com/3dmanufacturing/core/2015/02`).
@@ -40,7 +41,12 @@ const RELATIONSHIPS: &str = concat!(
 
 /// Write `meshes` as a 3MF package (validated by the caller: indices in range, finite
 /// vertices, at least 3 vertices and 1 triangle of distinct vertices per mesh).
-pub(super) fn write(out: &mut dyn Write, meshes: &[(String, Tile)]) -> io::Result<()> {
+pub(super) fn write(
+    out: &mut dyn Write,
+    meshes: &[(String, Tile)],
+    units: Units,
+    control: Control,
+) -> io::Result<()> {
     // The ZIP central directory needs a seekable sink, so the package is assembled in memory.
     let mut zip = ZipWriter::new(Cursor::new(Vec::new()));
     let options = SimpleFileOptions::default().compression_method(CompressionMethod::Deflated);
@@ -49,18 +55,25 @@ pub(super) fn write(out: &mut dyn Write, meshes: &[(String, Tile)]) -> io::Resul
     zip.start_file("_rels/.rels", options)?;
     zip.write_all(RELATIONSHIPS.as_bytes())?;
     zip.start_file(MODEL_PART, options)?;
-    write_model(&mut io::BufWriter::new(&mut zip), meshes)?;
+    write_model(&mut io::BufWriter::new(&mut zip), meshes, units, control)?;
     let package = zip.finish()?.into_inner();
     out.write_all(&package)
 }
 
 /// The model part: object ids are `1..=n` in mesh order, vertex indices local to each object.
-fn write_model(out: &mut impl Write, meshes: &[(String, Tile)]) -> io::Result<()> {
+fn write_model(
+    out: &mut impl Write,
+    meshes: &[(String, Tile)],
+    units: Units,
+    control: Control,
+) -> io::Result<()> {
     writeln!(out, r#"<?xml version="1.0" encoding="UTF-8"?>"#)?;
-    writeln!(out, r#"<model unit="millimeter" xml:lang="en-US" xmlns="{CORE_NAMESPACE}">"#)?;
+    let unit = units.three_mf_name();
+    writeln!(out, r#"<model unit="{unit}" xml:lang="en-US" xmlns="{CORE_NAMESPACE}">"#)?;
     writeln!(out, r#"  <metadata name="Application">tessera</metadata>"#)?;
     writeln!(out, "  <resources>")?;
     for (index, (name, tile)) in meshes.iter().enumerate() {
+        control.report(index as f64 / meshes.len() as f64);
         let name = escape(&clean_name(name, index));
         writeln!(out, r#"    <object id="{}" type="model" name="{name}">"#, index + 1)?;
         writeln!(out, "      <mesh>")?;

@@ -139,12 +139,16 @@ pub fn build(
     }
     control.checkpoint(0.0)?;
 
-    // Sweep every initial slab for topology events.
+    // Sweep every initial slab for topology events (progress 0 to 0.3, by slabs swept).
+    let swept_count = AtomicUsize::new(0);
+    let windows = zs.len().saturating_sub(1).max(1) as f64;
     let swept: Vec<Result<Vec<Slab>>> = zs
         .par_windows(2)
         .map(|w| {
-            control.checkpoint(0.0)?;
-            sweep(&sites, w[0], w[1], eps)
+            control.checkpoint(0.3 * swept_count.load(Ordering::Relaxed) as f64 / windows)?;
+            let slabs = sweep(&sites, w[0], w[1], eps);
+            swept_count.fetch_add(1, Ordering::Relaxed);
+            slabs
         })
         .collect();
     let mut slabs = Vec::new();
@@ -164,11 +168,16 @@ pub fn build(
             .max_layers
             .min(usize::try_from(options.max_triangles / per_slab).unwrap_or(usize::MAX)),
     };
+    // Progress 0.3 to 0.5, by slabs refined.
+    let refined_count = AtomicUsize::new(0);
+    let to_refine = slabs.len().max(1) as f64;
     let refined: Vec<Result<Vec<Slab>>> = slabs
         .into_par_iter()
         .map(|s| {
+            control.checkpoint(0.3 + 0.2 * refined_count.load(Ordering::Relaxed) as f64 / to_refine)?;
             let mut out = Vec::new();
             refine(&sites, s, TARGET * tolerance, eps, 0, &budget, &mut out)?;
+            refined_count.fetch_add(1, Ordering::Relaxed);
             Ok(out)
         })
         .collect();
@@ -213,13 +222,23 @@ pub fn build(
     // true surface (decimation judges each path alone); only vertices are added, so this
     // ends, and the set added does not depend on the order of the tiles.
     // The first pass checks every tile; later passes only the tiles around a vertex put back.
+    // Progress 0.7 to 0.8 over the first pass (the later ones are small).
     let mut dirty: Vec<u32> = (0..n as u32).collect();
+    let mut first_pass = true;
     loop {
-        control.checkpoint(0.7)?;
+        control.checkpoint(if first_pass { 0.7 } else { 0.8 })?;
+        let checked = AtomicUsize::new(0);
         let fixes: Vec<Result<Vec<(u32, u32)>>> = dirty
             .par_iter()
-            .map(|&a| face_fixes(&sites, &slabs, &layers, &keep, &corners, a, TARGET * tolerance))
+            .map(|&a| {
+                if first_pass {
+                    control
+                        .checkpoint(0.7 + 0.1 * checked.fetch_add(1, Ordering::Relaxed) as f64 / n as f64)?;
+                }
+                face_fixes(&sites, &slabs, &layers, &keep, &corners, a, TARGET * tolerance)
+            })
             .collect();
+        first_pass = false;
         let mut changed = false;
         let mut next = Vec::new();
         for f in fixes {
@@ -241,11 +260,16 @@ pub fn build(
             break;
         }
     }
+    // Progress 0.8 to 1, by tiles made.
+    control.checkpoint(0.8)?;
+    let made = AtomicUsize::new(0);
     let tiles: Vec<Result<Tile>> = (0..n)
         .into_par_iter()
         .map(|a| {
-            control.checkpoint(0.7)?;
-            tile(&sites, &slabs, &layers, &keep, &corners, a as u32)
+            control.checkpoint(0.8 + 0.2 * made.load(Ordering::Relaxed) as f64 / n.max(1) as f64)?;
+            let tile = tile(&sites, &slabs, &layers, &keep, &corners, a as u32);
+            made.fetch_add(1, Ordering::Relaxed);
+            tile
         })
         .collect();
     let tiles = tiles.into_iter().collect::<Result<Vec<_>>>()?;

@@ -105,6 +105,15 @@ impl Tile {
         }
     }
 
+    /// The tile scaled by `factor` about the origin (a change of length unit).
+    pub fn scaled(&self, factor: f64) -> Tile {
+        Tile {
+            vertices: self.vertices.iter().map(|&v| v * factor).collect(),
+            triangles: self.triangles.clone(),
+            neighbors: self.neighbors.clone(),
+        }
+    }
+
     /// Closedness, manifoldness, orientation and volume of this mesh.
     pub fn check(&self) -> MeshCheck {
         check_mesh(self.vertices.len(), &self.vertices, &self.triangles)

@@ -16,7 +16,7 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use glam::DVec3;
-use tessera_core::export::{self, ExportOptions};
+use tessera_core::export::{self, ExportOptions, Units};
 use tessera_core::input::Interpolation;
 use tessera_core::job::Control;
 use tessera_core::preset;
@@ -41,6 +41,8 @@ pub mod ffi {
         pub max: f64,
         /// Whether the value must be a whole number.
         pub integer: bool,
+        /// The spin-box step: 2 for a count that must be even, 1 for other integers, 0 for reals.
+        pub step: f64,
         /// What the parameter does, one line.
         pub doc: String,
     }
@@ -253,6 +255,9 @@ pub mod ffi {
         /// Write every placed tile to `path` (.obj, .stl, .ply, .3mf) atomically, each tile
         /// shrunk by `clearance` (>= 0; 0 for none). On error nothing is left at `path`.
         fn export_to(self: &Assembly, path: &str, clearance: f64) -> Result<()>;
+        /// `export_to` with the length of one model unit (`mm`, `cm`, `m`, `in`, `ft`): the 3MF
+        /// model's unit and USD's metersPerUnit; .obj, .stl and .ply are written in millimetres.
+        fn export_units(self: &Assembly, path: &str, clearance: f64, units: &str) -> Result<()>;
 
         /// An assembly mapped onto a curved shell (the CLI's `--shell`).
         type Shell;
@@ -279,6 +284,8 @@ pub mod ffi {
         fn report_json(self: &Shell) -> Result<String>;
         /// Write every mapped tile to `path` atomically, as the CLI's `generate --shell`.
         fn export_to(self: &Shell, path: &str, clearance: f64) -> Result<()>;
+        /// `export_to` with the length of one model unit, as `Assembly::export_units`.
+        fn export_units(self: &Shell, path: &str, clearance: f64, units: &str) -> Result<()>;
     }
 }
 
@@ -334,6 +341,18 @@ impl Shell {
         guarded(|| {
             let options =
                 ExportOptions { clearance: gap, origin: self.origin.clone(), ..ExportOptions::default() };
+            export::export_shell(Path::new(path), &self.core, &options)
+        })
+    }
+
+    fn export_units(&self, path: &str, gap: f64, units: &str) -> Result<(), Error> {
+        guarded(|| {
+            let options = ExportOptions {
+                clearance: gap,
+                origin: self.origin.clone(),
+                units: Some(Units::from_name(units)?),
+                ..ExportOptions::default()
+            };
             export::export_shell(Path::new(path), &self.core, &options)
         })
     }
@@ -415,6 +434,7 @@ fn presets() -> Result<Vec<ffi::PresetSpec>, Error> {
                         min: q.min,
                         max: q.max,
                         integer: q.integer,
+                        step: q.step,
                         doc: q.doc.into(),
                     })
                     .collect(),
@@ -664,6 +684,18 @@ impl Assembly {
             let options = ExportOptions {
                 clearance: gap,
                 origin: self.design.origin.clone(),
+                ..ExportOptions::default()
+            };
+            export::export(Path::new(path), &self.design.assembly, &options)
+        })
+    }
+
+    fn export_units(&self, path: &str, gap: f64, units: &str) -> Result<(), Error> {
+        guarded(|| {
+            let options = ExportOptions {
+                clearance: gap,
+                origin: self.design.origin.clone(),
+                units: Some(Units::from_name(units)?),
                 ..ExportOptions::default()
             };
             export::export(Path::new(path), &self.design.assembly, &options)

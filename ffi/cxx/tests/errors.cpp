@@ -9,6 +9,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iterator>
 #include <functional>
 #include <limits>
 #include <string>
@@ -40,6 +43,11 @@ void expect_error(const std::string &what, const std::function<void()> &call, co
 void expect(bool ok, const std::string &what) {
     std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
     (ok ? passes : failures)++;
+}
+
+std::string slurp(const std::string &path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
 bool exists(const std::string &path) {
@@ -131,6 +139,25 @@ int main(int argc, char **argv) {
     expect(!exists(unwritable), "no file left at the unwritable path");
     expect_error("negative clearance", [&] { assembly->export_to(out + "/c.obj", -0.1); }, {"clearance"});
     expect(!exists(out + "/c.obj"), "no file left by the bad clearance");
+    expect_error("unknown units", [&] { assembly->export_units(out + "/u.stl", 0.0, "furlong"); },
+                 {"furlong", "mm"});
+    expect(!exists(out + "/u.stl"), "no file left by the unknown units");
+
+    // Units: STL in millimetres (inches scale by 25.4), 3MF names its unit.
+    assembly->export_units(out + "/mm.stl", 0.0, "mm");
+    assembly->export_units(out + "/in.stl", 0.0, "in");
+    const std::string mm = slurp(out + "/mm.stl"), in = slurp(out + "/in.stl");
+    expect(mm.size() == in.size() && mm.size() > 84 + 50, "both STL files hold every triangle");
+    bool scaled = true;
+    for (std::size_t record = 84; record + 50 <= mm.size(); record += 50) {
+        for (std::size_t at = record + 12; at < record + 48; at += 4) {
+            float a = 0.0f, b = 0.0f;
+            std::memcpy(&a, mm.data() + at, 4);
+            std::memcpy(&b, in.data() + at, 4);
+            scaled = scaled && std::fabs(b - 25.4f * a) <= 1e-5f * (1.0f + std::fabs(b));
+        }
+    }
+    expect(scaled, "inches are written as 25.4 millimetres per unit");
 
     // After all that, the library still works.
     expect(preset(name, {})->tile_count() == n, "the library works after the errors");

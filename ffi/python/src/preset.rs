@@ -44,6 +44,13 @@ impl ParamSpec {
         self.0.integer
     }
 
+    /// The spin-box step: 2 for a count that must always be even, 1 for other integers, 0 for
+    /// reals.
+    #[getter]
+    fn step(&self) -> f64 {
+        self.0.step
+    }
+
     /// What the parameter does, one line.
     #[getter]
     fn doc(&self) -> &'static str {
@@ -58,12 +65,17 @@ impl ParamSpec {
         d.set_item("min", self.0.min)?;
         d.set_item("max", self.0.max)?;
         d.set_item("integer", self.0.integer)?;
+        d.set_item("step", self.0.step)?;
         d.set_item("doc", self.0.doc)?;
         Ok(d)
     }
 
     fn __repr__(&self) -> String {
-        let kind = if self.0.integer { "integer" } else { "real" };
+        let kind = match (self.0.integer, self.0.step) {
+            (true, 2.0) => "even integer",
+            (true, _) => "integer",
+            (false, _) => "real",
+        };
         format!(
             "ParamSpec({:?}, default={}, {kind} in [{}, {}])",
             self.0.key, self.0.default, self.0.min, self.0.max

@@ -38,53 +38,7 @@ use crate::tiles::scene::Scene;
 use crate::tiles::Assembly;
 use crate::tiles::Tile;
 
-/// The length one model unit stands for, written as the stage's `metersPerUnit`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Units {
-    /// 1 unit = 1 mm (`metersPerUnit = 0.001`), the unit of 3D printing and CAD.
-    #[default]
-    Millimetres,
-    /// 1 unit = 1 cm (`metersPerUnit = 0.01`), the USD default.
-    Centimetres,
-    /// 1 unit = 1 m (`metersPerUnit = 1`).
-    Metres,
-    /// 1 unit = 1 inch (`metersPerUnit = 0.0254`).
-    Inches,
-    /// 1 unit = 1 foot (`metersPerUnit = 0.3048`).
-    Feet,
-}
-
-impl Units {
-    /// Every unit, in the order of [`Units::NAMES`].
-    pub const ALL: [Units; 5] =
-        [Units::Millimetres, Units::Centimetres, Units::Metres, Units::Inches, Units::Feet];
-
-    /// The short names accepted by [`Units::from_name`] (`mm`, `cm`, `m`, `in`, `ft`).
-    pub const NAMES: [&'static str; 5] = ["mm", "cm", "m", "in", "ft"];
-
-    /// The stage's `metersPerUnit` for this unit.
-    pub fn meters_per_unit(self) -> f64 {
-        match self {
-            Units::Millimetres => 0.001,
-            Units::Centimetres => 0.01,
-            Units::Metres => 1.0,
-            Units::Inches => 0.0254,
-            Units::Feet => 0.3048,
-        }
-    }
-
-    /// The short name (`mm`, `cm`, `m`, `in`, `ft`).
-    pub fn name(self) -> &'static str {
-        Units::NAMES[self as usize]
-    }
-
-    /// The unit of a short name, or [`Error::Input`] listing the known ones.
-    pub fn from_name(name: &str) -> Result<Units> {
-        Units::NAMES.iter().position(|n| n.eq_ignore_ascii_case(name)).map(|i| Units::ALL[i]).ok_or_else(
-            || Error::Input(format!("unknown units '{name}' (expected one of {})", Units::NAMES.join(" "))),
-        )
-    }
-}
+pub use super::Units;
 
 /// How the assembly's tiles are placed in the stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -211,8 +165,13 @@ pub fn shell_to_bytes(format: Format, shell: &ShellAssembly, options: &UsdOption
 }
 
 /// Named meshes (as [`super::write_meshes`] takes them) as a flat USD stage, one Mesh each.
-pub(super) fn write_meshes(path: &Path, format: Format, meshes: &[(String, Tile)]) -> Result<()> {
-    let options = UsdOptions { layout: Layout::Flat, ..UsdOptions::default() };
+pub(super) fn write_meshes(
+    path: &Path,
+    format: Format,
+    meshes: &[(String, Tile)],
+    units: Units,
+) -> Result<()> {
+    let options = UsdOptions { layout: Layout::Flat, units, ..UsdOptions::default() };
     let bytes = encode(format, &Content::Meshes(meshes), &options)?;
     super::write_atomic(path, |out| out.write_all(&bytes))
 }

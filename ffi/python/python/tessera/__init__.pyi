@@ -214,6 +214,10 @@ class ParamSpec:
     def integer(self) -> bool:
         """Whether the value must be a whole number."""
     @property
+    def step(self) -> float:
+        """The spin-box step: 2 for a count that must always be even, 1 for other integers,
+        0 for reals (any value in range)."""
+    @property
     def doc(self) -> str:
         """What the parameter does, one line."""
     def to_dict(self) -> dict[str, Any]: ...
@@ -933,10 +937,13 @@ class Assembly:
         format by extension (.obj, .stl, .ply, .3mf, .usda, .usdc), atomically: on any error
         nothing is left at `path` (an existing file stays untouched). `clearance`: shrink
         every tile by this gap between neighbours (printing clearance, domain units, >= 0).
+        `units`: the length of one model unit (default `"mm"`): USD's `metersPerUnit`, the 3MF
+        model's `unit`; STL, OBJ and PLY have no unit and are written in millimetres (scaled
+        by 10 for `"cm"`, 25.4 for `"in"`, ...), so every format has the same size in the world.
 
         USD (docs/usd.md): a Z-up stage with `/World` as default prim, one Mesh per
         unique shape placed by a PointInstancer (`usd_layout="instancer"`, default), by
         instanceable references (`"instanceable"`), or one Mesh per tile (`"flat"`);
-        `units` sets `metersPerUnit` (default `"mm"`); the recipe is recorded on `/World`.
-        `usd_layout`/`units` on a non-USD path are an `InputError`; a build without USD
+        the recipe is recorded on `/World`. `usd_layout` on a non-USD path is an
+        `InputError`, so are unknown units; a build without USD
         raises `FeatureDisabledError`."""
