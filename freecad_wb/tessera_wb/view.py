@@ -22,6 +22,42 @@ def solid_colours(obj) -> list[tuple[float, float, float, float]]:
     return colours
 
 
+def paint(obj) -> None:
+    """Set one colour per face of `obj`: its solid's palette colour, red for the solids an
+    interlocking witness moves (`MovingSolids`)."""
+    solids = obj.Shape.Solids
+    colours = solid_colours(obj)
+    for i in getattr(obj, "MovingSolids", []) or []:
+        if 0 <= i < len(colours):
+            colours[i] = MOVING_COLOUR
+    per_face = []
+    for s, c in zip(solids, colours):
+        per_face.extend([c] * len(s.Faces))
+    obj.ViewObject.DiffuseColor = per_face
+
+
+def _paint_later(obj) -> None:
+    """Paint `obj` again once FreeCAD has rebuilt the 3D view of its new Shape.
+
+    PartGui rebuilds the Coin nodes of a Shape after the proxy's `updateData`, and colours
+    set before that (for a face count the view does not have yet: a fresh object, a grid or
+    parameter change) keep the property right but draw grey. Painting again from the event
+    loop draws them; the colours are worked out then, from the object as it is by then."""
+    try:
+        from PySide import QtCore
+    except ImportError:  # no GUI
+        return
+
+    def again() -> None:
+        try:
+            if obj.ViewObject is not None and obj.Shape.Solids:
+                paint(obj)
+        except (ReferenceError, RuntimeError):  # the object was deleted meanwhile
+            pass
+
+    QtCore.QTimer.singleShot(0, again)
+
+
 #: Colour of the solids an interlocking witness moves (`MovingSolids`).
 MOVING_COLOUR = (1.0, 0.08, 0.02, 0.0)
 
@@ -41,15 +77,9 @@ class ViewProviderTessera:
 
     def updateData(self, obj, prop: str) -> None:
         if prop in ("Shape", "MovingSolids", "ColourBy") and obj.Shape.Solids and hasattr(obj, "ViewObject"):
-            solids = obj.Shape.Solids
-            colours = solid_colours(obj)
-            for i in getattr(obj, "MovingSolids", []) or []:
-                if 0 <= i < len(colours):
-                    colours[i] = MOVING_COLOUR
-            per_face = []
-            for s, c in zip(solids, colours):
-                per_face.extend([c] * len(s.Faces))
-            obj.ViewObject.DiffuseColor = per_face
+            paint(obj)
+            if prop == "Shape":
+                _paint_later(obj)
 
     def claimChildren(self) -> list:
         return list(getattr(self.Object, "Curves", []) or [])

@@ -3,12 +3,15 @@
 # 3.11) if it is missing, build the workbench folder (scripts/build_freecad_wb.sh: freecad_wb/
 # with the `tessera` wheel unpacked into lib/) and run tests/freecad in a real freecadcmd with
 # a scratch HOME, then the GUI part (tests/freecad/test_gui.py) in the real FreeCAD GUI on
-# offscreen Qt. Cost: the wheel build (shared with the python section's) plus ~3 minutes.
+# a virtual X server (Xvfb). Cost: the wheel build (shared with the python section's) plus ~3 minutes.
 
 section_freecad() {
     need_cargo
     need_ccx
     apt_need freecadcmd freecad-python3
+    # The GUI part renders the 3D view to images (the colours a user sees): a virtual X server.
+    apt_need xvfb-run xvfb
+    apt_need xauth xauth
     ensure_venv
     say "scripts/build_freecad_wb.sh"
     local mod
@@ -25,9 +28,10 @@ section_freecad() {
     local passed=0 failed=0
     _freecad_count freecad "$log"
 
-    # The GUI part (workbench, toolbar, commands, view providers) in the real FreeCAD GUI on
-    # offscreen Qt, with a user.cfg that autoloads the workbench and skips the Start page.
-    say "freecad tests/freecad/test_gui.py (QT_QPA_PLATFORM=offscreen)"
+    # The GUI part (workbench, toolbar, commands, view providers, the rendered 3D view) in the
+    # real FreeCAD GUI on a virtual X server (Xvfb: offscreen Qt cannot render the 3D view),
+    # with a user.cfg that autoloads the workbench and skips the Start page.
+    say "freecad tests/freecad/test_gui.py (xvfb-run)"
     cat >"$home/user.cfg" <<'XML'
 <?xml version="1.0" encoding="UTF-8" standalone="no" ?>
 <FCParameters>
@@ -51,8 +55,9 @@ XML
     mkdir -p "$home/.local/share/FreeCAD/Mod"
     cp -r "$mod" "$home/.local/share/FreeCAD/Mod/Tessera"
     local gui_log="$home/gui.out"
-    HOME="$home" QT_QPA_PLATFORM=offscreen TESSERA_TEST_OUT="$gui_log" \
-        timeout 600 freecad -u "$home/user.cfg" tests/freecad/test_gui.py >/dev/null 2>&1 || status=$?
+    HOME="$home" TESSERA_TEST_OUT="$gui_log" timeout 600 \
+        xvfb-run -a -s "-screen 0 1280x1024x24" freecad -u "$home/user.cfg" tests/freecad/test_gui.py \
+        >/dev/null 2>&1 || status=$?
     touch "$gui_log"
     cat "$gui_log"
     _freecad_count freecad-gui "$gui_log"

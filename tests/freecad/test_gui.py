@@ -1,6 +1,6 @@
-"""Tests of the workbench's GUI part in the real FreeCAD GUI (offscreen Qt).
+"""Tests of the workbench's GUI part in the real FreeCAD GUI (on Xvfb, so the 3D view renders).
 
-Run: HOME=$(mktemp -d) QT_QPA_PLATFORM=offscreen freecad -u USER_CFG tests/freecad/test_gui.py
+Run: HOME=$(mktemp -d) xvfb-run -a freecad -u USER_CFG tests/freecad/test_gui.py
 -M target/freecad/Mod/Tessera, where USER_CFG autoloads TesseraWorkbench and hides the Start
 page (scripts/sections/50-freecad.sh writes one). Documents are left open (closing a 3D view under offscreen Qt crashes
 FreeCAD 0.20's Coin clean-up). The GUI prints into its report view, so
@@ -199,6 +199,55 @@ def colours_come_from_the_kernel_palette_by_tile_or_shape():
         assert near(solid_colour(k), plan.prototypes[p.shape].color), (k, p.name)
         mirrored += p.mirror
     assert mirrored > 0
+
+
+def rendered_hues(doc, name: str) -> tuple[float, int]:
+    """Render the document's 3D view (isometric, fitted) to a PNG as the user sees it and
+    return the fraction of the model's pixels that are coloured (HSV saturation above 0.25;
+    grey tiles and black edges are below) and the number of distinct hues (30-degree bins
+    holding at least 1 % of the model's pixels)."""
+    from PySide import QtCore
+
+    Gui.getDocument(doc.Name).activeView().viewIsometric()
+    Gui.SendMsgToActiveView("ViewFit")
+    QtGui.QApplication.processEvents()
+    QtCore.QThread.msleep(50)
+    QtGui.QApplication.processEvents()
+    path = os.path.join(TMP, f"{name}.png")
+    Gui.getDocument(doc.Name).activeView().saveImage(path, 320, 240, "White")
+    image = QtGui.QImage(path)
+    assert not image.isNull(), path
+    model = coloured = 0
+    bins = {}
+    for y in range(0, image.height(), 2):
+        for x in range(0, image.width(), 2):
+            c = QtGui.QColor(image.pixel(x, y))
+            if c.red() > 245 and c.green() > 245 and c.blue() > 245:
+                continue  # background
+            model += 1
+            if c.hsvSaturationF() > 0.25 and c.valueF() > 0.15:
+                coloured += 1
+                bins[c.hsvHue() // 30] = bins.get(c.hsvHue() // 30, 0) + 1
+    assert model > 100, f"{name}: the view shows no model ({model} pixels)"
+    hues = sum(1 for n in bins.values() if n >= 0.01 * model)
+    return coloured / model, hues
+
+
+@test
+def tiles_are_drawn_in_their_colours_fresh_and_after_the_face_count_changes():
+    """The pixels of the rendered 3D view carry the per-tile colours, for a new object and
+    after an edit that changes the number of faces (FreeCAD rebuilds its view of the Shape
+    after the proxy set the colours: set too early they stay in DiffuseColor but draw grey)."""
+    doc = App.newDocument("pixels")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    doc.recompute()
+    Gui.getDocument(doc.Name).activeView()  # the document's view exists
+    share, hues = rendered_hues(doc, "fresh")
+    assert share > 0.3 and hues >= 3, f"fresh object: {share:.0%} coloured, {hues} hues"
+    obj.GridX = 2
+    doc.recompute()
+    share, hues = rendered_hues(doc, "grid")
+    assert share > 0.3 and hues >= 3, f"after GridX = 2: {share:.0%} coloured, {hues} hues"
 
 
 def main() -> int:

@@ -172,13 +172,13 @@ def test_scene_places_every_tile_with_one_convention() -> None:
 
 def test_palette_is_the_documented_one() -> None:
     """`tessera.palette` against the documented formula, computed with colorsys (hues a golden
-    angle apart from 0.58, saturation 0.55, value 0.9), as float32."""
+    angle apart from 0.58 in the band 50..310 degrees, saturation 0.55, value 0.9), as float32."""
     import colorsys
     import math
 
     golden = (3.0 - math.sqrt(5.0)) / 2.0
     for k in range(40):
-        expected = colorsys.hsv_to_rgb((0.58 + golden * k) % 1.0, 0.55, 0.9)
+        expected = colorsys.hsv_to_rgb(50 / 360 + 260 / 360 * ((0.58 + golden * k) % 1.0), 0.55, 0.9)
         assert tessera.palette(k) == pytest.approx(expected, abs=1e-6), k
     assert len({tessera.palette(k) for k in range(40)}) == 40
 

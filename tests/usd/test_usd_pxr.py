@@ -382,12 +382,12 @@ def test_export_is_byte_identical_whatever_the_thread_count(tmp_path, fmt: str):
 
 def documented_palette(k: int) -> tuple[float, float, float]:
     """The kernel's palette as documented (ARCHITECTURE.md, "One placement convention"),
-    computed here with the standard library: hues a golden angle apart from 0.58, saturation
-    0.55, value 0.9. An oracle apart from the kernel's own arithmetic."""
+    computed here with the standard library: hues a golden angle apart from 0.58, squeezed
+    into 50..310 degrees, saturation 0.55, value 0.9. An oracle apart from the kernel's own arithmetic."""
     import colorsys
 
     golden = (3.0 - math.sqrt(5.0)) / 2.0
-    return colorsys.hsv_to_rgb((0.58 + golden * k) % 1.0, 0.55, 0.9)
+    return colorsys.hsv_to_rgb(50 / 360 + 260 / 360 * ((0.58 + golden * k) % 1.0), 0.55, 0.9)
 
 
 def test_mirrored_tiles_land_on_the_kernel_tiles_with_their_shape_colour(exports):

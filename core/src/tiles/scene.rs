@@ -246,13 +246,18 @@ fn snap(v: DVec3, epsilon: f64) -> DVec3 {
     DVec3::select(v.abs().cmplt(DVec3::splat(epsilon)), DVec3::ZERO, v)
 }
 
+/// The hue distance (fraction of a turn, 50 degrees) [`palette`] keeps from red.
+pub const PALETTE_RED_GAP: f64 = 50.0 / 360.0;
+
 /// The one palette of every host: a distinct, stable colour for index `k` (a shape class,
 /// a tile or a placed tile, as the host colours them), linear RGB in `[0, 1]` as `f32`
-/// (what Blender stores and USD writes): hues a golden angle apart, saturation 0.55,
-/// value 0.9.
+/// (what Blender stores and USD writes): hues a golden angle apart, squeezed into the band
+/// [`PALETTE_RED_GAP`] away from red on both sides (red is the hosts' colour of a moving tile,
+/// grey of a fixed one, so no tile colour is taken for either), saturation 0.55, value 0.9.
 pub fn palette(k: usize) -> [f32; 3] {
     const GOLDEN: f64 = 0.381_966_011_250_105_1;
-    let hue = (0.58 + GOLDEN * k as f64).fract() * 6.0;
+    let t = (0.58 + GOLDEN * k as f64).fract();
+    let hue = (PALETTE_RED_GAP + (1.0 - 2.0 * PALETTE_RED_GAP) * t) * 6.0;
     let (s, v) = (0.55, 0.9);
     let c = v * s;
     let x = c * (1.0 - ((hue % 2.0) - 1.0).abs());
@@ -272,6 +277,28 @@ pub fn palette(k: usize) -> [f32; 3] {
 mod tests {
     use super::*;
     use crate::export::fixtures::preset_assembly;
+
+    /// No palette colour is near the hosts' analysis colours: red (a moving tile) by hue,
+    /// grey (a fixed tile) by saturation; neighbouring indices stay distinct.
+    #[test]
+    fn palette_keeps_away_from_red_and_grey() {
+        for k in 0..10_000 {
+            let [r, g, b] = palette(k).map(f64::from);
+            let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+            assert!((max - min) / max > 0.5, "{k}: too grey");
+            // Hue in degrees from the RGB (the standard hexcone formula).
+            let h = if max == r {
+                60.0 * ((g - b) / (max - min)).rem_euclid(6.0)
+            } else if max == g {
+                60.0 * ((b - r) / (max - min) + 2.0)
+            } else {
+                60.0 * ((r - g) / (max - min) + 4.0)
+            };
+            let from_red = h.min(360.0 - h);
+            assert!(from_red >= 50.0 - 1e-3, "{k}: hue {h} is {from_red} degrees from red");
+            assert_ne!(palette(k), palette(k + 1));
+        }
+    }
 
     /// Largest distance from a placed point to the nearest vertex of `tile`.
     fn set_distance(points: &[DVec3], tile: &Tile) -> f64 {
