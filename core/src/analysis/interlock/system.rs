@@ -152,27 +152,45 @@ impl<'a> NormalSolver<'a> {
         match self {
             NormalSolver::Sparse { pattern, ldl, rows } => {
                 let nz = pattern.values(rows, w, d);
-                match ldl {
-                    Some(f) => {
-                        let all: Vec<usize> = (0..nz.len()).collect();
-                        f.update_values(&all, &nz);
-                        f.refactor()
-                            .map_err(|e| Error::Geometry(format!("interlocking: refactorising: {e}")))?;
+                // As for one tile below: near the optimum the weights span many decades and a
+                // shift of the order of the rounding keeps the factorisation positive (found
+                // by the interlock_blocks fuzz target: two stacked bars in a frame of boxes).
+                let n = pattern.pattern.n;
+                let diagonal: Vec<usize> = (0..n)
+                    .map(|k| pattern.index(k / 6, k % 6, k / 6, k % 6, pattern.pattern.diagonal_slot(k / 6)))
+                    .collect();
+                let top = diagonal.iter().map(|&i| nz[i]).fold(0.0, f64::max);
+                let mut last = String::new();
+                for shift in [0.0, 1e-14, 1e-12, 1e-10] {
+                    let mut shifted = nz.clone();
+                    for &i in &diagonal {
+                        shifted[i] += shift * top;
                     }
-                    None => {
-                        let settings = QDLDLSettingsBuilder::default()
-                            .regularize_enable(false)
-                            .build()
-                            .map_err(|e| Error::Geometry(format!("interlocking: LDL settings: {e}")))?;
-                        let n = pattern.pattern.n;
-                        let factor = QDLDLFactorisation::new(&pattern.pattern.matrix(nz), Some(settings))
-                            .map_err(|e| {
-                                Error::Geometry(format!("interlocking: factorising {n} unknowns: {e}"))
-                            })?;
-                        *ldl = Some(Box::new(factor));
+                    match ldl {
+                        Some(f) => {
+                            let all: Vec<usize> = (0..shifted.len()).collect();
+                            f.update_values(&all, &shifted);
+                            match f.refactor() {
+                                Ok(()) => return Ok(()),
+                                Err(e) => last = format!("interlocking: refactorising: {e}"),
+                            }
+                        }
+                        None => {
+                            let settings =
+                                QDLDLSettingsBuilder::default().regularize_enable(false).build().map_err(
+                                    |e| Error::Geometry(format!("interlocking: LDL settings: {e}")),
+                                )?;
+                            match QDLDLFactorisation::new(&pattern.pattern.matrix(shifted), Some(settings)) {
+                                Ok(factor) => {
+                                    *ldl = Some(Box::new(factor));
+                                    return Ok(());
+                                }
+                                Err(e) => last = format!("interlocking: factorising {n} unknowns: {e}"),
+                            }
+                        }
                     }
                 }
-                Ok(())
+                Err(Error::Geometry(last))
             }
             NormalSolver::Dense { matrix, rows, n } => {
                 let mut m = DMatrix::<f64>::from_diagonal(&nalgebra::DVector::from_column_slice(d));
