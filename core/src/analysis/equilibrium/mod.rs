@@ -342,8 +342,9 @@ fn analyse_with(
     let free: Vec<usize> = (0..count).filter(|&i| !fixed[i]).collect();
     if free.is_empty() {
         return Err(Error::NoFreeTile(format!(
-            "all {count} blocks are fixed ({})",
-            interlock::describe(&options.fixed)
+            "all {count} blocks are fixed ({}){}",
+            interlock::describe(&options.fixed),
+            interlock::hint_all_fixed(&options.fixed)
         )));
     }
     if free.len() == count {

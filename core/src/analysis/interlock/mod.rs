@@ -306,7 +306,11 @@ pub fn analyse_blocks(all: &Blocks, options: &Options, control: Control) -> Resu
 
     let free_tiles: Vec<usize> = (0..count).filter(|&i| !fixed[i]).collect();
     if free_tiles.is_empty() {
-        return Err(Error::NoFreeTile(format!("all {count} tiles are fixed ({})", describe(&options.fixed))));
+        return Err(Error::NoFreeTile(format!(
+            "all {count} tiles are fixed ({}){}",
+            describe(&options.fixed),
+            hint_all_fixed(&options.fixed)
+        )));
     }
     if free_tiles.len() == count {
         return Err(Error::NoFixedTile(format!(
@@ -364,6 +368,17 @@ pub fn analyse_blocks(all: &Blocks, options: &Options, control: Control) -> Resu
         witness,
         single,
     })
+}
+
+/// What to do when a frame holds every tile: a grid frame of a small grid holds all of it.
+pub(crate) fn hint_all_fixed(fixed: &Fixed) -> &'static str {
+    match fixed {
+        Fixed::Ring | Fixed::Boundary | Fixed::Rim => {
+            ": a grid of 1 x 1 or 2 x 2 domains is all ring; repeat the domain 3 x 3 or more \
+             (--grid 3x3, GridX / GridY, the Grid property) or name the fixed tiles"
+        }
+        Fixed::List(_) => ": leave at least one tile out of the list",
+    }
 }
 
 pub(crate) fn describe(fixed: &Fixed) -> String {
