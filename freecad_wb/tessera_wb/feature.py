@@ -51,6 +51,18 @@ COLOUR_BY = ("Tile", "Shape", "Placed tile")
 INT_LIMIT = 2**31 - 1
 
 
+def _retype(obj, name: str, kind: str, lo: float, hi: float, step: float) -> None:
+    """Give float property `name` (saved by an older workbench) the property kind `kind`,
+    keeping its value, group and documentation; a no-op when it already has it."""
+    if name not in obj.PropertiesList or obj.getTypeIdOfProperty(name) == kind:
+        return
+    value = float(getattr(obj, name))
+    group, doc = obj.getGroupOfProperty(name), obj.getDocumentationOfProperty(name)
+    obj.removeProperty(name)
+    obj.addProperty(kind, name, group, doc)
+    setattr(obj, name, (min(max(value, lo), hi), lo, hi, step))
+
+
 def _prop(obj, kind: str, name: str, group: str, doc: str, flags: int = 0) -> bool:
     """Add a property unless it exists; True if it was added."""
     if name in obj.PropertiesList:
@@ -75,7 +87,7 @@ class TesseraFeature:
             obj.GridY = (1, 1, 1000, 1)
         if _prop(
             obj,
-            "App::PropertyFloatConstraint",
+            "App::PropertyPrecision",
             "Clearance",
             GROUP_ASSEMBLY,
             "Gap between neighbouring tiles (printing clearance; every tile shrunk by the kernel)",
@@ -136,6 +148,9 @@ class TesseraFeature:
         except Exception as error:  # noqa: BLE001 - every failure becomes the object's error
             message = f"{type(error).__name__}: {error}"
             obj.Status = message
+            # The verdicts were of the last good build; they must not outlive an edit.
+            interlock.forget(obj)
+            equilibrium.forget(obj)
             raise RuntimeError(f"{obj.Label}: {message}") from error
         shape.Placement = obj.Placement  # keep where the user put the object
         obj.ShapeOfSolid = shapes
@@ -162,9 +177,11 @@ class TesseraFeature:
             )
 
     def onDocumentRestored(self, obj) -> None:
-        """Add properties that newer versions of the workbench define."""
+        """Add properties that newer versions of the workbench define, and give older ones
+        the kinds this version uses."""
         obj.Proxy = self
         self._setup(obj)
+        _retype(obj, "Clearance", "App::PropertyPrecision", 0.0, 1e6, 0.01)
 
     # Persistence: the proxy has no state of its own (FreeCAD 0.20 calls __getstate__ /
     # __setstate__, 0.21+ dumps / loads).
@@ -220,6 +237,7 @@ class TesseraPreset(TesseraFeature):
             if current in names:
                 obj.Preset = current
             self._creating = False
+        self._upgrade_params(obj)
 
     def _rebuild_params(self, obj) -> None:
         """Replace the parameter properties by the selected preset's, at their defaults."""
@@ -237,11 +255,25 @@ class TesseraPreset(TesseraFeature):
                 lo, hi = max(int(p.min), -INT_LIMIT), min(int(p.max), INT_LIMIT)
                 setattr(obj, prop, (int(p.default), lo, hi, max(1, int(p.step))))
             else:
-                obj.addProperty("App::PropertyFloatConstraint", prop, GROUP_PRESET, p.doc)
                 step = _step(p.min, p.max, p.default)
+                obj.addProperty(_float_kind(p.default, step), prop, GROUP_PRESET, p.doc)
                 setattr(obj, prop, (float(p.default), float(p.min), float(p.max), step))
             keys.append(p.key)
         obj.ParamKeys = keys
+
+    def _upgrade_params(self, obj) -> None:
+        """Give the parameters of a document saved by an older workbench the property kinds
+        of this one (a precision property where 2 decimals would not show the value), keeping
+        their values."""
+        if obj.Preset not in [p.name for p in tessera.presets()]:
+            return
+        for p in tessera.preset(obj.Preset).params:
+            prop = _param_property(obj, p.key)
+            if p.integer or prop not in obj.PropertiesList:
+                continue
+            step = _step(p.min, p.max, p.default)
+            kind = _float_kind(p.default, step)
+            _retype(obj, prop, kind, float(p.min), float(p.max), step)
 
     def params(self, obj) -> dict[str, float]:
         """The kernel parameters of the object."""
@@ -259,6 +291,14 @@ def _param_property(obj, key: str) -> str:
                 "ShapeSeconds", "ShapeOfSolid", "TileOfSolid", "ColourBy", "Visibility", "ExpressionEngine", "Proxy",
                 *interlock.NAMES, *equilibrium.NAMES}
     return f"Param_{key}" if key in reserved else key
+
+
+def _float_kind(default: float, step: float) -> str:
+    """The FreeCAD property for a real parameter: a precision property (16 decimals in the
+    editor) when the default or the spin-box step needs more than the 2 decimals FreeCAD
+    shows by default (tolerance 0.001 showed as 0.00 and Enter stored the rounded value)."""
+    fine = step < 0.01 or round(default, 2) != default
+    return "App::PropertyPrecision" if fine else "App::PropertyFloatConstraint"
 
 
 def _step(lo: float, hi: float, default: float) -> float:
@@ -287,14 +327,19 @@ class TesseraCurves(TesseraFeature):
         if _prop(obj, "App::PropertyEnumeration", "Interpolation", GROUP_CURVES,
                  "How the curve points are joined in z"):
             obj.Interpolation = ["linear", "hermite"]
-        if _prop(obj, "App::PropertyFloatConstraint", "Tolerance", GROUP_CURVES,
+        if _prop(obj, "App::PropertyPrecision", "Tolerance", GROUP_CURVES,
                  "Largest distance between a Voronoi vertex path and its chord (0: 1e-3 x site spacing)"):
             obj.Tolerance = (0.0, 0.0, 1e6, 1e-4)
         if _prop(obj, "App::PropertyIntegerConstraint", "Layers", GROUP_CURVES, "Initial uniform layers"):
             obj.Layers = (4, 1, 10000, 1)
-        if _prop(obj, "App::PropertyFloatConstraint", "Deflection", GROUP_CURVES,
+        if _prop(obj, "App::PropertyPrecision", "Deflection", GROUP_CURVES,
                  "Sampling of curved edges: largest distance between the curve and its polyline"):
             obj.Deflection = (1e-3, 1e-7, 1e3, 1e-4)
+
+    def onDocumentRestored(self, obj) -> None:
+        super().onDocumentRestored(obj)
+        _retype(obj, "Tolerance", "App::PropertyPrecision", 0.0, 1e6, 1e-4)
+        _retype(obj, "Deflection", "App::PropertyPrecision", 1e-7, 1e3, 1e-4)
 
     def assembly(self, obj) -> tessera.Assembly:
         if not obj.Curves:

@@ -93,8 +93,9 @@ def preset_enumeration_lists_the_registry():
         prop = feature._param_property(obj, p.key)
         assert prop in obj.PropertiesList, prop
         kind = obj.getTypeIdOfProperty(prop)
-        want = "App::PropertyIntegerConstraint" if p.integer else "App::PropertyFloatConstraint"
-        assert kind == want, (prop, kind)
+        # Reals: a precision property where 2 decimals would not show the value (tolerance).
+        floats = ("App::PropertyFloatConstraint", "App::PropertyPrecision")
+        assert kind == "App::PropertyIntegerConstraint" if p.integer else kind in floats, (prop, kind)
         assert math.isclose(float(getattr(obj, prop)), p.default), (prop, getattr(obj, prop), p.default)
     App.closeDocument(doc.Name)
 
@@ -661,6 +662,42 @@ def interlocking_error_keeps_the_properties():
     else:
         raise AssertionError("a 1 x 1 grid with the ring held has no free tile")
     assert {name: getattr(obj, name) for name in interlock.NAMES} == before
+    App.closeDocument(doc.Name)
+
+
+@test
+def small_values_get_precision_properties_and_odd_steps_never_happen():
+    """Values FreeCAD's default 2 decimals would round (tolerance 0.001, spacing 0.05 with a
+    step 0.001, the clearance) are precision properties; a document saved with the older
+    float kind is upgraded on opening with its value kept; a failed recompute forgets the
+    verdict of the last good build."""
+    doc = new_doc("precision")
+    obj = feature.make_preset(doc, "hermite")
+    assert obj.getTypeIdOfProperty("tolerance") == "App::PropertyPrecision"
+    assert obj.getTypeIdOfProperty("Clearance") == "App::PropertyPrecision"
+    assert obj.getTypeIdOfProperty("a") == "App::PropertyFloatConstraint"  # 1, step 10
+    gat = feature.make_preset(doc, "pa3d")
+    assert gat.getTypeIdOfProperty("spacing") == "App::PropertyPrecision"
+    # An old document: tolerance as a plain float constraint, holding a value of 4 decimals.
+    obj.removeProperty("tolerance")
+    obj.addProperty("App::PropertyFloatConstraint", "tolerance", feature.GROUP_PRESET, "old kind")
+    obj.tolerance = (0.0025, 1e-6, 1.0, 0.01)
+    path = os.path.join(TMP, "precision.FCStd")
+    doc.saveAs(path)
+    App.closeDocument(doc.Name)
+    doc = App.openDocument(path)
+    obj = doc.getObject("Tessera")
+    assert obj.getTypeIdOfProperty("tolerance") == "App::PropertyPrecision"
+    assert obj.tolerance == 0.0025, obj.tolerance
+    # A verdict, then an edit that fails: the verdict is gone with the build it was about.
+    obj.GridX, obj.GridY = 3, 3
+    doc.recompute()
+    interlock.analyse(obj)
+    assert obj.InterlockState != interlock.NOT_ANALYSED
+    obj.rows = 3  # odd: refused by the kernel
+    doc.recompute()
+    assert not obj.isValid()
+    assert obj.InterlockState == interlock.NOT_ANALYSED, obj.InterlockState
     App.closeDocument(doc.Name)
 
 
