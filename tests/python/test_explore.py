@@ -70,6 +70,22 @@ def test_every_example_study_runs(tmp_path: Path, path: Path) -> None:
             assert o.name in t.metrics or o.expression.names, o.name
 
 
+def test_wall_thickness_is_a_metric_and_a_kernel_analysis(tmp_path: Path) -> None:
+    walls = tessera.generate("pent-quad-pent").wall_thickness()
+    assert len(walls) == len(tessera.generate("pent-quad-pent"))
+    for w in walls:
+        assert 0.0 < w["min"] <= w["p01"] <= w["median"] and len(w["at"]) == 3
+    study = toy(trials=2, batch=2)
+    study["constraints"] = [{"metric": "wall_thickness", "min": 0.01}]
+    result = tx.run(tx.Study(study), tmp_path, plot=False)
+    assert all(t.status == "complete" for t in result.trials)
+    for t in result.trials:
+        assembly = tessera.generate("graded", rows=4, n=2, shift_max=t.params["shift_max"])
+        expected = min(w["p01"] for w in assembly.wall_thickness())
+        assert t.metrics["wall_thickness"] == pytest.approx(expected, rel=1e-12)
+        assert t.metrics["min_wall"] <= t.metrics["wall_thickness"]
+
+
 def test_quasi_random_and_grid_studies_cover_their_space(tmp_path: Path) -> None:
     sobol = tx.run(tx.Study(toy(sampler="sobol", trials=16)), tmp_path / "sobol")
     xs = sorted(t.params["shift_max"] for t in sobol.trials)

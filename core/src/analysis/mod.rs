@@ -1,5 +1,6 @@
 //! Analyses of an assembly: the validation [`report`] (mesh invariants, volumes, congruence
-//! classes, topology events) and the [`interlock`]ing analysis (can any block move?).
+//! classes, topology events), the [`interlock`]ing analysis (can any block move?), the
+//! [`equilibrium`] with friction, and the [`thickness`] of the tiles' walls.
 
 pub mod blocks;
 pub mod equilibrium;
@@ -7,3 +8,4 @@ pub mod interlock;
 mod pattern;
 pub mod report;
 pub mod surfaces;
+pub mod thickness;

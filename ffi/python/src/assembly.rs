@@ -319,6 +319,36 @@ impl Assembly {
         Ok(Interlock(analysis))
     }
 
+    /// The wall thickness of every tile of the domain (`core::analysis::thickness`): a dict per
+    /// tile with `min` (smallest over the triangles' centroids, usually at an acute rim),
+    /// `at` (where), `p01` (the thickness below which 1 % of the surface lies: thin walls and
+    /// bars) and `median`, in domain units; the GIL released.
+    #[pyo3(signature = (*, progress = None, cancel = None, threads = None))]
+    fn wall_thickness<'py>(
+        &self,
+        py: Python<'py>,
+        progress: Option<Bound<'py, PyAny>>,
+        cancel: Option<Bound<'py, CancelToken>>,
+        threads: Option<i64>,
+    ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let options = Options::new(py, progress, cancel.as_ref(), threads)?;
+        let core = self.core();
+        let result = job::run(py, &options, move |control| {
+            tessera_core::analysis::thickness::assembly_wall_thickness(&core, control)
+        })?;
+        result
+            .iter()
+            .map(|t| {
+                let d = PyDict::new(py);
+                d.set_item("min", t.min)?;
+                d.set_item("at", t.at.to_array())?;
+                d.set_item("p01", t.p01)?;
+                d.set_item("median", t.median)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
     /// The assembly mapped onto a curved shell, `z` along the outward normal, centred on the
     /// surface: `spec` is `"KIND:key=value,..."` as the CLI's `--shell` (`"cylinder:radius=3,
     /// turn=full"`, `"sphere:radius=5,angle=60"`, `"saddle:a=4,b=4"`, `"torus:R=4,r=1.5"`), or

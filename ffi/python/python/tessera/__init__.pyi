@@ -856,6 +856,17 @@ class Assembly:
         clearance: every face moves inward by gap / 2, so neighbours end `gap` apart
         (`InputError` for a negative gap or one that inverts a tile). Its `tiling` is False
         for gap > 0 and its `report()["clearance"]` is the gap."""
+    def wall_thickness(
+        self,
+        *,
+        progress: Callable[[float], None] | None = None,
+        cancel: CancelToken | None = None,
+        threads: int | None = None,
+    ) -> list[dict[str, Any]]:
+        """The wall thickness of every tile of the domain, in tile order: `min` (smallest at
+        a triangle centroid along the inward normal; usually an acute rim, so it follows the
+        meshing), `at` (that centroid), `p01` (the thickness below which 1 % of the surface
+        lies: thin walls and bars) and `median`, domain units (docs/explore.md, "Wall thickness")."""
     def interlock(
         self,
         *,

@@ -50,6 +50,12 @@ def evaluate(task: dict[str, Any]) -> dict[str, Any]:
         m["volume_spread"] = (max(volumes) - min(volumes)) / mean if mean > 0 else math.inf
         m["min_tile_volume"] = min(volumes)
         m["max_tile_volume"] = max(volumes)
+        if "thickness" in task["analyses"]:
+            t = time.perf_counter()
+            walls = assembly.wall_thickness(threads=threads)
+            kernel += time.perf_counter() - t
+            m["wall_thickness"] = min(w["p01"] for w in walls)
+            m["min_wall"] = min(w["min"] for w in walls)
         a = task["analysis"]
         fixed = a["fixed"]
         if "interlock" in task["analyses"]:

@@ -51,6 +51,15 @@ METRICS: dict[str, tuple[str, str]] = {
     "volume_spread": ("generate", "(largest - smallest) / mean tile volume over the domain"),
     "min_tile_volume": ("generate", "smallest tile volume"),
     "max_tile_volume": ("generate", "largest tile volume"),
+    "wall_thickness": (
+        "thickness",
+        "thinnest wall: the smallest, over the domain's tiles, thickness below which 1 % of a tile's surface "
+        "lies (Assembly.wall_thickness p01; thin walls and bars, not single acute rims)",
+    ),
+    "min_wall": (
+        "thickness",
+        "smallest thickness at any triangle centroid (usually an acute rim, so it follows the meshing)",
+    ),
     "interlocked": ("interlock", "1 when the free tiles cannot move with `analysis.fixed` held, else 0"),
     "sliding_margin": (
         "interlock",
