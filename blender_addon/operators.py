@@ -36,7 +36,8 @@ USD_LAYOUTS = [
 EXPORT_UNITS = [
     ("AUTO", "Automatic", "USD: 1 unit = 1 m (Blender's unit, re-imports at the same size); "
      "3MF, STL, OBJ, PLY: 1 unit = 1 mm, as Blender's STL and OBJ exporters write it"),
-    ("m", "Metres", "1 unit = 1 m (Blender's default: re-imports at the same size)"),
+    ("m", "Metres", "1 unit = 1 m (Blender's default; USD re-imports at the same size, STL/OBJ/PLY "
+     "are written x1000 in millimetres)"),
     ("cm", "Centimetres", "1 unit = 1 cm"),
     ("mm", "Millimetres", "1 unit = 1 mm (3D printing, CAD)"),
     ("in", "Inches", "1 unit = 1 in"),

@@ -195,7 +195,6 @@ def _param_property(spec: Any) -> Any:
             default=int(spec.default),
             min=lo,
             max=hi,
-            step=int(spec.step),
             soft_max=min(hi, max(int(spec.default) * 4, lo + 1, 16)),
             update=_on_recipe_change,
         )

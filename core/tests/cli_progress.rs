@@ -45,6 +45,12 @@ fn a_pipe_shows_no_progress_unless_asked_and_then_one_line_per_tenth() {
     assert!(stderr.lines().last().is_some_and(|l| l.starts_with("generate: 100% done")), "{stderr}");
     assert!(stderr.contains("building") && !stderr.contains('\r'), "{stderr}");
 
+    // Every command ends on its own done line (the kernel's last report is not the end).
+    let verdict = tessera(&["equilibrium", "scutoid", "--progress", "always"]);
+    let stderr = text(&verdict.stderr);
+    assert!(stderr.lines().last().is_some_and(|l| l.starts_with("equilibrium: 100% done")), "{stderr}");
+    assert_eq!(stderr.matches("100%").count(), 1, "{stderr}");
+
     let never = tessera(&[&SLOW[..], &["-o", out, "--progress", "never"]].concat());
     assert_eq!(text(&never.stderr), "");
     let bad = tessera(&[&SLOW[..], &["-o", out, "--progress", "sometimes"]].concat());

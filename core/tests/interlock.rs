@@ -339,6 +339,9 @@ fn bad_input_gets_named_errors() {
     let one = prism_grid(0.0, 1);
     // A 1x1 grid: the ring is every cell, nothing is free.
     assert!(matches!(analyse(&one, Fixed::Ring), Err(Error::NoFreeTile(_))));
+    // ... and the message says what to do.
+    let message = analyse(&one, Fixed::Ring).expect_err("all ring").to_string();
+    assert!(message.contains("repeat the domain 3 x 3"), "{message}");
     let grid = prism_grid(0.0, 3);
     assert!(matches!(analyse(&grid, Fixed::List(Vec::new())), Err(Error::NoFixedTile(_))));
     // The whole outline of a 3x3 grid is the ring: the centre stays free.

@@ -1,7 +1,6 @@
 //! Wall thickness against analytic cases (boxes in any orientation, the regular octahedron and
-//! tetrahedron) and an independent plane-based computation on convex tiles (pent-quad-pent
-//! prisms): the exit distance of a ray from inside a convex solid is the nearest of its face
-//! planes ahead of it, no ray-triangle test or grid involved.
+//! tetrahedron) and a brute-force trace (every triangle tried, a plane-then-inside test instead
+//! of Moller-Trumbore, no grid) of every sample on lofts and GATs.
 
 use glam::{DMat3, DVec3};
 use tessera_core::analysis::thickness::{assembly_wall_thickness, wall_thickness};
@@ -83,45 +82,78 @@ fn regular_solids_have_their_analytic_thickness() {
     assert!((t.min - 4.0 / 3f64.sqrt()).abs() < 1e-12, "{}", t.min);
 }
 
-/// The exit distance from `p` along `d` inside a convex solid: the nearest face plane ahead.
-fn plane_exit(tile: &Tile, p: DVec3, d: DVec3) -> f64 {
-    tile.triangles
-        .iter()
-        .filter_map(|t| {
-            let [a, b, c] = t.map(|i| tile.vertices[i as usize]);
-            let n = (b - a).cross(c - a);
-            if n.length() < 1e-14 {
-                return None;
-            }
-            let n = n.normalize();
-            let along = n.dot(d);
-            let gap = n.dot(a - p);
-            (along > 1e-12 && gap > 1e-12).then(|| gap / along)
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
-#[test]
-fn convex_prisms_agree_with_the_plane_oracle() {
-    for (name, params) in [
-        ("pent-quad-pent", Params::new()),
-        ("pent-quad-pent", [("nx".to_string(), 2.0)].into_iter().collect()),
-    ] {
-        let (assembly, _) = preset::generate(name, &params, Control::default()).expect("builds");
-        let ours = assembly_wall_thickness(&assembly, Control::default()).expect("thickness");
-        for (tile, t) in assembly.tiles.iter().zip(&ours) {
-            let oracle = tile
-                .triangles
-                .iter()
-                .filter_map(|tri| {
-                    let [a, b, c] = tri.map(|i| tile.vertices[i as usize]);
-                    let n = (b - a).cross(c - a);
-                    (n.length() > 1e-14).then(|| plane_exit(tile, (a + b + c) / 3.0, -n.normalize()))
-                })
-                .fold(f64::INFINITY, f64::min);
-            assert!((t.min - oracle).abs() < 1e-9, "{name}: {} vs oracle {oracle}", t.min);
+/// Where the ray `p + t d` (t > t_min) first meets any triangle of `tile`, by a method of its
+/// own: the ray meets the triangle's plane, then the point is inside when it is on the inner
+/// side of all three edges (signed areas against the normal), every triangle tried.
+fn brute_force_exit(tile: &Tile, skip: usize, p: DVec3, d: DVec3, t_min: f64) -> Option<f64> {
+    let mut best = f64::INFINITY;
+    for (k, tri) in tile.triangles.iter().enumerate() {
+        if k == skip {
+            continue;
+        }
+        let [a, b, c] = tri.map(|i| tile.vertices[i as usize]);
+        let n = (b - a).cross(c - a);
+        let along = n.dot(d);
+        if along.abs() < 1e-300 {
+            continue;
+        }
+        let t = n.dot(a - p) / along;
+        if t <= t_min || t >= best {
+            continue;
+        }
+        let x = p + t * d;
+        let slack = -1e-12 * n.length_squared();
+        let inside = (b - a).cross(x - a).dot(n) >= slack
+            && (c - b).cross(x - b).dot(n) >= slack
+            && (a - c).cross(x - c).dot(n) >= slack;
+        if inside {
+            best = t;
         }
     }
+    best.is_finite().then_some(best)
+}
+
+/// Every sample of the grid tracer equals the brute-force exit, and every triangle of
+/// positive area gets one (closed tiles: no ray escapes), on lofts and GATs.
+#[test]
+fn every_sample_equals_a_brute_force_trace() {
+    for name in ["hex-quad-hex", "pent-quad-pent", "scutoid", "pa3d", "satin"] {
+        let (assembly, _) = preset::generate(name, &Params::new(), Control::default()).expect("builds");
+        for tile in assembly.tiles.iter().take(3) {
+            let (lo, hi) = tile.bounds();
+            let t_min = 1e-9 * (hi - lo).length();
+            let samples = tessera_core::analysis::thickness::samples(tile).expect("samples");
+            assert!(
+                samples.len() * 10 >= tile.triangles.len() * 9,
+                "{name}: {} of {}",
+                samples.len(),
+                tile.triangles.len()
+            );
+            for (k, d, _, centroid) in samples {
+                let [a, b, c] = tile.triangles[k].map(|i| tile.vertices[i as usize]);
+                let inward = -(b - a).cross(c - a).normalize();
+                let oracle = brute_force_exit(tile, k, centroid, inward, t_min);
+                let d = d.unwrap_or_else(|| panic!("{name}: the ray of triangle {k} escaped a closed tile"));
+                let oracle = oracle.unwrap_or_else(|| panic!("{name}: the oracle finds no exit for {k}"));
+                assert!((d - oracle).abs() <= 1e-9 * (1.0 + oracle), "{name} triangle {k}: {d} vs {oracle}");
+            }
+            assert_eq!(wall_thickness(tile).expect("thickness").escaped, 0, "{name}");
+        }
+    }
+}
+
+/// An open mesh (a box without its top) counts the rays that escape.
+#[test]
+fn an_open_box_counts_its_escaping_rays() {
+    let mut open = cuboid(DVec3::new(1.0, 1.0, 1.0), DMat3::IDENTITY, DVec3::ZERO);
+    open.triangles.truncate(10); // drop the two top triangles
+    open.neighbors.truncate(10);
+    let t = wall_thickness(&open).expect("partial statistics");
+    assert_eq!(t.escaped, 2, "the bottom's rays leave through the missing top");
+    assert_eq!(t.min, 1.0);
+    let far = tile(vec![DVec3::splat(f64::INFINITY), DVec3::ZERO, DVec3::X], vec![[0, 1, 2]]);
+    let message = wall_thickness(&far).expect_err("not finite").to_string();
+    assert!(message.contains("not finite"), "{message}");
 }
 
 #[test]

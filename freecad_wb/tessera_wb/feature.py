@@ -53,14 +53,22 @@ INT_LIMIT = 2**31 - 1
 
 def _retype(obj, name: str, kind: str, lo: float, hi: float, step: float) -> None:
     """Give float property `name` (saved by an older workbench) the property kind `kind`,
-    keeping its value, group and documentation; a no-op when it already has it."""
+    keeping its value (the bounds widen to hold it: the recompute names a value the kernel
+    refuses), group, documentation, editor mode and expression; a no-op when it already has
+    that kind."""
     if name not in obj.PropertiesList or obj.getTypeIdOfProperty(name) == kind:
         return
     value = float(getattr(obj, name))
     group, doc = obj.getGroupOfProperty(name), obj.getDocumentationOfProperty(name)
-    obj.removeProperty(name)
+    mode = obj.getEditorMode(name)
+    expressions = [e for p, e in obj.ExpressionEngine if p == name]
+    obj.removeProperty(name)  # FreeCAD drops the property's expression with it
     obj.addProperty(kind, name, group, doc)
-    setattr(obj, name, (min(max(value, lo), hi), lo, hi, step))
+    setattr(obj, name, (value, min(lo, value), max(hi, value), step))
+    if mode:
+        obj.setEditorMode(name, mode)
+    for expression in expressions:
+        obj.setExpression(name, expression)
 
 
 def _prop(obj, kind: str, name: str, group: str, doc: str, flags: int = 0) -> bool:
@@ -256,24 +264,21 @@ class TesseraPreset(TesseraFeature):
                 setattr(obj, prop, (int(p.default), lo, hi, max(1, int(p.step))))
             else:
                 step = _step(p.min, p.max, p.default)
-                obj.addProperty(_float_kind(p.default, step), prop, GROUP_PRESET, p.doc)
+                obj.addProperty(REAL_KIND, prop, GROUP_PRESET, p.doc)
                 setattr(obj, prop, (float(p.default), float(p.min), float(p.max), step))
             keys.append(p.key)
         obj.ParamKeys = keys
 
     def _upgrade_params(self, obj) -> None:
-        """Give the parameters of a document saved by an older workbench the property kinds
-        of this one (a precision property where 2 decimals would not show the value), keeping
-        their values."""
+        """Give the real parameters of a document saved by an older workbench the precision
+        kind of this one ([`REAL_KIND`]), keeping their values and expressions."""
         if obj.Preset not in [p.name for p in tessera.presets()]:
             return
         for p in tessera.preset(obj.Preset).params:
             prop = _param_property(obj, p.key)
             if p.integer or prop not in obj.PropertiesList:
                 continue
-            step = _step(p.min, p.max, p.default)
-            kind = _float_kind(p.default, step)
-            _retype(obj, prop, kind, float(p.min), float(p.max), step)
+            _retype(obj, prop, REAL_KIND, float(p.min), float(p.max), _step(p.min, p.max, p.default))
 
     def params(self, obj) -> dict[str, float]:
         """The kernel parameters of the object."""
@@ -293,12 +298,11 @@ def _param_property(obj, key: str) -> str:
     return f"Param_{key}" if key in reserved else key
 
 
-def _float_kind(default: float, step: float) -> str:
-    """The FreeCAD property for a real parameter: a precision property (16 decimals in the
-    editor) when the default or the spin-box step needs more than the 2 decimals FreeCAD
-    shows by default (tolerance 0.001 showed as 0.00 and Enter stored the rounded value)."""
-    fine = step < 0.01 or round(default, 2) != default
-    return "App::PropertyPrecision" if fine else "App::PropertyFloatConstraint"
+#: The FreeCAD property of every real parameter: a precision property (16 decimals in the
+#: editor). A float constraint shows FreeCAD's default 2 decimals and stores what it shows
+#: (tolerance 0.001 showed as 0.00 and Enter stored the rounded value; `a = 0.125`,
+#: `shift_max = 0.375` or `wall = 0.005` would be rounded too).
+REAL_KIND = "App::PropertyPrecision"
 
 
 def _step(lo: float, hi: float, default: float) -> float:

@@ -105,13 +105,3 @@ def test_adding_is_one_undo_step(scene) -> None:
     assert bpy.ops.ed.redo() == {"FINISHED"}
     assert len(bpy.data.objects) == 5
 
-
-def test_even_counts_step_by_two_and_other_counts_by_one(scene) -> None:
-    """The sidebar's arrows follow the kernel's ParamSpec.step: one click on `rows` gives
-    the next even count (an odd one would be refused), `n` steps by one."""
-    root = add_preset("hex-quad-hex")
-    rna = root.tessera.preset_params().bl_rna.properties
-    steps = {p.key: p.step for p in tessera.preset("hex-quad-hex").params if p.integer}
-    assert steps["rows"] == 2.0 and steps["n"] == 1.0
-    for key, step in steps.items():
-        assert rna[key].step == int(step), key

@@ -93,9 +93,9 @@ def preset_enumeration_lists_the_registry():
         prop = feature._param_property(obj, p.key)
         assert prop in obj.PropertiesList, prop
         kind = obj.getTypeIdOfProperty(prop)
-        # Reals: a precision property where 2 decimals would not show the value (tolerance).
-        floats = ("App::PropertyFloatConstraint", "App::PropertyPrecision")
-        assert kind == "App::PropertyIntegerConstraint" if p.integer else kind in floats, (prop, kind)
+        # Reals: precision properties (FreeCAD's default 2 decimals would round them).
+        want = "App::PropertyIntegerConstraint" if p.integer else "App::PropertyPrecision"
+        assert kind == want, (prop, kind)
         assert math.isclose(float(getattr(obj, prop)), p.default), (prop, getattr(obj, prop), p.default)
     App.closeDocument(doc.Name)
 
@@ -666,22 +666,28 @@ def interlocking_error_keeps_the_properties():
 
 
 @test
-def small_values_get_precision_properties_and_odd_steps_never_happen():
-    """Values FreeCAD's default 2 decimals would round (tolerance 0.001, spacing 0.05 with a
-    step 0.001, the clearance) are precision properties; a document saved with the older
-    float kind is upgraded on opening with its value kept; a failed recompute forgets the
-    verdict of the last good build."""
+def real_values_are_precision_properties_upgraded_with_their_expressions():
+    """Real parameters (tolerance 0.001, spacing 0.05 with a step 0.001, a, the clearance)
+    are precision properties, which FreeCAD's default 2 decimals do not round; a document
+    saved with the older float kind is upgraded on opening with its value and expression
+    kept; a failed recompute forgets the verdict of the last good build."""
     doc = new_doc("precision")
     obj = feature.make_preset(doc, "hermite")
     assert obj.getTypeIdOfProperty("tolerance") == "App::PropertyPrecision"
     assert obj.getTypeIdOfProperty("Clearance") == "App::PropertyPrecision"
-    assert obj.getTypeIdOfProperty("a") == "App::PropertyFloatConstraint"  # 1, step 10
+    assert obj.getTypeIdOfProperty("a") == "App::PropertyPrecision"
     gat = feature.make_preset(doc, "pa3d")
     assert gat.getTypeIdOfProperty("spacing") == "App::PropertyPrecision"
     # An old document: tolerance as a plain float constraint, holding a value of 4 decimals.
     obj.removeProperty("tolerance")
     obj.addProperty("App::PropertyFloatConstraint", "tolerance", feature.GROUP_PRESET, "old kind")
     obj.tolerance = (0.0025, 1e-6, 1.0, 0.01)
+    # ... and an amplitude driven by an expression.
+    obj.removeProperty("amplitude")
+    obj.addProperty("App::PropertyFloatConstraint", "amplitude", feature.GROUP_PRESET, "old kind")
+    obj.amplitude = (0.35, 0.0, 1.0, 0.01)
+    obj.setExpression("amplitude", "0.125 * 2")
+    doc.recompute()
     path = os.path.join(TMP, "precision.FCStd")
     doc.saveAs(path)
     App.closeDocument(doc.Name)
@@ -689,6 +695,10 @@ def small_values_get_precision_properties_and_odd_steps_never_happen():
     obj = doc.getObject("Tessera")
     assert obj.getTypeIdOfProperty("tolerance") == "App::PropertyPrecision"
     assert obj.tolerance == 0.0025, obj.tolerance
+    assert obj.getTypeIdOfProperty("amplitude") == "App::PropertyPrecision"
+    assert [e for p, e in obj.ExpressionEngine if p == "amplitude"] == ["0.125 * 2"], obj.ExpressionEngine
+    doc.recompute()
+    assert obj.amplitude == 0.25, obj.amplitude
     # A verdict, then an edit that fails: the verdict is gone with the build it was about.
     obj.GridX, obj.GridY = 3, 3
     doc.recompute()
@@ -806,7 +816,11 @@ def main() -> int:
     import time
 
     passed = failed = 0
+    # TESSERA_TEST_ONLY=name1,name2 runs those tests alone (iterating on one by hand).
+    only = [n for n in os.environ.get("TESSERA_TEST_ONLY", "").split(",") if n]
     for fn in RESULTS:
+        if only and fn.__name__ not in only:
+            continue
         start = time.perf_counter()
         try:
             fn()

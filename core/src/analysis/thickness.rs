@@ -11,8 +11,8 @@
 //!
 //! The rays are traced through a uniform grid of the tile's bounding box (3D DDA), so a tile
 //! of `T` triangles costs about `T` times the triangles of a few cells, not `T^2`. Exact for
-//! boxes and prisms (the rays cross straight to the opposite face); an independent plane-based
-//! computation checks it on random convex polytopes (tests).
+//! boxes and regular solids (tests), and every sample equals a brute-force trace against
+//! every triangle with another intersection method (tests, on lofts and GATs).
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -34,6 +34,9 @@ pub struct WallThickness {
     pub p01: f64,
     /// The area-weighted median thickness.
     pub median: f64,
+    /// Triangles of positive area whose inward ray left through no triangle (0 for a closed
+    /// tile; more means an open mesh, and the statistics cover only the others).
+    pub escaped: usize,
 }
 
 /// Triangles per grid cell the tracer aims at.
@@ -48,9 +51,13 @@ struct Grid {
 
 impl Grid {
     fn new(tile: &Tile, lo: DVec3, hi: DVec3) -> Grid {
-        let extent = (hi - lo).max(DVec3::splat(1e-300));
+        // A flat extent along an axis gets one cell there; the cell size comes from logs so
+        // that the volume neither overflows nor underflows at extreme coordinates.
+        let largest = (hi - lo).max_element();
+        let extent = (hi - lo).max(DVec3::splat(largest * 1e-9));
         let cells_wanted = (tile.triangles.len() as f64 / PER_CELL).max(1.0);
-        let unit = (extent.x * extent.y * extent.z / cells_wanted).cbrt().max(extent.max_element() / 256.0);
+        let log_unit = (extent.x.ln() + extent.y.ln() + extent.z.ln() - cells_wanted.ln()) / 3.0;
+        let unit = log_unit.exp().max(largest / 256.0);
         let n = [0, 1, 2].map(|a| ((extent[a] / unit).ceil() as usize).clamp(1, 256));
         let size = DVec3::new(extent.x / n[0] as f64, extent.y / n[1] as f64, extent.z / n[2] as f64);
         let mut grid = Grid { lo, size, n, cells: vec![Vec::new(); n[0] * n[1] * n[2]] };
@@ -150,12 +157,19 @@ fn trace(tile: &Tile, grid: &Grid, from: usize, origin: DVec3, dir: DVec3, t_min
     best.is_finite().then_some(best)
 }
 
-/// The thickness at the centroid of every triangle of positive area that an inward ray
-/// leaves: `(triangle, thickness, area, centroid)`, in triangle order.
-pub fn samples(tile: &Tile) -> Result<Vec<(usize, f64, f64, DVec3)>> {
+/// The thickness at the centroid of every triangle of positive area: `(triangle, thickness,
+/// area, centroid)` in triangle order, `thickness` `None` where the inward ray left through
+/// no triangle (an open mesh).
+#[allow(clippy::type_complexity)]
+pub fn samples(tile: &Tile) -> Result<Vec<(usize, Option<f64>, f64, DVec3)>> {
     let (lo, hi) = tile.bounds();
     let diagonal = (hi - lo).length();
-    if tile.triangles.is_empty() || !(diagonal.is_finite() && diagonal > 0.0) {
+    if !(lo.is_finite() && hi.is_finite() && diagonal.is_finite()) {
+        return Err(Error::Input(
+            "wall thickness: the tile has vertices that are not finite (or too far)".into(),
+        ));
+    }
+    if tile.triangles.is_empty() || diagonal <= 0.0 {
         return Err(Error::Input("wall thickness: the tile has no triangles of positive area".into()));
     }
     let grid = Grid::new(tile, lo, hi);
@@ -173,16 +187,20 @@ pub fn samples(tile: &Tile) -> Result<Vec<(usize, f64, f64, DVec3)>> {
             }
             let centroid = (a + b + c) / 3.0;
             let inward = -cross / area2;
-            trace(tile, &grid, t, centroid, inward, t_min).map(|d| (t, d, 0.5 * area2, centroid))
+            Some((t, trace(tile, &grid, t, centroid, inward, t_min), 0.5 * area2, centroid))
         })
         .collect())
 }
 
 /// The wall thickness of `tile` (a closed, outward mesh). Errors: [`Error::Input`] for a tile
-/// without a triangle of positive area, or one that no inward ray leaves (not closed).
+/// without a triangle of positive area or with coordinates that are not finite, or one that
+/// no inward ray leaves (not closed); rays that escape an open mesh are counted
+/// ([`WallThickness::escaped`]).
 pub fn wall_thickness(tile: &Tile) -> Result<WallThickness> {
+    let all = samples(tile)?;
+    let escaped = all.iter().filter(|s| s.1.is_none()).count();
     let mut samples: Vec<(f64, f64, DVec3)> =
-        samples(tile)?.into_iter().map(|(_, d, a, c)| (d, a, c)).collect();
+        all.into_iter().filter_map(|(_, d, a, c)| d.map(|d| (d, a, c))).collect();
     // By thickness, then position: the same order (and `at`) whatever the triangle order.
     samples.sort_by(|x, y| {
         x.0.total_cmp(&y.0)
@@ -202,25 +220,32 @@ pub fn wall_thickness(tile: &Tile) -> Result<WallThickness> {
         }
         samples.last().map_or(min, |s| s.0)
     };
-    Ok(WallThickness { min, at, p01: quantile(0.01), median: quantile(0.5) })
+    Ok(WallThickness { min, at, p01: quantile(0.01), median: quantile(0.5), escaped })
 }
 
 /// The wall thickness of every tile of the domain of `assembly`, in tile order (placed
 /// copies are congruent), in parallel; the result does not depend on the thread count.
 pub fn assembly_wall_thickness(assembly: &Assembly, control: Control) -> Result<Vec<WallThickness>> {
     control.checkpoint(0.0)?;
-    let result: Result<Vec<WallThickness>> = assembly
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let n = assembly.tiles.len().max(1) as f64;
+    // Collected per tile, then in tile order: the first error is the first tile's, whatever
+    // the scheduling.
+    let results: Vec<Result<WallThickness>> = assembly
         .tiles
         .par_iter()
         .enumerate()
         .map(|(i, t)| {
-            control.checkpoint(0.0)?;
-            wall_thickness(t).map_err(|e| match e {
+            control.checkpoint(done.load(std::sync::atomic::Ordering::Relaxed) as f64 / n)?;
+            let r = wall_thickness(t).map_err(|e| match e {
                 Error::Input(reason) => Error::Input(format!("tile {i}: {reason}")),
                 other => other,
-            })
+            });
+            done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            r
         })
         .collect();
+    let result = results.into_iter().collect::<Result<Vec<_>>>()?;
     control.checkpoint(1.0)?;
-    result
+    Ok(result)
 }

@@ -229,6 +229,16 @@ impl BlocksArgs {
         })
     }
 
+    /// Where the analysis starts on the progress bar: after the build, or at once for a
+    /// user's mesh (nothing to build).
+    fn start(&self) -> f64 {
+        if self.mesh.is_some() {
+            0.0
+        } else {
+            0.5
+        }
+    }
+
     /// The blocks (built in the job's thread pool).
     fn blocks(&self) -> Result<Blocks> {
         if let Some(path) = &self.mesh {
@@ -612,7 +622,8 @@ fn interlock_command(args: &InterlockArgs) -> Result<bool> {
     with_threads(args.threads, || {
         let blocks = args.blocks.blocks()?;
         let options = interlock::Options { fixed: args.blocks.fixed(), single: !args.no_single };
-        let analysis = interlock::analyse_blocks(&blocks, &options, control("interlocking", 0.5, 1.0))?;
+        let analysis =
+            interlock::analyse_blocks(&blocks, &options, control("interlocking", args.blocks.start(), 1.0))?;
         let mut text = String::new();
         if let Some(path) = &args.report {
             commit(vec![Staged::bytes(path, analysis.to_json().as_bytes())?])?;
@@ -642,7 +653,8 @@ fn equilibrium_command(args: &EquilibriumArgs) -> Result<bool> {
     };
     with_threads(args.threads, || {
         let blocks = args.blocks.blocks()?;
-        let analysis = equilibrium::analyse_blocks(&blocks, &options, control("equilibrium", 0.5, 1.0))?;
+        let analysis =
+            equilibrium::analyse_blocks(&blocks, &options, control("equilibrium", args.blocks.start(), 1.0))?;
         let mut text = String::new();
         if let Some(path) = &args.report {
             commit(vec![Staged::bytes(path, analysis.to_json().as_bytes())?])?;

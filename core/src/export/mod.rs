@@ -280,13 +280,23 @@ pub fn write_meshes_with(
         Format::Obj | Format::Stl | Format::Ply => units.millimetres_per_unit(),
         Format::ThreeMf | Format::Usda | Format::Usdc => 1.0,
     };
+    // The meshes as given first (indices, finite coordinates): a bad mesh is named as the
+    // user made it; then the converted coordinates against the format's range.
+    validate(format, meshes)?;
     let scaled: Cow<[(String, Tile)]> = if factor == 1.0 {
         Cow::Borrowed(meshes)
     } else {
-        Cow::Owned(meshes.par_iter().map(|(name, tile)| (name.clone(), tile.scaled(factor))).collect())
+        let scaled: Vec<(String, Tile)> =
+            meshes.par_iter().map(|(name, tile)| (name.clone(), tile.scaled(factor))).collect();
+        validate(format, &scaled).map_err(|e| match e {
+            Error::Input(reason) => {
+                Error::Input(format!("{reason} after converting {} to millimetres (x{factor})", units.name()))
+            }
+            other => other,
+        })?;
+        Cow::Owned(scaled)
     };
     let meshes = &*scaled;
-    validate(format, meshes)?;
     if usd::is_usd(format) {
         return usd::write_meshes(path, format, meshes, units);
     }
@@ -826,6 +836,22 @@ mod tests {
                 "{units:?}"
             );
         }
+    }
+
+    #[test]
+    fn a_unit_conversion_past_the_format_range_says_so() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let mut meshes = cube_and_box();
+        meshes[0].1.vertices[0].x = 1e306; // finite, but not once multiplied by 304.8
+        let path = dir.path().join("far.obj");
+        let e = write_meshes_in(&path, &meshes, Units::Feet).expect_err("infinite after conversion");
+        let text = e.to_string();
+        assert!(
+            text.contains("not finite") && text.contains("after converting ft to millimetres (x304.8)"),
+            "{text}"
+        );
+        assert!(write_meshes_in(&path, &meshes, Units::Millimetres).is_ok(), "finite as given");
+        assert!(entries(dir.path()) == ["far.obj"]);
     }
 
     #[test]

@@ -322,7 +322,8 @@ impl Assembly {
     /// The wall thickness of every tile of the domain (`core::analysis::thickness`): a dict per
     /// tile with `min` (smallest over the triangles' centroids, usually at an acute rim),
     /// `at` (where), `p01` (the thickness below which 1 % of the surface lies: thin walls and
-    /// bars) and `median`, in domain units; the GIL released.
+    /// bars), `median`, in domain units, and `escaped` (rays that left through no triangle:
+    /// 0 for a closed tile); the GIL released.
     #[pyo3(signature = (*, progress = None, cancel = None, threads = None))]
     fn wall_thickness<'py>(
         &self,
@@ -344,6 +345,7 @@ impl Assembly {
                 d.set_item("at", t.at.to_array())?;
                 d.set_item("p01", t.p01)?;
                 d.set_item("median", t.median)?;
+                d.set_item("escaped", t.escaped)?;
                 Ok(d)
             })
             .collect()

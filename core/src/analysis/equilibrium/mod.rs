@@ -344,7 +344,7 @@ fn analyse_with(
         return Err(Error::NoFreeTile(format!(
             "all {count} blocks are fixed ({}){}",
             interlock::describe(&options.fixed),
-            interlock::hint_all_fixed(&options.fixed)
+            interlock::hint_all_fixed(&options.fixed, blocks)
         )));
     }
     if free.len() == count {

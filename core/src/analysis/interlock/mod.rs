@@ -309,7 +309,7 @@ pub fn analyse_blocks(all: &Blocks, options: &Options, control: Control) -> Resu
         return Err(Error::NoFreeTile(format!(
             "all {count} tiles are fixed ({}){}",
             describe(&options.fixed),
-            hint_all_fixed(&options.fixed)
+            hint_all_fixed(&options.fixed, all)
         )));
     }
     if free_tiles.len() == count {
@@ -371,13 +371,15 @@ pub fn analyse_blocks(all: &Blocks, options: &Options, control: Control) -> Resu
 }
 
 /// What to do when a frame holds every tile: a grid frame of a small grid holds all of it.
-pub(crate) fn hint_all_fixed(fixed: &Fixed) -> &'static str {
-    match fixed {
-        Fixed::Ring | Fixed::Boundary | Fixed::Rim => {
-            ": a grid of 1 x 1 or 2 x 2 domains is all ring; repeat the domain 3 x 3 or more \
+pub(crate) fn hint_all_fixed(fixed: &Fixed, blocks: &Blocks) -> &'static str {
+    match (fixed, blocks.cells.as_ref().map(|(_, grid)| *grid)) {
+        (Fixed::List(_), _) => ": leave at least one tile out of the list",
+        (Fixed::Ring | Fixed::Boundary, Some(grid)) if grid[0] < 3 || grid[1] < 3 => {
+            ": a grid of fewer than 3 x 3 domains is all ring; repeat the domain 3 x 3 or more \
              (--grid 3x3, GridX / GridY, the Grid property) or name the fixed tiles"
         }
-        Fixed::List(_) => ": leave at least one tile out of the list",
+        (Fixed::Rim, _) => ": every block reaches the lowest level; name the fixed blocks instead",
+        _ => ": name the fixed tiles instead",
     }
 }
 

@@ -136,7 +136,10 @@ impl State {
     fn show(&mut self, last: bool) {
         let now = Instant::now();
         let elapsed = now - self.start;
-        let percent = (100.0 * self.done).floor().clamp(0.0, 100.0) as usize;
+        // 100 % is the command's end ([`finish`]), not the kernel's last report: writing the
+        // files or printing the results may still follow.
+        let cap = if last { 100.0 } else { 99.0 };
+        let percent = (100.0 * self.done).floor().clamp(0.0, cap) as usize;
         let mut err = io::stderr().lock();
         match self.style {
             Style::Bar => {

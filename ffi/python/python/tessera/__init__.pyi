@@ -866,7 +866,8 @@ class Assembly:
         """The wall thickness of every tile of the domain, in tile order: `min` (smallest at
         a triangle centroid along the inward normal; usually an acute rim, so it follows the
         meshing), `at` (that centroid), `p01` (the thickness below which 1 % of the surface
-        lies: thin walls and bars) and `median`, domain units (docs/explore.md, "Wall thickness")."""
+        lies: thin walls and bars) and `median`, domain units, and `escaped` (inward rays that
+        left through no triangle: 0 for a closed tile) (docs/explore.md, "Wall thickness")."""
     def interlock(
         self,
         *,

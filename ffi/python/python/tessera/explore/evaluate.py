@@ -22,7 +22,7 @@ def _centre(assembly: tessera.Assembly, fixed: Any) -> str:
 
 def evaluate(task: dict[str, Any]) -> dict[str, Any]:
     """Evaluate one trial. `task`: `preset` (name) and `params`, or `sites` (JSON text);
-    `grid`; `analyses` (subset of {"interlock", "equilibrium"}); `analysis` (fixed, single,
+    `grid`; `analyses` (subset of {"interlock", "equilibrium", "thickness"}); `analysis` (fixed, single,
     friction, density, gravity, loads, lateral, strength); `threads`. Returns `ok`, `metrics`,
     `recipe`, `error`, `error_type`, `seconds` (wall), `kernel_seconds` (inside tessera),
     `pid`."""
