@@ -343,7 +343,7 @@ def test_every_format_gives_the_part_the_same_size_in_the_world(tmp_path, units:
         path = tmp_path / f"tiles-{units}{suffix}"
         run_cli("generate", "pent-quad-pent", "--grid", "2x1", "--units", units, "-o", str(path))
         points = world_points_in_metres(path)
-        scale = 1e-6 if suffix == ".stl" else 1e-9  # STL stores f32
+        scale = 1e-6 if suffix in (".stl", ".usda", ".usdc") else 1e-9  # STL and USD points are f32
         assert np.allclose(points.min(axis=0), lo * metres, rtol=scale, atol=scale * metres), suffix
         assert np.allclose(points.max(axis=0), hi * metres, rtol=scale, atol=scale * metres), suffix
 
