@@ -480,29 +480,13 @@ fn a_free_cluster_touching_no_fixed_tile_is_a_sliding_verdict_not_an_error() {
     assert!(analysis.sliding_modes >= 6, "the middle vault moves rigidly: {}", analysis.sliding_modes);
 }
 
-/// A box `[lo, hi]` as a user's mesh block (12 outward triangles).
-fn cuboid(name: &str, lo: [f64; 3], hi: [f64; 3]) -> tessera_core::analysis::blocks::MeshBlock {
-    let vertices = (0..8)
-        .map(|i| {
-            DVec3::new(
-                if i & 1 == 0 { lo[0] } else { hi[0] },
-                if i & 2 == 0 { lo[1] } else { hi[1] },
-                if i & 4 == 0 { lo[2] } else { hi[2] },
-            )
-        })
-        .collect();
-    let quads = [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
-    let triangles = quads.iter().flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]]).collect();
-    tessera_core::analysis::blocks::MeshBlock { name: name.into(), vertices, triangles }
-}
-
 /// Found by the `interlock_blocks` fuzz target (crash-f778ab08): two free bars stacked in a
 /// frame of fixed boxes made the sparse normal matrix singular near the optimum ("refactorising:
 /// Matrix factorization produced a zero pivot"). The top bar lifts off: not interlocked, with
 /// an admissible witness.
 #[test]
 fn stacked_bars_in_a_box_frame_get_a_verdict_not_a_factorisation_failure() {
-    use tessera_core::analysis::blocks::Blocks;
+    use tessera_core::analysis::blocks::{Blocks, MeshBlock};
     let boxes = [
         ("b0", [0.0, 1.0, 2.0], [1.0, 3.0, 3.0], true),
         ("b1", [0.0, 0.0, 1.0], [1.0, 2.0, 2.0], true),
@@ -512,6 +496,7 @@ fn stacked_bars_in_a_box_frame_get_a_verdict_not_a_factorisation_failure() {
         ("b6", [0.0, 1.0, 0.0], [2.0, 2.0, 1.0], true),
         ("b7", [1.0, 1.0, 2.0], [3.0, 2.0, 3.0], false),
     ];
+    let cuboid = |n: &str, lo: [f64; 3], hi: [f64; 3]| MeshBlock::cuboid(n, DVec3::from(lo), DVec3::from(hi));
     let blocks = Blocks::from_meshes(boxes.iter().map(|(n, lo, hi, _)| cuboid(n, *lo, *hi)).collect(), None)
         .expect("boxes on a lattice are valid blocks");
     let fixed: Vec<String> = boxes.iter().filter(|b| b.3).map(|b| b.0.to_string()).collect();

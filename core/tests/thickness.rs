@@ -3,6 +3,7 @@
 //! of Moller-Trumbore, no grid) of every sample on lofts and GATs.
 
 use glam::{DMat3, DVec3};
+use tessera_core::analysis::blocks::MeshBlock;
 use tessera_core::analysis::thickness::{assembly_wall_thickness, wall_thickness};
 use tessera_core::job::Control;
 use tessera_core::preset::{self, Params};
@@ -14,18 +15,8 @@ fn tile(vertices: Vec<DVec3>, triangles: Vec<[u32; 3]>) -> Tile {
 }
 
 fn cuboid(size: DVec3, rotation: DMat3, shift: DVec3) -> Tile {
-    let vertices = (0..8)
-        .map(|i| {
-            let p = DVec3::new(
-                if i & 1 == 0 { 0.0 } else { size.x },
-                if i & 2 == 0 { 0.0 } else { size.y },
-                if i & 4 == 0 { 0.0 } else { size.z },
-            );
-            rotation * p + shift
-        })
-        .collect();
-    let quads = [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
-    tile(vertices, quads.iter().flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]]).collect())
+    let block = MeshBlock::cuboid("box", DVec3::ZERO, size);
+    tile(block.vertices.iter().map(|&p| rotation * p + shift).collect(), block.triangles)
 }
 
 #[test]
@@ -146,8 +137,12 @@ fn every_sample_equals_a_brute_force_trace() {
 #[test]
 fn an_open_box_counts_its_escaping_rays() {
     let mut open = cuboid(DVec3::new(1.0, 1.0, 1.0), DMat3::IDENTITY, DVec3::ZERO);
-    open.triangles.truncate(10); // drop the two top triangles
-    open.neighbors.truncate(10);
+    // Drop the two top triangles (every vertex at z = 1).
+    let top = |t: &[u32; 3]| t.iter().all(|&i| open.vertices[i as usize].z == 1.0);
+    let kept: Vec<[u32; 3]> = open.triangles.iter().filter(|t| !top(t)).copied().collect();
+    assert_eq!(kept.len(), 10);
+    open.neighbors.truncate(kept.len());
+    open.triangles = kept;
     let t = wall_thickness(&open).expect("partial statistics");
     assert_eq!(t.escaped, 2, "the bottom's rays leave through the missing top");
     assert_eq!(t.min, 1.0);

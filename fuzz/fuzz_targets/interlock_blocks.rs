@@ -16,22 +16,6 @@ use tessera_core::analysis::interlock::{analyse_blocks, Analysis, Fixed, Options
 use tessera_core::job::Control;
 use tessera_core::Error;
 
-/// A box `[lo, hi]` as 12 outward triangles.
-fn cuboid(name: String, lo: DVec3, hi: DVec3) -> MeshBlock {
-    let vertices = (0..8)
-        .map(|i| {
-            DVec3::new(
-                if i & 1 == 0 { lo.x } else { hi.x },
-                if i & 2 == 0 { lo.y } else { hi.y },
-                if i & 4 == 0 { lo.z } else { hi.z },
-            )
-        })
-        .collect();
-    let quads = [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
-    let triangles = quads.iter().flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]]).collect();
-    MeshBlock { name, vertices, triangles }
-}
-
 /// Verdict, frame and witness agree with each other.
 fn consistent(blocks: &Blocks, analysis: &Analysis) {
     let mut names: Vec<&String> = analysis.fixed.iter().chain(&analysis.free).collect();
@@ -80,7 +64,7 @@ fn boxes(data: &[u8]) {
             fixed.push(name.clone());
         }
         let to = |v: [usize; 3]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
-        blocks.push(cuboid(name, to(lo), to(hi)));
+        blocks.push(MeshBlock::cuboid(name, to(lo), to(hi)));
         footprints.push((lo, hi, chunk[1] & 1 == 1));
     }
     if blocks.is_empty() || fixed.is_empty() {

@@ -79,6 +79,25 @@ pub struct MeshBlock {
     pub triangles: Vec<[u32; 3]>,
 }
 
+impl MeshBlock {
+    /// The axis-aligned box `[lo, hi]` as a closed, outward block of 12 triangles (a ground
+    /// slab, a support, a test block).
+    pub fn cuboid(name: impl Into<String>, lo: DVec3, hi: DVec3) -> MeshBlock {
+        let vertices = (0..8)
+            .map(|k| {
+                DVec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let triangles = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+        MeshBlock { name: name.into(), vertices, triangles }
+    }
+}
+
 /// The blocks of an assembly and the contact polygons between them: what the interlocking
 /// and equilibrium analyses work on.
 #[derive(Clone, Debug)]
@@ -962,20 +981,8 @@ fn triangulate(points: &[DVec3]) -> Vec<[usize; 3]> {
 mod tests {
     use super::*;
 
-    /// An axis-aligned box as a closed mesh.
-    pub(crate) fn cuboid(name: &str, lo: DVec3, hi: DVec3) -> MeshBlock {
-        let v = (0..8)
-            .map(|k| {
-                DVec3::new(
-                    if k & 1 == 0 { lo.x } else { hi.x },
-                    if k & 2 == 0 { lo.y } else { hi.y },
-                    if k & 4 == 0 { lo.z } else { hi.z },
-                )
-            })
-            .collect();
-        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
-        let triangles = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
-        MeshBlock { name: name.into(), vertices: v, triangles }
+    fn cuboid(name: &str, lo: DVec3, hi: DVec3) -> MeshBlock {
+        MeshBlock::cuboid(name, lo, hi)
     }
 
     #[test]
