@@ -10,13 +10,19 @@ pub(super) fn step_to_boundary(v: &[f64], dv: &[f64]) -> f64 {
 }
 
 /// Iterations of the interior-point method before it gives up.
-pub(super) const IPM_ITERATIONS: usize = 80;
+pub(super) const IPM_ITERATIONS: usize = 200;
 /// Relative residual and gap at which the interior-point method stops.
 pub(super) const IPM_TOLERANCE: f64 = 1e-10;
-/// Complementarity below which the method has stalled (no step improves it further).
+/// Complementarity, relative to the objective's size, below which the method has stalled
+/// (no step improves it further: it is at the rounding level of the objective).
 const IPM_STALLED: f64 = 1e-16;
 /// Relative dual residual accepted once the method has stalled with the gap closed.
 const IPM_DUAL_FLOOR: f64 = 1e-6;
+/// Dual residual, relative to the size of the sum `Gᵀz` it is the rounding error of, accepted
+/// once the method has stalled with the gap closed. Many contact points on one interface
+/// admit self-equilibrated force states: the duals grow along them without bound while the
+/// twist has converged, and the residual is then the rounding of terms of that size.
+const IPM_DUAL_ROUNDING: f64 = 1e-12;
 
 /// The opening linear program `max Σ (N x)  s.t.  N x >= 0, -1 <= x <= 1`, by a primal-dual
 /// interior-point method (Mehrotra predictor-corrector) on the normal equations: each step
@@ -49,6 +55,10 @@ pub(super) fn opening_lp(rows: &[Row], n: usize) -> Result<(Vec<f64>, f64)> {
     let mut z = vec![1.0; total];
     let mut solver = NormalSolver::new(rows, n);
     let q_norm = q.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+    let entry = rows
+        .iter()
+        .flat_map(|r| r.items[..r.count].iter().flat_map(|(_, e)| e.iter()))
+        .fold(1.0_f64, |a, v| a.max(v.abs()));
     let mut converged = false;
     for _ in 0..IPM_ITERATIONS {
         let gx = g(&x);
@@ -64,8 +74,11 @@ pub(super) fn opening_lp(rows: &[Row], n: usize) -> Result<(Vec<f64>, f64)> {
             rp <= IPM_TOLERANCE && (primal - dual).abs() <= IPM_TOLERANCE * (1.0 + primal.abs()) * n as f64;
         // Many nearly parallel contact rows (a curved interface as thousands of small
         // triangles) leave the dual residual at the accuracy of the normal equations while
-        // the gap closes; once the complementarity has stalled, that residual is accepted.
-        let stalled = mu <= IPM_STALLED && rd <= IPM_DUAL_FLOOR * (1.0 + q_norm);
+        // the gap closes; once the complementarity has stalled at the rounding level of the
+        // objective (a large opening has a large objective), that residual is accepted.
+        let z_size = entry * z.iter().map(|v| v.abs()).sum::<f64>();
+        let stalled = mu <= IPM_STALLED * (1.0 + primal.abs())
+            && (rd <= IPM_DUAL_FLOOR * (1.0 + q_norm) || rd <= IPM_DUAL_ROUNDING * z_size);
         if gap_closed && (rd <= IPM_TOLERANCE * (1.0 + q_norm) || stalled) {
             converged = true;
             break;
