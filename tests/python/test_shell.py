@@ -143,3 +143,81 @@ def test_a_tile_of_a_vault_pushed_in_fem_is_in_equilibrium() -> None:
     assert forces and all(f is not None for f in forces)
     total = np.sum(np.asarray(forces, dtype=float), axis=0) + np.asarray(result.reaction)
     assert np.linalg.norm(total) <= 0.05 * np.linalg.norm(result.reaction), (total, result.reaction)
+
+
+def faceted_vault(n: int = 24, m: int = 6, radius: float = 4.0, sweep: float = np.radians(120), length: float = 6.0):
+    """A faceted vault as a host holds it: points, triangles, UV corners per triangle."""
+    i, j = np.meshgrid(np.arange(n + 1), np.arange(m + 1))
+    th = (i / n - 0.5) * sweep
+    points = np.stack([radius * np.sin(th), length * j / m, radius * np.cos(th)], axis=-1).reshape(-1, 3)
+    uv = np.stack([i / n, j / m], axis=-1).reshape(-1, 2)
+    a = (j[:-1, :-1] * (n + 1) + i[:-1, :-1]).ravel()
+    quads = np.stack([a, a + 1, a + n + 2, a + n + 1], axis=-1)
+    triangles = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    return points, triangles, uv[triangles].reshape(-1, 2), uv
+
+
+def test_a_host_surface_is_tiled_as_its_obj_file(tmp_path: Path) -> None:
+    a = tessera.generate("pa2d", grid=(4, 2))
+    points, triangles, corners, uv = faceted_vault()
+    s = a.shell("surface", vertices=points, triangles=triangles, uvs=corners, thickness=0.5, name="vault")
+    assert s.kind == "surface" and s.spec == "surface:mesh=vault,thickness=0.5" and len(s) == 32
+    for i in range(len(s)):
+        v, t = s.mesh(i)
+        assert closed(t) and signed_volume(v, t) > 0, s.names[i]
+    # The same surface as an OBJ file with its UV map: the same tiles, point for point.
+    obj = tmp_path / "vault.obj"
+    lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in points.tolist()]
+    lines += [f"vt {u!r} {v!r}" for u, v in uv.tolist()]
+    lines += [f"f {p + 1}/{p + 1} {q + 1}/{q + 1} {r + 1}/{r + 1}" for p, q, r in triangles.tolist()]
+    obj.write_text("\n".join(lines) + "\n")
+    f = a.shell(f"surface:file={obj},thickness=0.5")
+    assert f.spec == f"surface:file={obj},thickness=0.5"
+    for i in range(len(s)):
+        (v, t), (w, u) = s.mesh(i), f.mesh(i)
+        assert np.array_equal(t, u) and np.allclose(v, w, atol=1e-12)
+    # UV points with their own triangles: the same again.
+    g = a.shell("surface", vertices=points, triangles=triangles, uvs=uv, uv_triangles=triangles, thickness=0.5)
+    assert np.allclose(g.mesh(5)[0], s.mesh(5)[0], atol=1e-12)
+
+
+def test_a_flat_host_surface_scales_the_tiles() -> None:
+    """A rectangle 4 x 2 with the unit square as its UV map: the map is a scale, so the
+    volume is the flat volume times the scales (x, y onto the rectangle, z onto the
+    thickness)."""
+    a = tessera.generate("hex-quad-hex", grid=(3, 2))
+    size = np.array(a.domain)
+    extent = size * [3, 2, 1]
+    flat = a.volume  # every placed tile
+    points = np.array([[0, 0, 0], [4, 0, 0], [4, 2, 0], [0, 2, 0]], dtype=float)
+    triangles = np.array([[0, 1, 2], [0, 2, 3]])
+    uvs = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)[triangles].reshape(-1, 2)
+    s = a.shell("surface", vertices=points, triangles=triangles, uvs=uvs, thickness=0.3)
+    volume = sum(signed_volume(*s.mesh(i)) for i in range(len(s)))
+    expected = flat * (4 / extent[0]) * (2 / extent[1]) * (0.3 / extent[2])
+    assert volume == pytest.approx(expected, rel=1e-9)
+    z = np.concatenate([s.mesh(i)[0][:, 2] for i in range(len(s))])
+    assert z.min() == pytest.approx(-0.15) and z.max() == pytest.approx(0.15)
+
+
+def test_bad_host_surfaces_are_named_shell_errors() -> None:
+    a = tessera.generate("pa2d", grid=(2, 2))
+    points, triangles, corners, _ = faceted_vault()
+    with pytest.raises(tessera.ShellError, match="missing") as info:
+        a.shell("surface", vertices=points, triangles=triangles)
+    assert info.value.kind == "surface" and info.value.key == "uvs"
+    with pytest.raises(tessera.ShellError, match="expected \\(n, 2\\)"):
+        a.shell("surface", vertices=points, triangles=triangles, uvs=np.zeros((len(corners), 3)))
+    with pytest.raises(tessera.ShellError, match="UV corners"):
+        a.shell("surface", vertices=points, triangles=triangles, uvs=corners[:-3])
+    folded = corners.copy()
+    folded[[0, 1]] = folded[[1, 0]]  # the first triangle's UV corners swapped: it runs clockwise
+    with pytest.raises(tessera.ShellError, match="folded|overlap") as info:
+        a.shell("surface", vertices=points, triangles=triangles, uvs=folded)
+    assert info.value.key == "uv"
+    collapsed = corners.copy()
+    collapsed[1] = collapsed[0]  # the first triangle has no area in the UV map
+    with pytest.raises(tessera.ShellError, match="no area in the UV map") as info:
+        a.shell("surface", vertices=points, triangles=triangles, uvs=collapsed)
+    with pytest.raises(tessera.ShellError, match="a thickness below"):
+        a.shell("surface", vertices=points, triangles=triangles, uvs=corners, thickness=9)

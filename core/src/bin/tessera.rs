@@ -115,13 +115,8 @@ struct GenerateArgs {
     /// .usdc: one prototype per unique shape, instanced).
     #[arg(short, long, value_name = "OUT")]
     output: PathBuf,
-    /// Map the assembly onto a curved shell, `z` along the outward normal:
-    /// `cylinder:radius=R[,angle=DEG|,turn=full][,length=L]`,
-    /// `sphere:radius=R,angle=DEG[,top=DEG][,sweep=DEG]` (a dome band from the rim at polar
-    /// angle `angle` up to the oculus at `top`), `saddle:a=A,b=B`, `torus:R=R,r=R`; any kind
-    /// takes `tolerance=T` (default 1e-3 of the smallest radius of curvature).
-    #[arg(long, value_name = "KIND:key=value,...", value_parser = parse_shell)]
-    shell: Option<Shell>,
+    #[command(flatten)]
+    shell: ShellArgs,
     /// Also write the validation report as JSON.
     #[arg(long, value_name = "R.json")]
     report: Option<PathBuf>,
@@ -178,17 +173,61 @@ struct BlocksArgs {
     /// [default: ring; boundary for a preset that is not a tiling; rim on a shell].
     #[arg(long, value_name = "ring|boundary|rim|LIST", value_parser = parse_fixed)]
     fixed: Option<Fixed>,
+    #[command(flatten)]
+    shell: ShellArgs,
+}
+
+/// `--shell` and `--shell-surface`.
+#[derive(Args, Clone, Debug)]
+struct ShellArgs {
     /// Map the assembly onto a curved shell, `z` along the outward normal:
     /// `cylinder:radius=R[,angle=DEG|,turn=full][,length=L]`,
     /// `sphere:radius=R,angle=DEG[,top=DEG][,sweep=DEG]` (a dome band from the rim at polar
-    /// angle `angle` up to the oculus at `top`), `saddle:a=A,b=B`, `torus:R=R,r=R`; any kind
-    /// takes `tolerance=T` (default 1e-3 of the smallest radius of curvature).
+    /// angle `angle` up to the oculus at `top`), `saddle:a=A,b=B`, `torus:R=R,r=R`,
+    /// `surface:file=SURFACE.obj[,thickness=T][,closed=x|y|xy]` (a mesh with a UV map); any
+    /// kind takes `tolerance=T` (default 1e-3 of the smallest radius of curvature).
     #[arg(long, value_name = "KIND:key=value,...", value_parser = parse_shell)]
-    shell: Option<Shell>,
+    shell: Option<String>,
+    /// Map the assembly onto this mesh's surface (an OBJ with a UV map, `vt`): the grid's
+    /// rectangle onto the UV map's bounds, `z` along the mesh's normal. The same as
+    /// `--shell surface:file=SURFACE.obj`; a `--shell surface:...` beside it gives the other
+    /// keys (thickness, closed, tolerance).
+    #[arg(long, value_name = "SURFACE.obj")]
+    shell_surface: Option<PathBuf>,
 }
 
-fn parse_shell(text: &str) -> std::result::Result<Shell, String> {
-    text.parse::<Shell>().map_err(|e| e.to_string())
+impl ShellArgs {
+    fn is_some(&self) -> bool {
+        self.shell.is_some() || self.shell_surface.is_some()
+    }
+
+    /// The shell asked for (a surface read from its file).
+    fn resolve(&self) -> Result<Option<Shell>> {
+        match (&self.shell, &self.shell_surface) {
+            (None, None) => Ok(None),
+            (Some(spec), None) => spec.parse().map(Some),
+            (spec, Some(path)) => {
+                let spec = spec.as_deref().unwrap_or("surface");
+                if !spec.trim().to_ascii_lowercase().starts_with("surface") {
+                    return Err(Error::Input(format!(
+                        "--shell-surface maps onto a mesh: --shell {spec} names another surface (give                          --shell surface:KEY=VALUE,... for the keys, or leave --shell out)"
+                    )));
+                }
+                let mesh = tessera_core::shell::UvSurface::from_obj(path)?;
+                Shell::parse_with(spec, Some(std::sync::Arc::new(mesh))).map(Some)
+            }
+        }
+    }
+}
+
+/// Checks `--shell` as it is parsed; a surface is read (and checked) when the command runs,
+/// as its mesh may come from `--shell-surface`.
+fn parse_shell(text: &str) -> std::result::Result<String, String> {
+    let surface = text.split(':').next().is_some_and(|k| k.trim().eq_ignore_ascii_case("surface"));
+    if !surface {
+        text.parse::<Shell>().map_err(|e| e.to_string())?;
+    }
+    Ok(text.to_string())
 }
 
 /// Whether the preset named `name` (if one is) is a periodic tiling (every preset but
@@ -243,17 +282,20 @@ impl BlocksArgs {
     fn blocks(&self) -> Result<Blocks> {
         if let Some(path) = &self.mesh {
             if self.shell.is_some() {
-                return Err(Error::Input("--shell maps generated tiles; it does not apply to --mesh".into()));
+                return Err(Error::Input(
+                    "--shell and --shell-surface map generated tiles; they do not apply to --mesh".into(),
+                ));
             }
             return Blocks::from_obj(path, None);
         }
         let source = source(&self.preset, &self.sites, &self.set)?;
+        let shell = self.shell.resolve()?;
         let grid = self.grid();
         warn_if_repeated(&self.preset, grid);
         let built = if self.shell.is_some() { 0.3 } else { 0.5 };
         let assembly =
             tessera_core::build(&source, [grid.nx, grid.ny], control("building", 0.0, built))?.assembly;
-        match &self.shell {
+        match &shell {
             Some(shell) => Blocks::from_shell(&map_assembly(&assembly, shell, control("mapping", 0.3, 0.5))?),
             None => Blocks::from_assembly(&assembly),
         }
@@ -572,6 +614,7 @@ fn generate(args: &GenerateArgs) -> Result<()> {
         Some(path) => recipe_source(path, &args.set)?,
         None => source(&args.preset, &args.sites, &args.set)?,
     };
+    let shell = args.shell.resolve()?;
     warn_if_repeated(&args.preset, args.grid);
 
     with_threads(args.threads, || {
@@ -581,7 +624,7 @@ fn generate(args: &GenerateArgs) -> Result<()> {
         let mut report = design.report(args.clearance);
         options.origin = design.origin.clone();
         let mut staged = Vec::new();
-        match &args.shell {
+        match &shell {
             Some(shell) => {
                 let mapped = map_assembly(&design.assembly, shell, control("mapping", 0.6, 0.9))?;
                 report.shell = Some(mapped.report());

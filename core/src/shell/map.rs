@@ -3,11 +3,13 @@
 
 use std::f64::consts::{PI, TAU};
 use std::fmt;
+use std::path::Path;
 use std::str::FromStr;
+use std::sync::Arc;
 
-use glam::DVec3;
-use serde::{Deserialize, Serialize};
+use glam::{DVec2, DVec3};
 
+use super::surface::{SurfaceMap, UvSurface};
 use crate::error::{Error, Result};
 
 /// Largest stretch (either way) of the tiles along a closed seam: a full turn joins the grid
@@ -17,8 +19,7 @@ pub const MAX_SEAM_STRETCH: f64 = 0.10;
 
 /// Which surface to tile, with its dimensions (lengths in the assembly's units, angles in
 /// degrees as written, stored in radians).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "lowercase")]
+#[derive(Clone, Debug, PartialEq)]
 pub enum ShellKind {
     /// A circular cylinder about the y axis, the crown at the top (`z` up): the grid's x runs
     /// around it, its y along the axis. `angle` is the arc (radians, `None`: the arc whose
@@ -65,13 +66,25 @@ pub enum ShellKind {
         /// Radius of the tube (of the mid-surface).
         minor: f64,
     },
+    /// A host surface: a triangle mesh with a UV map. The grid's rectangle is mapped onto
+    /// the UV map's bounding rectangle (x along u, y along v), `z` along the mesh's normal
+    /// (the side its triangles wind counter-clockwise around).
+    Surface {
+        /// The mesh and its UV map.
+        surface: Arc<UvSurface>,
+        /// Thickness of the shell along the normal (`None`: the assembly's own).
+        thickness: Option<f64>,
+        /// Per grid axis x, y: whether the surface closes on itself across its UV map's
+        /// edges (`u` at both ends of the rectangle is one curve in space), the grid joined
+        /// across that seam.
+        closed: [bool; 2],
+    },
 }
 
 /// A shell: the surface and the tolerance of the mapped meshes.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Shell {
     /// The surface.
-    #[serde(flatten)]
     pub kind: ShellKind,
     /// Largest distance of a point of a mapped mesh from the mapped exact tile (`None`: 1e-3
     /// of the smallest radius of curvature).
@@ -90,6 +103,7 @@ impl ShellKind {
             ShellKind::Sphere { .. } => "sphere",
             ShellKind::Saddle { .. } => "saddle",
             ShellKind::Torus { .. } => "torus",
+            ShellKind::Surface { .. } => "surface",
         }
     }
 }
@@ -100,6 +114,7 @@ fn keys_of(kind: &str) -> &'static str {
         "cylinder" => "radius, angle, turn, length, tolerance",
         "sphere" => "radius, angle, top, sweep, tolerance",
         "saddle" => "a, b, tolerance",
+        "surface" => "file, thickness, closed, tolerance",
         _ => "R, r, tolerance",
     }
 }
@@ -110,14 +125,27 @@ impl FromStr for Shell {
     /// `KIND:key=value,...`, e.g. `cylinder:radius=3,turn=full`, `sphere:radius=5,angle=60`,
     /// `saddle:a=4,b=4`, `torus:R=4,r=1.5`; angles in degrees.
     fn from_str(spec: &str) -> Result<Shell> {
+        Shell::parse_with(spec, None)
+    }
+}
+
+impl Shell {
+    /// Read `spec` as [`Shell::from_str`], a `surface` taking `mesh` (a host's mesh) unless
+    /// the spec names a `file=`: `surface:file=roof.obj,thickness=0.3,closed=x`.
+    pub fn parse_with(spec: &str, mesh: Option<Arc<UvSurface>>) -> Result<Shell> {
         let (kind, rest) = spec.split_once(':').unwrap_or((spec, ""));
         let kind = kind.trim().to_ascii_lowercase();
-        if !["cylinder", "sphere", "saddle", "torus"].contains(&kind.as_str()) {
+        if !["cylinder", "sphere", "saddle", "torus", "surface"].contains(&kind.as_str()) {
             return Err(shell_error(
                 "spec",
                 "kind",
-                format!("unknown kind '{kind}' in '{spec}' (expected cylinder, sphere, saddle or torus)"),
+                format!(
+                    "unknown kind '{kind}' in '{spec}' (expected cylinder, sphere, saddle, torus or surface)"
+                ),
             ));
+        }
+        if kind != "surface" && mesh.is_some() {
+            return Err(shell_error(&kind, "mesh", "a mesh is the base of a surface shell only"));
         }
         let mut values: Vec<(String, String)> = Vec::new();
         for item in rest.split(',').map(str::trim).filter(|s| !s.is_empty()) {
@@ -178,6 +206,33 @@ impl FromStr for Shell {
                 sweep: degrees("sweep")?,
             },
             "saddle" => ShellKind::Saddle { a: required("a")?, b: required("b")? },
+            "surface" => {
+                let surface = match (get("file"), mesh) {
+                    (Some(_), Some(_)) => {
+                        return Err(shell_error(&kind, "file", "give file= or a mesh, not both"))
+                    }
+                    (Some(path), None) => Arc::new(UvSurface::from_obj(Path::new(path))?),
+                    (None, Some(mesh)) => mesh,
+                    (None, None) => {
+                        return Err(shell_error(
+                            &kind,
+                            "file",
+                            "missing: a surface needs file=PATH.obj (an OBJ with a UV map, `vt`) or a host's mesh",
+                        ))
+                    }
+                };
+                let closed = match get("closed") {
+                    None => [false, false],
+                    Some("x") => [true, false],
+                    Some("y") => [false, true],
+                    Some("xy") => [true, true],
+                    Some(v) => {
+                        return Err(shell_error(&kind, "closed", format!("'{v}': expected x, y or xy")))
+                    }
+                };
+                let thickness = number("thickness")?;
+                ShellKind::Surface { surface, thickness, closed }
+            }
             _ => ShellKind::Torus { major: required("R")?, minor: required("r")? },
         };
         let tolerance = number("tolerance")?;
@@ -227,6 +282,21 @@ impl fmt::Display for Shell {
             }
             ShellKind::Saddle { a, b } => write!(f, "saddle:a={a},b={b}")?,
             ShellKind::Torus { major, minor } => write!(f, "torus:R={major},r={minor}")?,
+            ShellKind::Surface { surface, thickness, closed } => {
+                match &surface.path {
+                    Some(p) => write!(f, "surface:file={}", p.display())?,
+                    None => write!(f, "surface:mesh={}", surface.name)?,
+                }
+                if let Some(t) = thickness {
+                    write!(f, ",thickness={t}")?;
+                }
+                match closed {
+                    [true, true] => write!(f, ",closed=xy")?,
+                    [true, false] => write!(f, ",closed=x")?,
+                    [false, true] => write!(f, ",closed=y")?,
+                    _ => {}
+                }
+            }
         }
         if let Some(t) = self.tolerance {
             write!(f, ",tolerance={t}")?;
@@ -259,6 +329,40 @@ pub struct ShellMap {
     sx: f64,
     sy: f64,
     oy: f64,
+    /// A host surface, indexed; and the scale of the flat `z` to its thickness.
+    surface: Option<Arc<SurfaceMap>>,
+    sz: f64,
+}
+
+/// Check that a surface closes across its UV rectangle along grid axis `a`: the two edges
+/// of the rectangle are one curve in space.
+fn check_surface_seam(s: &SurfaceMap, a: usize) -> Result<()> {
+    let mut worst = (0.0_f64, 0.0);
+    for k in 0..=16 {
+        let along = k as f64 / 16.0;
+        let (mut f0, mut f1) = (DVec2::splat(along), DVec2::splat(along));
+        f0[a] = 0.0;
+        f1[a] = 1.0;
+        let gap = (s.eval(s.uv_at(f0)).0 - s.eval(s.uv_at(f1)).0).length();
+        if gap > worst.0 {
+            worst = (gap, along);
+        }
+    }
+    if worst.0 > 1e-6 * s.diagonal {
+        let (edge, other) = if a == 0 { ('u', 'v') } else { ('v', 'u') };
+        return Err(shell_error(
+            "surface",
+            "closed",
+            format!(
+                "{}: the UV map's edges at both ends of {edge} are {:.4e} apart in space (at {other} = {:.3}                  of its range): the surface does not close across them along {}",
+                s.surface.name,
+                worst.0,
+                worst.1,
+                if a == 0 { 'x' } else { 'y' }
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// How many of `period`-wide domains fit `circumference` within [`MAX_SEAM_STRETCH`].
@@ -331,8 +435,10 @@ impl ShellMap {
                 ))
             }
         };
-        let (sx, sy, oy, invariant, closed, min_radius) = match shell.kind {
-            ShellKind::Cylinder { radius, angle, full, length } => {
+        let mut surface = None;
+        let mut thick = t;
+        let (sx, sy, oy, invariant, closed, min_radius) = match &shell.kind {
+            &ShellKind::Cylinder { radius, angle, full, length } => {
                 positive("radius", radius)?;
                 let sweep = if full { TAU } else { angle.unwrap_or(x / radius) };
                 if !full && sweep >= TAU - 1e-12 {
@@ -355,7 +461,7 @@ impl ShellMap {
                 positive("length", length)?;
                 (sweep / x, length / y, 0.0, [true, true], [full, false], radius)
             }
-            ShellKind::Sphere { radius, angle, top, sweep } => {
+            &ShellKind::Sphere { radius, angle, top, sweep } => {
                 positive("radius", radius)?;
                 arc("angle", angle, PI)?;
                 let top = top.unwrap_or(angle - y / radius);
@@ -403,7 +509,7 @@ impl ShellMap {
                 }
                 (sweep / x, -(angle - top) / y, angle, [true, false], [full, false], radius)
             }
-            ShellKind::Saddle { a, b } => {
+            &ShellKind::Saddle { a, b } => {
                 for (key, v) in [("a", a), ("b", b)] {
                     if v == 0.0 || !v.is_finite() {
                         return Err(shell_error(kind, key, format!("{v} must be a non-zero radius")));
@@ -411,7 +517,7 @@ impl ShellMap {
                 }
                 (1.0, 1.0, 0.0, [false, false], [false, false], a.abs().min(b.abs()))
             }
-            ShellKind::Torus { major, minor } => {
+            &ShellKind::Torus { major, minor } => {
                 positive("R", major)?;
                 positive("r", minor)?;
                 if minor >= major {
@@ -421,19 +527,34 @@ impl ShellMap {
                 check_seam(kind, "tube circle", 'y', grid[1], h, TAU * minor)?;
                 (TAU / x, TAU / y, 0.0, [true, false], [true, true], minor.min(major - minor))
             }
+            ShellKind::Surface { surface: mesh, thickness, closed } => {
+                if let Some(v) = *thickness {
+                    positive("thickness", v)?;
+                    thick = v;
+                }
+                let indexed = SurfaceMap::new(mesh.clone())?;
+                for a in (0..2).filter(|&a| closed[a]) {
+                    check_surface_seam(&indexed, a)?;
+                }
+                let r = indexed.min_radius;
+                surface = Some(Arc::new(indexed));
+                (1.0, 1.0, 0.0, [false, false], *closed, r)
+            }
         };
-        if 0.5 * t >= min_radius {
+        if 0.5 * thick >= min_radius {
+            let whose = if thick == t { "the assembly's thickness" } else { "the thickness" };
             return Err(shell_error(
                 kind,
                 "thickness",
                 format!(
-                    "the assembly's thickness {t} reaches twice the smallest radius of curvature {min_radius}: \
+                    "{whose} {thick} reaches twice the smallest radius of curvature {min_radius}: \
                      the offset surfaces would fold; a thickness below {} fits",
                     2.0 * min_radius
                 ),
             ));
         }
-        let tolerance = shell.tolerance.unwrap_or(1e-3 * min_radius);
+        let size = surface.as_ref().map_or(f64::INFINITY, |s| s.diagonal);
+        let tolerance = shell.tolerance.unwrap_or(1e-3 * min_radius.min(size));
         Ok(ShellMap {
             kind: shell.kind.clone(),
             extent,
@@ -445,6 +566,8 @@ impl ShellMap {
             sx,
             sy,
             oy,
+            surface,
+            sz: thick / t,
         })
     }
 
@@ -467,6 +590,17 @@ impl ShellMap {
                 let f = u * u / (2.0 * a) - v * v / (2.0 * b);
                 let n = DVec3::new(-u / a, v / b, 1.0).normalize();
                 DVec3::new(u, v, f) + zeta * n
+            }
+            ShellKind::Surface { .. } => {
+                let s = self.surface.as_ref().expect("a surface shell's map holds its surface");
+                let mut f = DVec2::new(p.x / self.extent.x, p.y / self.extent.y);
+                for a in 0..2 {
+                    if self.closed[a] {
+                        f[a] = f[a].rem_euclid(1.0);
+                    }
+                }
+                let (point, normal) = s.eval(s.uv_at(f));
+                point + zeta * self.sz * normal
             }
             ShellKind::Torus { major, minor } => {
                 let (su, cu) = (p.x * self.sx).sin_cos();

@@ -11,6 +11,7 @@
 
 mod map;
 mod refine;
+mod surface;
 
 use std::sync::OnceLock;
 
@@ -25,6 +26,7 @@ use crate::job::Control;
 use crate::tiles::scene::{plan_tiles, Placed, Scene};
 use crate::tiles::{Assembly, Instance, Neighbor, ShapeClasses, Tile, CONGRUENCE_TOLERANCE, MAX_TRIANGLES};
 pub use map::{Shell, ShellKind, ShellMap, MAX_SEAM_STRETCH};
+pub use surface::{UvSurface, MIN_UV_COVERAGE};
 
 use refine::{Inst, Refiner};
 
@@ -308,7 +310,9 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
     let mut uses: Vec<u64> = Vec::new();
     // Per placed tile and triangle: (pattern, offset of its first sorted corner, flipped).
     let mut placed_tris: Vec<Vec<(u32, [i32; 2], bool)>> = Vec::with_capacity(instances.len());
-    let budget = MAX_TRIANGLES as usize;
+    // Triangles of the mapped tiles so far: every class refines within what is left, so a
+    // refinement past the budget stops early (memory and time bounded by the budget).
+    let mut so_far: u64 = 0;
     let mut pieces: Vec<[Inst; 3]> = Vec::new();
     for (n, inst) in instances.iter().enumerate() {
         control.checkpoint(0.5 * n as f64 / instances.len() as f64)?;
@@ -322,8 +326,9 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
                 None => {
                     pieces.clear();
                     let canonical = [(key.0[0], [0, 0]), (key.0[1], key.1[0]), (key.0[2], key.1[1])];
+                    let budget = (MAX_TRIANGLES - so_far) as usize;
                     if !refiner.refine(canonical, &mut pieces, budget) {
-                        return Err(budget_error(shell, assembly.grid, pieces.len() as u64));
+                        return Err(budget_error(shell, assembly.grid, so_far + pieces.len() as u64));
                     }
                     let c = patterns.len() as u32;
                     patterns.push(pieces.clone());
@@ -333,6 +338,10 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
                 }
             };
             uses[class as usize] += 1;
+            so_far += patterns[class as usize].len() as u64;
+            if so_far > MAX_TRIANGLES {
+                return Err(budget_error(shell, assembly.grid, so_far));
+            }
             own.push((class, anchor, flipped));
         }
         placed_tris.push(own);

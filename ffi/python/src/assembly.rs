@@ -355,7 +355,12 @@ impl Assembly {
     /// surface: `spec` is `"KIND:key=value,..."` as the CLI's `--shell` (`"cylinder:radius=3,
     /// turn=full"`, `"sphere:radius=5,angle=60"`, `"saddle:a=4,b=4"`, `"torus:R=4,r=1.5"`), or
     /// the kind alone with the keys as keyword arguments (`shell("sphere", radius=5,
-    /// angle=60)`; angles in degrees). Raises ShellError naming the key at fault and what fits.
+    /// angle=60)`; angles in degrees). A host surface is `shell("surface", vertices=V,
+    /// triangles=F, uvs=UV, thickness=T, closed="x")`: points (n, 3), triangles (m, 3)
+    /// counter-clockwise seen from the side `z` points to, and their UV corners (3 m, 2), or
+    /// UV points (k, 2) with `uv_triangles=` (m, 3); `name=` names it in messages; or
+    /// `"surface:file=PATH.obj"` (an OBJ with a UV map). Raises ShellError naming the key at
+    /// fault and what fits.
     #[pyo3(signature = (spec, *, progress = None, cancel = None, threads = None, **keys))]
     fn shell<'py>(
         &self,
@@ -367,6 +372,10 @@ impl Assembly {
         keys: Option<Bound<'py, PyDict>>,
     ) -> PyResult<crate::shell::Shell> {
         let mut text = spec.to_string();
+        let mesh = match &keys {
+            Some(keys) if keys.contains("vertices")? => Some(surface_from_py(py, keys)?),
+            _ => None,
+        };
         if let Some(keys) = keys.filter(|k| !k.is_empty()) {
             let mut items = Vec::new();
             for (key, value) in keys.iter() {
@@ -377,7 +386,7 @@ impl Assembly {
             text.push(if text.contains(':') { ',' } else { ':' });
             text.push_str(&items.join(","));
         }
-        let shell: tessera_core::shell::Shell = text.parse().map_err(|e| error::to_py(py, e))?;
+        let shell = tessera_core::shell::Shell::parse_with(&text, mesh).map_err(|e| error::to_py(py, e))?;
         let options = Options::new(py, progress, cancel.as_ref(), threads)?;
         let core = self.core();
         let mapped =
@@ -827,4 +836,76 @@ impl TopologyEvent {
     fn __repr__(&self) -> String {
         format!("TopologyEvent(z={}, valence={}, sites={:?})", self.z, self.valence, self.sites)
     }
+}
+
+/// The host surface of `Assembly.shell("surface", vertices=, triangles=, uvs=[, uv_triangles=]
+/// [, name=])`; those keys are taken out of `keys`.
+fn surface_from_py(
+    py: Python<'_>,
+    keys: &Bound<'_, PyDict>,
+) -> PyResult<std::sync::Arc<tessera_core::shell::UvSurface>> {
+    use glam::DVec2;
+    use numpy::{AllowTypeChange, PyArrayLike2};
+    use tessera_core::shell::UvSurface;
+    let bad = |key: &str, reason: String| {
+        error::to_py(py, tessera_core::Error::Shell { kind: "surface".into(), key: key.into(), reason })
+    };
+    let take = |key: &str| -> PyResult<Option<Bound<'_, PyAny>>> {
+        let value = keys.get_item(key)?;
+        if value.is_some() {
+            keys.del_item(key)?;
+        }
+        Ok(value)
+    };
+    let floats = |key: &str, value: &Bound<'_, PyAny>, cols: usize| -> PyResult<Vec<f64>> {
+        let array: PyArrayLike2<'_, f64, AllowTypeChange> = value
+            .extract()
+            .map_err(|e| bad(key, format!("not an (n, {cols}) array of numbers: {}", e.value(py))))?;
+        let view = array.as_array();
+        if view.ncols() != cols {
+            return Err(bad(key, format!("has shape {:?}; expected (n, {cols})", view.shape())));
+        }
+        Ok(view.iter().copied().collect())
+    };
+    let indices = |key: &str, value: &Bound<'_, PyAny>| -> PyResult<Vec<[u32; 3]>> {
+        let array: PyArrayLike2<'_, i64, AllowTypeChange> = value
+            .extract()
+            .map_err(|e| bad(key, format!("not an (m, 3) array of indices: {}", e.value(py))))?;
+        let view = array.as_array();
+        if view.ncols() != 3 {
+            return Err(bad(key, format!("has shape {:?}; expected (m, 3)", view.shape())));
+        }
+        view.rows()
+            .into_iter()
+            .map(|r| {
+                let mut t = [0u32; 3];
+                for c in 0..3 {
+                    t[c] = u32::try_from(r[c])
+                        .map_err(|_| bad(key, format!("index {} is out of range", r[c])))?;
+                }
+                Ok(t)
+            })
+            .collect()
+    };
+    let required = |key: &str| -> PyResult<Bound<'_, PyAny>> {
+        take(key)?.ok_or_else(|| bad(key, "missing: a host surface needs vertices, triangles and uvs".into()))
+    };
+    let vertices = required("vertices")?;
+    let triangles = required("triangles")?;
+    let uvs = required("uvs")?;
+    let uv_triangles = take("uv_triangles")?;
+    let name: String = match take("name")? {
+        Some(n) => n.extract()?,
+        None => "mesh".into(),
+    };
+    let positions: Vec<DVec3> =
+        floats("vertices", &vertices, 3)?.chunks(3).map(|c| DVec3::new(c[0], c[1], c[2])).collect();
+    let triangles = indices("triangles", &triangles)?;
+    let uv_points: Vec<DVec2> = floats("uvs", &uvs, 2)?.chunks(2).map(|c| DVec2::new(c[0], c[1])).collect();
+    let surface = match uv_triangles {
+        Some(t) => UvSurface::new(positions, triangles, uv_points, indices("uv_triangles", &t)?, name),
+        None => UvSurface::from_corner_uvs(positions, triangles, &uv_points, name),
+    }
+    .map_err(|e| error::to_py(py, e))?;
+    Ok(std::sync::Arc::new(surface))
 }
