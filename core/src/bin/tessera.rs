@@ -210,7 +210,7 @@ impl ShellArgs {
                 let spec = spec.as_deref().unwrap_or("surface");
                 if !spec.trim().to_ascii_lowercase().starts_with("surface") {
                     return Err(Error::Input(format!(
-                        "--shell-surface maps onto a mesh: --shell {spec} names another surface (give                          --shell surface:KEY=VALUE,... for the keys, or leave --shell out)"
+                        "--shell-surface maps onto a mesh: --shell {spec} names another surface (give --shell surface:KEY=VALUE,... for the keys, or leave --shell out)"
                     )));
                 }
                 let mesh = tessera_core::shell::UvSurface::from_obj(path)?;

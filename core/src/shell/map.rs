@@ -354,7 +354,7 @@ fn check_surface_seam(s: &SurfaceMap, a: usize) -> Result<()> {
             "surface",
             "closed",
             format!(
-                "{}: the UV map's edges at both ends of {edge} are {:.4e} apart in space (at {other} = {:.3}                  of its range): the surface does not close across them along {}",
+                "{}: the UV map's edges at both ends of {edge} are {:.4e} apart in space (at {other} = {:.3} of its range): the surface does not close across them along {}",
                 s.surface.name,
                 worst.0,
                 worst.1,
@@ -609,6 +609,12 @@ impl ShellMap {
                 DVec3::new(rho * cu, rho * su, (minor + zeta) * sv)
             }
         }
+    }
+
+    /// The shell's thickness along the normal (the assembly's own, or a surface's
+    /// `thickness=`).
+    pub fn thickness(&self) -> f64 {
+        self.extent.z * self.sz
     }
 
     /// Per axis x, y: the period by which flat points are identified: the domain's period

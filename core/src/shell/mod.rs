@@ -265,7 +265,7 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
     // under curvature `k` has edges about sqrt(8 tol / k) long.
     let cells = (assembly.grid[0] * assembly.grid[1]) as f64;
     let area: f64 = assembly.tiles.iter().map(Tile::area).sum::<f64>() * cells;
-    let curvature = 1.0 / (map.min_radius - 0.5 * domain.z);
+    let curvature = 1.0 / (map.min_radius - 0.5 * map.thickness());
     let edge = (8.0 * map.tolerance / curvature).sqrt();
     let estimate = area / (0.433 * edge * edge) + assembly.triangle_count() as f64 * cells;
     if estimate > MAX_TRIANGLES as f64 {

@@ -5,9 +5,9 @@
 //! a point of it is found in its UV triangle and sent to the barycentric combination of that
 //! triangle's corners, its normal the same combination of the angle-weighted vertex normals
 //! (normalised). Where a tile reaches past the UV map (a periodic tiling is jagged at the
-//! grid's outline), the triangle of the nearest boundary edge is extended affinely (at a
-//! corner, the two boundary triangles' extensions blended by angle), so the map stays
-//! continuous. The map is a pure function of the flat point: both sides of an interface get
+//! grid's outline), the map continues from the nearest boundary point along the surface's
+//! Jacobian there (the boundary points' mean Jacobians, interpolated along the edges), so it
+//! stays continuous past straight edges and convex corners. The map is a pure function of the flat point: both sides of an interface get
 //! the same coordinates.
 
 use std::path::{Path, PathBuf};
@@ -267,7 +267,9 @@ pub(crate) struct SurfaceMap {
     /// Boundary edges of the UV map: (triangle, corner `e`: the edge runs from corner `e` to
     /// `e + 1`), and per UV point the boundary edges at it.
     boundary: Vec<(u32, u8)>,
-    at_point: HashMap<u32, Vec<u32>>,
+    /// Per UV point on the boundary: the mean of its triangles' Jacobians `(dS/du, dS/dv)`,
+    /// interpolated along the boundary edges for the extension.
+    jacobians: HashMap<u32, [DVec3; 2]>,
     /// Smallest radius of curvature, from the vertex normals along every edge.
     pub(crate) min_radius: f64,
     /// Diagonal of the surface's bounding box.
@@ -292,10 +294,6 @@ fn barycentric(p: DVec2, [a, b, c]: [DVec2; 3]) -> [f64; 3] {
     let s = (p - a).perp_dot(c - a) / d;
     let t = (b - a).perp_dot(p - a) / d;
     [1.0 - s - t, s, t]
-}
-
-fn angle(a: DVec2, b: DVec2) -> f64 {
-    a.perp_dot(b).abs().atan2(a.dot(b))
 }
 
 impl SurfaceMap {
@@ -435,12 +433,33 @@ impl SurfaceMap {
                 }
             }
         }
-        let mut at_point: HashMap<u32, Vec<u32>> = HashMap::default();
-        for (b, &(k, e)) in boundary.iter().enumerate() {
+        let mut jacobians: HashMap<u32, [DVec3; 2]> = HashMap::default();
+        for &(k, e) in &boundary {
             let t = s.uv_triangles[k as usize];
             for i in [t[e as usize], t[(e as usize + 1) % 3]] {
-                at_point.entry(i).or_default().push(b as u32);
+                jacobians.insert(i, [DVec3::ZERO; 2]);
             }
+        }
+        let mut counts: HashMap<u32, f64> = HashMap::default();
+        for &k in &live {
+            let [a, b, c] = uv_of(k);
+            let [p, q, r] = xyz_of(k);
+            let (e1, e2) = (b - a, c - a);
+            let det = e1.perp_dot(e2);
+            // [S_u S_v] [e1 e2] = [q - p, r - p].
+            let su = ((q - p) * e2.y - (r - p) * e1.y) / det;
+            let sv = ((r - p) * e1.x - (q - p) * e2.x) / det;
+            for &i in &s.uv_triangles[k] {
+                if let Some(j) = jacobians.get_mut(&i) {
+                    j[0] += su;
+                    j[1] += sv;
+                    *counts.entry(i).or_default() += 1.0;
+                }
+            }
+        }
+        for (i, j) in jacobians.iter_mut() {
+            let n = counts.get(i).copied().unwrap_or(1.0);
+            *j = [j[0] / n, j[1] / n];
         }
         // Point location grid: about two triangles per cell.
         let aspect = span.x / span.y;
@@ -471,7 +490,15 @@ impl SurfaceMap {
             items.extend_from_slice(l);
             starts.push(items.len() as u32);
         }
-        // Angle-weighted vertex normals.
+        // Angle-weighted vertex normals, accumulated over points at the same coordinates (a
+        // file that repeats a point along a seam or a hard edge gets one normal there).
+        let mut weld: HashMap<[u64; 3], usize> = HashMap::default();
+        let welded: Vec<usize> = s
+            .positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| *weld.entry(p.to_array().map(|c| (c + 0.0).to_bits())).or_insert(i))
+            .collect();
         let mut normals = vec![DVec3::ZERO; s.positions.len()];
         for t in &s.triangles {
             let p = t.map(|i| s.positions[i as usize]);
@@ -483,7 +510,7 @@ impl SurfaceMap {
             for c in 0..3 {
                 let (u, w) = (p[(c + 1) % 3] - p[c], p[(c + 2) % 3] - p[c]);
                 let a = u.cross(w).length().atan2(u.dot(w));
-                normals[t[c] as usize] += a * n;
+                normals[welded[t[c] as usize]] += a * n;
             }
         }
         let mut used = vec![false; s.positions.len()];
@@ -491,6 +518,9 @@ impl SurfaceMap {
             for &i in t {
                 used[i as usize] = true;
             }
+        }
+        for i in 0..normals.len() {
+            normals[i] = normals[welded[i]];
         }
         for (i, n) in normals.iter_mut().enumerate() {
             if !used[i] {
@@ -530,7 +560,7 @@ impl SurfaceMap {
             starts,
             items,
             boundary,
-            at_point,
+            jacobians,
             min_radius,
             diagonal,
         };
@@ -607,65 +637,42 @@ impl SurfaceMap {
         (point, normal.normalize())
     }
 
-    /// The extension past the UV map at `p`: the affine extension of the triangle of the
-    /// nearest boundary edge, blended with its neighbour's at a corner; the normal of the
-    /// nearest boundary point.
+    /// The extension past the UV map at `p`: from the nearest boundary point `q`, its point
+    /// plus the Jacobian there (the boundary points' mean Jacobians, interpolated along the
+    /// edge) applied to `p - q`; the normal of `q`. Continuous wherever the nearest boundary
+    /// point moves continuously (everywhere but off a reflex corner of the UV map).
     fn extend(&self, p: DVec2) -> (DVec3, DVec3) {
         let s = &*self.surface;
-        let edge = |b: usize| {
-            let (k, e) = self.boundary[b];
-            let t = s.uv_triangles[k as usize];
-            (k as usize, e as usize, t[e as usize], t[(e as usize + 1) % 3])
-        };
         let mut nearest: Option<(f64, usize, f64)> = None;
-        for b in 0..self.boundary.len() {
-            let (_, _, i, j) = edge(b);
-            let (a, c) = (s.uvs[i as usize], s.uvs[j as usize]);
+        for (b, &(k, e)) in self.boundary.iter().enumerate() {
+            let t = s.uv_triangles[k as usize];
+            let (a, c) = (s.uvs[t[e as usize] as usize], s.uvs[t[(e as usize + 1) % 3] as usize]);
             let d = c - a;
-            let t = ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0);
-            let dist = (a + t * d - p).length_squared();
+            let f = ((p - a).dot(d) / d.length_squared()).clamp(0.0, 1.0);
+            let dist = (a + f * d - p).length_squared();
             if nearest.is_none_or(|(n, _, _)| dist < n) {
-                nearest = Some((dist, b, t));
+                nearest = Some((dist, b, f));
             }
         }
-        let Some((_, b, t)) = nearest else {
+        let Some((_, b, f)) = nearest else {
             // No boundary (a UV map closed on itself): the nearest triangle's extension.
             let k = self.candidates(p)[0] as usize;
             let w = barycentric(p, self.uv(k));
             return self.combine(k, w);
         };
-        let (k, e, i, j) = edge(b);
-        let extended = |k: usize| self.combine(k, barycentric(p, self.uv(k))).0;
-        let at_edge = |k: usize, e: usize, t: f64| {
-            let mut w = [0.0; 3];
-            w[e] = 1.0 - t;
-            w[(e + 1) % 3] = t;
-            self.combine(k, w).1
-        };
-        if t > 0.0 && t < 1.0 {
-            return (extended(k), at_edge(k, e, t));
-        }
-        let corner = if t <= 0.0 { i } else { j };
-        let normal = at_edge(k, e, t);
-        let other =
-            self.at_point.get(&corner).and_then(|list| list.iter().map(|&o| o as usize).find(|&o| o != b));
-        let Some(o) = other else { return (extended(k), normal) };
-        let (ko, _, _, _) = edge(o);
-        // Outward normals of the two boundary edges (away from their triangles).
-        let outward = |b: usize| {
-            let (k, e, i, j) = edge(b);
-            let (a, c) = (s.uvs[i as usize], s.uvs[j as usize]);
-            let third = self.uv(k)[(e + 2) % 3];
-            let n = DVec2::new(c.y - a.y, a.x - c.x);
-            if n.dot(third - a) > 0.0 {
-                -n
-            } else {
-                n
-            }
-        };
-        let d = p - s.uvs[corner as usize];
-        let (a1, a2) = (angle(d, outward(b)), angle(d, outward(o)));
-        let w = if a1 + a2 > 0.0 { a2 / (a1 + a2) } else { 0.5 };
-        (w * extended(k) + (1.0 - w) * extended(ko), normal)
+        let (k, e) = self.boundary[b];
+        let (k, e) = (k as usize, e as usize);
+        let t = s.uv_triangles[k];
+        let (i, j) = (t[e], t[(e + 1) % 3]);
+        let mut w = [0.0; 3];
+        w[e] = 1.0 - f;
+        w[(e + 1) % 3] = f;
+        let (point, normal) = self.combine(k, w);
+        let q = (1.0 - f) * s.uvs[i as usize] + f * s.uvs[j as usize];
+        let (ji, jj) = (self.jacobians[&i], self.jacobians[&j]);
+        let d = p - q;
+        let su = (1.0 - f) * ji[0] + f * jj[0];
+        let sv = (1.0 - f) * ji[1] + f * jj[1];
+        (point + d.x * su + d.y * sv, normal)
     }
 }

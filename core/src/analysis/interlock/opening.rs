@@ -77,8 +77,12 @@ pub(super) fn opening_lp(rows: &[Row], n: usize) -> Result<(Vec<f64>, f64)> {
         // the gap closes; once the complementarity has stalled at the rounding level of the
         // objective (a large opening has a large objective), that residual is accepted.
         let z_size = entry * z.iter().map(|v| v.abs()).sum::<f64>();
+        // The rounding-level residual proves nothing about optimality, so it is accepted only
+        // when the twist itself opens the assembly (a feasible twist that opens is a
+        // certificate on its own); a verdict of "interlocked" keeps the strict tests.
+        let opens = times(rows, &x).iter().fold(0.0_f64, |a, &v| a.max(v)) > 1e3 * super::OPENING_TOLERANCE;
         let stalled = mu <= IPM_STALLED * (1.0 + primal.abs())
-            && (rd <= IPM_DUAL_FLOOR * (1.0 + q_norm) || rd <= IPM_DUAL_ROUNDING * z_size);
+            && (rd <= IPM_DUAL_FLOOR * (1.0 + q_norm) || (opens && rd <= IPM_DUAL_ROUNDING * z_size));
         if gap_closed && (rd <= IPM_TOLERANCE * (1.0 + q_norm) || stalled) {
             converged = true;
             break;
