@@ -307,7 +307,6 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
     // orientation of its sorted corners, corners relative to the first.
     let mut patterns: Vec<Vec<[Inst; 3]>> = Vec::new();
     let mut class_of: HashMap<TriKey, u32> = HashMap::default();
-    let mut uses: Vec<u64> = Vec::new();
     // Per placed tile and triangle: (pattern, offset of its first sorted corner, flipped).
     let mut placed_tris: Vec<Vec<(u32, [i32; 2], bool)>> = Vec::with_capacity(instances.len());
     // Triangles of the mapped tiles so far: every class refines within what is left, so a
@@ -332,12 +331,10 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
                     }
                     let c = patterns.len() as u32;
                     patterns.push(pieces.clone());
-                    uses.push(0);
                     class_of.insert(key, c);
                     c
                 }
             };
-            uses[class as usize] += 1;
             so_far += patterns[class as usize].len() as u64;
             if so_far > MAX_TRIANGLES {
                 return Err(budget_error(shell, assembly.grid, so_far));
@@ -345,10 +342,6 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
             own.push((class, anchor, flipped));
         }
         placed_tris.push(own);
-    }
-    let total: u64 = patterns.iter().zip(&uses).map(|(p, &u)| p.len() as u64 * u).sum();
-    if total > MAX_TRIANGLES {
-        return Err(budget_error(shell, assembly.grid, total));
     }
     // Phase 2 (per tile, in parallel): instantiate the patterns. A mapped point is a pure
     // function of its placed identity (a closed seam wraps its periods), so every tile holding
