@@ -381,6 +381,31 @@ fn a_surface_closed_across_its_seam_joins_the_grid_to_itself() {
     }
 }
 
+/// A faceted spherical band (a UV sphere's rings between polar angles 22.5 and 67.5
+/// degrees, 32 segments, as Blender's primitive makes it): creases in both directions. The
+/// refinement used to run away on it (a zero-area sliver of pa2d's flat mesh, and needles
+/// grown on long unmarked edges, bisected for ever until the 5e7-triangle budget).
+#[test]
+fn a_faceted_sphere_band_refines_to_a_bounded_mesh_and_the_spheres_volume() {
+    let (radius, t1, t2) = (4.0, 22.5f64.to_radians(), 67.5f64.to_radians());
+    let surface = grid_surface(32, 4, DVec2::ZERO, DVec2::ONE, 0.0, true, |uv| {
+        let (phi, th) = (TAU * uv.x, t2 + uv.y * (t1 - t2));
+        radius * DVec3::new(th.sin() * phi.cos(), th.sin() * phi.sin(), th.cos())
+    });
+    let a = flat("pa2d", [8, 2]);
+    let thickness = 0.25;
+    let s = on_surface(&a, &format!("surface:closed=x,thickness={thickness}"), &surface).expect("band");
+    let triangles = s.triangle_count();
+    assert!(triangles < 2_000_000, "{triangles} triangles for 64 tiles");
+    assert!(assert_solid_and_conforming(&s) > 0, "faces are matched across the seam");
+    let (outer, inner) = (radius + 0.5 * thickness, radius - 0.5 * thickness);
+    let exact = TAU / 3.0 * (outer.powi(3) - inner.powi(3)) * (t1.cos() - t2.cos());
+    let v = s.volume();
+    // The facets (chords of 11.25-degree arcs both ways) lose under 1.5 % of the area.
+    assert!((v - exact).abs() < 0.015 * exact, "band volume {v} vs the sphere's {exact}");
+    eprintln!("sphere band: {triangles} triangles, volume {v:.6} (sphere {exact:.6})");
+}
+
 #[test]
 fn a_vault_on_a_faceted_surface_interlocks_as_on_the_analytic_cylinder() {
     let a = flat("pa2d", [6, 3]);

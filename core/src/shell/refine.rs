@@ -9,6 +9,15 @@
 //! is refined by bisecting its longest marked edge to the opposite corner until no edge is
 //! marked, choices again made on canonical data, so the two sides of an interface get the
 //! same triangles and the tiles of a repeating row get congruent meshes, by construction.
+//!
+//! Bisecting the longest *marked* edge need not end: where the map has creases (a faceted
+//! host surface), a sub-edge can be marked while the edge holding it is not, and a triangle
+//! with a long unmarked edge then bisects its short edges for ever, each child a thinner
+//! needle on the same long edge (a zero-area sliver of the flat mesh does so from the
+//! start). A triangle that thin (area under [`NEEDLE`] times its longest edge squared) is
+//! finished instead: its edges are cut at the points their classes split into (the same
+//! recursion every other tile holding them runs, so conforming), and the polygon is fanned
+//! from its centroid.
 
 use rustc_hash::FxHashMap as HashMap;
 
@@ -26,6 +35,11 @@ const MIN_EDGE: f64 = 1e-9;
 /// error inside a triangle is at most 4/3 of its edges' largest midpoint error for a
 /// quadratic map, so edges are held to half the tolerance.
 const EDGE_SHARE: f64 = 0.5;
+
+/// Flat triangles with less area than this times their longest edge squared are finished
+/// by a fan instead of bisected (healthy bisection keeps its triangles' angles bounded
+/// below, so it never gets this thin).
+const NEEDLE: f64 = 1e-4;
 
 type EdgeKey = (u32, u32, [i32; 2]);
 
@@ -108,6 +122,64 @@ impl<'a> Refiner<'a> {
         (id, offset)
     }
 
+    /// The points edge `a b` is cut at, from `a` towards `b` (ends excluded): its class's
+    /// midpoint and, recursively, its halves' points, while the classes are split.
+    fn edge_points(&mut self, a: Inst, b: Inst, out: &mut Vec<Inst>, budget: usize) -> bool {
+        // Depth bounded: every level halves the edge, and edges under `min_edge` are whole.
+        if out.len() > budget {
+            return false;
+        }
+        let (key, _) = Self::key(a, b);
+        if !self.needs_split(key) {
+            return true;
+        }
+        let m = self.midpoint(a, b);
+        if !self.edge_points(a, m, out, budget) {
+            return false;
+        }
+        out.push(m);
+        self.edge_points(m, b, out, budget)
+    }
+
+    /// Finish a needle `t`: its boundary with every point its edges are cut at, fanned from
+    /// a new point at its centroid (or kept as it is when no edge is cut).
+    fn fan(&mut self, t: [Inst; 3], out: &mut Vec<[Inst; 3]>, budget: usize) -> bool {
+        let mut ring: Vec<Inst> = Vec::new();
+        for e in 0..3 {
+            ring.push(t[e]);
+            if !self.edge_points(t[e], t[(e + 1) % 3], &mut ring, budget) {
+                return false;
+            }
+        }
+        if ring.len() == 3 {
+            out.push(t);
+            return true;
+        }
+        // The centroid belongs to this triangle class only: no other tile holds it, so it
+        // needs no canonical weld; it sits at the flat centroid.
+        let centroid = (self.position(t[0]) + self.position(t[1]) + self.position(t[2])) / 3.0;
+        let offset = t[0].1;
+        let shift = DVec3::new(offset[0] as f64 * self.period.x, offset[1] as f64 * self.period.y, 0.0);
+        let id = self.coords.len() as u32;
+        self.coords.push(centroid - shift);
+        let c = (id, offset);
+        for i in 0..ring.len() {
+            out.push([ring[i], ring[(i + 1) % ring.len()], c]);
+        }
+        out.len() <= budget
+    }
+
+    /// Whether flat triangle `t` is a needle ([`NEEDLE`]).
+    fn is_needle(&self, t: [Inst; 3]) -> bool {
+        let p = t.map(|i| self.position(i));
+        let longest = (p[1] - p[0])
+            .length_squared()
+            .max((p[2] - p[1]).length_squared())
+            .max((p[0] - p[2]).length_squared());
+        let area = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length();
+        area <= NEEDLE * longest
+    }
+
     /// Refine triangle `t` (counter-clockwise from outside) into `out`, in the same
     /// orientation. Stops early (returning `false`) once `out` holds more than `budget`.
     pub(crate) fn refine(&mut self, t: [Inst; 3], out: &mut Vec<[Inst; 3]>, budget: usize) -> bool {
@@ -115,6 +187,12 @@ impl<'a> Refiner<'a> {
         while let Some(t) = stack.pop() {
             if out.len() > budget {
                 return false;
+            }
+            if self.is_needle(t) {
+                if !self.fan(t, out, budget) {
+                    return false;
+                }
+                continue;
             }
             let mut best: Option<(usize, f64, EdgeKey)> = None;
             for e in 0..3 {
