@@ -373,6 +373,20 @@ fn a_surface_closed_across_its_seam_joins_the_grid_to_itself() {
     // Open, the same surface leaves a gap at the seam: nothing is matched across it.
     let open = on_surface(&a, "surface", &surface).expect("open surface");
     assert_eq!(assert_solid_and_conforming(&open), 0);
+    // The tube written with its seam points twice, from both sides (sin(-pi) and sin(pi):
+    // 2.4e-16 apart, not bit-equal): one normal on the seam all the same. (With a normal per
+    // side, the map jumped by half a facet's turn there and the refinement ran to the
+    // triangle budget.)
+    let twice = faceted_cylinder(radius, TAU, length, n, 4, false);
+    let joined = on_surface(&a, "surface:closed=x", &twice).expect("seam written twice");
+    assert!(assert_solid_and_conforming(&joined) > 0);
+    assert!(
+        (joined.volume() - v).abs() < 1e-9 * v && joined.triangle_count() == s.triangle_count(),
+        "seam written twice: volume {} and {} triangles vs {v} and {}",
+        joined.volume(),
+        joined.triangle_count(),
+        s.triangle_count()
+    );
     // Same input, same output.
     let again = on_surface(&a, "surface:closed=x", &surface).expect("again");
     for (p, q) in s.tiles.iter().zip(&again.tiles) {

@@ -490,15 +490,11 @@ impl SurfaceMap {
             items.extend_from_slice(l);
             starts.push(items.len() as u32);
         }
-        // Angle-weighted vertex normals, accumulated over points at the same coordinates (a
-        // file that repeats a point along a seam or a hard edge gets one normal there).
-        let mut weld: HashMap<[u64; 3], usize> = HashMap::default();
-        let welded: Vec<usize> = s
-            .positions
-            .iter()
-            .enumerate()
-            .map(|(i, p)| *weld.entry(p.to_array().map(|c| (c + 0.0).to_bits())).or_insert(i))
-            .collect();
+        // Angle-weighted vertex normals, accumulated over points at the same place (a file
+        // that repeats a point along a seam or a hard edge gets one normal there): within
+        // WELD_POINTS of the diagonal, as a seam written from its two sides is rarely
+        // bit-equal (sin 2 pi is -2.4e-16, not 0; float32 sources round at 1e-7).
+        let welded = weld_points(&s.positions, WELD_POINTS * diagonal);
         let mut normals = vec![DVec3::ZERO; s.positions.len()];
         for t in &s.triangles {
             let p = t.map(|i| s.positions[i as usize]);
@@ -675,4 +671,40 @@ impl SurfaceMap {
         let sv = (1.0 - f) * ji[1] + f * jj[1];
         (point + d.x * su + d.y * sv, normal)
     }
+}
+
+/// Points closer than this (relative to the surface's diagonal) are one point for the
+/// normals.
+const WELD_POINTS: f64 = 1e-7;
+
+/// Per point, the first point (in index order) within `eps` of it or of a point welded to
+/// it before: a hash of `eps` cells, every neighbouring cell searched. Deterministic.
+fn weld_points(points: &[DVec3], eps: f64) -> Vec<usize> {
+    if !(eps > 0.0) {
+        return (0..points.len()).collect();
+    }
+    let cell = |p: DVec3| (p / eps).floor().to_array().map(|c| c as i64);
+    let mut cells: HashMap<[i64; 3], Vec<usize>> = HashMap::default();
+    let mut out = Vec::with_capacity(points.len());
+    for (i, &p) in points.iter().enumerate() {
+        let c = cell(p);
+        let mut found = None;
+        'search: for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(list) = cells.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
+                        for &j in list {
+                            if (points[j] - p).length() <= eps {
+                                found = Some(out[j]);
+                                break 'search;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        out.push(found.unwrap_or(i));
+        cells.entry(c).or_default().push(i);
+    }
+    out
 }
