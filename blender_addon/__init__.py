@@ -9,12 +9,13 @@ properties to one kernel call and the result to linked-duplicate objects.
 Modules: `properties` (what is stored on objects), `assembly` (build in memory, then into
 the scene), `transfer` (numpy arrays into meshes), `curves` (curve objects as control
 curves), `interlock`, `equilibrium`, `stress` and `explore` (the analyses and studies),
-`operators`, `ui` (menus and panels).
+`surface` (a mesh as a shell's base surface, regenerated when it changes), `operators`, `ui`
+(menus and panels).
 """
 
 from __future__ import annotations
 
-from . import operators, properties, ui
+from . import operators, properties, surface, ui
 
 
 def register() -> None:
@@ -24,11 +25,13 @@ def register() -> None:
     for cls in operators.classes:
         bpy.utils.register_class(cls)
     ui.register()
+    surface.register()
 
 
 def unregister() -> None:
     import bpy
 
+    surface.unregister()
     ui.unregister()
     for cls in reversed(operators.classes):
         bpy.utils.unregister_class(cls)

@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 from mathutils import Matrix
 
-from . import scene, transfer
+from . import scene, surface, transfer
 from .scene import decimal_value
 
 # The material every tile mesh uses: base colour from the object's colour (Object Info).
@@ -120,7 +120,13 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
             raise tessera.InputError(
                 "a shell's tiles are not shrunk for printing yet: set Clearance to 0 (see docs/shells.md)"
             )
-        shell = assembly.shell(spec, progress=progress)
+        keys: dict[str, Any] = {}
+        if props.shell_kind == "SURFACE":
+            try:
+                keys = surface.surface_arrays(props)
+            except surface.SurfaceInputError as e:
+                raise tessera.InputError(str(e)) from None
+        shell = assembly.shell(spec, progress=progress, **keys)
     kernel_done = time.perf_counter()
     report = assembly.report()
     if shell is not None:
@@ -347,13 +353,25 @@ def recipe_key(props: Any) -> str:
             props.layers,
             props.hermite,
             props.shell_spec(),
+            surface.fingerprint(props) if props.shell_kind == "SURFACE" else None,
         ],
         sort_keys=True,
     )
 
 
+# The recipe key of each assembly's last build attempt, successful or not.
+_attempted: dict[int, str] = {}
+
+
 def _remember(root: bpy.types.Object, plan: Plan) -> None:
-    _plans[root.session_uid] = (recipe_key(root.tessera), plan)
+    key = recipe_key(root.tessera)
+    _plans[root.session_uid] = (key, plan)
+    _attempted[root.session_uid] = key
+
+
+def is_current(root: bpy.types.Object) -> bool:
+    """Whether the last build (or failed attempt) of `root` was of its present recipe."""
+    return _attempted.get(root.session_uid) == recipe_key(root.tessera)
 
 
 def current_plan(root: bpy.types.Object, progress: Progress | None = None) -> Plan:
@@ -376,6 +394,7 @@ def rebuild(root: bpy.types.Object) -> BaseException | None:
     the message goes to `root.tessera.error` and the error is returned; None on success."""
     import tessera
 
+    _attempted[root.session_uid] = recipe_key(root.tessera)
     try:
         with scene.ProgressBar() as progress:
             plan = build_plan(root.tessera, progress)
@@ -391,6 +410,11 @@ def rebuild(root: bpy.types.Object) -> BaseException | None:
 
 
 _rebuilding = False
+
+
+def is_rebuilding() -> bool:
+    """Whether a build of the add-on is under way (its property writes fire no rebuilds)."""
+    return _rebuilding
 
 
 def regenerate_from_property(ob: bpy.types.Object) -> None:
@@ -446,8 +470,10 @@ def create(
     context: bpy.types.Context,
     name: str,
     setup: Callable[[Any], None],
+    at_origin: bool = False,
 ) -> bpy.types.Object:
-    """A new assembly at the 3D cursor: `setup(props)` fills the recipe on a scratch
+    """A new assembly at the 3D cursor (at the world origin with `at_origin`, where a
+    Surface shell's coordinates are read from): `setup(props)` fills the recipe on a scratch
     property group first, the build runs in memory, and only a successful build creates the
     collection, the assembly object and its tiles. Raises the build's error otherwise."""
     global _rebuilding
@@ -469,7 +495,8 @@ def create(
     context.scene.collection.children.link(collection)
     collection.objects.link(root)
     root.name = collection.name
-    root.location = context.scene.cursor.location
+    if not at_origin:
+        root.location = context.scene.cursor.location
     w, h, _ = plan.assembly.domain
     root.empty_display_type = "PLAIN_AXES"
     root.empty_display_size = 0.25 * min(w, h)

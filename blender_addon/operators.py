@@ -1,4 +1,4 @@
-"""Operators: add a preset or curve assembly, update from curves, rebuild, export."""
+"""Operators: add a preset, curve or surface assembly, update from curves, rebuild, export."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import os
 from typing import Any
 
 import bpy
-from bpy.props import EnumProperty, FloatProperty, StringProperty
+from bpy.props import EnumProperty, FloatProperty, IntVectorProperty, StringProperty
 from bpy.types import Operator
 from bpy_extras.io_utils import ExportHelper
 
@@ -140,6 +140,71 @@ curves); the domain is the active empty or mesh (its bounds)"""
         context.window_manager.tessera_error = ""
         placed = root.tessera.report.instances
         self.report({"INFO"}, f"{root.name}: {placed} tiles from {len(objects)} curves")
+        return {"FINISHED"}
+
+
+# Enum items of the kernel's presets; Blender needs the strings kept alive by Python.
+_preset_items: list[tuple[str, str, str]] = []
+
+
+def _presets(self: Any, context: bpy.types.Context | None) -> list[tuple[str, str, str]]:
+    import tessera
+
+    if not _preset_items:
+        for spec in tessera.presets():
+            _preset_items.append((spec.name, spec.name.replace("-", " ").title(), spec.description))
+    return _preset_items
+
+
+class TESSERA_OT_tile_surface(Operator):
+    """Tile the active mesh's surface: a preset's flat grid laid onto its active UV map, z \
+along the normal; editing or moving the mesh regenerates the tiles"""
+
+    bl_idname = "object.tessera_tile_surface"
+    bl_label = "Tile Surface"
+    bl_options = {"REGISTER", "UNDO"}
+
+    preset: EnumProperty(name="Preset", items=_presets)  # type: ignore[valid-type]
+    grid: IntVectorProperty(  # type: ignore[valid-type]
+        name="Grid", description="Domains along the UV map's u and v", size=2, default=(8, 4), min=1, soft_max=64
+    )
+    thickness: FloatProperty(  # type: ignore[valid-type]
+        name="Thickness", description="Thickness along the normal (0: the tiles' own thickness)",
+        default=0.0, min=0.0, subtype="DISTANCE",
+    )
+    closed: EnumProperty(  # type: ignore[valid-type]
+        name="Joined", description="UV edges that are one seam on the surface",
+        items=[("NONE", "Open", ""), ("X", "U", ""), ("Y", "V", ""), ("XY", "U and V", "")], default="NONE",
+    )
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        ob = context.active_object
+        return ob is not None and ob.type == "MESH" and ob.tessera.role == "NONE"
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        import tessera
+
+        base = context.active_object
+        if base is None or base.type != "MESH" or base.tessera.role != "NONE":
+            return _fail(self, context, "Tile Surface needs an active mesh object (not a Tessera tile)")
+
+        def setup(props: Any) -> None:
+            props.source = "PRESET"
+            props.preset = self.preset
+            props.grid = tuple(self.grid)
+            props.shell_surface = base
+            props.shell_thickness = self.thickness
+            props.shell_closed = self.closed
+            props.shell_kind = "SURFACE"
+
+        try:
+            root = assembly.create(context, f"{base.name} tiles", setup, at_origin=True)
+        except tessera.TesseraError as e:
+            return _fail(self, context, scene.error_text(e))
+        context.window_manager.tessera_error = ""
+        report = root.tessera.report
+        self.report({"INFO"}, f"{root.name}: {report.instances} tiles on '{base.name}'")
         return {"FINISHED"}
 
 
@@ -704,6 +769,7 @@ class TESSERA_OT_explore_apply(Operator):
 classes = (
     TESSERA_OT_add_preset,
     TESSERA_OT_add_from_curves,
+    TESSERA_OT_tile_surface,
     TESSERA_OT_update_from_curves,
     TESSERA_OT_rebuild,
     TESSERA_OT_export,

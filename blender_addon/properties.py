@@ -54,6 +54,11 @@ def _on_recipe_change(self: PropertyGroup, context: bpy.types.Context) -> None:
         assembly.regenerate_from_property(owner)
 
 
+def _is_mesh(self: PropertyGroup, ob: bpy.types.Object) -> bool:
+    """Poll of the Surface pointer: meshes that are not Tessera's own objects."""
+    return ob.type == "MESH" and ob.tessera.role == "NONE"
+
+
 def _on_colour_change(self: PropertyGroup, context: bpy.types.Context) -> None:
 
     owner = self.id_data
@@ -601,6 +606,8 @@ class TesseraObject(PropertyGroup):
             ("SPHERE", "Dome", "A spherical band about the z axis from the rim up to an oculus"),
             ("SADDLE", "Saddle", "A hyperbolic paraboloid over the grid"),
             ("TORUS", "Torus", "A torus about the z axis, closed in both directions"),
+            ("SURFACE", "Surface", "The surface of a mesh object through its active UV map: the grid spans the "
+             "UV map's bounds (Tile Surface)"),
         ],
         default="NONE",
         update=_on_recipe_change,
@@ -644,6 +651,26 @@ class TesseraObject(PropertyGroup):
     shell_minor: FloatProperty(  # type: ignore[valid-type]
         name="r", description="Radius of the torus's tube", default=1.5, min=1e-6,
         subtype="DISTANCE", update=_on_recipe_change,
+    )
+    shell_surface: PointerProperty(  # type: ignore[valid-type]
+        type=bpy.types.Object, name="Surface", description="The mesh whose surface the tiles follow (its active "
+        "UV map places the grid; editing or moving it regenerates the tiles)",
+        poll=_is_mesh, update=_on_recipe_change,
+    )
+    shell_thickness: FloatProperty(  # type: ignore[valid-type]
+        name="Thickness", description="Thickness of the shell along the surface's normal (0: the tiles' own "
+        "thickness)", default=0.0, min=0.0, subtype="DISTANCE", update=_on_recipe_change,
+    )
+    shell_closed: EnumProperty(  # type: ignore[valid-type]
+        name="Joined", description="Edges of the UV map that are one seam on the surface: the tiles join across it "
+        "(a tube or a torus; the grid then wraps)",
+        items=[
+            ("NONE", "Open", "The surface has a free edge all around"),
+            ("X", "U", "The UV map's left and right edges are one seam (a tube around u)"),
+            ("Y", "V", "The UV map's bottom and top edges are one seam"),
+            ("XY", "U and V", "Both pairs of edges are seams (a torus)"),
+        ],
+        default="NONE", update=_on_recipe_change,
     )
     shell_tolerance: FloatProperty(  # type: ignore[valid-type]
         name="Shell Tolerance",
@@ -707,8 +734,13 @@ class TesseraObject(PropertyGroup):
                 keys.append(f"top={deg(self.shell_top)!r}")
         elif kind == "SADDLE":
             keys += [f"a={decimal_value(self.shell_a)!r}", f"b={decimal_value(self.shell_b)!r}"]
-        else:
+        elif kind == "TORUS":
             keys += [f"R={decimal_value(self.shell_major)!r}", f"r={decimal_value(self.shell_minor)!r}"]
+        else:  # SURFACE: the mesh itself is passed with the spec (surface.surface_arrays)
+            if self.shell_thickness > 0.0:
+                keys.append(f"thickness={decimal_value(self.shell_thickness)!r}")
+            if self.shell_closed != "NONE":
+                keys.append(f"closed={self.shell_closed.lower()}")
         if self.shell_tolerance > 0.0:
             keys.append(f"tolerance={decimal_value(self.shell_tolerance)!r}")
         return f"{kind.lower()}:{','.join(keys)}"

@@ -36,6 +36,7 @@ class TESSERA_MT_add(Menu):
             op.preset = spec.name
         layout.separator()
         layout.operator("object.tessera_add_from_curves", text="From Selected Curves", icon="CURVE_BEZCURVE")
+        layout.operator("object.tessera_tile_surface", text="Tile Active Surface", icon="SURFACE_NSURFACE")
 
 
 def draw_add_menu(self: Menu, context: bpy.types.Context) -> None:
@@ -73,6 +74,10 @@ def _draw_shell(layout: bpy.types.UILayout, props: Any) -> None:
     elif kind == "TORUS":
         col.prop(props, "shell_major")
         col.prop(props, "shell_minor")
+    elif kind == "SURFACE":
+        col.prop(props, "shell_surface")
+        col.prop(props, "shell_thickness")
+        col.prop(props, "shell_closed")
     if kind != "NONE":
         col.prop(props, "shell_tolerance")
 
@@ -92,6 +97,7 @@ class VIEW3D_PT_tessera(_SidebarPanel, Panel):
             col.label(text="No Tessera assembly is active.")
             col.menu(TESSERA_MT_add.bl_idname, text="Add Assembly", icon="ADD")
             col.operator("object.tessera_add_from_curves", icon="CURVE_BEZCURVE")
+            col.operator("object.tessera_tile_surface", icon="SURFACE_NSURFACE")
             message = context.window_manager.tessera_error
             if message:
                 box = layout.box()
