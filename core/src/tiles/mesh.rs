@@ -134,7 +134,9 @@ pub fn signed_volume(vertices: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
 }
 
 fn check_mesh(vertex_count: usize, vertices: &[DVec3], triangles: &[[u32; 3]]) -> MeshCheck {
-    let mut directed: HashMap<(u32, u32), u32> = HashMap::default();
+    // Sized up front: growing the tables dominated the check of large (refined) tiles.
+    let edges = 3 * triangles.len();
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity_and_hasher(edges, Default::default());
     let mut degenerate = false;
     for t in triangles {
         if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
@@ -151,8 +153,9 @@ fn check_mesh(vertex_count: usize, vertices: &[DVec3], triangles: &[[u32; 3]]) -
     // Vertex links: around each vertex the triangles must form a single cycle.
     let mut manifold = closed;
     if closed {
-        let mut next: HashMap<(u32, u32), u32> = HashMap::default();
-        let mut fan: HashMap<u32, (u32, usize)> = HashMap::default();
+        let mut next: HashMap<(u32, u32), u32> = HashMap::with_capacity_and_hasher(edges, Default::default());
+        let mut fan: HashMap<u32, (u32, usize)> =
+            HashMap::with_capacity_and_hasher(vertex_count, Default::default());
         for t in triangles {
             for k in 0..3 {
                 let (v, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
