@@ -16,8 +16,8 @@
 //! needle on the same long edge (a zero-area sliver of the flat mesh does so from the
 //! start). A triangle that thin (area under [`NEEDLE`] times its longest edge squared) is
 //! finished instead: its edges are cut at the points their classes split into (the same
-//! recursion every other tile holding them runs, so conforming), and its long edge is zipped
-//! to its two short ones by rungs across the needle (no new points, no long chords).
+//! recursion every other tile holding them runs, so conforming), and the polygon is fanned
+//! from its centroid.
 
 use rustc_hash::FxHashMap as HashMap;
 
@@ -37,7 +37,7 @@ const MIN_EDGE: f64 = 1e-9;
 const EDGE_SHARE: f64 = 0.5;
 
 /// Flat triangles with less area than this times their longest edge squared are finished
-/// by a zip instead of bisected (healthy bisection keeps its triangles' angles bounded
+/// by a fan instead of bisected (healthy bisection keeps its triangles' angles bounded
 /// below, so it never gets this thin).
 const NEEDLE: f64 = 1e-4;
 
@@ -141,63 +141,32 @@ impl<'a> Refiner<'a> {
         self.edge_points(m, b, out, budget)
     }
 
-    /// Finish a needle `t` (no new points): its long edge, cut at the points its class
-    /// splits into, is zipped to the chain of its two short edges (cut the same way), each
-    /// triangle joining points at about the same place along the needle, so every edge of
-    /// the result is a short rung across it or a piece of a boundary edge. Kept as it is
-    /// when no edge is cut.
-    fn zip(&mut self, t: [Inst; 3], out: &mut Vec<[Inst; 3]>, budget: usize) -> bool {
-        let p = t.map(|i| self.position(i));
-        let e = (0..3)
-            .max_by(|&i, &j| {
-                let (li, lj) = ((p[(i + 1) % 3] - p[i]).length(), (p[(j + 1) % 3] - p[j]).length());
-                li.total_cmp(&lj).then(j.cmp(&i))
-            })
-            .unwrap_or(0);
-        let (a, b, o) = (t[e], t[(e + 1) % 3], t[(e + 2) % 3]);
-        // The boundary runs a -> b along the long edge (the inside on its left), then b -> o
-        // -> a. `lower`: a to b along the long edge; `upper`: a to b the other way round.
-        let mut lower = vec![a];
-        if !self.edge_points(a, b, &mut lower, budget) {
-            return false;
-        }
-        lower.push(b);
-        let mut back = vec![b];
-        if !self.edge_points(b, o, &mut back, budget) {
-            return false;
-        }
-        back.push(o);
-        if !self.edge_points(o, a, &mut back, budget) {
-            return false;
-        }
-        back.push(a);
-        if lower.len() == 2 && back.len() == 3 {
-            out.push(t);
-            return true;
-        }
-        let upper: Vec<Inst> = back.into_iter().rev().collect();
-        let (pa, d) = (self.position(a), self.position(b) - self.position(a));
-        let along = |r: &Self, q: Inst| (r.position(q) - pa).dot(d);
-        let (mut i, mut j) = (0, 0);
-        while i + 1 < lower.len() || j + 1 < upper.len() {
-            let advance_lower = j + 1 == upper.len()
-                || (i + 1 < lower.len() && along(self, lower[i + 1]) <= along(self, upper[j + 1]));
-            let tri = if advance_lower {
-                i += 1;
-                [lower[i - 1], lower[i], upper[j]]
-            } else {
-                j += 1;
-                [lower[i], upper[j], upper[j - 1]]
-            };
-            // The chains share their ends: the first and last rungs are no triangles.
-            if tri[0] != tri[1] && tri[1] != tri[2] && tri[0] != tri[2] {
-                out.push(tri);
-            }
-            if out.len() > budget {
+    /// Finish a needle `t`: its boundary with every point its edges are cut at, fanned from
+    /// a new point at its centroid (or kept as it is when no edge is cut).
+    fn fan(&mut self, t: [Inst; 3], out: &mut Vec<[Inst; 3]>, budget: usize) -> bool {
+        let mut ring: Vec<Inst> = Vec::new();
+        for e in 0..3 {
+            ring.push(t[e]);
+            if !self.edge_points(t[e], t[(e + 1) % 3], &mut ring, budget) {
                 return false;
             }
         }
-        true
+        if ring.len() == 3 {
+            out.push(t);
+            return true;
+        }
+        // The centroid belongs to this triangle class only: no other tile holds it, so it
+        // needs no canonical weld; it sits at the flat centroid.
+        let centroid = (self.position(t[0]) + self.position(t[1]) + self.position(t[2])) / 3.0;
+        let offset = t[0].1;
+        let shift = DVec3::new(offset[0] as f64 * self.period.x, offset[1] as f64 * self.period.y, 0.0);
+        let id = self.coords.len() as u32;
+        self.coords.push(centroid - shift);
+        let c = (id, offset);
+        for i in 0..ring.len() {
+            out.push([ring[i], ring[(i + 1) % ring.len()], c]);
+        }
+        out.len() <= budget
     }
 
     /// Whether flat triangle `t` is a needle ([`NEEDLE`]).
@@ -220,7 +189,7 @@ impl<'a> Refiner<'a> {
                 return false;
             }
             if self.is_needle(t) {
-                if !self.zip(t, out, budget) {
+                if !self.fan(t, out, budget) {
                     return false;
                 }
                 continue;
