@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -207,6 +209,12 @@ def tile_mesh(ob: bpy.types.Object) -> bpy.types.Mesh | None:
 
 def apply_plan(root: bpy.types.Object, plan: Plan) -> None:
     """Put `plan` into the scene under the assembly `root`, reusing its meshes and tiles."""
+    with _working():
+        _apply_plan(root, plan)
+    _attempted[root.session_uid] = _plans[root.session_uid][0]
+
+
+def _apply_plan(root: bpy.types.Object, plan: Plan) -> None:
     start = time.perf_counter()
     props = root.tessera
     instancing = props.placement == "INSTANCES"
@@ -364,9 +372,7 @@ _attempted: dict[int, str] = {}
 
 
 def _remember(root: bpy.types.Object, plan: Plan) -> None:
-    key = recipe_key(root.tessera)
-    _plans[root.session_uid] = (key, plan)
-    _attempted[root.session_uid] = key
+    _plans[root.session_uid] = (recipe_key(root.tessera), plan)
 
 
 def is_current(root: bpy.types.Object) -> bool:
@@ -394,9 +400,9 @@ def rebuild(root: bpy.types.Object) -> BaseException | None:
     the message goes to `root.tessera.error` and the error is returned; None on success."""
     import tessera
 
-    _attempted[root.session_uid] = recipe_key(root.tessera)
     try:
-        with scene.ProgressBar() as progress:
+        with _working(), scene.ProgressBar() as progress:
+            _attempted[root.session_uid] = recipe_key(root.tessera)
             plan = build_plan(root.tessera, progress)
     except tessera.TesseraError as e:
         root.tessera.error = scene.error_text(e)
@@ -410,11 +416,25 @@ def rebuild(root: bpy.types.Object) -> BaseException | None:
 
 
 _rebuilding = False
+# Builds and scene updates of the add-on under way: reading a surface asks Blender for the
+# evaluated depsgraph, which may run the depsgraph handlers from inside the build.
+_busy = 0
+
+
+@contextmanager
+def _working() -> Iterator[None]:
+    global _busy
+    _busy += 1
+    try:
+        yield
+    finally:
+        _busy -= 1
 
 
 def is_rebuilding() -> bool:
-    """Whether a build of the add-on is under way (its property writes fire no rebuilds)."""
-    return _rebuilding
+    """Whether a build of the add-on is under way (its property writes and depsgraph
+    updates fire no rebuilds)."""
+    return _rebuilding or _busy > 0
 
 
 def regenerate_from_property(ob: bpy.types.Object) -> None:

@@ -55,8 +55,13 @@ def _on_recipe_change(self: PropertyGroup, context: bpy.types.Context) -> None:
 
 
 def _is_mesh(self: PropertyGroup, ob: bpy.types.Object) -> bool:
-    """Poll of the Surface pointer: meshes that are not Tessera's own objects."""
-    return ob.type == "MESH" and ob.tessera.role == "NONE"
+    """Poll of the Surface pointer: meshes that are not Tessera's own objects (tiles, or the
+    prototypes instanced tiles show)."""
+    return (
+        ob.type == "MESH"
+        and ob.tessera.role == "NONE"
+        and not any("tessera_prototype" in c for c in ob.users_collection)
+    )
 
 
 def _on_colour_change(self: PropertyGroup, context: bpy.types.Context) -> None:

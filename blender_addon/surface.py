@@ -18,6 +18,7 @@ regenerates once).
 from __future__ import annotations
 
 import hashlib
+import traceback
 from typing import Any
 
 import bpy
@@ -139,8 +140,12 @@ def on_depsgraph_update(scene: bpy.types.Scene, depsgraph: bpy.types.Depsgraph) 
     _depsgraph = depsgraph
     try:
         for root in _candidates(updated):
-            if not assembly.is_current(root):
-                assembly.regenerate_from_property(root)
+            try:
+                if not assembly.is_current(root):
+                    assembly.regenerate_from_property(root)
+            except Exception as e:  # noqa: BLE001 - a handler must never break Blender's update
+                traceback.print_exc()
+                root.tessera.error = f"{type(e).__name__}: {e}"
     finally:
         _depsgraph = None
 

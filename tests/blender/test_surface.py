@@ -19,6 +19,27 @@ from scene_checks import check_closed_manifold, shown_mesh, tiles, world_vertice
 import tessera
 
 RADIUS = 4.0
+
+
+class BuildCounter:
+    """Counts the add-on's kernel builds (wraps its `assembly.build_plan`)."""
+
+    def __init__(self, monkeypatch) -> None:
+        import importlib
+
+        module = importlib.import_module("bl_ext.user_default.tessera.assembly")
+        original = module.build_plan
+        self.count = 0
+
+        def counted(*args, **kwargs):
+            self.count += 1
+            return original(*args, **kwargs)
+
+        monkeypatch.setattr(module, "build_plan", counted)
+
+    def take(self) -> int:
+        n, self.count = self.count, 0
+        return n
 THICKNESS = 0.25
 
 
@@ -137,15 +158,19 @@ def test_tile_surface_on_a_uv_sphere_band_is_the_kernels_and_the_spheres(scene, 
     theta1, theta2 = math.radians(22.5), math.radians(67.5)
     outer, inner = RADIUS + THICKNESS / 2, RADIUS - THICKNESS / 2
     exact = 2 * math.pi / 3 * (outer**3 - inner**3) * (math.cos(theta1) - math.cos(theta2))
-    # Chords of 32 segments and of 11.25-degree rings lose under 1 % of the area.
+    # Chords of 32 segments and of 11.25-degree rings lose about 1.2 % of the volume.
     assert abs(volumes.sum() - exact) < 0.015 * exact, (volumes.sum(), exact)
     # Rows of the band repeat: the kernel finds fewer unique shapes than tiles.
     assert root.tessera.report.unique_shapes < len(objects)
 
 
-def test_tile_surface_on_a_user_mesh_follows_its_edits_and_moves(scene, tmp_path) -> None:
+def test_tile_surface_on_a_user_mesh_follows_its_edits_and_moves(scene, tmp_path, monkeypatch) -> None:
     sheet = wavy_sheet()
+    builds = BuildCounter(monkeypatch)
     root = tile_surface(sheet, preset="hex-quad-hex", grid=(3, 2), thickness=0.3)
+    bpy.context.view_layer.update()
+    # One build per change: the handler does not rebuild what the operator just built.
+    assert builds.take() == 1
     shell = kernel_from_obj(sheet, tmp_path / "sheet.obj", "hex-quad-hex", (3, 2), "thickness=0.3")
     assert_tiles_are(root, shell)
     top = max(world_vertices(t)[:, 2].max() for t in tiles(root))
@@ -157,6 +182,7 @@ def test_tile_surface_on_a_user_mesh_follows_its_edits_and_moves(scene, tmp_path
     sheet.data.update()
     bpy.context.view_layer.update()
     assert not root.tessera.error, root.tessera.error
+    assert builds.take() == 1
     edited = kernel_from_obj(sheet, tmp_path / "edited.obj", "hex-quad-hex", (3, 2), "thickness=0.3")
     assert_tiles_are(root, edited)
     # The ripple's amplitude doubled from 0.6 to 1.2.
@@ -171,6 +197,9 @@ def test_tile_surface_on_a_user_mesh_follows_its_edits_and_moves(scene, tmp_path
     after_edit = {t.name: bounds(t) for t in tiles(root)}
     sheet.location = (0.0, 0.0, 1.5)
     bpy.context.view_layer.update()
+    assert builds.take() == 1
+    bpy.context.view_layer.update()
+    assert builds.take() == 0, "nothing changed, nothing rebuilt"
     shift = np.array([0.0, 0.0, 1.5, 0.0, 0.0, 1.5])
     for t in tiles(root):
         box, volume = bounds(t)
