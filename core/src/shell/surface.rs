@@ -677,10 +677,11 @@ impl SurfaceMap {
 /// normals.
 const WELD_POINTS: f64 = 1e-7;
 
-/// Per point, the first point (in index order) within `eps` of it or of a point welded to
-/// it before: a hash of `eps` cells, every neighbouring cell searched. Deterministic.
+/// Per point, the representative of the first earlier point found within `eps` of it (in a
+/// fixed scan of the neighbouring `eps` cells), or itself: deterministic. Groups do not
+/// merge: a point within `eps` of two groups joins one (harmless at this scale).
 fn weld_points(points: &[DVec3], eps: f64) -> Vec<usize> {
-    if !(eps > 0.0) {
+    if eps.is_nan() || eps <= 0.0 {
         return (0..points.len()).collect();
     }
     let cell = |p: DVec3| (p / eps).floor().to_array().map(|c| c as i64);
