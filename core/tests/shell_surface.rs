@@ -420,6 +420,21 @@ fn a_faceted_sphere_band_refines_to_a_bounded_mesh_and_the_spheres_volume() {
     eprintln!("sphere band: {triangles} triangles, volume {v:.6} (sphere {exact:.6})");
 }
 
+/// A rippled sheet (creases in every direction, both curvature signs) under hex-quad-hex:
+/// every tile closed, manifold and conforming. (A first version of the needle finish left
+/// pairs of opposite faces on such a sheet.)
+#[test]
+fn a_rippled_sheet_gives_solid_conforming_tiles() {
+    let surface = grid_surface(13, 9, DVec2::ZERO, DVec2::ONE, 0.0, false, |uv| {
+        let (x, y) = (6.0 * uv.x - 3.0, 6.0 * uv.y - 3.0);
+        DVec3::new(x, y, 0.6 * (0.8 * x).sin() * (0.5 * y).cos())
+    });
+    let a = flat("hex-quad-hex", [3, 2]);
+    let s = on_surface(&a, "surface:thickness=0.3", &surface).expect("sheet");
+    assert!(s.report().valid, "{}", s.report().summary());
+    assert_solid_and_conforming(&s);
+}
+
 #[test]
 fn a_vault_on_a_faceted_surface_interlocks_as_on_the_analytic_cylinder() {
     let a = flat("pa2d", [6, 3]);
