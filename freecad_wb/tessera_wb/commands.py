@@ -1,4 +1,5 @@
-"""GUI commands of the workbench: add a preset object, add a loft of the selected curves,
+"""GUI commands of the workbench: add a preset object, add a loft of the selected curves, tile
+the selected face,
 analyse the selected object's interlocking and equilibrium, build its FEM analysis, export the selected Tessera object's tiles through the kernel (OBJ, STL, PLY, 3MF)."""
 
 from __future__ import annotations
@@ -68,6 +69,44 @@ class AddCurves:
         for c in curves:
             c.ViewObject.hide()
         doc.recompute()
+
+
+def _selected_face():
+    """(object, "FaceN") of the one face selected in the 3D view, or None."""
+    picks = [(sel.Object, name) for sel in Gui.Selection.getSelectionEx() for name in sel.SubElementNames
+             if name.startswith("Face")]
+    return picks[0] if len(picks) == 1 else None
+
+
+class TileFace:
+    """Tile the selected face: a preset's grid over the face's (u, v) range, z along its normal."""
+
+    def GetResources(self):
+        return {
+            "Pixmap": icon("tessera_preset"),
+            "MenuText": "Tile selected face",
+            "ToolTip": "Add a parametric assembly whose tiles follow the selected face (a curved shell over its "
+            "own u, v parameters; editing the face's object recomputes the tiles)",
+        }
+
+    def IsActive(self) -> bool:
+        return _selected_face() is not None
+
+    def Activated(self) -> None:
+        from . import feature
+
+        pick = _selected_face()
+        if pick is None:
+            App.Console.PrintError("Tessera: select one face first\n")
+            return
+        source, face = pick
+        doc = source.Document
+        doc.openTransaction("Tessera face")
+        obj = feature.make_on_face(source, face, doc)
+        doc.commitTransaction()
+        doc.recompute()
+        Gui.Selection.clearSelection()
+        Gui.Selection.addSelection(obj)
 
 
 class Export:
@@ -221,6 +260,7 @@ class CreateFem:
 COMMANDS = {
     "Tessera_AddPreset": AddPreset(),
     "Tessera_AddCurves": AddCurves(),
+    "Tessera_TileFace": TileFace(),
     "Tessera_Interlock": Interlock(),
     "Tessera_Equilibrium": Equilibrium(),
     "Tessera_CreateFem": CreateFem(),

@@ -104,7 +104,14 @@ class TesseraFeature:
         _prop(obj, "App::PropertyString", "Shell", GROUP_ASSEMBLY,
               "Map the tiles onto a curved shell, z along the outward normal: KIND:key=value,... as "
               "`tessera generate --shell` (cylinder:radius=3,turn=full; sphere:radius=5,angle=60; "
-              "saddle:a=4,b=4; torus:R=4,r=1.5); empty: flat")
+              "saddle:a=4,b=4; torus:R=4,r=1.5; surface:thickness=0.5 with ShellFace); empty: flat")
+        _prop(obj, "App::PropertyLinkSub", "ShellFace", GROUP_ASSEMBLY,
+              "A face the tiles follow (a surface shell): the grid spans the face's own u, v parameter range, "
+              "z along its normal; Shell may add surface keys (thickness=, tolerance=)")
+        if _prop(obj, "App::PropertyPrecision", "ShellDeflection", GROUP_ASSEMBLY,
+                 "Largest distance between ShellFace and the triangles the kernel maps onto (0: 1e-3 of the "
+                 "face's size); the tiles are within Deflection + the shell's tolerance of the face"):
+            obj.ShellDeflection = (0.0, 0.0, 1e6, 1e-4)
         _prop(obj, "App::PropertyString", "Status", GROUP_RESULT, "Result of the last recompute, or its error",
               READ_ONLY | OUTPUT)
         _prop(obj, "App::PropertyInteger", "TileCount", GROUP_RESULT, "Placed tiles (solids)", READ_ONLY | OUTPUT)
@@ -291,7 +298,7 @@ class TesseraPreset(TesseraFeature):
 def _param_property(obj, key: str) -> str:
     """The property holding kernel parameter `key`: the key itself, unless it is taken by a
     property of FreeCAD or of the workbench."""
-    reserved = {"Label", "Label2", "Shape", "Placement", "Preset", "ParamKeys", "Description", "GridX", "GridY",
+    reserved = {"Label", "Label2", "Shape", "Placement", "Preset", "Shell", "ShellFace", "ShellDeflection", "ParamKeys", "Description", "GridX", "GridY",
                 "Clearance", "Status", "TileCount", "UniqueShapes", "VolumeError", "KernelSeconds",
                 "ShapeSeconds", "ShapeOfSolid", "TileOfSolid", "ColourBy", "Visibility", "ExpressionEngine", "Proxy",
                 *interlock.NAMES, *equilibrium.NAMES}
@@ -402,13 +409,111 @@ def placed(obj) -> tuple[tessera.Assembly, tessera.Assembly | tessera.Shell]:
     # The kernel's budget of placed tiles applies to the grid of solids too.
     assembly.set_grid(int(obj.GridX), int(obj.GridY))
     spec = str(getattr(obj, "Shell", "") or "").strip()
-    if not spec:
+    link = getattr(obj, "ShellFace", None)
+    if not spec and not link:
         return assembly, assembly
     if float(obj.Clearance) > 0.0:
         raise tessera.InputError(
             "a shell's solids are not shrunk for printing yet: set Clearance to 0 (see docs/shells.md)"
         )
-    return assembly, assembly.shell(spec)
+    if not link:
+        return assembly, assembly.shell(spec)
+    kind = spec.split(":", 1)[0].strip().lower()
+    if spec and kind != "surface":
+        raise tessera.InputError(
+            f"Shell is {spec!r} but ShellFace is set: a face is the base of a surface shell "
+            "(Shell empty or surface:thickness=...); clear one of them"
+        )
+    if "file=" in spec:
+        raise tessera.InputError(
+            f"Shell {spec!r} names a surface file but ShellFace is set: the face is the surface; drop file= "
+            "or clear ShellFace"
+        )
+    face = linked_face(obj)
+    deflection = float(getattr(obj, "ShellDeflection", 0.0) or 0.0)
+    keys = face_mesh(face, deflection, f"{link[0].Label}.{link[1][0] if link[1] else 'Face'}")
+    closed = keys.pop("closed")
+    if closed and "closed=" not in spec:
+        spec = (spec or "surface") + ("," if ":" in spec else ":") + f"closed={closed}"
+    return assembly, assembly.shell(spec or "surface", **keys)
+
+
+def linked_face(obj):
+    """The face `obj.ShellFace` links to (an object and one face of its shape), or an error
+    naming what is wrong."""
+    source, subs = obj.ShellFace
+    shape = getattr(source, "Shape", None)
+    if shape is None or shape.isNull():
+        raise tessera.InputError(f"ShellFace: {source.Label!r} has no shape")
+    if not subs:
+        if len(shape.Faces) != 1:
+            raise tessera.InputError(
+                f"ShellFace: {source.Label!r} has {len(shape.Faces)} faces; link one of them (Face1...)"
+            )
+        return shape.Faces[0]
+    if len(subs) != 1 or not subs[0].startswith("Face"):
+        raise tessera.InputError(f"ShellFace: link one face of {source.Label!r}, not {list(subs)}")
+    try:
+        return shape.getElement(subs[0])
+    except Exception as error:  # noqa: BLE001 - a stale face name after a topology change
+        raise tessera.InputError(f"ShellFace: {source.Label!r} has no {subs[0]} ({error})") from None
+
+
+def face_mesh(face, deflection: float, name: str) -> dict:
+    """The keys of `tessera.Assembly.shell("surface", ...)` for a FreeCAD face: its
+    triangulation within `deflection` (0: 1e-3 of its bounding box), in global coordinates
+    and oriented as the face (outward), with per-corner (u, v) from the face's own surface
+    (a triangle across the seam of a periodic surface takes the far side's u), and
+    `closed` ("x", "y", "xy" or "") where the face spans a whole period."""
+    size = face.BoundBox.DiagonalLength
+    if not size > 0.0:
+        raise tessera.InputError(f"ShellFace {name} is empty")
+    deflection = deflection if deflection > 0.0 else 1e-3 * size
+    # OCC keeps a face's finest triangulation and reuses it for coarser requests: a copy
+    # without one makes the result depend on the deflection only, not on what ran before.
+    points, triangles = face.copy().cleaned().tessellate(deflection)
+    if not triangles:
+        raise tessera.InputError(f"ShellFace {name} has no triangles at deflection {deflection:g}")
+    poles = [e for e in face.Edges if e.Degenerated]
+    if poles:
+        raise tessera.InputError(
+            f"ShellFace {name} has a pole (a degenerated edge: a sphere's or a cone's apex), where its u, v "
+            "parameters collapse; cut the pole away (a band, or a dome with an oculus) and tile that face"
+        )
+    surface = face.Surface
+    u0, u1, v0, v1 = face.ParameterRange
+    periods = [
+        surface.UPeriod() if surface.isUPeriodic() else 0.0,
+        surface.VPeriod() if surface.isVPeriodic() else 0.0,
+    ]
+    lows = (u0, v0)
+    vertices = np.array([(p.x, p.y, p.z) for p in points], dtype=float)
+    tris = np.array(triangles, dtype=np.int64)
+    at = np.array([surface.parameter(p) for p in points], dtype=float)
+    corners = at[tris]  # (m, 3, 2)
+    for axis, period in enumerate(periods):
+        if period <= 0.0:
+            continue
+        # A seam point comes back from parameter() at either end of the period. Each
+        # triangle is unwrapped around its first corner (its corners within half a period
+        # of it), then moved by whole periods so that its lowest corner sits in
+        # [low, low + period): neighbours across the seam then agree.
+        c = corners[:, :, axis]
+        first = c[:, :1]
+        c[:] = first + np.mod(c - first + 0.5 * period, period) - 0.5 * period
+        slack = 1e-9 * period
+        c -= np.floor((c.min(axis=1, keepdims=True) - lows[axis] + slack) / period) * period
+    closed = "".join(
+        a for a, period, (lo, hi) in zip("xy", periods, ((u0, u1), (v0, v1)))
+        if period > 0.0 and abs((hi - lo) - period) <= 1e-9 * period
+    )
+    return {
+        "vertices": vertices,
+        "triangles": tris,
+        "uvs": corners.reshape(-1, 2),
+        "name": name,
+        "closed": closed,
+    }
 
 
 def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, cache: dict | None = None):
@@ -492,6 +597,17 @@ def make_preset(doc=None, preset: str | None = None, name: str = "Tessera"):
     obj = doc.addObject("Part::FeaturePython", name)
     TesseraPreset(obj, preset)
     _attach_view(obj)
+    return obj
+
+
+def make_on_face(source, face: str, doc=None, preset: str | None = None, grid=(8, 4), name: str = "TesseraFace"):
+    """Add a `TesseraPreset` object whose tiles follow face `face` ("Face1"...) of the
+    object `source` (a surface shell, `ShellFace`), with `grid` domains over the face's
+    (u, v) range, and return it."""
+    doc = doc or source.Document
+    obj = make_preset(doc, preset, name)
+    obj.GridX, obj.GridY = int(grid[0]), int(grid[1])
+    obj.ShellFace = (source, [face])
     return obj
 
 

@@ -91,6 +91,37 @@ def add_curves_command_uses_the_selection():
 
 
 @test
+def tile_face_command_uses_the_selected_face():
+    doc = App.newDocument("guiface")
+    box = doc.addObject("Part::Box", "Box")
+    box.Length, box.Width, box.Height = 4.0, 4.0, 1.0
+    doc.recompute()
+    top = next(f"Face{i + 1}" for i, f in enumerate(box.Shape.Faces) if abs(f.CenterOfMass.z - 1.0) < 1e-9)
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(box, top)
+    Gui.runCommand("Tessera_TileFace")
+    made = [o for o in doc.Objects if getattr(o, "ShellFace", None)]
+    assert len(made) == 1, doc.Objects
+    obj = made[0]
+    assert obj.ShellFace[0] == box and list(obj.ShellFace[1]) == [top], obj.ShellFace
+    assert obj.isValid(), obj.Status
+    flat = tessera.generate(obj.Preset, (1, 1))
+    assert len(obj.Shape.Solids) == obj.GridX * obj.GridY * len(flat)
+    # A plane is an affine map of the grid: the tiles' volume is the face's area times the
+    # assembly's thickness (the jagged outline adds what it takes away).
+    volume = sum(s.Volume for s in obj.Shape.Solids)
+    expected = 16.0 * flat.domain[2]
+    assert abs(volume - expected) < 1e-6 * expected, (volume, expected)
+    # On the face, centred on it: z within half the thickness of the top (the outline's jag
+    # reaches past the face's sides, by less than a domain).
+    box_all = obj.Shape.BoundBox
+    half = flat.domain[2] / 2
+    assert abs(box_all.ZMin - (1.0 - half)) < 1e-9 and abs(box_all.ZMax - (1.0 + half)) < 1e-9, box_all
+    assert -1.0 < box_all.XMin < 0.5 and 3.5 < box_all.XMax < 5.0, box_all
+    assert -1.0 < box_all.YMin < 0.5 and 3.5 < box_all.YMax < 5.0, box_all
+
+
+@test
 def document_with_view_providers_saves_and_reopens():
     doc = App.newDocument("guisave")
     obj = feature.make_preset(doc, tessera.presets()[0].name)

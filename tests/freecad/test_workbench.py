@@ -586,6 +586,89 @@ def shell_property_maps_the_solids_onto_a_dome():
 
 
 @test
+def shell_face_tiles_a_cylindrical_face_and_follows_it():
+    doc = new_doc("face")
+    cyl = doc.addObject("Part::Cylinder", "Cylinder")
+    cyl.Radius, cyl.Height = 3.0, 4.0
+    doc.recompute()
+    obj = feature.make_on_face(cyl, "Face1", doc, "pa2d", grid=(8, 2))
+    # Coarse enough for a test: chords within 0.01 of the face, tiles within 0.03 of them.
+    obj.Shell = "surface:thickness=0.3,tolerance=0.03"
+    obj.ShellDeflection = 0.01
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    # A whole turn of the face's u: the kernel joins the grid across the seam.
+    assert "closed=x" in obj.Status, obj.Status
+    check_solids(obj, 8 * 2 * len(tessera.generate("pa2d", (1, 1))))
+
+    def check(radius: float) -> None:
+        # Oracles outside the kernel: OCC's volumes against the cylindrical shell's
+        # 2 pi R t h (OCC's chords at deflection 0.01 stay well inside it; the inner and
+        # outer surfaces' chords both lie towards the axis, so their errors cancel to first
+        # order), and every vertex within the shell's radii (also where
+        # the tiles' jagged outline reaches past the face's ends: the map continues along
+        # the face there, so the volume counts what the outline adds and takes away alike).
+        t, h = 0.3, 4.0
+        exact = 2 * math.pi * radius * t * h
+        assert abs(volume_sum(obj) - exact) < 2e-3 * exact, (volume_sum(obj), exact)
+        for s in obj.Shape.Solids:
+            for vertex in s.Vertexes:
+                r = math.hypot(vertex.Point.x, vertex.Point.y)
+                assert radius - t / 2 - 1e-3 <= r <= radius + t / 2 + 1e-3, r
+
+    check(3.0)
+    # Editing the cylinder recomputes the tiles on the new face.
+    cyl.Radius = 4.0
+    doc.recompute()
+    assert obj.isValid(), obj.Status
+    check(4.0)
+    # A face and an analytic kind at once, or a link to an edge: the object's error, named.
+    spec = obj.Shell
+    obj.Shell = "cylinder:radius=3"
+    doc.recompute()
+    assert not obj.isValid() and "ShellFace is set" in obj.Status, obj.Status
+    obj.Shell = "surface:file=roof.obj"
+    doc.recompute()
+    assert not obj.isValid() and "drop file=" in obj.Status, obj.Status
+    obj.Shell = spec
+    obj.ShellFace = (cyl, ["Edge1"])
+    doc.recompute()
+    assert not obj.isValid() and "link one face" in obj.Status, obj.Status
+    App.closeDocument(doc.Name)
+
+
+@test
+def face_meshes_of_periodic_faces_close_their_seams():
+    # The kernel's shell of a torus face (periodic in u and v: seams both ways), of a
+    # cylinder face whose u range starts at 1 rad, and of a reversed face: their volumes
+    # against the analytic shells (Pappus: 2 pi R 2 pi r t; 2 pi R t h), seams closed.
+    t = 0.2
+    flat = tessera.generate("pa2d", (4, 2))
+    cases = [
+        (Part.makeTorus(4.0, 1.0).Faces[0], "xy", 2 * math.pi * 4.0 * 2 * math.pi * 1.0 * t),
+        (Part.Cylinder().toShape(1.0, 1.0 + 2 * math.pi, 0.0, 4.0), "x", None),
+    ]
+    cyl = Part.makeCylinder(3.0, 4.0).Faces[0]
+    cases.append((cyl.reversed(), "x", 2 * math.pi * 3.0 * t * 4.0))
+    for face, closed, exact in cases:
+        keys = feature.face_mesh(face, 0.03, "face")
+        assert keys.pop("closed") == closed, closed
+        shell = flat.shell(f"surface:thickness={t},tolerance=0.02,closed={closed}", **keys)
+        report = shell.report()
+        assert report["valid"], report
+        if exact is not None:
+            # Coarse for speed: the chords' errors cancel to first order only.
+            assert abs(report["volume"] - exact) < 1e-2 * exact, (report["volume"], exact)
+    # A sphere has poles: named, with what to do.
+    try:
+        feature.face_mesh(Part.makeSphere(4.0).Faces[0], 0.01, "ball")
+    except tessera.InputError as error:
+        assert "pole" in str(error) and "cut the pole away" in str(error), error
+    else:
+        raise AssertionError("a sphere's poles were accepted")
+
+
+@test
 def interlocking_of_an_interlocked_preset():
     doc = new_doc("lock")
     obj = feature.make_preset(doc, "hex-quad-hex")
