@@ -72,6 +72,8 @@ class Plan:
     # The assembly mapped onto the recipe's shell (`tessera.Shell`), None when flat: what the
     # tiles show, what the analyses and the exporters use.
     shell: Any = None
+    # The fingerprint of the surface a Surface shell was built on (`surface.digest`).
+    surface_digest: str | None = None
 
     def shown(self) -> Any:
         """What the tiles in the scene are: the shell when there is one, else the assembly."""
@@ -117,6 +119,7 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
     gap = decimal_value(props.clearance) if props.clearance > 0.0 else 0.0
     spec = props.shell_spec()
     shell = None
+    surface_digest = None
     if spec is not None:
         if gap > 0.0:
             raise tessera.InputError(
@@ -128,6 +131,7 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
                 keys = surface.surface_arrays(props)
             except surface.SurfaceInputError as e:
                 raise tessera.InputError(str(e)) from None
+            surface_digest = surface.digest(keys)
         shell = assembly.shell(spec, progress=progress, **keys)
     kernel_done = time.perf_counter()
     report = assembly.report()
@@ -159,6 +163,7 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
         seconds=end - start,
         timings={"kernel": kernel_done - start, "analysis": end - kernel_done},
         shell=shell,
+        surface_digest=surface_digest,
     )
 
 
@@ -348,8 +353,9 @@ def _prototype(
 _plans: dict[int, tuple[str, Plan]] = {}
 
 
-def recipe_key(props: Any) -> str:
-    """A string that changes whenever the recipe of `props` does."""
+def recipe_key(props: Any, surface_digest: str | None = None) -> str:
+    """A string that changes whenever the recipe of `props` does (`surface_digest`: the
+    surface's fingerprint when the caller has just read it)."""
     return json.dumps(
         [
             props.source,
@@ -361,7 +367,7 @@ def recipe_key(props: Any) -> str:
             props.layers,
             props.hermite,
             props.shell_spec(),
-            surface.fingerprint(props) if props.shell_kind == "SURFACE" else None,
+            (surface_digest or surface.fingerprint(props)) if props.shell_kind == "SURFACE" else None,
         ],
         sort_keys=True,
     )
@@ -372,7 +378,8 @@ _attempted: dict[int, str] = {}
 
 
 def _remember(root: bpy.types.Object, plan: Plan) -> None:
-    _plans[root.session_uid] = (recipe_key(root.tessera), plan)
+    # The key of what the plan was built from (the surface as it was read for the build).
+    _plans[root.session_uid] = (recipe_key(root.tessera, plan.surface_digest), plan)
 
 
 def is_current(root: bpy.types.Object) -> bool:

@@ -81,17 +81,21 @@ def surface_arrays(props: Any, depsgraph: bpy.types.Depsgraph | None = None) -> 
     }
 
 
+def digest(arrays: dict[str, Any]) -> str:
+    """The fingerprint of surface arrays read by `surface_arrays`."""
+    h = hashlib.blake2b(digest_size=16)
+    for key in ("vertices", "triangles", "uvs"):
+        h.update(np.ascontiguousarray(arrays[key]).tobytes())
+    return f"{arrays['name']}:{h.hexdigest()}"
+
+
 def fingerprint(props: Any) -> str:
     """A digest of the surface the recipe reads (geometry, UVs, placement), for the plan
     cache: it changes whenever the tiles would."""
     try:
-        arrays = surface_arrays(props)
+        return digest(surface_arrays(props))
     except SurfaceInputError as e:
         return f"error: {e}"
-    digest = hashlib.blake2b(digest_size=16)
-    for key in ("vertices", "triangles", "uvs"):
-        digest.update(np.ascontiguousarray(arrays[key]).tobytes())
-    return f"{arrays['name']}:{digest.hexdigest()}"
 
 
 # The depsgraph the handler was given, while it runs: surfaces are read from it instead of

@@ -80,12 +80,17 @@ def wavy_sheet() -> bpy.types.Object:
     return ob
 
 
-def kernel_from_obj(ob: bpy.types.Object, path: Path, preset: str, grid: tuple[int, int], keys: str):
-    """The kernel's shell of `ob` through Blender's OBJ exporter and the kernel's OBJ reader."""
+def make_active(ob: bpy.types.Object) -> None:
+    """Select `ob` alone and make it the active object."""
     for other in bpy.context.view_layer.objects:
         other.select_set(False)
     ob.select_set(True)
     bpy.context.view_layer.objects.active = ob
+
+
+def kernel_from_obj(ob: bpy.types.Object, path: Path, preset: str, grid: tuple[int, int], keys: str):
+    """The kernel's shell of `ob` through Blender's OBJ exporter and the kernel's OBJ reader."""
+    make_active(ob)
     bpy.ops.wm.obj_export(
         filepath=str(path),
         export_selected_objects=True,
@@ -106,10 +111,7 @@ def tile_volume(ob: bpy.types.Object) -> float:
 
 
 def tile_surface(ob: bpy.types.Object, **options) -> bpy.types.Object:
-    for other in bpy.context.view_layer.objects:
-        other.select_set(False)
-    ob.select_set(True)
-    bpy.context.view_layer.objects.active = ob
+    make_active(ob)
     assert bpy.ops.object.tessera_tile_surface(**options) == {"FINISHED"}
     root = bpy.context.active_object
     assert root.tessera.role == "ASSEMBLY" and root.tessera.shell_kind == "SURFACE"
@@ -221,10 +223,7 @@ def test_tile_surface_names_a_missing_uv_map_and_creates_nothing(scene) -> None:
     sheet = wavy_sheet()
     sheet.data.uv_layers.remove(sheet.data.uv_layers[0])
     before = sorted(o.name for o in bpy.data.objects)
-    for other in bpy.context.view_layer.objects:
-        other.select_set(False)
-    sheet.select_set(True)
-    bpy.context.view_layer.objects.active = sheet
+    make_active(sheet)
     with pytest.raises(RuntimeError, match="has no UV map"):
         bpy.ops.object.tessera_tile_surface(preset="pa2d", grid=(2, 2))
     assert sorted(o.name for o in bpy.data.objects) == before
