@@ -1,8 +1,6 @@
 //! Tiles as indexed triangle meshes, with the per-face neighbour tags and the checks
 //! every generator must pass (closed, 2-manifold, outward, positive volume).
 
-use rustc_hash::FxHashMap as HashMap;
-
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -35,7 +33,8 @@ pub struct Tile {
     pub neighbors: Vec<Neighbor>,
 }
 
-/// The result of checking one mesh.
+/// The result of checking one mesh. A triangle naming a vertex past the list makes the mesh
+/// not closed, with no components and a NaN volume and area.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MeshCheck {
     /// Every edge is used by exactly two triangles, once in each direction.
@@ -134,59 +133,79 @@ pub fn signed_volume(vertices: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
 }
 
 fn check_mesh(vertex_count: usize, vertices: &[DVec3], triangles: &[[u32; 3]]) -> MeshCheck {
-    // Sized up front: growing the tables dominated the check of large (refined) tiles.
-    let edges = 3 * triangles.len();
-    let mut directed: HashMap<(u32, u32), u32> = HashMap::with_capacity_and_hasher(edges, Default::default());
-    let mut degenerate = false;
-    for t in triangles {
-        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-            degenerate = true;
+    let degenerate = triangles.iter().any(|t| t[0] == t[1] || t[1] == t[2] || t[0] == t[2]);
+    let in_range = triangles.iter().flatten().all(|&i| (i as usize) < vertex_count);
+    // Every corner of every triangle, grouped by its vertex `v` (counting sort): the corner's
+    // next and previous vertex `(a, b)`, so the edge `v -> a` leaves `v` and `b -> v` enters.
+    // Each vertex's list, sorted by `a`, answers every question below without hashing.
+    let mut corners: Vec<(u32, u32)> = Vec::new();
+    let mut start = vec![0usize; vertex_count + 1];
+    if in_range {
+        for &i in triangles.iter().flatten() {
+            start[i as usize + 1] += 1;
         }
-        for k in 0..3 {
-            *directed.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        for v in 0..vertex_count {
+            start[v + 1] += start[v];
         }
-    }
-    let closed = !degenerate
-        && !triangles.is_empty()
-        && directed.iter().all(|(&(a, b), &n)| n == 1 && directed.get(&(b, a)) == Some(&1));
-
-    // Vertex links: around each vertex the triangles must form a single cycle.
-    let mut manifold = closed;
-    if closed {
-        let mut next: HashMap<(u32, u32), u32> = HashMap::with_capacity_and_hasher(edges, Default::default());
-        let mut fan: HashMap<u32, (u32, usize)> =
-            HashMap::with_capacity_and_hasher(vertex_count, Default::default());
+        let mut fill = start.clone();
+        corners = vec![(0, 0); 3 * triangles.len()];
         for t in triangles {
             for k in 0..3 {
-                let (v, a, b) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
-                next.insert((v, a), b);
-                fan.entry(v).or_insert((a, 0)).1 += 1;
+                let v = t[k] as usize;
+                corners[fill[v]] = (t[(k + 1) % 3], t[(k + 2) % 3]);
+                fill[v] += 1;
             }
         }
-        manifold = fan.iter().all(|(&v, &(start, size))| {
-            let mut cur = start;
-            for steps in 1..=size {
-                match next.get(&(v, cur)) {
-                    Some(&n) => cur = n,
-                    None => return false,
+    }
+    // Closed: every directed edge once, and its reverse once. At `v` that is: the edges
+    // leaving (the `a`s) are distinct, and they are the edges entering (the `b`s), which are
+    // then distinct too (the reverse of `v -> a` is `a -> v`, a corner at `v` with `b = a`).
+    let mut closed = in_range && !degenerate && !triangles.is_empty();
+    let mut entering: Vec<u32> = Vec::new();
+    if closed {
+        closed = (0..vertex_count).all(|v| {
+            let around = &mut corners[start[v]..start[v + 1]];
+            around.sort_unstable();
+            if around.windows(2).any(|w| w[0].0 == w[1].0) {
+                return false;
+            }
+            entering.clear();
+            entering.extend(around.iter().map(|c| c.1));
+            entering.sort_unstable();
+            entering.iter().zip(around.iter()).all(|(&b, c)| b == c.0)
+        });
+    }
+    // Manifold: around every vertex the triangles form one cycle, `a -> b` corner by corner.
+    let manifold = closed
+        && (0..vertex_count).all(|v| {
+            let around = &corners[start[v]..start[v + 1]];
+            let Some(&(first, _)) = around.first() else { return true };
+            let mut cur = first;
+            for steps in 1..=around.len() {
+                match around.binary_search_by_key(&cur, |c| c.0) {
+                    Ok(j) => cur = around[j].1,
+                    Err(_) => return false,
                 }
-                if cur == start {
-                    return steps == size;
+                if cur == first {
+                    return steps == around.len();
                 }
             }
             false
         });
-    }
 
-    let components = components(vertex_count, triangles);
-    let volume = signed_volume(vertices, triangles);
-    let area = triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| vertices[i as usize]);
-            0.5 * (b - a).cross(c - a).length()
-        })
-        .sum();
+    let components = if in_range { components(vertex_count, triangles) } else { 0 };
+    let (volume, area) = if in_range {
+        let area = triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| vertices[i as usize]);
+                0.5 * (b - a).cross(c - a).length()
+            })
+            .sum();
+        (signed_volume(vertices, triangles), area)
+    } else {
+        (f64::NAN, f64::NAN)
+    };
     MeshCheck { closed, manifold, outward: volume > 0.0, volume, area, components }
 }
 
