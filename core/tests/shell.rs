@@ -16,7 +16,8 @@ use tessera_core::analysis::interlock::{self, Fixed, Options, Witness};
 use tessera_core::job::Control;
 use tessera_core::preset::{self, Params};
 use tessera_core::shell::{map_assembly, Shell, ShellAssembly};
-use tessera_core::{Assembly, Error};
+use tessera_core::tiles::{congruence_classes, RigidMap, ShapeClasses, CONGRUENCE_TOLERANCE};
+use tessera_core::{Assembly, Error, Tile};
 
 mod common;
 use common::{assert_solid_and_conforming, closest_on_triangle};
@@ -491,4 +492,103 @@ fn the_rim_frame_of_meshes_is_a_named_error() {
         Err(Error::NoFixedTile(m)) => assert!(m.contains("rim") && m.contains("name the fixed ones"), "{m}"),
         other => panic!("expected a named error, got {other:?}"),
     }
+}
+
+/// Whether every vertex of `from` under `map` lies within `tol` of a vertex of `to`.
+fn maps_onto(from: &Tile, map: &RigidMap, to: &Tile, tol: f64) -> bool {
+    let mut xs: Vec<(f64, DVec3)> = to.vertices.iter().map(|&v| (v.x, v)).collect();
+    xs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    from.vertices.iter().all(|&v| {
+        let p = map.apply(v);
+        let lo = xs.partition_point(|q| q.0 < p.x - tol);
+        xs[lo..].iter().take_while(|q| q.0 <= p.x + tol).any(|q| q.1.distance(p) <= tol)
+    })
+}
+
+#[test]
+fn period_motions_move_the_shell_onto_itself() {
+    let a = flat("pa2d", [6, 3]);
+    let x = 6.0 * a.domain.width();
+    let cases = [
+        (format!("cylinder:radius={},turn=full", x / TAU), [true, true]),
+        ("cylinder:radius=3,angle=120".to_string(), [true, true]),
+        (format!("sphere:radius={},angle=70,top=20", x / (TAU * 45f64.to_radians().sin())), [true, false]),
+        ("sphere:radius=5.6,angle=70,top=20,sweep=140".to_string(), [true, false]),
+        (format!("torus:R={},r={}", x / TAU, 3.0 * a.domain.height() / TAU), [true, false]),
+        ("saddle:a=9,b=11".to_string(), [false, false]),
+    ];
+    for (spec, invariant) in cases {
+        let s = shell(&a, &spec);
+        let m = &s.map;
+        assert_eq!(m.invariant, invariant, "{spec}");
+        for axis in 0..2 {
+            for k in [-2i64, 1, 3] {
+                let Some(motion) = m.period_motion(axis, k) else {
+                    assert!(!invariant[axis], "{spec}: no motion along {axis}");
+                    continue;
+                };
+                assert!(invariant[axis]);
+                assert!((motion.rotation.determinant() - 1.0).abs() < 1e-12, "{spec}: not a rotation");
+                let mut shift = DVec3::ZERO;
+                shift[axis] = k as f64 * m.period[axis];
+                for i in 0..20 {
+                    let f = i as f64 / 20.0;
+                    let p = DVec3::new(f * m.extent.x * 0.4, (1.0 - f) * m.extent.y * 0.3, f * m.extent.z);
+                    let want = m.point(p + shift);
+                    let got = motion.apply(m.point(p));
+                    assert!(
+                        want.distance(got) < 1e-12 * m.extent.length(),
+                        "{spec} axis {axis} k {k}: {want} vs {got}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn shape_classes_by_construction_are_those_of_comparing_every_tile() {
+    for name in ["hex-quad-hex", "pa2d"] {
+        let a = flat(name, [4, 2]);
+        let x = 4.0 * a.domain.width();
+        let specs = [
+            format!("cylinder:radius={},turn=full", x / TAU),
+            "cylinder:radius=4,angle=150".to_string(),
+            format!("sphere:radius={},angle=75,top=25", x / (TAU * 50f64.to_radians().sin())),
+            "sphere:radius=5.6,angle=75,top=25,sweep=160".to_string(),
+            format!("torus:R={},r={}", x / TAU, 2.0 * a.domain.height() / TAU),
+            "saddle:a=9,b=-11".to_string(),
+        ];
+        for spec in specs {
+            let s = shell(&a, &spec);
+            let built = s.shape_classes();
+            let (lo, hi) =
+                s.tiles.iter().map(Tile::bounds).fold(
+                    (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                    |(a, b), (l, h)| (a.min(l), b.max(h)),
+                );
+            let tol = CONGRUENCE_TOLERANCE * (hi - lo).length();
+            let searched = congruence_classes(&s.tiles, tol, true);
+            assert_eq!(built.class_of, searched.class_of, "{name} on {spec}: classes differ");
+            let prototypes = |c: &ShapeClasses| c.classes.iter().map(|k| k.prototype).collect::<Vec<_>>();
+            assert_eq!(prototypes(built), prototypes(&searched), "{name} on {spec}");
+            for class in &built.classes {
+                let proto = &s.tiles[class.prototype];
+                for (k, map) in &class.members {
+                    assert!(
+                        maps_onto(proto, map, &s.tiles[*k], tol)
+                            && maps_onto(&s.tiles[*k], &inverse(map), proto, tol),
+                        "{name} on {spec}: the map of {} misses it",
+                        s.names[*k]
+                    );
+                    assert_eq!(proto.vertices.len(), s.tiles[*k].vertices.len());
+                }
+            }
+        }
+    }
+}
+
+fn inverse(m: &RigidMap) -> RigidMap {
+    let r = m.rotation.transpose();
+    RigidMap { rotation: r, translation: -(r * m.translation) }
 }

@@ -7,10 +7,11 @@ use std::path::Path;
 use std::str::FromStr;
 use std::sync::Arc;
 
-use glam::{DVec2, DVec3};
+use glam::{DMat3, DVec2, DVec3};
 
 use super::surface::{SurfaceMap, UvSurface};
 use crate::error::{Error, Result};
+use crate::tiles::RigidMap;
 
 /// Largest stretch (either way) of the tiles along a closed seam: a full turn joins the grid
 /// to itself only when `n` domains of width `W` span the circumference `C` with
@@ -608,6 +609,32 @@ impl ShellMap {
                 let rho = major + (minor + zeta) * cv;
                 DVec3::new(rho * cu, rho * su, (minor + zeta) * sv)
             }
+        }
+    }
+
+    /// The rigid motion that moving the flat assembly by `k` periods along axis `a` (0: x,
+    /// 1: y) makes of the shell: `point(p + k period[a] e_a) = motion.apply(point(p))`. A
+    /// rotation about the axis of a cylinder, dome or torus, a translation along a cylinder;
+    /// `None` where the shell does not repeat along `a` (`!invariant[a]`).
+    pub fn period_motion(&self, a: usize, k: i64) -> Option<RigidMap> {
+        if a > 1 || !self.invariant[a] {
+            return None;
+        }
+        if k == 0 {
+            return Some(RigidMap::IDENTITY);
+        }
+        let step = k as f64 * self.period[a];
+        let rotation = |m: DMat3| Some(RigidMap { rotation: m, translation: DVec3::ZERO });
+        match (&self.kind, a) {
+            (ShellKind::Cylinder { .. }, 0) => rotation(DMat3::from_rotation_y(step * self.sx)),
+            (ShellKind::Cylinder { .. }, _) => Some(RigidMap {
+                rotation: DMat3::IDENTITY,
+                translation: DVec3::new(0.0, step * self.sy, 0.0),
+            }),
+            (ShellKind::Sphere { .. } | ShellKind::Torus { .. }, 0) => {
+                rotation(DMat3::from_rotation_z(step * self.sx))
+            }
+            _ => None,
         }
     }
 

@@ -24,7 +24,10 @@ use crate::error::{Error, Result};
 use crate::geom::Weld;
 use crate::job::Control;
 use crate::tiles::scene::{plan_tiles, Placed, Scene};
-use crate::tiles::{Assembly, Instance, Neighbor, ShapeClasses, Tile, CONGRUENCE_TOLERANCE, MAX_TRIANGLES};
+use crate::tiles::{
+    Assembly, Instance, Neighbor, RigidMap, ShapeClass, ShapeClasses, Tile, CONGRUENCE_TOLERANCE,
+    MAX_TRIANGLES,
+};
 pub use map::{Shell, ShellKind, ShellMap, MAX_SEAM_STRETCH};
 pub use surface::{UvSurface, MIN_UV_COVERAGE};
 
@@ -125,6 +128,14 @@ impl ShellAssembly {
 
     /// Congruence classes of the mapped tiles (mirror images included), within
     /// [`CONGRUENCE_TOLERANCE`] of the shell's size; found once.
+    ///
+    /// Rows the shell repeats are congruent by construction: the tiles of a cell `k` periods
+    /// along an axis the shell repeats by ([`ShellMap::invariant`]) refine by the same
+    /// patterns as the cell at 0 and map through [`ShellMap::period_motion`] of them. So only
+    /// the tiles of the cells at 0 along those axes are compared
+    /// ([`crate::tiles::congruence_classes`]); every other tile joins its representative's
+    /// class, its map the representative's followed by the period motion. Prototypes,
+    /// class order and member order are those the comparison of every tile would give.
     pub fn shape_classes(&self) -> &ShapeClasses {
         self.shapes.get_or_init(|| {
             let (lo, hi) =
@@ -132,7 +143,53 @@ impl ShellAssembly {
                     (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
                     |(a, b), (l, h)| (a.min(l), b.max(h)),
                 );
-            crate::tiles::congruence_classes(&self.tiles, CONGRUENCE_TOLERANCE * (hi - lo).length(), true)
+            let tolerance = CONGRUENCE_TOLERANCE * (hi - lo).length();
+            let invariant = self.map.invariant;
+            let representative = |cell: [usize; 2]| [0, 1].map(|a| if invariant[a] { 0 } else { cell[a] });
+            let reps: Vec<usize> = (0..self.tiles.len())
+                .filter(|&k| representative(self.instances[k].cell) == self.instances[k].cell)
+                .collect();
+            if reps.len() == self.tiles.len() {
+                return crate::tiles::congruence_classes(&self.tiles, tolerance, true);
+            }
+            let rep_tiles: Vec<Tile> = reps.iter().map(|&k| self.tiles[k].clone()).collect();
+            let found = crate::tiles::congruence_classes(&rep_tiles, tolerance, true);
+            // Per representative (by its index among `reps`): its map from its prototype.
+            let mut rep_map = vec![RigidMap::IDENTITY; reps.len()];
+            for class in &found.classes {
+                for &(m, map) in &class.members {
+                    rep_map[m] = map;
+                }
+            }
+            let mut position = vec![usize::MAX; self.tiles.len()];
+            for (j, &k) in reps.iter().enumerate() {
+                position[k] = j;
+            }
+            let mut classes: Vec<ShapeClass> = found
+                .classes
+                .iter()
+                .map(|c| ShapeClass { prototype: reps[c.prototype], members: Vec::new() })
+                .collect();
+            let mut class_of = Vec::with_capacity(self.tiles.len());
+            for (k, inst) in self.instances.iter().enumerate() {
+                let at = representative(inst.cell);
+                let r = (at[1] * self.grid[0] + at[0]) * self.tiles_per_domain + inst.tile;
+                let j = position[r];
+                let mut map = rep_map[j];
+                for a in 0..2 {
+                    let shift = inst.cell[a] as i64 - at[a] as i64;
+                    if let Some(motion) = self.map.period_motion(a, shift).filter(|_| shift != 0) {
+                        map = RigidMap {
+                            rotation: motion.rotation * map.rotation,
+                            translation: motion.rotation * map.translation + motion.translation,
+                        };
+                    }
+                }
+                let class = found.class_of[j];
+                classes[class].members.push((k, map));
+                class_of.push(class);
+            }
+            ShapeClasses { class_of, classes }
         })
     }
 

@@ -17,6 +17,6 @@ pub mod scene;
 pub use assembly::{
     check_grid, Assembly, Instance, TopologyEvent, CONGRUENCE_TOLERANCE, MAX_INSTANCES, MAX_TRIANGLES,
 };
-pub(crate) use congruence::shape_classes as congruence_classes;
+pub use congruence::shape_classes as congruence_classes;
 pub use congruence::{RigidMap, ShapeClass, ShapeClasses};
 pub use mesh::{signed_volume, MeshCheck, Neighbor, Tile};
