@@ -592,3 +592,34 @@ fn inverse(m: &RigidMap) -> RigidMap {
     let r = m.rotation.transpose();
     RigidMap { rotation: r, translation: -(r * m.translation) }
 }
+
+#[test]
+fn the_report_finds_a_broken_tile_in_a_repeated_row() {
+    let a = flat("pa2d", [4, 2]);
+    let good = shell(&a, "cylinder:radius=4,angle=150");
+    assert!(good.report().valid);
+    // Tile 1 of cell (2, 1): not a representative (cell (0, 0) is: both axes repeat).
+    let k = (4 + 2) * a.tiles.len() + 1;
+    assert_ne!(good.representative(k), k);
+    let name = good.names[k].clone();
+    let broken = |s: &ShellAssembly| s.report().broken;
+    // A hole, a flipped triangle, a tile turned inside out: each is its tile's alone.
+    let mut holed = good.clone();
+    holed.tiles[k].triangles.pop();
+    holed.tiles[k].neighbors.pop();
+    assert_eq!(broken(&holed), vec![name.clone()]);
+    let mut flipped = good.clone();
+    flipped.tiles[k].triangles[3].swap(1, 2);
+    assert_eq!(broken(&flipped), vec![name.clone()]);
+    let mut inside_out = good.clone();
+    inside_out.tiles[k].triangles.iter_mut().for_each(|t| t.swap(1, 2));
+    assert_eq!(broken(&inside_out), vec![name]);
+    // A broken representative is found, and the tiles of its rows are still checked (their
+    // triangles now differ from it, so each is checked on its own).
+    let r = good.representative(k);
+    let mut rep = good.clone();
+    rep.tiles[r].triangles.pop();
+    rep.tiles[r].neighbors.pop();
+    assert_eq!(broken(&rep), vec![good.names[r].clone()]);
+    assert!(!rep.report().valid);
+}

@@ -144,11 +144,7 @@ impl ShellAssembly {
                     |(a, b), (l, h)| (a.min(l), b.max(h)),
                 );
             let tolerance = CONGRUENCE_TOLERANCE * (hi - lo).length();
-            let invariant = self.map.invariant;
-            let representative = |cell: [usize; 2]| [0, 1].map(|a| if invariant[a] { 0 } else { cell[a] });
-            let reps: Vec<usize> = (0..self.tiles.len())
-                .filter(|&k| representative(self.instances[k].cell) == self.instances[k].cell)
-                .collect();
+            let reps: Vec<usize> = (0..self.tiles.len()).filter(|&k| self.representative(k) == k).collect();
             if reps.len() == self.tiles.len() {
                 return crate::tiles::congruence_classes(&self.tiles, tolerance, true);
             }
@@ -172,12 +168,11 @@ impl ShellAssembly {
                 .collect();
             let mut class_of = Vec::with_capacity(self.tiles.len());
             for (k, inst) in self.instances.iter().enumerate() {
-                let at = representative(inst.cell);
-                let r = (at[1] * self.grid[0] + at[0]) * self.tiles_per_domain + inst.tile;
-                let j = position[r];
+                let at = representative_cell(self.map.invariant, inst.cell);
+                let j = position[self.representative(k)];
                 let mut map = rep_map[j];
-                for a in 0..2 {
-                    let shift = inst.cell[a] as i64 - at[a] as i64;
+                for (a, (&cell, &from)) in inst.cell.iter().zip(&at).enumerate() {
+                    let shift = cell as i64 - from as i64;
                     if let Some(motion) = self.map.period_motion(a, shift).filter(|_| shift != 0) {
                         map = RigidMap {
                             rotation: motion.rotation * map.rotation,
@@ -191,6 +186,15 @@ impl ShellAssembly {
             }
             ShapeClasses { class_of, classes }
         })
+    }
+
+    /// The index of tile `k`'s representative: the tile of the same domain tile in the cell
+    /// at 0 along the axes the shell repeats by. [`map_assembly`] gives both the same
+    /// triangles; the vertices differ by the period motion between their cells.
+    pub fn representative(&self, k: usize) -> usize {
+        let inst = &self.instances[k];
+        let at = representative_cell(self.map.invariant, inst.cell);
+        placed_index(self.grid, self.tiles_per_domain, at, inst.tile)
     }
 
     /// This shell with other meshes for its tiles (the same tiles shrunk, say), keeping the
@@ -259,15 +263,32 @@ impl ShellAssembly {
     /// Check every mapped tile and count the unique shapes.
     pub fn report(&self) -> ShellReport {
         use rayon::prelude::*;
-        let broken: Vec<String> = self
-            .tiles
-            .par_iter()
-            .zip(&self.names)
-            .filter(|(t, _)| {
-                let c = t.check();
-                !(c.closed && c.manifold && c.outward && c.components == 1)
+        // Topology (closed, manifold, one piece) is checked once per representative and for
+        // any tile whose triangles are not its representative's ([`map_assembly`] gives them
+        // the same); every tile's own volume says whether it points outward.
+        let solid = |k: usize| {
+            let c = self.tiles[k].check();
+            c.closed && c.manifold && c.components == 1
+        };
+        let reps: Vec<bool> = (0..self.tiles.len())
+            .into_par_iter()
+            .map(|k| if self.representative(k) == k { solid(k) } else { false })
+            .collect();
+        let volumes: Vec<f64> = self.tiles.par_iter().map(Tile::volume).collect();
+        let broken: Vec<String> = (0..self.tiles.len())
+            .into_par_iter()
+            .filter(|&k| {
+                let r = self.representative(k);
+                let topology = if r == k {
+                    reps[k]
+                } else if self.tiles[k].triangles == self.tiles[r].triangles {
+                    reps[r]
+                } else {
+                    solid(k)
+                };
+                !(topology && volumes[k] > 0.0)
             })
-            .map(|(_, n)| n.clone())
+            .map(|k| self.names[k].clone())
             .collect();
         ShellReport {
             spec: self.shell.to_string(),
@@ -276,11 +297,21 @@ impl ShellAssembly {
             closed: self.map.closed,
             tiles: self.tiles.len(),
             triangles: self.triangle_count(),
-            volume: self.volume(),
+            volume: volumes.iter().sum(),
             unique_shapes: self.shape_classes().classes.len(),
             broken,
         }
     }
+}
+
+/// The cell of `cell`'s representative: moved to 0 along the axes the shell repeats by.
+fn representative_cell(invariant: [bool; 2], cell: [usize; 2]) -> [usize; 2] {
+    [0, 1].map(|a| if invariant[a] { 0 } else { cell[a] })
+}
+
+/// The index of a placed tile in [`Assembly::instances`] order.
+fn placed_index(grid: [usize; 2], tiles_per_domain: usize, cell: [usize; 2], tile: usize) -> usize {
+    (cell[1] * grid[0] + cell[0]) * tiles_per_domain + tile
 }
 
 /// A triangle up to the periods the shell repeats by: its corners' canonical points in
@@ -345,9 +376,20 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
         domain.z,
     );
     let mut weld = Weld::new(weld_box, [ident[0] > 0.0, ident[1] > 0.0, false], WELD * domain.length());
+    // A placed tile's cell moved to 0 along the axes the shell repeats by: the weld there is
+    // periodic by one domain, so a tile of another cell has its representative's points, each
+    // moved by the whole periods between the cells, and its representative's triangles (a
+    // shift of every corner keeps their sorted order), each anchored that many periods on.
+    // Only representatives are welded and keyed.
+    let representative = |cell: [usize; 2]| representative_cell(map.invariant, cell);
+    let index_of =
+        |cell: [usize; 2], tile: usize| placed_index(assembly.grid, assembly.tiles.len(), cell, tile);
     let placed: Vec<Vec<Inst>> = instances
         .iter()
         .map(|inst| {
+            if representative(inst.cell) != inst.cell {
+                return Vec::new();
+            }
             assembly.tiles[inst.tile]
                 .vertices
                 .iter()
@@ -366,12 +408,24 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
     let mut class_of: HashMap<TriKey, u32> = HashMap::default();
     // Per placed tile and triangle: (pattern, offset of its first sorted corner, flipped).
     let mut placed_tris: Vec<Vec<(u32, [i32; 2], bool)>> = Vec::with_capacity(instances.len());
+    // Per placed tile: its mapped triangles (a representative's, for the others).
+    let mut placed_count: Vec<u64> = Vec::with_capacity(instances.len());
     // Triangles of the mapped tiles so far: every class refines within what is left, so a
     // refinement past the budget stops early (memory and time bounded by the budget).
     let mut so_far: u64 = 0;
     let mut pieces: Vec<[Inst; 3]> = Vec::new();
     for (n, inst) in instances.iter().enumerate() {
         control.checkpoint(0.5 * n as f64 / instances.len() as f64)?;
+        let at = representative(inst.cell);
+        if at != inst.cell {
+            so_far += placed_count[index_of(at, inst.tile)];
+            if so_far > MAX_TRIANGLES {
+                return Err(budget_error(shell, assembly.grid, so_far));
+            }
+            placed_tris.push(Vec::new());
+            placed_count.push(0);
+            continue;
+        }
         let flat = &assembly.tiles[inst.tile];
         let mut own = Vec::with_capacity(flat.triangles.len());
         for t in &flat.triangles {
@@ -398,6 +452,7 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
             }
             own.push((class, anchor, flipped));
         }
+        placed_count.push(own.iter().map(|&(class, _, _)| patterns[class as usize].len() as u64).sum());
         placed_tris.push(own);
     }
     // Phase 2 (per tile, in parallel): instantiate the patterns. A mapped point is a pure
@@ -417,20 +472,27 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
     let map_ref = &map;
     let tiles: Vec<Tile> = {
         use rayon::prelude::*;
-        placed_tris
+        // A representative's triangles and, per vertex, the placed identity it maps (before
+        // wrapping): a tile of another cell shifts every identity by the same periods, which
+        // keeps which of them wrap together, so it has the same triangles.
+        let shapes: Vec<Option<(Tile, Vec<Inst>)>> = placed_tris
             .par_iter()
             .zip(&instances)
             .map(|(own, inst)| {
+                if representative(inst.cell) != inst.cell {
+                    return None;
+                }
                 let flat = &assembly.tiles[inst.tile];
                 let mut out = Tile::default();
+                let mut keys = Vec::new();
                 let mut local: HashMap<Inst, u32> = HashMap::default();
                 for (&(class, anchor, flipped), &neighbor) in own.iter().zip(&flat.neighbors) {
                     for piece in &patterns[class as usize] {
                         let mut tri = piece.map(|(id, k)| {
-                            let key = wrap((id, [k[0] + anchor[0], k[1] + anchor[1]]));
-                            *local.entry(key).or_insert_with(|| {
-                                out.vertices.push(map_ref.point(refiner.position(key)));
-                                (out.vertices.len() - 1) as u32
+                            let key = (id, [k[0] + anchor[0], k[1] + anchor[1]]);
+                            *local.entry(wrap(key)).or_insert_with(|| {
+                                keys.push(key);
+                                (keys.len() - 1) as u32
                             })
                         });
                         if flipped {
@@ -440,7 +502,24 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
                         out.neighbors.push(neighbor);
                     }
                 }
-                out
+                Some((out, keys))
+            })
+            .collect();
+        instances
+            .par_iter()
+            .map(|inst| {
+                let at = representative(inst.cell);
+                let shift = [0, 1].map(|a| (inst.cell[a] - at[a]) as i32);
+                let Some((shape, keys)) = &shapes[index_of(at, inst.tile)] else {
+                    unreachable!("a representative has its own cell")
+                };
+                let vertices = keys
+                    .iter()
+                    .map(|&(id, k)| {
+                        map_ref.point(refiner.position(wrap((id, [k[0] + shift[0], k[1] + shift[1]]))))
+                    })
+                    .collect();
+                Tile { vertices, triangles: shape.triangles.clone(), neighbors: shape.neighbors.clone() }
             })
             .collect()
     };
