@@ -225,6 +225,12 @@ pub fn build(
     // Progress 0.7 to 0.8 over the first pass (the later ones are small).
     let mut dirty: Vec<u32> = (0..n as u32).collect();
     let mut first_pass = true;
+    // Per tile, the steps of its faces checked so far: a step's verdict is a function of its
+    // corners (and the face's run), so later passes check only the steps that a vertex put
+    // back has made (without it every pass re-measured every face: 38 of the 54 ms of a 4 x 4
+    // hex-quad-hex).
+    let checked_steps: Vec<std::sync::Mutex<StepVerdicts>> =
+        (0..n).map(|_| std::sync::Mutex::new(StepVerdicts::default())).collect();
     loop {
         control.checkpoint(if first_pass { 0.7 } else { 0.8 })?;
         let checked = AtomicUsize::new(0);
@@ -235,7 +241,8 @@ pub fn build(
                     control
                         .checkpoint(0.7 + 0.1 * checked.fetch_add(1, Ordering::Relaxed) as f64 / n as f64)?;
                 }
-                face_fixes(&sites, &slabs, &layers, &keep, &corners, a, TARGET * tolerance)
+                let mut verdicts = checked_steps[a as usize].lock().unwrap_or_else(|e| e.into_inner());
+                face_fixes(&sites, &slabs, &layers, &keep, &corners, a, TARGET * tolerance, &mut verdicts)
             })
             .collect();
         first_pass = false;
@@ -874,11 +881,25 @@ impl Run {
     /// The true Voronoi edge of this face at height `z`, in the tile's frame: the
     /// circumcentres of `f1` and `f2` there.
     fn truth(&self, sites: &Sites, z: f64) -> (DVec2, DVec2) {
-        let cc = |f: &[VRef; 3]| {
-            let [a, b, c] = f.map(|v| sites.pos(v, z));
-            delaunay::circumcentre(a, b, c)
+        // The two triangles share the edge's sites (and small domains repeat sites as images):
+        // each site's curve is evaluated once, its images placed by the lattice.
+        let mut curve: [(u32, DVec2); 6] = [(u32::MAX, DVec2::ZERO); 6];
+        let mut known = 0;
+        let mut pos = |v: VRef| {
+            let at = match curve[..known].iter().find(|c| c.0 == v.site) {
+                Some(c) => c.1,
+                None => {
+                    let p = sites.curves[v.site as usize].eval(z, sites.domain.thickness());
+                    curve[known] = (v.site, p);
+                    known += 1;
+                    p
+                }
+            };
+            at + sites.domain.lattice(v.off[0], v.off[1])
         };
-        (cc(&self.f1), cc(&self.f2))
+        let [a, b, c] = self.f1.map(&mut pos);
+        let [d, e, f] = self.f2.map(&mut pos);
+        (delaunay::circumcentre(a, b, c), delaunay::circumcentre(d, e, f))
     }
 }
 
@@ -965,7 +986,10 @@ fn slice_error(p: [DVec3; 3], z: f64, a: DVec2, b: DVec2) -> f64 {
 /// edge evaluated at their height. A chain edge is measured against its path at every layer
 /// it spans. Where a step is off, on each chain the dropped vertex nearest the middle of its
 /// height range is put back (bisection: the caller repeats until every face passes). Each
-/// face is checked once, from the tile whose key is the smaller.
+/// face is checked once, from the tile whose key is the smaller. `verdicts` keeps, per step
+/// (its run among the tile's and its corners), whether it was off: a step met again in a
+/// later pass is not measured again.
+#[allow(clippy::too_many_arguments)]
 fn face_fixes(
     sites: &Sites,
     slabs: &[Slab],
@@ -974,11 +998,12 @@ fn face_fixes(
     corners: &[Vec<(u32, u32, u8)>],
     a: u32,
     tolerance: f64,
+    verdicts: &mut StepVerdicts,
 ) -> Result<Vec<(u32, u32)>> {
     let period = sites.period();
     let pos = |c: Corner| layers.position(c, period);
     let mut fixes = Vec::new();
-    for run in runs(slabs, corners, a)?.iter().filter(|r| r.primary) {
+    for (run_index, run) in runs(slabs, corners, a)?.iter().enumerate().filter(|(_, r)| r.primary) {
         let full = run.chains(layers);
         // The exact path vertices at every layer of the run: full[path][layer - base].
         let base = full[0][0].0 .0;
@@ -1006,17 +1031,25 @@ fn face_fixes(
             spanned.max(triangle_error(sites, run, t))
         };
         zip(&left, &right, |step| {
-            let (l, tris): ([u32; 4], Vec<[DVec3; 3]>) = match step {
-                Zip::Quad(q) => {
-                    let p = q.map(pos);
-                    let m = 0.25 * (p[0] + p[1] + p[2] + p[3]);
-                    (q.map(|c| c.0), vec![[p[0], p[1], m], [p[1], p[2], m], [p[2], p[3], m], [p[3], p[0], m]])
+            let (key, l) = match &step {
+                Zip::Quad(q) => ((run_index as u32, true, *q), q.map(|c| c.0)),
+                Zip::Triangle(t) => {
+                    ((run_index as u32, false, [t[0], t[1], t[2], t[2]]), [t[0].0, t[1].0, t[2].0, t[2].0])
                 }
-                Zip::Triangle(t) => ([t[0].0, t[1].0, t[2].0, t[2].0], vec![t.map(pos)]),
             };
             let (lo, hi) = (l.iter().copied().min().unwrap_or(0), l.iter().copied().max().unwrap_or(0));
-            let err = tris.iter().map(|t| check(*t, lo, hi)).fold(0.0, f64::max);
-            if err > tolerance {
+            let off = *verdicts.entry(key).or_insert_with(|| {
+                let tris: Vec<[DVec3; 3]> = match step {
+                    Zip::Quad(q) => {
+                        let p = q.map(pos);
+                        let m = 0.25 * (p[0] + p[1] + p[2] + p[3]);
+                        vec![[p[0], p[1], m], [p[1], p[2], m], [p[2], p[3], m], [p[3], p[0], m]]
+                    }
+                    Zip::Triangle(t) => vec![t.map(pos)],
+                };
+                tris.iter().map(|t| check(*t, lo, hi)).fold(0.0, f64::max) > tolerance
+            });
+            if off {
                 bad.push((lo, hi));
             }
         });
@@ -1043,6 +1076,10 @@ fn face_fixes(
     }
     Ok(fixes)
 }
+
+/// Per step of a tile's faces already measured (its run's index among the tile's runs,
+/// whether it is a quad, its corners; a triangle repeats its last), whether it was off.
+type StepVerdicts = HashMap<(u32, bool, [Corner; 4]), bool>;
 
 /// Assemble the tile of site `a` in its own frame (site `a` in cell `(0, 0)`).
 fn tile(
