@@ -8,6 +8,7 @@ object using it, its materials and its name stay.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import bpy
 import numpy as np
@@ -33,13 +34,31 @@ def fill_mesh(
 
     mesh.clear_geometry()
     mesh.vertices.add(len(co))
-    mesh.vertices.foreach_set("co", co.ravel())
+    _set_attribute(mesh, "position", "FLOAT_VECTOR", "vector", co.ravel(), mesh.vertices, "co")
     mesh.loops.add(3 * n_tri)
-    mesh.loops.foreach_set("vertex_index", corners.ravel())
+    _set_attribute(mesh, ".corner_vert", "INT", "value", corners.ravel(), mesh.loops, "vertex_index")
     mesh.polygons.add(n_tri)
     mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * n_tri, 3, dtype=np.int32))
     mesh.update(calc_edges=True)
     mesh.set_sharp_from_angle(angle=SHARP_ANGLE)
+
+
+def _set_attribute(
+    mesh: bpy.types.Mesh, name: str, data_type: str, field: str, values: Any, fallback: Any, fallback_field: str
+) -> None:
+    """Write `values` into the mesh's attribute `name` (the array Blender keeps them in: a
+    corner's vertex is `.corner_vert`). Through `MeshLoop.vertex_index` the same write goes
+    element by element: 15 ms for 150 k corners against 0.2 ms. A Blender without that
+    attribute gets the element path."""
+    attribute = mesh.attributes.get(name)
+    if attribute is not None and attribute.data_type == data_type and len(attribute.data) * _width(data_type) == len(values):
+        attribute.data.foreach_set(field, values)
+    else:
+        fallback.foreach_set(fallback_field, values)
+
+
+def _width(data_type: str) -> int:
+    return 3 if data_type == "FLOAT_VECTOR" else 1
 
 
 def mesh_arrays(mesh: bpy.types.Mesh) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.int32]]:
