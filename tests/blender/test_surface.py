@@ -228,3 +228,49 @@ def test_tile_surface_names_a_missing_uv_map_and_creates_nothing(scene) -> None:
         bpy.ops.object.tessera_tile_surface(preset="pa2d", grid=(2, 2))
     assert sorted(o.name for o in bpy.data.objects) == before
     assert "UV map" in bpy.context.window_manager.tessera_error
+
+
+def test_tile_surface_on_a_turned_scaled_surface_and_a_moved_assembly(scene, tmp_path, monkeypatch) -> None:
+    # The band turned, scaled by 1.5 and moved; then the assembly itself turned and moved.
+    # Oracles: the kernel's tiles of Blender's OBJ export (written in world coordinates), and
+    # the sphere: no tile vertex lies deeper than the thickness (and the facets' sag) below
+    # the radius-6 sphere about the band's new centre.
+    z_high, z_low = RADIUS * math.cos(math.radians(20)), RADIUS * math.cos(math.radians(70))
+    band = sphere_band(z_low, z_high)
+    band.rotation_euler = (0.3, -0.5, 0.8)
+    band.scale = (1.5, 1.5, 1.5)
+    band.location = (2.0, -1.0, 0.5)
+    bpy.context.view_layer.update()
+    builds = BuildCounter(monkeypatch)
+    root = tile_surface(band, preset="pa2d", grid=(8, 2), thickness=THICKNESS, closed="X")
+    root.rotation_euler = (0.0, 0.4, 0.7)
+    root.location = (-3.0, 1.0, 2.0)
+    bpy.context.view_layer.update()
+    assert not root.tessera.error, root.tessera.error
+    assert builds.take() == 2, "one build by the operator, one for the assembly's move"
+    to_world = np.array(root.matrix_world, dtype=np.float64)
+
+    def in_world(t) -> np.ndarray:
+        return world_vertices(t) @ to_world[:3, :3].T + to_world[:3, 3]
+
+    shell = kernel_from_obj(band, tmp_path / "turned.obj", "pa2d", (8, 2), f"thickness={THICKNESS},closed=x")
+    prefix = root.name + "."
+    by_name = {t.name[len(prefix) :]: t for t in tiles(root)}
+    assert set(by_name) == set(shell.names)
+    for name in shell.names:
+        v, t = shell.mesh(name)
+        w = in_world(by_name[name])
+        assert abs(tile_volume(by_name[name]) - mesh_volume(v, t)) <= 1e-4 * mesh_volume(v, t), name
+        assert np.allclose(w.min(axis=0), v.min(axis=0), atol=1e-3), name
+        assert np.allclose(w.max(axis=0), v.max(axis=0), atol=1e-3), name
+    radius = 1.5 * RADIUS
+    # The facets' deepest point: the centre of a quad 11.25 degrees each way (32 segments,
+    # 16 rings) is at R cos^2(5.625 degrees) from the centre.
+    sag = radius * (1.0 - math.cos(math.pi / 32) ** 2)
+    distances = np.concatenate([np.linalg.norm(in_world(t) - np.array(band.location), axis=1) for t in tiles(root)])
+    assert distances.min() >= radius - THICKNESS / 2 - sag - 1e-3, distances.min()
+    # (No outer bound: pa2d's jagged outline reaches past the band's rim, where the map goes
+    # on along the surface's tangent, away from the sphere.)
+    assert np.median(distances) == pytest.approx(radius, abs=THICKNESS / 2)
+    # The assembly's motion is rigid: the tiles enclose what they enclosed before it moved.
+    assert sum(tile_volume(t) for t in tiles(root)) == pytest.approx(shell.report()["volume"], rel=1e-4)
