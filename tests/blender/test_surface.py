@@ -274,3 +274,35 @@ def test_tile_surface_on_a_turned_scaled_surface_and_a_moved_assembly(scene, tmp
     assert np.median(distances) == pytest.approx(radius, abs=THICKNESS / 2)
     # The assembly's motion is rigid: the tiles enclose what they enclosed before it moved.
     assert sum(tile_volume(t) for t in tiles(root)) == pytest.approx(shell.report()["volume"], rel=1e-4)
+
+
+def test_tile_surface_waits_for_edit_mode_and_rebuilds_once_on_leaving(scene, tmp_path, monkeypatch) -> None:
+    sheet = wavy_sheet()
+    builds = BuildCounter(monkeypatch)
+    root = tile_surface(sheet, preset="pa2d", grid=(3, 2), thickness=0.3)
+    bpy.context.view_layer.update()
+    assert builds.take() == 1
+    before = {t.name: world_vertices(t).copy() for t in tiles(root)}
+    make_active(sheet)
+    assert bpy.ops.object.mode_set(mode="EDIT") == {"FINISHED"}
+    bm = bmesh.from_edit_mesh(sheet.data)
+    for v in bm.verts:
+        v.co.z += 0.5 * v.co.x / 3.0  # tilt the sheet
+    bmesh.update_edit_mesh(sheet.data)
+    bpy.context.view_layer.update()
+    bpy.context.view_layer.update()
+    # Nothing rebuilds while the surface is edited: the tiles are as they were.
+    assert builds.take() == 0
+    assert all(np.array_equal(world_vertices(t), before[t.name]) for t in tiles(root))
+    assert bpy.ops.object.mode_set(mode="OBJECT") == {"FINISHED"}
+    bpy.context.view_layer.update()
+    assert builds.take() == 1, "leaving Edit Mode rebuilds once"
+    assert not root.tessera.error, root.tessera.error
+    tilted = kernel_from_obj(sheet, tmp_path / "tilted.obj", "pa2d", (3, 2), "thickness=0.3")
+    assert_tiles_are(root, tilted)
+    def changed(t) -> bool:
+        w = world_vertices(t)
+        return w.shape != before[t.name].shape or not np.allclose(w, before[t.name])
+
+    moved = [t for t in tiles(root) if changed(t)]
+    assert moved, "the tilted sheet's tiles are the old ones"
