@@ -471,3 +471,29 @@ fn recipes_resolve_every_parameter_and_reproduce_the_assembly() {
     let b = run("pent-quad-pent", &a.1.params).expect("valid");
     assert_eq!(a.0, b.0, "same recipe, same assembly");
 }
+
+/// A parallel step over tiles that fails names the same tile whatever the threads and the
+/// timing: the first failing tile in order, not the first to fail in time.
+#[test]
+fn a_failing_tile_is_named_the_same_on_every_run() {
+    let messages: HashSet<String> = (0..12)
+        .map(|k| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(1 + k % 2).build().expect("pool");
+            let err = pool
+                .install(|| {
+                    preset::generate("metamaterial", &params(&[("tolerance", 1e-4)]), Control::default())
+                })
+                .err();
+            format!("{err:?}")
+        })
+        .collect();
+    assert_eq!(messages.len(), 1, "{messages:?}");
+    let only = messages.iter().next().expect("one");
+    assert!(only.contains("tile 0:"), "{only}");
+    // Shrinking for printing names one tile too.
+    let a = generate("hex-quad-hex", &[]);
+    let gaps: HashSet<String> =
+        (0..6).map(|_| format!("{:?}", clearance::shrink_assembly(&a, 0.9).err())).collect();
+    assert_eq!(gaps.len(), 1, "{gaps:?}");
+    assert!(gaps.iter().all(|g| g.starts_with("Some")), "{gaps:?}: the gap fits");
+}

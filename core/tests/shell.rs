@@ -613,7 +613,11 @@ fn the_report_finds_a_broken_tile_in_a_repeated_row() {
     assert_eq!(broken(&flipped), vec![name.clone()]);
     let mut inside_out = good.clone();
     inside_out.tiles[k].triangles.iter_mut().for_each(|t| t.swap(1, 2));
-    assert_eq!(broken(&inside_out), vec![name]);
+    assert_eq!(broken(&inside_out), vec![name.clone()]);
+    // A triangle naming a vertex past the list is a broken tile, not a panic.
+    let mut past = good.clone();
+    past.tiles[k].triangles[0][2] = past.tiles[k].vertices.len() as u32;
+    assert_eq!(broken(&past), vec![name]);
     // A broken representative is found, and the tiles of its rows are still checked (their
     // triangles now differ from it, so each is checked on its own).
     let r = good.representative(k);

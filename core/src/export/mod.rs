@@ -238,6 +238,8 @@ pub fn export_shell_with(
                     other => other,
                 })
             })
+            .collect::<Vec<Result<Tile>>>()
+            .into_iter()
             .collect::<Result<Vec<Tile>>>()?;
         shrunk = shell.with_tiles(tiles);
         &shrunk

@@ -93,6 +93,8 @@ pub fn shrink_assembly(assembly: &Assembly, gap: f64) -> Result<Assembly> {
                 other => other,
             })
         })
+        .collect::<Vec<Result<Tile>>>()
+        .into_iter()
         .collect::<Result<Vec<Tile>>>()?;
     Ok(Assembly { tiles, ..assembly.clone() })
 }

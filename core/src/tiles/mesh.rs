@@ -119,13 +119,15 @@ impl Tile {
     }
 }
 
-/// Signed volume of a triangle soup by the divergence theorem.
+/// Signed volume of a triangle soup by the divergence theorem; NaN when a triangle names a
+/// vertex past the list.
 pub fn signed_volume(vertices: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
     let origin = vertices.first().copied().unwrap_or_default();
+    let at = |i: u32| vertices.get(i as usize).map_or(DVec3::NAN, |&v| v - origin);
     triangles
         .iter()
         .map(|t| {
-            let [a, b, c] = t.map(|i| vertices[i as usize] - origin);
+            let [a, b, c] = t.map(at);
             a.dot(b.cross(c))
         })
         .sum::<f64>()

@@ -76,6 +76,8 @@ pub fn merge_tiles(assembly: &Assembly, groups: &[Vec<usize>]) -> Result<Assembl
         .par_iter()
         .enumerate()
         .map(|(g, members)| merge_group(assembly, g, members, &group_of, &place))
+        .collect::<Vec<Result<Tile>>>()
+        .into_iter()
         .collect::<Result<Vec<Tile>>>()?;
     let events = assembly
         .events
@@ -202,6 +204,8 @@ pub fn walls(assembly: &Assembly, wall: f64) -> Result<Assembly> {
         .par_iter()
         .enumerate()
         .map(|(i, tile)| wall_piece(tile, i, wall).map_err(|e| annotate(e, i)))
+        .collect::<Vec<Result<Tile>>>()
+        .into_iter()
         .collect::<Result<Vec<Tile>>>()?;
     let mut out = assembly.clone();
     out.tiles = tiles;
