@@ -521,6 +521,12 @@ fn period_motions_move_the_shell_onto_itself() {
         let s = shell(&a, &spec);
         let m = &s.map;
         assert_eq!(m.invariant, invariant, "{spec}");
+        assert!(m.period_motion(2, 1).is_none(), "{spec}: z is no grid axis");
+        for k in 0..s.tiles.len() {
+            let r = s.representative(k);
+            assert!(r <= k && s.representative(r) == r, "{spec}: {} -> {}", s.names[k], s.names[r]);
+            assert_eq!(s.instances[r].tile, s.instances[k].tile);
+        }
         for axis in 0..2 {
             for k in [-2i64, 1, 3] {
                 let Some(motion) = m.period_motion(axis, k) else {

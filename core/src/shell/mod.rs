@@ -169,11 +169,14 @@ impl ShellAssembly {
             let mut class_of = Vec::with_capacity(self.tiles.len());
             for (k, inst) in self.instances.iter().enumerate() {
                 let at = representative_cell(self.map.invariant, inst.cell);
-                let j = position[self.representative(k)];
+                let j = position[placed_index(self.grid, self.tiles_per_domain, at, inst.tile)];
                 let mut map = rep_map[j];
                 for (a, (&cell, &from)) in inst.cell.iter().zip(&at).enumerate() {
                     let shift = cell as i64 - from as i64;
-                    if let Some(motion) = self.map.period_motion(a, shift).filter(|_| shift != 0) {
+                    if shift == 0 {
+                        continue;
+                    }
+                    if let Some(motion) = self.map.period_motion(a, shift) {
                         map = RigidMap {
                             rotation: motion.rotation * map.rotation,
                             translation: motion.rotation * map.translation + motion.translation,
@@ -190,7 +193,8 @@ impl ShellAssembly {
 
     /// The index of tile `k`'s representative: the tile of the same domain tile in the cell
     /// at 0 along the axes the shell repeats by. [`map_assembly`] gives both the same
-    /// triangles; the vertices differ by the period motion between their cells.
+    /// triangles; the vertices differ by the period motion between their cells. Panics
+    /// when `k` is past the tiles, as indexing [`Self::tiles`] does.
     pub fn representative(&self, k: usize) -> usize {
         let inst = &self.instances[k];
         let at = representative_cell(self.map.invariant, inst.cell);
