@@ -2,6 +2,7 @@
 //! classes, topology events), the [`interlock`]ing analysis (can any block move?), the
 //! [`equilibrium`] with friction, and the [`thickness`] of the tiles' walls.
 
+mod block_ldl;
 pub mod blocks;
 pub mod equilibrium;
 pub mod interlock;

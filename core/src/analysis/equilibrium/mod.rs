@@ -37,6 +37,7 @@ use clarabel::solver::{
     SupportedConeT, ZeroConeT,
 };
 use glam::DVec3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 mod socp;
@@ -480,13 +481,12 @@ fn analyse_with(
         forces.map(|f| problem.contact_forces(&f, options.friction, reference)).unwrap_or_default();
     let mechanism = mechanism.map(|m| problem.motions(&m)).unwrap_or_default();
     let free_names: Vec<String> = free.iter().map(|&i| blocks.names[i].clone()).collect();
-    let slot: std::collections::HashMap<&str, usize> =
-        free_names.iter().enumerate().map(|(k, n)| (n.as_str(), k)).collect();
+    // The contacts are none or one per span of the problem, in order.
     let mut utilisation = vec![0.0_f64; free.len()];
-    for c in &contacts {
-        for name in [&c.a, &c.b] {
-            if let Some(&k) = slot.get(name.as_str()) {
-                utilisation[k] = utilisation[k].max(c.friction_use);
+    for (c, span) in contacts.iter().zip(&problem.spans) {
+        for block in [span.pair.0, span.pair.1] {
+            if let Some(u) = utilisation.get_mut(column[block]) {
+                *u = u.max(c.friction_use);
             }
         }
     }
@@ -502,7 +502,7 @@ fn analyse_with(
         free: free_names,
         utilisation,
         weight,
-        contact_points: problem.points.len(),
+        contact_points: problem.point_count,
         length_unit: blocks.length,
         solver: solver_log,
     })
@@ -546,11 +546,16 @@ fn check_options(options: &Options) -> Result<()> {
 /// Sparse triplets `(row, column, value)`, right-hand side and cones of the friction rows.
 type ConeRows = (Vec<(usize, usize, f64)>, Vec<f64>, Vec<SupportedConeT<f64>>);
 
-/// One contact point: its contact, position and frame.
-struct Point {
+/// One contact polygon of the problem (touching a free block): the pair of blocks, its
+/// index in [`Blocks::contacts`] and the range of its points (consecutive). Its frame is
+/// `Problem::frames` at the span's index.
+struct Span {
+    pair: (usize, usize),
     contact: usize,
-    position: DVec3,
-    frame: [DVec3; 3],
+    range: std::ops::Range<usize>,
+    /// Its points' columns but for the position: the free blocks and signs (the frame is
+    /// the span's index).
+    template: socp::PointColumns,
 }
 
 enum Outcome {
@@ -570,19 +575,21 @@ enum Limit {
 struct Problem<'a> {
     blocks: &'a Blocks,
     free: &'a [usize],
-    points: Vec<Point>,
     /// The equilibrium rows' columns per point, compactly: the points, the frames per contact
     /// (the normal over μ: friction-scaled coordinates), the centroids of the free blocks
-    /// over `ℓ`. [`Problem::triplets`] gives them to clarabel in force coordinates.
-    columns: Vec<socp::PointColumns>,
+    /// over `ℓ`. [`Problem::triplets`] gives them to clarabel in force coordinates. Built
+    /// when first needed ([`Problem::columns`]): a program that the first round of column
+    /// generation decides needs only the points of that round.
+    columns: std::sync::OnceLock<Vec<socp::PointColumns>>,
+    /// The number of points.
+    point_count: usize,
     frames: Vec<[f64; 9]>,
     centroids: Vec<[f64; 3]>,
     dead: Vec<f64>,
     live: Vec<f64>,
     friction: f64,
-    /// Per contact polygon in the problem (touching a free block): the pair of blocks and
-    /// the range of its points (consecutive).
-    spans: Vec<((usize, usize), std::ops::Range<usize>)>,
+    /// Per contact polygon in the problem, in the order of [`Blocks::contacts`].
+    spans: Vec<Span>,
     /// Per point, the largest normal force (scaled by the reference force) a compressive
     /// strength allows it; empty without a strength.
     crushing: Vec<f64>,
@@ -601,53 +608,51 @@ impl<'a> Problem<'a> {
         live: &[[DVec3; 2]],
     ) -> Problem<'a> {
         let length = blocks.length;
-        let touches_free =
-            |c: &&super::blocks::Contact| column[c.a] != usize::MAX || column[c.b] != usize::MAX;
+        let touches_free = |c: &&super::blocks::Contact| {
+            (column[c.a] != usize::MAX || column[c.b] != usize::MAX) && !c.points.is_empty()
+        };
         let count: usize = blocks.contacts.iter().filter(touches_free).map(|c| c.points.len()).sum();
         let contacts = blocks.contacts.iter().filter(touches_free).count();
-        let mut points = Vec::with_capacity(count);
-        let mut columns = Vec::with_capacity(count);
+        let mut next = 0;
         let mut frames = Vec::with_capacity(contacts);
         let mut spans = Vec::with_capacity(contacts);
         let mut crushing = Vec::new();
         let centroids: Vec<[f64; 3]> =
             free.iter().map(|&i| (blocks.centroids[i] / length).to_array()).collect();
         for (k, c) in blocks.contacts.iter().enumerate() {
-            if column[c.a] == usize::MAX && column[c.b] == usize::MAX {
+            // (A polygon without corners carries nothing and is not reported.)
+            if (column[c.a] == usize::MAX && column[c.b] == usize::MAX) || c.points.is_empty() {
                 continue;
             }
             let (t1, t2) = c.normal.any_orthonormal_pair();
-            let frame = [c.normal, t1, t2];
             // Friction-scaled coordinates: u0 = μ f_n.
             let n_scaled = if friction > 0.0 { c.normal / friction } else { c.normal };
             frames.push([n_scaled.x, n_scaled.y, n_scaled.z, t1.x, t1.y, t1.z, t2.x, t2.y, t2.z]);
-            spans.push(((c.a, c.b), columns.len()..columns.len() + c.points.len()));
+            let mut template = socp::PointColumns {
+                blocks: [0; 2],
+                signs: [0.0; 2],
+                count: 0,
+                frame: spans.len() as u32,
+                position: [0.0; 3],
+            };
+            for (block, sign) in [(c.a, -1.0), (c.b, 1.0)] {
+                let col = column[block];
+                if col == usize::MAX {
+                    continue;
+                }
+                let slot = template.count as usize;
+                template.blocks[slot] = col as u32;
+                template.signs[slot] = sign as f32;
+                template.count += 1;
+            }
+            spans.push(Span { pair: (c.a, c.b), contact: k, range: next..next + c.points.len(), template });
+            next += c.points.len();
             if let Some(strength) = strength {
                 let share = strength * polygon_area(&c.points, c.normal) / c.points.len() as f64;
                 crushing.extend(std::iter::repeat_n(share / reference, c.points.len()));
             }
-            for &p in &c.points {
-                let mut point = socp::PointColumns {
-                    blocks: [0; 2],
-                    signs: [0.0; 2],
-                    count: 0,
-                    frame: (frames.len() - 1) as u32,
-                    position: (p / length).to_array(),
-                };
-                for (block, sign) in [(c.a, -1.0), (c.b, 1.0)] {
-                    let col = column[block];
-                    if col == usize::MAX {
-                        continue;
-                    }
-                    let slot = point.count as usize;
-                    point.blocks[slot] = col as u32;
-                    point.signs[slot] = sign as f32;
-                    point.count += 1;
-                }
-                columns.push(point);
-                points.push(Point { contact: k, position: p, frame });
-            }
         }
+        debug_assert_eq!(next, count);
         let flatten = |w: &[[DVec3; 2]]| -> Vec<f64> {
             w.iter()
                 .flat_map(|[f, m]| {
@@ -660,8 +665,8 @@ impl<'a> Problem<'a> {
         Problem {
             blocks,
             free,
-            points,
-            columns,
+            columns: std::sync::OnceLock::new(),
+            point_count: count,
             frames,
             centroids,
             dead: flatten(dead),
@@ -672,50 +677,96 @@ impl<'a> Problem<'a> {
         }
     }
 
+    /// The program of [`socp`] on `points` (all of them with [`Problem::frames`], or a subset
+    /// of spans' with their frames).
+    #[allow(clippy::too_many_arguments)]
+    fn program<'p>(
+        &'p self,
+        points: &'p [socp::PointColumns],
+        frames: &'p [[f64; 9]],
+        sigma: &[f64],
+        rhs: &[f64],
+        cap: f64,
+        p: [f64; 3],
+    ) -> socp::Problem<'p> {
+        socp::Problem {
+            points,
+            frames,
+            centroids: &self.centroids,
+            free: self.free.len(),
+            sigma: sigma.to_vec(),
+            rhs: rhs.to_vec(),
+            cap,
+            p,
+        }
+    }
+
+    /// The columns of span `k`'s points, in order.
+    fn span_columns(&self, k: usize) -> impl Iterator<Item = socp::PointColumns> + '_ {
+        let span = &self.spans[k];
+        let length = self.blocks.length;
+        self.blocks.contacts[span.contact]
+            .points
+            .iter()
+            .map(move |&p| socp::PointColumns { position: (p / length).to_array(), ..span.template.clone() })
+    }
+
+    /// Every point's columns (built on the first call).
+    fn columns(&self) -> &[socp::PointColumns] {
+        self.columns.get_or_init(|| (0..self.spans.len()).flat_map(|k| self.span_columns(k)).collect())
+    }
+
     /// The contacts of the first round of column generation: every contact of a pair of
     /// blocks that touch in at most [`FIRST_CONTACTS`] polygons; of a pair with more (a
     /// curved interface in many planar pieces), [`FIRST_CONTACTS`] of them spread over the
     /// interface (farthest-point sampling of their centres, from the one farthest from the
     /// interface's mean).
     fn first_round(&self) -> Vec<bool> {
+        // The spans grouped by pair (sorted by pair, then index: a total order, so the groups
+        // are the same whatever the threads), each group's choice made in parallel.
+        let mut order: Vec<usize> = (0..self.spans.len()).collect();
+        order.par_sort_unstable_by_key(|&k| (self.spans[k].pair, k));
+        let groups: Vec<&[usize]> =
+            order.chunk_by(|&a, &b| self.spans[a].pair == self.spans[b].pair).collect();
+        let chosen: Vec<Vec<usize>> = groups.par_iter().map(|contacts| self.spread(contacts)).collect();
         let mut active = vec![false; self.spans.len()];
-        let mut pairs: std::collections::BTreeMap<(usize, usize), Vec<usize>> = Default::default();
-        for (k, (pair, _)) in self.spans.iter().enumerate() {
-            pairs.entry(*pair).or_default().push(k);
-        }
-        for contacts in pairs.values() {
-            if contacts.len() <= FIRST_CONTACTS {
-                for &k in contacts {
-                    active[k] = true;
-                }
-                continue;
-            }
-            let centres: Vec<DVec3> = contacts
-                .iter()
-                .map(|&k| {
-                    let range = self.spans[k].1.clone();
-                    let n = range.len().max(1) as f64;
-                    self.points[range].iter().map(|p| p.position).sum::<DVec3>() / n
-                })
-                .collect();
-            let mean = centres.iter().sum::<DVec3>() / centres.len() as f64;
-            // The index of the largest value (the first of equals).
-            let largest = |values: &[f64]| {
-                (0..values.len()).fold(0, |best, i| if values[i] > values[best] { i } else { best })
-            };
-            let from_mean: Vec<f64> = centres.iter().map(|c| c.distance_squared(mean)).collect();
-            let first = largest(&from_mean);
-            let mut gap: Vec<f64> = centres.iter().map(|c| c.distance_squared(centres[first])).collect();
-            active[contacts[first]] = true;
-            for _ in 1..FIRST_CONTACTS {
-                let next = largest(&gap);
-                active[contacts[next]] = true;
-                for (g, c) in gap.iter_mut().zip(&centres) {
-                    *g = g.min(c.distance_squared(centres[next]));
-                }
-            }
+        for k in chosen.into_iter().flatten() {
+            active[k] = true;
         }
         active
+    }
+
+    /// Of one pair's contacts (ascending), all of them if there are at most
+    /// [`FIRST_CONTACTS`], else [`FIRST_CONTACTS`] spread over the interface.
+    fn spread(&self, contacts: &[usize]) -> Vec<usize> {
+        if contacts.len() <= FIRST_CONTACTS {
+            return contacts.to_vec();
+        }
+        let centres: Vec<DVec3> = contacts
+            .iter()
+            .map(|&k| {
+                let corners = &self.blocks.contacts[self.spans[k].contact].points;
+                let n = corners.len().max(1) as f64;
+                corners.iter().copied().sum::<DVec3>() / n
+            })
+            .collect();
+        let mean = centres.iter().sum::<DVec3>() / centres.len() as f64;
+        // The index of the largest value (the first of equals).
+        let largest = |values: &[f64]| {
+            (0..values.len()).fold(0, |best, i| if values[i] > values[best] { i } else { best })
+        };
+        let from_mean: Vec<f64> = centres.iter().map(|c| c.distance_squared(mean)).collect();
+        let first = largest(&from_mean);
+        let mut gap: Vec<f64> = centres.iter().map(|c| c.distance_squared(centres[first])).collect();
+        let mut chosen = vec![contacts[first]];
+        for _ in 1..FIRST_CONTACTS {
+            let next = largest(&gap);
+            chosen.push(contacts[next]);
+            for (g, c) in gap.iter_mut().zip(&centres) {
+                *g = g.min(c.distance_squared(centres[next]));
+            }
+        }
+        chosen
     }
 
     /// The contacts outside `active` whose cones the equilibrium multipliers `y` violate
@@ -730,7 +781,7 @@ impl<'a> Problem<'a> {
         (0..self.spans.len())
             .filter(|&k| !active[k])
             .filter(|&k| {
-                self.spans[k].1.clone().any(|j| {
+                self.spans[k].range.clone().any(|j| {
                     let z = [-slack[3 * j], -slack[3 * j + 1], -slack[3 * j + 2]];
                     z[1].hypot(z[2]) - z[0] > tolerance
                 })
@@ -742,8 +793,8 @@ impl<'a> Problem<'a> {
     /// coordinates `(f_n, f_t1, f_t2)` per point, for clarabel.
     fn triplets(&self) -> Vec<(usize, usize, f64)> {
         let normal_scale = if self.friction > 0.0 { self.friction } else { 1.0 };
-        let mut out = Vec::with_capacity(36 * self.columns.len());
-        for (j, p) in self.columns.iter().enumerate() {
+        let mut out = Vec::with_capacity(36 * self.point_count);
+        for (j, p) in self.columns().iter().enumerate() {
             for k in 0..p.count as usize {
                 let c = socp::coefficients(&self.frames, &self.centroids, p, k);
                 let row0 = 6 * p.blocks[k] as usize;
@@ -763,7 +814,7 @@ impl<'a> Problem<'a> {
 
     /// The cone rows after `first` rows, for the point variables: `(triplets, b, cones)`.
     fn cone_rows(&self, first: usize) -> ConeRows {
-        let m = self.points.len();
+        let m = self.point_count;
         let mut t = Vec::with_capacity(3 * m);
         let mut cones = Vec::new();
         let mut b = vec![0.0; 3 * m];
@@ -799,7 +850,7 @@ impl<'a> Problem<'a> {
     }
 
     fn solve_stands(&self, log: &mut Vec<Solve>) -> Result<Outcome> {
-        let n = 3 * self.points.len();
+        let n = 3 * self.point_count;
         let rows = self.dead.len();
         let (cone_t, cone_b, cones) = self.cone_rows(rows);
         let mut all_cones = vec![ZeroConeT(rows)];
@@ -824,7 +875,7 @@ impl<'a> Problem<'a> {
     /// `[0, 1]` such that `s` x (weight + live load) stands, a problem that always has a
     /// solution (`s = 0`). It stands when `s` reaches 1.
     fn solve_capacity(&self, log: &mut Vec<Solve>) -> Result<Outcome> {
-        let forces = 3 * self.points.len();
+        let forces = 3 * self.point_count;
         let n = forces + 1;
         let rows = self.dead.len();
         let mut triplets = self.triplets();
@@ -858,7 +909,7 @@ impl<'a> Problem<'a> {
     }
 
     fn solve_factor(&self, log: &mut Vec<Solve>) -> Result<Limit> {
-        let forces = 3 * self.points.len();
+        let forces = 3 * self.point_count;
         let n = forces + 1;
         let rows = self.dead.len();
         let mut triplets = self.triplets();
@@ -907,7 +958,7 @@ impl<'a> Problem<'a> {
     fn solve_fast(&self, has_live: bool, log: &mut Vec<Solve>) -> Option<(Outcome, Option<Limit>)> {
         // The normal-equations method knows friction cones, not the crushing rows that couple
         // a polygon's points: with a strength, clarabel solves.
-        if self.friction <= 0.0 || self.points.is_empty() || !self.crushing.is_empty() {
+        if self.friction <= 0.0 || self.point_count == 0 || !self.crushing.is_empty() {
             return None;
         }
         let mu = self.friction;
@@ -933,34 +984,29 @@ impl<'a> Problem<'a> {
                    enough: f64,
                    p: [f64; 3],
                    log: &mut Vec<Solve>| {
-            let whole = socp::Problem {
-                points: &self.columns,
-                frames: &self.frames,
-                centroids: &self.centroids,
-                free,
-                sigma,
-                rhs,
-                cap,
-                p,
-            };
             for round in 1.. {
                 let start = Instant::now();
                 let mut active = active.borrow_mut();
                 let all = active.iter().all(|&a| a);
                 let mut map = Vec::new();
-                let columns: Vec<socp::PointColumns> = if all {
-                    Vec::new()
-                } else {
-                    for (k, (_, range)) in self.spans.iter().enumerate() {
+                // A subset's points with their own frames, consecutive (each sweep then reads
+                // memory in order, not the frames of every polygon).
+                let (mut columns, mut frames) = (Vec::new(), Vec::new());
+                if !all {
+                    for (k, span) in self.spans.iter().enumerate() {
                         if active[k] {
-                            map.extend(range.clone());
+                            map.extend(span.range.clone());
+                            let local = frames.len() as u32;
+                            columns.extend(
+                                self.span_columns(k).map(|c| socp::PointColumns { frame: local, ..c }),
+                            );
+                            frames.push(self.frames[k]);
                         }
                     }
-                    map.iter().map(|&j| self.columns[j].clone()).collect()
-                };
-                let points: &[socp::PointColumns] = if all { &self.columns } else { &columns };
-                let problem =
-                    socp::Problem { points, sigma: whole.sigma.clone(), rhs: whole.rhs.clone(), ..whole };
+                }
+                let (points, frames): (&[socp::PointColumns], &[[f64; 9]]) =
+                    if all { (self.columns(), &self.frames) } else { (&columns, &frames) };
+                let problem = self.program(points, frames, &sigma, &rhs, cap, p);
                 let solution = socp::solve(&problem);
                 let label = if round == 1 { name.to_string() } else { format!("{name} (round {round})") };
                 log.push(Solve {
@@ -976,7 +1022,7 @@ impl<'a> Problem<'a> {
                 });
                 let mut solution = solution?;
                 if !all {
-                    let mut u = vec![0.0; 3 * self.columns.len()];
+                    let mut u = vec![0.0; 3 * self.point_count];
                     for (i, &j) in map.iter().enumerate() {
                         u[3 * j..3 * j + 3].copy_from_slice(&solution.u[3 * i..3 * i + 3]);
                     }
@@ -985,7 +1031,11 @@ impl<'a> Problem<'a> {
                 if all || solution.sigma >= enough {
                     return Some(solution);
                 }
-                let join = self.violated(&whole, &solution.y, &active);
+                let join = self.violated(
+                    &self.program(self.columns(), &self.frames, &sigma, &rhs, cap, p),
+                    &solution.y,
+                    &active,
+                );
                 if join.is_empty() {
                     return Some(solution);
                 }
@@ -1110,49 +1160,45 @@ impl<'a> Problem<'a> {
             .collect()
     }
 
+    /// The forces of every contact polygon in the problem (in the order of
+    /// [`Blocks::contacts`]), each summed over its own points in order: the same bits
+    /// whatever the thread count.
     fn contact_forces(&self, x: &[f64], friction: f64, reference: f64) -> Vec<ContactForce> {
-        let contacts = &self.blocks.contacts;
-        let mut normal = vec![0.0; contacts.len()];
-        let mut shear = vec![DVec3::ZERO; contacts.len()];
-        let mut moment = vec![DVec3::ZERO; contacts.len()];
-        let mut used = vec![false; contacts.len()];
-        let mut crushed = vec![0.0_f64; contacts.len()];
-        for (j, p) in self.points.iter().enumerate() {
-            let fn_ = x[3 * j].max(0.0) * reference;
-            if let Some(&share) = self.crushing.get(j) {
-                crushed[p.contact] = crushed[p.contact].max(fn_ / (share * reference));
-            }
-            normal[p.contact] += fn_;
-            shear[p.contact] += (x[3 * j + 1] * p.frame[1] + x[3 * j + 2] * p.frame[2]) * reference;
-            moment[p.contact] += fn_ * p.position;
-            used[p.contact] = true;
-        }
-        contacts
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| used[*k])
-            .map(|(k, c)| {
+        self.spans
+            .par_iter()
+            .zip(self.frames.par_iter())
+            .map(|(span, frame)| {
+                let c = &self.blocks.contacts[span.contact];
+                let t1 = DVec3::new(frame[3], frame[4], frame[5]);
+                let t2 = DVec3::new(frame[6], frame[7], frame[8]);
+                let (mut normal, mut shear, mut moment, mut crushed) =
+                    (0.0, DVec3::ZERO, DVec3::ZERO, 0.0_f64);
+                for (j, &position) in span.range.clone().zip(&c.points) {
+                    let fn_ = x[3 * j].max(0.0) * reference;
+                    if let Some(&share) = self.crushing.get(j) {
+                        crushed = crushed.max(fn_ / (share * reference));
+                    }
+                    normal += fn_;
+                    shear += (x[3 * j + 1] * t1 + x[3 * j + 2] * t2) * reference;
+                    moment += fn_ * position;
+                }
                 let centre = polygon_centroid(&c.points, c.normal);
                 let area = polygon_area(&c.points, c.normal);
-                let pressure_centre = if normal[k] > 0.0 { moment[k] / normal[k] } else { centre };
-                let s = shear[k].length();
+                let pressure_centre = if normal > 0.0 { moment / normal } else { centre };
+                let s = shear.length();
                 ContactForce {
                     a: self.blocks.names[c.a].clone(),
                     b: self.blocks.names[c.b].clone(),
                     normal: c.normal,
                     centre,
-                    force: normal[k] * c.normal + shear[k],
-                    normal_force: normal[k],
+                    force: normal * c.normal + shear,
+                    normal_force: normal,
                     shear_force: s,
                     pressure_centre,
                     eccentricity: (pressure_centre - centre).length(),
-                    friction_use: if normal[k] > 0.0 && friction > 0.0 {
-                        s / (friction * normal[k])
-                    } else {
-                        0.0
-                    },
+                    friction_use: if normal > 0.0 && friction > 0.0 { s / (friction * normal) } else { 0.0 },
                     area,
-                    strength_use: crushed[k],
+                    strength_use: crushed,
                 }
             })
             .collect()

@@ -12,15 +12,15 @@
 //! "The CVXOPT linear and quadratic cone program solvers", 2010). The single rank-one column
 //! of `σ` enters by Sherman–Morrison, keeping the factorised matrix block-sparse.
 
-use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use rayon::prelude::*;
 
+use crate::analysis::block_ldl::BlockLdl;
 use crate::analysis::pattern::BlockPattern;
 
 /// One contact point, compactly (the sweeps over the points are memory-bound): up to two
 /// free blocks (their free index) with the sign of the force on each, its position over
-/// `ℓ`, and its contact's frame. Its 6 x 3 coefficients per block are
-/// [`Problem::coefficients`].
+/// `ℓ`, and its contact's frame. Its 6 x 3 coefficients per block are [`coefficients`]
+/// (which clarabel's path uses; the sweeps here use their structure instead).
 #[derive(Clone, Debug)]
 pub(super) struct PointColumns {
     pub(super) blocks: [u32; 2],
@@ -48,14 +48,6 @@ pub(super) struct Problem<'a> {
     pub(super) cap: f64,
     /// Diagonal of `P` per point (friction-scaled coordinates).
     pub(super) p: [f64; 3],
-}
-
-impl Problem<'_> {
-    /// [`coefficients`] of this problem's point `p` in its `k`-th block.
-    #[inline]
-    pub(super) fn coefficients(&self, p: &PointColumns, k: usize) -> [f64; 18] {
-        coefficients(self.frames, self.centroids, p, k)
-    }
 }
 
 /// The 6 x 3 coefficients of point `p` in the rows of its `k`-th block (row-major:
@@ -119,7 +111,6 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
     let is = 3 * m;
     let cap = problem.cap;
     let pattern = Pattern::new(problem.points, problem.free);
-    let coefficients = Coefficients::new(problem);
     // Start: the cones' identity; σ inside its interval.
     let mut x = vec![0.0; n];
     let mut z = vec![0.0; 3 * m];
@@ -132,10 +123,9 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
     let (mut z_low, mut z_high) = (1.0 / x[is], 1.0 / (cap - x[is]));
     let mut y = vec![0.0; rows];
     let b_norm = problem.rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
-    let mut ldl: Option<Box<QDLDLFactorisation<f64>>> = None;
+    let mut factor = BlockLdl::new(&pattern.blocks);
     // Buffers of the normal matrix, reused across iterations.
     let (mut parts, mut exact, mut nz) = (Vec::new(), Vec::new(), Vec::new());
-    let all: Vec<usize> = (0..pattern.blocks.rowval.len()).collect();
     let degree = (m + 2) as f64;
     // The smallest relative gap so far (halving counts as progress) and when it was reached.
     let mut best_gap: Option<(f64, u32)> = None;
@@ -143,9 +133,9 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         let sigma = x[is];
         let t = cap - sigma;
         // Residuals: r_p = r - E u - a σ; r_d = c + P x - Aᵀ y - z (σ: -1 - a·y - z_low + z_high).
-        let ax = times(&coefficients, &x);
+        let ax = times(problem, &x);
         let r_p: Vec<f64> = problem.rhs.iter().zip(&ax).map(|(b, a)| b - a).collect();
-        let aty = transpose_times_with(&coefficients, &y);
+        let aty = transpose_times(problem, &y);
         let mut r_d: Vec<f64> = (0..3 * m).map(|k| -aty[k] - z[k]).collect();
         for j in 0..m {
             for d in 0..3 {
@@ -177,11 +167,13 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         }
         let mu = gap / degree;
         // Scaling: λ = W x = W⁻¹ z per cone; σ's two bounds as half-lines.
-        let scaling: Vec<Scaling> = x[..3 * m]
-            .par_chunks(3)
-            .zip(z.par_chunks(3))
-            .map(|(x, z)| Scaling::new(x, z))
-            .collect::<Option<_>>()?;
+        // (Checked first, then collected by index: a fallible parallel collect goes through
+        // lists of pieces and copies them.)
+        if x[..3 * m].par_chunks(3).zip(z.par_chunks(3)).any(|(x, z)| !Scaling::interior(x, z)) {
+            return None;
+        }
+        let scaling: Vec<Scaling> =
+            x[..3 * m].par_chunks(3).zip(z.par_chunks(3)).map(|(x, z)| Scaling::at(x, z)).collect();
         if !(sigma > 0.0 && t > 0.0 && z_low > 0.0 && z_high > 0.0) {
             return None;
         }
@@ -195,27 +187,18 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
                 for d in 0..3 {
                     g[4 * d] += problem.p[d];
                 }
-                inverse3(&g)
+                inverse3(&g).unwrap_or([f64::NAN; 9])
             })
-            .collect::<Option<_>>()?;
-        let shift = pattern.values(&coefficients, &g_inverse, &mut parts, &mut exact);
+            .collect();
+        if g_inverse.par_iter().any(|g| g[0].is_nan()) {
+            return None;
+        }
+        let shift = pattern.values(problem, &g_inverse, &mut parts, &mut exact);
         nz.clone_from(&exact);
         for k in 0..pattern.blocks.n {
             nz[pattern.blocks.colptr[k + 1] - 1] += shift;
         }
-        match &mut ldl {
-            Some(f) => {
-                f.update_values(&all, &nz);
-                f.refactor().ok()?;
-            }
-            None => {
-                let settings = QDLDLSettingsBuilder::default().regularize_enable(false).build().ok()?;
-                let factor =
-                    QDLDLFactorisation::new(&pattern.blocks.matrix(nz.clone()), Some(settings)).ok()?;
-                ldl = Some(Box::new(factor));
-            }
-        }
-        let factor = ldl.as_mut()?;
+        factor.factor(&pattern.blocks, &nz).ok()?;
         let mut m0a = problem.sigma.clone();
         factor.solve(&mut m0a);
         let am0a: f64 = problem.sigma.iter().zip(&m0a).map(|(a, b)| a * b).sum();
@@ -224,7 +207,7 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
         let lambda_high = (t * z_high).sqrt();
         // One Newton direction for the scaled complementarity targets `v` (cones) and
         // `(v_low, v_high)` (σ's bounds): returns (dx, dy, dz, dz_low, dz_high).
-        let mut direction = |v: &[f64], v_low: f64, v_high: f64| {
+        let direction = |v: &[f64], v_low: f64, v_high: f64| {
             // h = G⁻¹ (W v - r_d).
             let mut h = vec![0.0; n];
             h[..3 * m].par_chunks_mut(3).enumerate().for_each(|(j, h)| {
@@ -233,12 +216,12 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
                 h.copy_from_slice(&mat3(&g_inverse[j], &rhs));
             });
             h[is] = g_sigma_inv * (w_low * v_low - w_high * v_high - r_d[is]);
-            let ah = times(&coefficients, &h);
+            let ah = times(problem, &h);
             let r: Vec<f64> = r_p.iter().zip(&ah).map(|(a, b)| a - b).collect();
             // M dy = r by the factorised M0 and Sherman–Morrison, refined against the exact
             // product (the factorisation carries a diagonal shift, and M grows
             // ill-conditioned as the iterates approach the cones' boundaries).
-            let mut solve_m = |r: &[f64]| -> Vec<f64> {
+            let solve_m = |r: &[f64]| -> Vec<f64> {
                 let mut m0r = r.to_vec();
                 factor.solve(&mut m0r);
                 let am0r: f64 = problem.sigma.iter().zip(&m0r).map(|(a, b)| a * b).sum();
@@ -266,7 +249,7 @@ pub(super) fn solve(problem: &Problem) -> Option<Solution> {
             // dx = G⁻¹ Aᵀ dy + h; dz from the dual equation Aᵀ dy + dz - P dx = r_d (equal
             // to W v - W² dx in exact arithmetic; this way keeps the dual residual exact when
             // G is ill-conditioned near the cones' boundaries).
-            let atdy = transpose_times_with(&coefficients, &dy);
+            let atdy = transpose_times(problem, &dy);
             let mut dx = vec![0.0; n];
             let mut dz = vec![0.0; 3 * m];
             dx[..3 * m].par_chunks_mut(3).zip(dz.par_chunks_mut(3)).enumerate().for_each(|(j, (dx, dz))| {
@@ -340,62 +323,49 @@ const REFINEMENT: usize = 3;
 /// order whatever the thread count (determinism).
 const CHUNK: usize = 4096;
 
-/// Per point, the 6 x 3 coefficients of its (up to) two blocks ([`Problem::coefficients`]),
-/// computed once per solve when they fit in [`CACHE_POINTS`] points, else on the fly.
-struct Coefficients<'a> {
-    problem: &'a Problem<'a>,
-    cache: Vec<[[f64; 18]; 2]>,
+/// A point's force in world directions (over the reference force): `Σ_d u_d e_d`, the
+/// `e_d` being its contact's three directions (`frames`).
+#[inline]
+fn world_force(frame: &[f64; 9], u: &[f64]) -> [f64; 3] {
+    [
+        u[0] * frame[0] + u[1] * frame[3] + u[2] * frame[6],
+        u[0] * frame[1] + u[1] * frame[4] + u[2] * frame[7],
+        u[0] * frame[2] + u[1] * frame[5] + u[2] * frame[8],
+    ]
 }
 
-/// Largest number of points whose coefficients a solve keeps (288 bytes each).
-const CACHE_POINTS: usize = 1 << 20;
+#[inline]
+fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
 
-impl<'a> Coefficients<'a> {
-    fn new(problem: &'a Problem<'a>) -> Coefficients<'a> {
-        let cache = if problem.points.len() <= CACHE_POINTS {
-            problem
-                .points
-                .par_iter()
-                .map(|p| {
-                    let second = if p.count == 2 { problem.coefficients(p, 1) } else { [0.0; 18] };
-                    [problem.coefficients(p, 0), second]
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
-        Coefficients { problem, cache }
-    }
-
-    /// Without a cache (a one-off product).
-    fn uncached(problem: &'a Problem<'a>) -> Coefficients<'a> {
-        Coefficients { problem, cache: Vec::new() }
-    }
-
+impl Problem<'_> {
+    /// The lever arm of point `p` about its `k`-th block's centroid (over `ℓ`).
     #[inline]
-    fn get(&self, j: usize, p: &PointColumns, k: usize) -> [f64; 18] {
-        match self.cache.get(j) {
-            Some(c) => c[k],
-            None => self.problem.coefficients(p, k),
-        }
+    fn arm(&self, p: &PointColumns, k: usize) -> [f64; 3] {
+        let c = &self.centroids[p.blocks[k] as usize];
+        [p.position[0] - c[0], p.position[1] - c[1], p.position[2] - c[2]]
     }
 }
 
 /// `A x = E u + a σ` over the equilibrium rows (partial sums per fixed chunk of points).
-fn times(coefficients: &Coefficients, x: &[f64]) -> Vec<f64> {
-    let problem = coefficients.problem;
+/// Point `j`'s columns in block `k` are its force `s f` (`f` = [`world_force`]) and that
+/// force's moment `s (arm × f)`: the product of [`coefficients`] with `u`, without them.
+fn times(problem: &Problem, x: &[f64]) -> Vec<f64> {
     let rows = 6 * problem.free;
     let m = problem.points.len();
     let partial = |(chunk, points): (usize, &[PointColumns])| {
         let mut out = vec![0.0; rows];
         for (i, p) in points.iter().enumerate() {
             let j = chunk * CHUNK + i;
-            let u = &x[3 * j..3 * j + 3];
+            let f = world_force(&problem.frames[p.frame as usize], &x[3 * j..3 * j + 3]);
             for k in 0..p.count as usize {
                 let base = 6 * p.blocks[k] as usize;
-                let c = coefficients.get(j, p, k);
-                for r in 0..6 {
-                    out[base + r] += c[3 * r] * u[0] + c[3 * r + 1] * u[1] + c[3 * r + 2] * u[2];
+                let s = f64::from(p.signs[k]);
+                let moment = cross(&problem.arm(p, k), &f);
+                for r in 0..3 {
+                    out[base + r] += s * f[r];
+                    out[base + 3 + r] += s * moment[r];
                 }
             }
         }
@@ -415,29 +385,27 @@ fn times(coefficients: &Coefficients, x: &[f64]) -> Vec<f64> {
     out
 }
 
-/// `Aᵀ y` (each entry on its own: no order to fix).
+/// `Aᵀ y` (each entry on its own: no order to fix). Point `j`'s entry `d` is
+/// `e_d · Σ_k s_k (y_force + y_moment × arm_k)` over its blocks `k` (the rows' twist at the
+/// point).
 pub(super) fn transpose_times(problem: &Problem, y: &[f64]) -> Vec<f64> {
-    transpose_times_with(&Coefficients::uncached(problem), y)
-}
-
-fn transpose_times_with(coefficients: &Coefficients, y: &[f64]) -> Vec<f64> {
-    let problem = coefficients.problem;
     let m = problem.points.len();
     let mut out = vec![0.0; 3 * m + 1];
-    out[..3 * m].par_chunks_mut(3).zip(problem.points.par_iter()).enumerate().for_each(|(j, (v, p))| {
+    out[..3 * m].par_chunks_mut(3).zip(problem.points.par_iter()).for_each(|(v, p)| {
+        let mut w = [0.0; 3];
         for k in 0..p.count as usize {
             let base = 6 * p.blocks[k] as usize;
-            let c = coefficients.get(j, p, k);
-            let y = &y[base..base + 6];
-            let mut sum = [0.0; 3];
-            for r in 0..6 {
-                sum[0] += c[3 * r] * y[r];
-                sum[1] += c[3 * r + 1] * y[r];
-                sum[2] += c[3 * r + 2] * y[r];
+            let s = f64::from(p.signs[k]);
+            let yf = [y[base], y[base + 1], y[base + 2]];
+            let ym = [y[base + 3], y[base + 4], y[base + 5]];
+            let turn = cross(&ym, &problem.arm(p, k));
+            for r in 0..3 {
+                w[r] += s * (yf[r] + turn[r]);
             }
-            for (slot, s) in v.iter_mut().zip(sum) {
-                *slot += s;
-            }
+        }
+        let e = &problem.frames[p.frame as usize];
+        for (d, slot) in v.iter_mut().enumerate() {
+            *slot = e[3 * d] * w[0] + e[3 * d + 1] * w[1] + e[3 * d + 2] * w[2];
         }
     });
     out[3 * m] = problem.sigma.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
@@ -510,12 +478,20 @@ struct Scaling {
 }
 
 impl Scaling {
+    /// `x` and `z` lie inside the cone (the scaling exists).
+    fn interior(x: &[f64], z: &[f64]) -> bool {
+        let (nx, nz) = (jordan_norm(x), jordan_norm(z));
+        nx > 0.0 && nz > 0.0 && x[0] > 0.0 && z[0] > 0.0
+    }
+
+    #[cfg(test)]
     fn new(x: &[f64], z: &[f64]) -> Option<Scaling> {
-        let jn = |v: &[f64]| v[0] * v[0] - v[1] * v[1] - v[2] * v[2];
-        let (nx, nz) = (jn(x), jn(z));
-        if !(nx > 0.0 && nz > 0.0 && x[0] > 0.0 && z[0] > 0.0) {
-            return None;
-        }
+        Scaling::interior(x, z).then(|| Scaling::at(x, z))
+    }
+
+    /// The scaling of `x` and `z` inside the cone ([`Scaling::interior`]).
+    fn at(x: &[f64], z: &[f64]) -> Scaling {
+        let (nx, nz) = (jordan_norm(x), jordan_norm(z));
         let (sx, sz) = (nx.sqrt(), nz.sqrt());
         let xb = [x[0] / sx, x[1] / sx, x[2] / sx];
         let zb = [z[0] / sz, z[1] / sz, z[2] / sz];
@@ -548,7 +524,7 @@ impl Scaling {
         }
         let l = s.w_times(x);
         s.lambda = [l[0], l[1], l[2]];
-        Some(s)
+        s
     }
 
     fn w_times(&self, v: &[f64]) -> [f64; 3] {
@@ -572,6 +548,11 @@ impl Scaling {
             (2.0 * jw[2] * d + v[2]) / self.eta,
         ]
     }
+}
+
+/// `v0² - |(v1, v2)|²`.
+fn jordan_norm(v: &[f64]) -> f64 {
+    v[0] * v[0] - v[1] * v[1] - v[2] * v[2]
 }
 
 /// The Jordan product of the second-order cone.
@@ -618,13 +599,30 @@ fn inverse3(m: &[f64; 9]) -> Option<[f64; 9]> {
 /// contact point.
 struct Pattern {
     blocks: BlockPattern,
+    /// Per point, the slots ([`BlockPattern::slot`]) of its blocks' pairs `(a, b)`, indexed
+    /// by `a + b` (`(0, 0)`, the off-diagonal pair, `(1, 1)`).
+    slots: Vec<[u32; 3]>,
 }
 
 impl Pattern {
     fn new(points: &[PointColumns], free: usize) -> Pattern {
         let pairs =
             points.iter().filter(|p| p.count == 2).map(|p| (p.blocks[0] as usize, p.blocks[1] as usize));
-        Pattern { blocks: BlockPattern::new(free, pairs) }
+        let blocks = BlockPattern::new(free, pairs);
+        let slots = points
+            .par_iter()
+            .map(|p| {
+                let (a, b) = (p.blocks[0] as usize, p.blocks[1] as usize);
+                let mut s = [0; 3];
+                s[0] = blocks.slot(a, a) as u32;
+                if p.count == 2 {
+                    s[1] = blocks.slot(a.min(b), a.max(b)) as u32;
+                    s[2] = blocks.slot(b, b) as u32;
+                }
+                s
+            })
+            .collect();
+        Pattern { blocks, slots }
     }
 
     /// The values of `Σ_j C_j G_j⁻¹ C_jᵀ` into `nz` (partial sums per fixed chunk of points
@@ -632,12 +630,12 @@ impl Pattern {
     /// thread count), and the tiny diagonal shift the factorised copy gets.
     fn values(
         &self,
-        coefficients: &Coefficients,
+        problem: &Problem,
         g_inverse: &[[f64; 9]],
         parts: &mut Vec<Vec<f64>>,
         nz: &mut Vec<f64>,
     ) -> f64 {
-        let points = coefficients.problem.points;
+        let points = problem.points;
         let len = self.blocks.rowval.len();
         parts.resize_with(points.len().div_ceil(CHUNK), || vec![0.0; len]);
         parts
@@ -647,7 +645,7 @@ impl Pattern {
             .for_each(|(chunk, (part, (points, g_inverse)))| {
                 part.fill(0.0);
                 for (i, (p, k)) in points.iter().zip(g_inverse).enumerate() {
-                    self.add_point(coefficients, part, chunk * CHUNK + i, p, k);
+                    self.add_point(problem, part, chunk * CHUNK + i, p, k);
                 }
             });
         nz.clear();
@@ -663,25 +661,37 @@ impl Pattern {
         1e-12 * top.max(1e-300)
     }
 
-    /// One point's `C G⁻¹ Cᵀ` into `nz`.
+    /// One point's `C G⁻¹ Cᵀ` into `nz`. With `E` the 3 x 3 matrix of its directions
+    /// (columns `e_d`) and `A_k` the cross product with block `k`'s arm, `C_k = s_k [E;
+    /// A_k E]`, so `C_a K C_bᵀ = s_a s_b [Q, Q A_bᵀ; A_a Q, A_a Q A_bᵀ]` with `Q = E K Eᵀ`,
+    /// the point's compliance in world directions.
     #[allow(clippy::needless_range_loop)] // small dense index arithmetic
-    fn add_point(
-        &self,
-        coefficients: &Coefficients,
-        nz: &mut [f64],
-        j: usize,
-        p: &PointColumns,
-        k: &[f64; 9],
-    ) {
+    fn add_point(&self, problem: &Problem, nz: &mut [f64], point: usize, p: &PointColumns, k: &[f64; 9]) {
         let count = p.count as usize;
-        let coef =
-            [coefficients.get(j, p, 0), if count == 2 { coefficients.get(j, p, 1) } else { [0.0; 18] }];
-        // T = C K (6 x 3) per block.
-        let mut t = [[0.0; 18]; 2];
+        let e = &problem.frames[p.frame as usize];
+        // Q = E K Eᵀ: Q[r][c] = Σ_de e_d[r] K[d][e] e_e[c].
+        let mut ke = [[0.0; 3]; 3]; // (K Eᵀ)[d][c] = Σ_e K[d][e] e_e[c]
+        for d in 0..3 {
+            for c in 0..3 {
+                ke[d][c] = (0..3).map(|x| k[3 * d + x] * e[3 * x + c]).sum();
+            }
+        }
+        let mut q = [[0.0; 3]; 3];
+        for r in 0..3 {
+            for c in 0..3 {
+                q[r][c] = (0..3).map(|d| e[3 * d + r] * ke[d][c]).sum();
+            }
+        }
+        // The rows of C_k K = s_k [E K; A_k E K] against the columns of Eᵀ are Q and A_k Q.
+        let arms = [problem.arm(p, 0), if count == 2 { problem.arm(p, 1) } else { [0.0; 3] }];
+        // A_k Q: row r is arm × (column of Q)... computed as (A Q)[r][c] = (arm × Q[:, c])[r].
+        let mut aq = [[[0.0; 3]; 3]; 2];
         for b in 0..count {
-            for r in 0..6 {
-                for d in 0..3 {
-                    t[b][3 * r + d] = (0..3).map(|e| coef[b][3 * r + e] * k[3 * e + d]).sum();
+            for c in 0..3 {
+                let col = [q[0][c], q[1][c], q[2][c]];
+                let v = cross(&arms[b], &col);
+                for r in 0..3 {
+                    aq[b][r][c] = v[r];
                 }
             }
         }
@@ -691,13 +701,25 @@ impl Pattern {
                 if i > j {
                     continue;
                 }
-                let slot = self.blocks.slot(i, j);
+                let sign = f64::from(p.signs[a]) * f64::from(p.signs[b]);
+                // The 6 x 6 block [Q, Q A_bᵀ; A_a Q, A_a Q A_bᵀ]: its column dj < 3 is
+                // [Q; A_a Q][:, dj]; for dj >= 3, (X A_bᵀ)[:, c] = -(X A_b)[:, c] and
+                // (X A_bᵀ)[r][c] = (arm_b × X[r, :])[c] for the rows of X = [Q; A_a Q].
+                let mut block = [[0.0; 6]; 6]; // block[di][dj]
+                for r in 0..3 {
+                    let rows = [q[r], aq[a][r]];
+                    for (half, row) in rows.iter().enumerate() {
+                        let turned = cross(&arms[b], row);
+                        block[3 * half + r][..3].copy_from_slice(row);
+                        block[3 * half + r][3..].copy_from_slice(&turned);
+                    }
+                }
+                let slot = self.slots[point][a + b] as usize;
                 for dj in 0..6 {
                     let base = self.blocks.index(0, 0, j, dj, slot);
                     let top = if i == j { dj + 1 } else { 6 };
                     for di in 0..top {
-                        let v: f64 = (0..3).map(|d| t[a][3 * di + d] * coef[b][3 * dj + d]).sum();
-                        nz[base + di] += v;
+                        nz[base + di] += sign * block[di][dj];
                     }
                 }
             }
@@ -748,6 +770,111 @@ mod tests {
         for d in 0..3 {
             assert!((back[d] - w[d]).abs() < 1e-12);
         }
+    }
+
+    /// A random problem of `free` blocks and `m` points (one or two blocks each).
+    fn random_problem(free: usize, m: usize, seed: u64) -> (Vec<PointColumns>, Vec<[f64; 9]>, Vec<[f64; 3]>) {
+        let mut state = seed;
+        let mut next = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((state >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let frames: Vec<[f64; 9]> = (0..m.div_ceil(3)).map(|_| std::array::from_fn(|_| next())).collect();
+        let centroids: Vec<[f64; 3]> = (0..free).map(|_| std::array::from_fn(|_| next())).collect();
+        let points = (0..m)
+            .map(|j| {
+                let a = ((next() + 1.0) * 0.5 * free as f64) as usize % free;
+                let b = (a + 1 + j % (free - 1).max(1)) % free;
+                let two = j % 4 != 0 && a != b;
+                PointColumns {
+                    blocks: [a as u32, if two { b as u32 } else { 0 }],
+                    signs: [-1.0, if two { 1.0 } else { 0.0 }],
+                    count: if two { 2 } else { 1 },
+                    frame: (j / 3) as u32,
+                    position: std::array::from_fn(|_| next()),
+                }
+            })
+            .collect();
+        (points, frames, centroids)
+    }
+
+    #[test]
+    fn the_structured_sweeps_equal_the_coefficient_products() {
+        // Oracle: the dense 6 x 3 coefficients of every point (the ones clarabel is given),
+        // multiplied out plainly, against the sweeps that use force = E u, moment = arm x
+        // force and Q = E K Eᵀ instead.
+        let (free, m) = (7, 5000);
+        let (points, frames, centroids) = random_problem(free, m, 3);
+        let problem = Problem {
+            points: &points,
+            frames: &frames,
+            centroids: &centroids,
+            free,
+            sigma: (0..6 * free).map(|r| 0.1 * r as f64).collect(),
+            rhs: vec![0.0; 6 * free],
+            cap: 1.0,
+            p: [0.0; 3],
+        };
+        let x: Vec<f64> = (0..3 * m + 1).map(|k| ((k * 7919) % 1000) as f64 / 500.0 - 1.0).collect();
+        let y: Vec<f64> = (0..6 * free).map(|k| ((k * 104729) % 997) as f64 / 498.0 - 1.0).collect();
+        let mut want_ax = vec![0.0; 6 * free];
+        let mut want_aty = vec![0.0; 3 * m + 1];
+        let n = 6 * free;
+        let mut want_m = vec![0.0; n * n];
+        let k: Vec<[f64; 9]> =
+            (0..m).map(|j| std::array::from_fn(|e| ((j + 3 * e) % 11) as f64 * 0.1 - 0.3)).collect();
+        for (j, p) in points.iter().enumerate() {
+            let c: Vec<[f64; 18]> =
+                (0..p.count as usize).map(|b| coefficients(&frames, &centroids, p, b)).collect();
+            for (b, cb) in c.iter().enumerate() {
+                let base = 6 * p.blocks[b] as usize;
+                for r in 0..6 {
+                    for d in 0..3 {
+                        want_ax[base + r] += cb[3 * r + d] * x[3 * j + d];
+                        want_aty[3 * j + d] += cb[3 * r + d] * y[base + r];
+                    }
+                }
+            }
+            for (a, ca) in c.iter().enumerate() {
+                for (b, cb) in c.iter().enumerate() {
+                    let (bi, bj) = (6 * p.blocks[a] as usize, 6 * p.blocks[b] as usize);
+                    for r in 0..6 {
+                        for q in 0..6 {
+                            let v: f64 = (0..3)
+                                .flat_map(|d| (0..3).map(move |e| (d, e)))
+                                .map(|(d, e)| ca[3 * r + d] * k[j][3 * d + e] * cb[3 * q + e])
+                                .sum();
+                            want_m[(bi + r) * n + bj + q] += v;
+                        }
+                    }
+                }
+            }
+        }
+        for (r, a) in want_ax.iter_mut().zip(&problem.sigma) {
+            *r += a * x[3 * m];
+        }
+        want_aty[3 * m] = problem.sigma.iter().zip(&y).map(|(a, b)| a * b).sum();
+        let close = |a: &[f64], b: &[f64], what: &str| {
+            let scale = b.iter().fold(1.0_f64, |s, v| s.max(v.abs()));
+            for (i, (u, v)) in a.iter().zip(b).enumerate() {
+                assert!((u - v).abs() <= 1e-12 * scale, "{what}[{i}]: {u} vs {v}");
+            }
+        };
+        close(&times(&problem, &x), &want_ax, "A x");
+        close(&transpose_times(&problem, &y), &want_aty, "Aᵀ y");
+        // K need not be symmetric for the identity; the matrix's upper triangle holds.
+        let pattern = Pattern::new(&points, free);
+        let (mut parts, mut nz) = (Vec::new(), Vec::new());
+        pattern.values(&problem, &k, &mut parts, &mut nz);
+        let mut got = Vec::new();
+        let mut want = Vec::new();
+        for col in 0..n {
+            for e in pattern.blocks.colptr[col]..pattern.blocks.colptr[col + 1] {
+                got.push(nz[e]);
+                want.push(want_m[pattern.blocks.rowval[e] * n + col]);
+            }
+        }
+        close(&got, &want, "E K Eᵀ");
     }
 
     #[test]
