@@ -81,13 +81,18 @@ impl BlockLdl {
                 }
             }
         }
+        // AMD's input holds the diagonal too: AMD ignores it, but amd 0.2 checks (in debug
+        // builds, by a subtraction that overflows) that the entries are at least the columns.
         let mut a_p = Vec::with_capacity(nb + 1);
         let mut a_i = Vec::new();
         a_p.push(0);
-        for list in &mut adjacency {
+        for (j, list) in adjacency.iter_mut().enumerate() {
             list.sort_unstable();
             list.dedup();
-            a_i.extend_from_slice(list);
+            let at = list.partition_point(|&i| i < j);
+            a_i.extend_from_slice(&list[..at]);
+            a_i.push(j);
+            a_i.extend_from_slice(&list[at..]);
             a_p.push(a_i.len());
         }
         let perm = if nb == 0 {

@@ -1,6 +1,6 @@
 //! The block-sparse pattern both analyses' normal matrices share: one 6 x 6 block per pair of
-//! touching free blocks (their six unknowns each), upper triangle, compressed columns, ready
-//! for QDLDL.
+//! touching free blocks (their six unknowns each), upper triangle, compressed columns, for
+//! QDLDL (interlocking) and the block `LDLᵀ` of `block_ldl` (equilibrium).
 
 use clarabel::algebra::CscMatrix;
 
