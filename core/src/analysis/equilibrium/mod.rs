@@ -502,7 +502,7 @@ fn analyse_with(
         free: free_names,
         utilisation,
         weight,
-        contact_points: problem.point_count,
+        contact_points: problem.point_count(),
         length_unit: blocks.length,
         solver: solver_log,
     })
@@ -581,8 +581,6 @@ struct Problem<'a> {
     /// when first needed ([`Problem::columns`]): a program that the first round of column
     /// generation decides needs only the points of that round.
     columns: std::sync::OnceLock<Vec<socp::PointColumns>>,
-    /// The number of points.
-    point_count: usize,
     frames: Vec<[f64; 9]>,
     centroids: Vec<[f64; 3]>,
     dead: Vec<f64>,
@@ -611,7 +609,6 @@ impl<'a> Problem<'a> {
         let touches_free = |c: &&super::blocks::Contact| {
             (column[c.a] != usize::MAX || column[c.b] != usize::MAX) && !c.points.is_empty()
         };
-        let count: usize = blocks.contacts.iter().filter(touches_free).map(|c| c.points.len()).sum();
         let contacts = blocks.contacts.iter().filter(touches_free).count();
         let mut next = 0;
         let mut frames = Vec::with_capacity(contacts);
@@ -652,7 +649,6 @@ impl<'a> Problem<'a> {
                 crushing.extend(std::iter::repeat_n(share / reference, c.points.len()));
             }
         }
-        debug_assert_eq!(next, count);
         let flatten = |w: &[[DVec3; 2]]| -> Vec<f64> {
             w.iter()
                 .flat_map(|[f, m]| {
@@ -666,7 +662,6 @@ impl<'a> Problem<'a> {
             blocks,
             free,
             columns: std::sync::OnceLock::new(),
-            point_count: count,
             frames,
             centroids,
             dead: flatten(dead),
@@ -699,6 +694,11 @@ impl<'a> Problem<'a> {
             cap,
             p,
         }
+    }
+
+    /// The number of points (the spans' ranges are consecutive from 0).
+    fn point_count(&self) -> usize {
+        self.spans.last().map_or(0, |s| s.range.end)
     }
 
     /// The columns of span `k`'s points, in order.
@@ -793,7 +793,7 @@ impl<'a> Problem<'a> {
     /// coordinates `(f_n, f_t1, f_t2)` per point, for clarabel.
     fn triplets(&self) -> Vec<(usize, usize, f64)> {
         let normal_scale = if self.friction > 0.0 { self.friction } else { 1.0 };
-        let mut out = Vec::with_capacity(36 * self.point_count);
+        let mut out = Vec::with_capacity(36 * self.point_count());
         for (j, p) in self.columns().iter().enumerate() {
             for k in 0..p.count as usize {
                 let c = socp::coefficients(&self.frames, &self.centroids, p, k);
@@ -814,7 +814,7 @@ impl<'a> Problem<'a> {
 
     /// The cone rows after `first` rows, for the point variables: `(triplets, b, cones)`.
     fn cone_rows(&self, first: usize) -> ConeRows {
-        let m = self.point_count;
+        let m = self.point_count();
         let mut t = Vec::with_capacity(3 * m);
         let mut cones = Vec::new();
         let mut b = vec![0.0; 3 * m];
@@ -850,7 +850,7 @@ impl<'a> Problem<'a> {
     }
 
     fn solve_stands(&self, log: &mut Vec<Solve>) -> Result<Outcome> {
-        let n = 3 * self.point_count;
+        let n = 3 * self.point_count();
         let rows = self.dead.len();
         let (cone_t, cone_b, cones) = self.cone_rows(rows);
         let mut all_cones = vec![ZeroConeT(rows)];
@@ -875,7 +875,7 @@ impl<'a> Problem<'a> {
     /// `[0, 1]` such that `s` x (weight + live load) stands, a problem that always has a
     /// solution (`s = 0`). It stands when `s` reaches 1.
     fn solve_capacity(&self, log: &mut Vec<Solve>) -> Result<Outcome> {
-        let forces = 3 * self.point_count;
+        let forces = 3 * self.point_count();
         let n = forces + 1;
         let rows = self.dead.len();
         let mut triplets = self.triplets();
@@ -909,7 +909,7 @@ impl<'a> Problem<'a> {
     }
 
     fn solve_factor(&self, log: &mut Vec<Solve>) -> Result<Limit> {
-        let forces = 3 * self.point_count;
+        let forces = 3 * self.point_count();
         let n = forces + 1;
         let rows = self.dead.len();
         let mut triplets = self.triplets();
@@ -958,7 +958,7 @@ impl<'a> Problem<'a> {
     fn solve_fast(&self, has_live: bool, log: &mut Vec<Solve>) -> Option<(Outcome, Option<Limit>)> {
         // The normal-equations method knows friction cones, not the crushing rows that couple
         // a polygon's points: with a strength, clarabel solves.
-        if self.friction <= 0.0 || self.point_count == 0 || !self.crushing.is_empty() {
+        if self.friction <= 0.0 || self.point_count() == 0 || !self.crushing.is_empty() {
             return None;
         }
         let mu = self.friction;
@@ -1022,7 +1022,7 @@ impl<'a> Problem<'a> {
                 });
                 let mut solution = solution?;
                 if !all {
-                    let mut u = vec![0.0; 3 * self.point_count];
+                    let mut u = vec![0.0; 3 * self.point_count()];
                     for (i, &j) in map.iter().enumerate() {
                         u[3 * j..3 * j + 3].copy_from_slice(&solution.u[3 * i..3 * i + 3]);
                     }
