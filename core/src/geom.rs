@@ -128,8 +128,22 @@ impl PeriodicIndex {
     }
 }
 
+/// A welded point: its canonical vertex and the periods from that vertex to the point.
+pub(crate) type WeldKey = (u32, [i32; 3]);
+
+/// Least bucket side of a [`Weld`], in tolerances.
+const BUCKET: f64 = 16.0;
+/// Distance from a bucket side, in tolerances, within which a [`Weld`] also searches the
+/// bucket beyond (1 would do; the rest is room for rounding). With buckets of 16
+/// tolerances, a point searches 1.4 buckets on average.
+const NEAR_SIDE: f64 = 1.5;
+
+/// Most slabs [`Weld::key_groups`] cuts the box into.
+pub(crate) const WELD_SLABS: usize = 64;
+
 /// Canonical positions of welded vertices: a hash grid over the periodic box with buckets of
-/// at least twice the tolerance, so a point's tolerance ball meets at most two per axis.
+/// at least [`BUCKET`] tolerances, so a point's tolerance ball meets at most two per axis,
+/// and mostly one (see [`NEAR_SIDE`]).
 pub(crate) struct Weld {
     size: DVec3,
     periodic: [bool; 3],
@@ -147,7 +161,7 @@ impl Weld {
     /// A weld of points in the box `[0, size)` with `tolerance`, periodic along the axes of
     /// `periodic` (other axes are not wrapped: points past the box land in its end buckets).
     pub(crate) fn new(size: DVec3, periodic: [bool; 3], tolerance: f64) -> Weld {
-        let count = |l: f64| ((l / (4.0 * tolerance)).floor().clamp(1.0, 1e15)) as i64;
+        let count = |l: f64| ((l / (BUCKET * tolerance)).floor().clamp(1.0, 1e15)) as i64;
         let buckets = [count(size.x), count(size.y), count(size.z)];
         let bucket_size =
             DVec3::new(size.x / buckets[0] as f64, size.y / buckets[1] as f64, size.z / buckets[2] as f64);
@@ -165,7 +179,31 @@ impl Weld {
 
     /// The canonical vertex within the tolerance of `p` (created if none), and the periods
     /// `k` with `p ~ canonical + k * size`.
-    pub(crate) fn key(&mut self, p: DVec3) -> (u32, [i32; 3]) {
+    pub(crate) fn key(&mut self, p: DVec3) -> WeldKey {
+        let (found, wrapped, home, shift) = self.find(p);
+        let (g, k) = found.unwrap_or_else(|| {
+            let g = self.positions.len() as u32;
+            self.positions.push(wrapped);
+            self.next.push(u32::MAX);
+            let b = self.wrap(home);
+            match self.map.entry(b) {
+                std::collections::hash_map::Entry::Occupied(mut e) => {
+                    let [_, last] = *e.get();
+                    self.next[last as usize] = g;
+                    e.get_mut()[1] = g;
+                }
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    e.insert([g, g]);
+                }
+            }
+            (g, [0; 3])
+        });
+        (g, [k[0] + shift[0], k[1] + shift[1], k[2] + shift[2]])
+    }
+
+    /// The canonical vertex within the tolerance of `p`, if any, with the periods from it to
+    /// `p` wrapped; and `p` wrapped into the box, its bucket and the periods it was wrapped by.
+    fn find(&self, p: DVec3) -> (Option<WeldKey>, DVec3, [i64; 3], [i32; 3]) {
         let mut wrapped = p;
         let mut shift = [0i32; 3];
         for a in 0..3 {
@@ -182,9 +220,9 @@ impl Weld {
         for a in 0..3 {
             let lo = home[a] as f64 * self.bucket_size[a];
             let x = wrapped[a];
-            options[a][1] = if x - lo < self.tolerance * 2.0 {
+            options[a][1] = if x - lo < self.tolerance * NEAR_SIDE {
                 home[a] - 1
-            } else if lo + self.bucket_size[a] - x < self.tolerance * 2.0 {
+            } else if lo + self.bucket_size[a] - x < self.tolerance * NEAR_SIDE {
                 home[a] + 1
             } else {
                 home[a]
@@ -217,24 +255,115 @@ impl Weld {
                 }
             }
         }
-        let (g, k) = best.unwrap_or_else(|| {
-            let g = self.positions.len() as u32;
-            self.positions.push(wrapped);
-            self.next.push(u32::MAX);
-            let b = self.wrap(home);
-            match self.map.entry(b) {
-                std::collections::hash_map::Entry::Occupied(mut e) => {
-                    let [_, last] = *e.get();
-                    self.next[last as usize] = g;
-                    e.get_mut()[1] = g;
-                }
-                std::collections::hash_map::Entry::Vacant(e) => {
-                    e.insert([g, g]);
+        (best, wrapped, home, shift)
+    }
+
+    /// [`Weld::key`] of every point of `groups` (group after group, each in order), on all
+    /// threads: per group the keys of its points, and the canonical positions.
+    ///
+    /// The box is cut into up to [`WELD_SLABS`] slabs across x (a fixed number, so the
+    /// result is the same for any thread count). Each slab welds the points at least twice
+    /// the tolerance inside it on its own, in order; then the points near a slab's side
+    /// take a canonical vertex of their slab within the tolerance, or else are welded
+    /// among themselves, in order. Canonical vertices are numbered by the first point that
+    /// takes them. Where points within the tolerance of each other form clusters more than
+    /// twice the tolerance apart (copies of one vertex, what this is for), this gives the
+    /// clusters and the numbering of keying the points one by one; only the position kept
+    /// for a cluster may be another of its copies.
+    pub(crate) fn key_groups<T: Sync>(
+        size: DVec3,
+        periodic: [bool; 3],
+        tolerance: f64,
+        groups: &[T],
+        points: impl Fn(&T) -> &[DVec3] + Sync,
+    ) -> (Vec<Vec<WeldKey>>, Vec<DVec3>) {
+        use rayon::prelude::*;
+        let slabs = ((size.x / (8.0 * tolerance)).floor().clamp(1.0, WELD_SLABS as f64)) as usize;
+        let width = size.x / slabs as f64;
+        // Each point's slab, and whether it lies within twice the tolerance of a side.
+        let place = |p: DVec3| -> (u32, bool) {
+            let x = if periodic[0] { p.x - (p.x / size.x).floor() * size.x } else { p.x };
+            let s = ((x / width).floor() as i64).clamp(0, slabs as i64 - 1) as usize;
+            let lo = s as f64 * width;
+            (s as u32, x - lo < 2.0 * tolerance || lo + width - x < 2.0 * tolerance)
+        };
+        let placed: Vec<Vec<(u32, bool)>> =
+            groups.par_iter().map(|g| points(g).iter().map(|&p| place(p)).collect()).collect();
+        // Points as (group, index), per slab and near the sides, in order.
+        let mut members: Vec<Vec<[u32; 2]>> = vec![Vec::new(); slabs];
+        let mut sides: Vec<[u32; 2]> = Vec::new();
+        for (g, list) in placed.iter().enumerate() {
+            for (j, &(s, side)) in list.iter().enumerate() {
+                let at = [g as u32, j as u32];
+                if side {
+                    sides.push(at);
+                } else {
+                    members[s as usize].push(at);
                 }
             }
-            (g, [0; 3])
-        });
-        (g, [k[0] + shift[0], k[1] + shift[1], k[2] + shift[2]])
+        }
+        let at = |[g, j]: [u32; 2]| points(&groups[g as usize])[j as usize];
+        let mut welds: Vec<(Weld, Vec<WeldKey>)> = members
+            .par_iter()
+            .map(|list| {
+                let mut weld = Weld::new(size, periodic, tolerance);
+                let keys = list.iter().map(|&m| weld.key(at(m))).collect();
+                (weld, keys)
+            })
+            .collect();
+        // Source `slabs` is the weld of the points near the sides.
+        let mut rest = Weld::new(size, periodic, tolerance);
+        let side_keys: Vec<(u32, u32, [i32; 3])> = sides
+            .iter()
+            .map(|&m| {
+                let s = placed[m[0] as usize][m[1] as usize].0;
+                let (found, _, _, shift) = welds[s as usize].0.find(at(m));
+                match found {
+                    Some((g, k)) => (s, g, [k[0] + shift[0], k[1] + shift[1], k[2] + shift[2]]),
+                    None => {
+                        let (g, k) = rest.key(at(m));
+                        (slabs as u32, g, k)
+                    }
+                }
+            })
+            .collect();
+        // Number the canonical vertices by the first point that takes them.
+        let order = |[g, j]: [u32; 2]| ((g as u64) << 32) | j as u64;
+        let mut first: Vec<Vec<u64>> = welds.iter().map(|(w, _)| vec![u64::MAX; w.positions.len()]).collect();
+        first.push(vec![u64::MAX; rest.positions.len()]);
+        for (s, (list, (_, keys))) in members.iter().zip(&welds).enumerate() {
+            for (&m, &(g, _)) in list.iter().zip(keys) {
+                let f = &mut first[s][g as usize];
+                *f = (*f).min(order(m));
+            }
+        }
+        for (&m, &(s, g, _)) in sides.iter().zip(&side_keys) {
+            let f = &mut first[s as usize][g as usize];
+            *f = (*f).min(order(m));
+        }
+        let mut canonical: Vec<(u64, u32, u32)> = first
+            .iter()
+            .enumerate()
+            .flat_map(|(s, list)| list.iter().enumerate().map(move |(g, &f)| (f, s as u32, g as u32)))
+            .collect();
+        canonical.par_sort_unstable();
+        let mut global: Vec<Vec<u32>> = first.iter().map(|list| vec![0; list.len()]).collect();
+        let mut positions = Vec::with_capacity(canonical.len());
+        welds.push((rest, Vec::new()));
+        for (id, &(_, s, g)) in canonical.iter().enumerate() {
+            global[s as usize][g as usize] = id as u32;
+            positions.push(welds[s as usize].0.positions[g as usize]);
+        }
+        let mut keys: Vec<Vec<WeldKey>> = groups.iter().map(|g| vec![(0, [0; 3]); points(g).len()]).collect();
+        for (s, (list, (_, local))) in members.iter().zip(&welds).enumerate() {
+            for (&[g, j], &(id, k)) in list.iter().zip(local) {
+                keys[g as usize][j as usize] = (global[s][id as usize], k);
+            }
+        }
+        for (&[g, j], &(s, id, k)) in sides.iter().zip(&side_keys) {
+            keys[g as usize][j as usize] = (global[s as usize][id as usize], k);
+        }
+        (keys, positions)
     }
 
     fn wrap(&self, b: [i64; 3]) -> [i64; 3] {
@@ -259,6 +388,98 @@ fn dedup2(v: &[i64; 2]) -> &[i64] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Points in groups: clusters of copies (jitter 1e-3 tolerances, some moved by whole
+    /// periods) around centres drawn at random, on the slab sides of `key_groups`, on bucket
+    /// sides, on the box faces and past them; the groups in a shuffled order.
+    fn clustered(size: DVec3, tolerance: f64, seed: u64) -> Vec<Vec<DVec3>> {
+        let mut state = seed;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let slab = size.x / WELD_SLABS as f64;
+        let bucket = size.y / (size.y / (BUCKET * tolerance)).floor();
+        let mut centres = Vec::new();
+        for c in 0..400 {
+            let mut p = DVec3::new(next() * size.x, next() * size.y, next() * size.z);
+            match c % 5 {
+                1 => p.x = (next() * WELD_SLABS as f64).floor() * slab + (next() - 0.5) * 4.0 * tolerance,
+                2 => p.y = (next() * 100.0).floor() * bucket + (next() - 0.5) * 2.0 * tolerance,
+                3 => p.x = 0.0,
+                _ => {}
+            }
+            centres.push(p);
+        }
+        let mut points: Vec<DVec3> = Vec::new();
+        for _ in 0..4 {
+            for &c in &centres {
+                let jitter = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5) * 1e-3 * tolerance;
+                let periods = DVec3::new((next() * 3.0).floor() - 1.0, (next() * 3.0).floor() - 1.0, 0.0);
+                points.push(c + jitter + periods * size);
+            }
+        }
+        // Shuffle, then cut into groups of 0 to 9 points.
+        for i in (1..points.len()).rev() {
+            let j = (next() * (i + 1) as f64) as usize;
+            points.swap(i, j.min(i));
+        }
+        let mut groups = Vec::new();
+        let mut rest = &points[..];
+        while !rest.is_empty() {
+            let n = ((next() * 10.0) as usize).min(rest.len());
+            groups.push(rest[..n].to_vec());
+            rest = &rest[n..];
+        }
+        groups
+    }
+
+    #[test]
+    fn welding_in_slabs_gives_the_clusters_and_numbers_of_welding_one_by_one() {
+        let (size, tolerance) = (DVec3::new(3.0, 2.0, 1.0), 1e-6);
+        for seed in [1u64, 7, 99] {
+            let groups = clustered(size, tolerance, seed);
+            // The oracle: every point keyed in order by one weld.
+            let mut weld = Weld::new(size, [true, true, false], tolerance);
+            let expected: Vec<Vec<WeldKey>> =
+                groups.iter().map(|g| g.iter().map(|&p| weld.key(p)).collect()).collect();
+            assert_eq!(weld.positions.len(), 400, "the oracle finds every cluster");
+            let mut runs = Vec::new();
+            for threads in [1, 3] {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+                runs.push(pool.install(|| {
+                    Weld::key_groups(size, [true, true, false], tolerance, &groups, |g| g.as_slice())
+                }));
+            }
+            assert_eq!(runs[0], runs[1], "the same for 1 and 3 threads");
+            let (keys, positions) = &runs[0];
+            assert_eq!(keys, &expected, "seed {seed}: canonical vertices, numbers and periods");
+            assert_eq!(positions.len(), weld.positions.len());
+            for (a, b) in positions.iter().zip(&weld.positions) {
+                assert!((*a - *b).length() <= 2e-3 * tolerance, "a copy of the same cluster: {a} {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn welding_in_slabs_takes_empty_groups_and_tiny_boxes() {
+        let groups: Vec<Vec<DVec3>> = vec![vec![], vec![DVec3::splat(0.5)], vec![]];
+        let (keys, positions) =
+            Weld::key_groups(DVec3::ONE, [true; 3], 1e-6, &groups, |g: &Vec<DVec3>| g.as_slice());
+        assert_eq!(keys, vec![vec![], vec![(0, [0; 3])], vec![]]);
+        assert_eq!(positions, vec![DVec3::splat(0.5)]);
+        // A box narrower than eight tolerances is one slab.
+        let groups = vec![vec![
+            DVec3::new(1e-6, 0.2, 0.2),
+            DVec3::new(1e-6 + 1e-9, 0.2, 0.2),
+            DVec3::new(3e-6, 0.2, 0.2),
+        ]];
+        let (keys, _) =
+            Weld::key_groups(DVec3::new(4e-6, 1.0, 1.0), [true; 3], 1e-7, &groups, |g| g.as_slice());
+        assert_eq!(keys, vec![vec![(0, [0; 3]), (0, [0; 3]), (1, [0; 3])]]);
+    }
 
     #[test]
     fn periodic_index_finds_points_across_the_seams() {

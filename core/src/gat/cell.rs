@@ -265,6 +265,19 @@ impl DualCell {
         self.r2
     }
 
+    /// Whether the plane `n . x = d` leaves the cell's bounding box wholly on its inner
+    /// side: the plane cannot cut the cell, now or after further cuts (they only shrink
+    /// the box, and the test is monotone in it, in floating point too).
+    #[inline(always)]
+    pub(super) fn misses(&self, n: DVec3, d: f64) -> bool {
+        let corner = DVec3::new(
+            if n.x > 0.0 { self.hi.x } else { self.lo.x },
+            if n.y > 0.0 { self.hi.y } else { self.lo.y },
+            if n.z > 0.0 { self.hi.z } else { self.lo.z },
+        );
+        n.dot(corner) - d <= 0.0
+    }
+
     /// Keep the half-space `n . x <= d`; a vertex within `eps` (a distance) of the plane
     /// counts as lying on it. The new face gets `tag`.
     pub(super) fn cut(&mut self, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip {

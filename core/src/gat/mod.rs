@@ -4,13 +4,15 @@
 //! 1. Every skeleton is sampled at spacing `h` ([`Skeleton::sample`]).
 //! 2. The periodic Voronoi diagram of all samples ([`voronoi`]), walls at `z = 0` and `T`.
 //! 3. Every cell vertex is welded, across all cells and periodic images, to one canonical
-//!    position within [`CELL_WELD`] `h` (in cell order: deterministic). A tile vertex is that
-//!    position plus a whole number of periods, so both sides of an interface use the same
-//!    numbers.
+//!    position within [`CELL_WELD`] `h`: slabs of the box on all threads, canonical vertices
+//!    numbered by their first appearance in cell order (deterministic, for any thread
+//!    count). A tile vertex is that position plus a whole number of periods, so both sides
+//!    of an interface use the same numbers.
 //! 4. Faces between samples of one skeleton (in the same period) are dropped. A face between
-//!    two skeletons is triangulated once, on the side of the lower sample, and given to both
-//!    tiles with opposite orientation: the tiles are conforming, their interfaces mirror
-//!    exactly, and their volumes add up to `W*H*T` up to rounding (the cells are exact).
+//!    two skeletons is triangulated once (cells in parallel), on the side of the lower
+//!    sample, and read by both tiles with opposite orientation: the tiles are conforming,
+//!    their interfaces mirror exactly, and their volumes add up to `W*H*T` up to rounding
+//!    (the cells are exact).
 
 pub mod abeille;
 mod cell;
@@ -114,10 +116,8 @@ pub fn build_with(
     })?;
 
     // Weld every kept vertex to a canonical position (in cell order).
-    let mut weld = Weld::new(vbox.size, [true, true, vbox.periodic_z], CELL_WELD * h);
-    let mut keys: Vec<Vec<(u32, [i32; 3])>> =
-        cells.iter().map(|c| c.verts.iter().map(|&v| weld.key(v)).collect()).collect();
-    let mut canon = weld.positions;
+    let (mut keys, mut canon) =
+        Weld::key_groups(vbox.size, [true, true, vbox.periodic_z], CELL_WELD * h, &cells, |c| &c.verts);
 
     // A face smaller than COLLAPSE·h is a degenerate Voronoi vertex split by rounding (inputs
     // symmetric only up to rounding): collapse it to one vertex, in every cell that has it,
@@ -148,60 +148,137 @@ pub fn build_with(
     // Triangulate each kept face once and hand it to its tiles.
     let size = domain.size;
     let position = |gid: u32, k: [i32; 3]| canon[gid as usize] + period(k, size);
-    let mut faces: Vec<Vec<TileFace>> = vec![Vec::new(); skeletons.len()];
     let collinear = CELL_WELD * h;
-    for (i, cell) in cells.iter().enumerate() {
-        let a = site[i] as usize;
-        for w in cell.faces.windows(2) {
-            let (neighbor, from) = w[0];
-            let to = w[1].1;
-            let polygon: Vec<(u32, [i32; 3])> =
-                keys[i][from as usize..to as usize].iter().map(|&(g, k)| (g, add(k, images[i]))).collect();
-            let triangles = triangulate(&polygon, |v| position(v.0, v.1), collinear);
-            if triangles.is_empty() {
-                continue;
-            }
-            match neighbor {
-                FaceNeighbor::Bottom => faces[a].push((Neighbor::Bottom, triangles)),
-                FaceNeighbor::Top => faces[a].push((Neighbor::Top, triangles)),
-                FaceNeighbor::Sample { index, image } => {
-                    let j = index as usize;
-                    let b = site[j] as usize;
-                    let offset = tile_offset(image, images[i], images[j]);
-                    let back: Vec<[(u32, [i32; 3]); 3]> = triangles
-                        .iter()
-                        .map(|t| [t[0], t[2], t[1]].map(|(g, k)| (g, sub(k, offset))))
-                        .collect();
-                    faces[a].push((Neighbor::Tile { id: b, offset }, triangles));
-                    faces[b].push((Neighbor::Tile { id: a, offset: offset.map(|o| -o) }, back));
+    // Per cell, its kept faces as triangles (in parallel: each face is triangulated on its
+    // own), then handed to the tiles in cell order.
+    let triangulated: Vec<Vec<(FaceNeighbor, Vec<[VertexKey; 3]>)>> = cells
+        .par_iter()
+        .enumerate()
+        .map(|(i, cell)| {
+            let mut out = Vec::new();
+            let mut polygon: Vec<VertexKey> = Vec::new();
+            for w in cell.faces.windows(2) {
+                let (neighbor, from) = w[0];
+                let to = w[1].1;
+                polygon.clear();
+                polygon
+                    .extend(keys[i][from as usize..to as usize].iter().map(|&(g, k)| (g, add(k, images[i]))));
+                let triangles = triangulate(&polygon, |v| position(v.0, v.1), collinear);
+                if !triangles.is_empty() {
+                    out.push((neighbor, triangles));
                 }
+            }
+            out
+        })
+        .collect();
+    // Per tile, the faces it gets, in cell order: (cell, face of the cell, whether the tile
+    // is on the far side). A face between two tiles is triangulated once and read by both.
+    let mut refs: Vec<Vec<(u32, u32, bool)>> = vec![Vec::new(); skeletons.len()];
+    for (i, list) in triangulated.iter().enumerate() {
+        for (f, (neighbor, _)) in list.iter().enumerate() {
+            refs[site[i] as usize].push((i as u32, f as u32, false));
+            if let FaceNeighbor::Sample { index, .. } = neighbor {
+                refs[site[*index as usize] as usize].push((i as u32, f as u32, true));
             }
         }
     }
-
-    if refine {
-        refine_vertices(&mut canon, &faces, skeletons, size, h);
-    }
-    let position = |gid: u32, k: [i32; 3]| canon[gid as usize] + period(k, size);
-    let tiles: Vec<Tile> = faces
-        .par_iter()
-        .map(|list| {
-            let mut index: HashMap<(u32, [i32; 3]), u32> = HashMap::default();
-            let mut tile = Tile::default();
-            for (neighbor, triangles) in list {
-                for t in triangles {
-                    let tri = t.map(|key| {
-                        *index.entry(key).or_insert_with(|| {
-                            tile.vertices.push(position(key.0, key.1));
-                            (tile.vertices.len() - 1) as u32
-                        })
-                    });
-                    tile.triangles.push(tri);
-                    tile.neighbors.push(*neighbor);
+    // A face as its tile sees it: the neighbour, the triangles, and for the far side the
+    // periods its vertices move by (its triangles are then reversed).
+    let face = |(i, f, far): (u32, u32, bool)| -> (Neighbor, &[[VertexKey; 3]], Option<[i32; 3]>) {
+        let (i, f) = (i as usize, f as usize);
+        let (neighbor, triangles) = &triangulated[i][f];
+        match *neighbor {
+            FaceNeighbor::Bottom => (Neighbor::Bottom, triangles, None),
+            FaceNeighbor::Top => (Neighbor::Top, triangles, None),
+            FaceNeighbor::Sample { index, image } => {
+                let j = index as usize;
+                let offset = tile_offset(image, images[i], images[j]);
+                if far {
+                    (
+                        Neighbor::Tile { id: site[i] as usize, offset: offset.map(|o| -o) },
+                        triangles,
+                        Some(offset),
+                    )
+                } else {
+                    (Neighbor::Tile { id: site[j] as usize, offset }, triangles, None)
                 }
             }
-            tile
-        })
+        }
+    };
+    let oriented = |t: &[VertexKey; 3], far: Option<[i32; 3]>| match far {
+        None => *t,
+        Some(o) => [t[0], t[2], t[1]].map(|(g, k)| (g, sub(k, o))),
+    };
+
+    if refine {
+        // Per canonical vertex: the (tile, periods) it appears in, and its wall height.
+        let mut around: Vec<Around> = vec![(Vec::new(), None); canon.len()];
+        for (a, list) in refs.iter().enumerate() {
+            for &r in list {
+                let (neighbor, triangles, far) = face(r);
+                let wall = match neighbor {
+                    Neighbor::Bottom => Some(0.0),
+                    Neighbor::Top => Some(size.z),
+                    Neighbor::Tile { .. } => None,
+                };
+                for t in triangles {
+                    for (g, k) in oriented(t, far) {
+                        let entry = &mut around[g as usize];
+                        if !entry.0.contains(&(a, k)) {
+                            entry.0.push((a, k));
+                        }
+                        if wall.is_some() {
+                            entry.1 = wall;
+                        }
+                    }
+                }
+            }
+        }
+        refine_vertices(&mut canon, &around, skeletons, size, h);
+    }
+    let position = |gid: u32, k: [i32; 3]| canon[gid as usize] + period(k, size);
+    // Tile vertices numbered by first appearance. `slot` (one per worker, reset after each
+    // tile) maps a canonical vertex to the tile vertex of its first key; the same vertex with
+    // other periods (a tile that meets itself across the box) goes through a map.
+    let tiles: Vec<Tile> = refs
+        .par_iter()
+        .map_init(
+            || vec![u32::MAX; canon.len()],
+            |slot, list| {
+                let mut others: HashMap<VertexKey, u32> = HashMap::default();
+                let mut keys: Vec<VertexKey> = Vec::new();
+                let mut tile = Tile::default();
+                for &r in list {
+                    let (neighbor, triangles, far) = face(r);
+                    for t in triangles {
+                        let tri = oriented(t, far).map(|key| {
+                            let s = slot[key.0 as usize];
+                            if s != u32::MAX && keys[s as usize] == key {
+                                return s;
+                            }
+                            let mut add = || {
+                                tile.vertices.push(position(key.0, key.1));
+                                keys.push(key);
+                                (keys.len() - 1) as u32
+                            };
+                            if s == u32::MAX {
+                                let v = add();
+                                slot[key.0 as usize] = v;
+                                v
+                            } else {
+                                *others.entry(key).or_insert_with(add)
+                            }
+                        });
+                        tile.triangles.push(tri);
+                        tile.neighbors.push(neighbor);
+                    }
+                }
+                for &(g, _) in &keys {
+                    slot[g as usize] = u32::MAX;
+                }
+                tile
+            },
+        )
         .collect();
     for (i, t) in tiles.iter().enumerate() {
         if t.triangles.is_empty() {
@@ -211,34 +288,9 @@ pub fn build_with(
     Ok(Assembly { domain, tiles, grid: [1, 1], events: Vec::new(), layers: Vec::new() })
 }
 
-/// Move every canonical vertex onto the equidistant locus of the tiles around it.
-fn refine_vertices(
-    canon: &mut [DVec3],
-    faces: &[Vec<TileFace>],
-    skeletons: &[Skeleton],
-    size: DVec3,
-    h: f64,
-) {
-    // Per canonical vertex: the (tile, periods) it appears in, and its wall height.
-    let mut around: Vec<Around> = vec![(Vec::new(), None); canon.len()];
-    for (a, list) in faces.iter().enumerate() {
-        for (neighbor, triangles) in list {
-            let wall = match neighbor {
-                Neighbor::Bottom => Some(0.0),
-                Neighbor::Top => Some(size.z),
-                Neighbor::Tile { .. } => None,
-            };
-            for &(g, k) in triangles.iter().flatten() {
-                let entry = &mut around[g as usize];
-                if !entry.0.contains(&(a, k)) {
-                    entry.0.push((a, k));
-                }
-                if wall.is_some() {
-                    entry.1 = wall;
-                }
-            }
-        }
-    }
+/// Move every canonical vertex onto the equidistant locus of the tiles around it (`around`:
+/// per canonical vertex, the tiles with periods it appears in and its wall height).
+fn refine_vertices(canon: &mut [DVec3], around: &[Around], skeletons: &[Skeleton], size: DVec3, h: f64) {
     let moved: Vec<DVec3> = canon
         .par_iter()
         .zip(around.par_iter())
@@ -352,8 +404,6 @@ fn solve(mut a: [[f64; 3]; 3], mut f: [f64; 3], m: usize) -> Option<[f64; 3]> {
 
 /// A tile vertex: a canonical (welded) vertex and the periods it is moved by.
 type VertexKey = (u32, [i32; 3]);
-/// One polygon of a tile: its neighbour and its triangles.
-type TileFace = (Neighbor, Vec<[VertexKey; 3]>);
 /// The tiles (with periods) around a canonical vertex, and the height of its wall if any.
 type Around = (Vec<(usize, [i32; 3])>, Option<f64>);
 

@@ -362,7 +362,7 @@ fn build_cell(
                 break;
             }
         }
-        gather_ring(s, grid, domain, home, k, p, i, 4.0 * r2 * (1.0 + 1e-12));
+        gather_ring(s, grid, domain, home, k, p, i, 4.0 * r2 * (1.0 + 1e-12), coincident2);
         sort_ring(s);
         for &key in &s.keys {
             let (d2, q, j, image) = s.ring[key as usize];
@@ -421,7 +421,8 @@ fn sort_ring(s: &mut Scratch) {
 }
 
 /// The samples of the blocks at Chebyshev distance `k` from `home`, with their images and
-/// squared distances from `p`.
+/// squared distances from `p`: those within `limit2` whose plane can still cut the cell, and
+/// those within `coincident2`.
 #[allow(clippy::too_many_arguments)]
 fn gather_ring(
     s: &mut Scratch,
@@ -432,6 +433,7 @@ fn gather_ring(
     p: DVec3,
     me: usize,
     limit2: f64,
+    coincident2: f64,
 ) {
     s.ring.clear();
     let size = domain.size;
@@ -464,7 +466,10 @@ fn gather_ring(
                         }
                         let q = q + shift;
                         let d2 = q.length_squared();
-                        if d2 <= limit2 {
+                        // A plane that misses the cell's box now would miss it when its turn
+                        // came: it never enters the sort (a coincident sample does, to be
+                        // named).
+                        if d2 <= limit2 && (d2 <= coincident2 || !s.cell.misses(q, 0.5 * d2)) {
                             s.ring.push((d2, q, j, image));
                         }
                     }
