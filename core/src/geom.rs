@@ -135,7 +135,8 @@ pub(crate) type WeldKey = (u32, [i32; 3]);
 const BUCKET: f64 = 16.0;
 /// Distance from a bucket side, in tolerances, within which a [`Weld`] also searches the
 /// bucket beyond (1 would do; the rest is room for rounding). With buckets of 16
-/// tolerances, a point searches 1.4 buckets on average.
+/// tolerances, a point searches 1 + 3/16 buckets per axis on average (1.7 in all); the axes
+/// must be at least 3 tolerances long.
 const NEAR_SIDE: f64 = 1.5;
 
 /// Most slabs [`Weld::key_groups`] cuts the box into.
@@ -266,10 +267,11 @@ impl Weld {
     /// the tolerance inside it on its own, in order; then the points near a slab's side
     /// take a canonical vertex of their slab within the tolerance, or else are welded
     /// among themselves, in order. Canonical vertices are numbered by the first point that
-    /// takes them. Where points within the tolerance of each other form clusters more than
-    /// twice the tolerance apart (copies of one vertex, what this is for), this gives the
-    /// clusters and the numbering of keying the points one by one; only the position kept
-    /// for a cluster may be another of its copies.
+    /// takes them, and a canonical vertex first taken by a point near a side moves to that
+    /// point (its keys by the periods between). Where the points form clusters whose points
+    /// lie within the tolerance of each other, more than twice the tolerance apart (copies
+    /// of one vertex: what this is for), this gives the keys and positions of keying the
+    /// points one by one.
     pub(crate) fn key_groups<T: Sync>(
         size: DVec3,
         periodic: [bool; 3],
@@ -278,7 +280,8 @@ impl Weld {
         points: impl Fn(&T) -> &[DVec3] + Sync,
     ) -> (Vec<Vec<WeldKey>>, Vec<DVec3>) {
         use rayon::prelude::*;
-        let slabs = ((size.x / (8.0 * tolerance)).floor().clamp(1.0, WELD_SLABS as f64)) as usize;
+        // (A NaN ratio casts to 0 slabs: clamped to 1.)
+        let slabs = ((size.x / (8.0 * tolerance)).floor() as usize).clamp(1, WELD_SLABS);
         let width = size.x / slabs as f64;
         // Each point's slab, and whether it lies within twice the tolerance of a side.
         let place = |p: DVec3| -> (u32, bool) {
@@ -311,57 +314,75 @@ impl Weld {
                 (weld, keys)
             })
             .collect();
-        // Source `slabs` is the weld of the points near the sides.
+        // Source `slabs` is the weld of the points near the sides. A point near a side that
+        // takes a slab's canonical vertex keeps its wrapped position and its periods from it.
         let mut rest = Weld::new(size, periodic, tolerance);
-        let side_keys: Vec<(u32, u32, [i32; 3])> = sides
+        // (source, canonical vertex there, periods, and for a slab's vertex the periods to
+        // the wrapped point and that point)
+        type SideKey = (u32, u32, [i32; 3], Option<([i32; 3], DVec3)>);
+        let side_keys: Vec<SideKey> = sides
             .iter()
             .map(|&m| {
                 let s = placed[m[0] as usize][m[1] as usize].0;
-                let (found, _, _, shift) = welds[s as usize].0.find(at(m));
+                let (found, wrapped, _, shift) = welds[s as usize].0.find(at(m));
                 match found {
-                    Some((g, k)) => (s, g, [k[0] + shift[0], k[1] + shift[1], k[2] + shift[2]]),
+                    Some((g, k)) => {
+                        (s, g, [k[0] + shift[0], k[1] + shift[1], k[2] + shift[2]], Some((k, wrapped)))
+                    }
                     None => {
                         let (g, k) = rest.key(at(m));
-                        (slabs as u32, g, k)
+                        (slabs as u32, g, k, None)
                     }
                 }
             })
             .collect();
-        // Number the canonical vertices by the first point that takes them.
+        // Number the canonical vertices by the first point that takes them. Where that is a
+        // point near a side, the canonical vertex moves to its wrapped position (as one-by-one
+        // welding would have it), and every key of the vertex by its periods.
         let order = |[g, j]: [u32; 2]| ((g as u64) << 32) | j as u64;
-        let mut first: Vec<Vec<u64>> = welds.iter().map(|(w, _)| vec![u64::MAX; w.positions.len()]).collect();
-        first.push(vec![u64::MAX; rest.positions.len()]);
+        let mut first: Vec<Vec<(u64, u32)>> =
+            welds.iter().map(|(w, _)| vec![(u64::MAX, u32::MAX); w.positions.len()]).collect();
+        first.push(vec![(u64::MAX, u32::MAX); rest.positions.len()]);
         for (s, (list, (_, keys))) in members.iter().zip(&welds).enumerate() {
             for (&m, &(g, _)) in list.iter().zip(keys) {
                 let f = &mut first[s][g as usize];
-                *f = (*f).min(order(m));
+                *f = (*f).min((order(m), u32::MAX));
             }
         }
-        for (&m, &(s, g, _)) in sides.iter().zip(&side_keys) {
+        for (t, (&m, &(s, g, _, _))) in sides.iter().zip(&side_keys).enumerate() {
             let f = &mut first[s as usize][g as usize];
-            *f = (*f).min(order(m));
+            *f = (*f).min((order(m), t as u32));
         }
         let mut canonical: Vec<(u64, u32, u32)> = first
             .iter()
             .enumerate()
-            .flat_map(|(s, list)| list.iter().enumerate().map(move |(g, &f)| (f, s as u32, g as u32)))
+            .flat_map(|(s, list)| list.iter().enumerate().map(move |(g, &(f, _))| (f, s as u32, g as u32)))
             .collect();
         canonical.par_sort_unstable();
-        let mut global: Vec<Vec<u32>> = first.iter().map(|list| vec![0; list.len()]).collect();
+        let mut global: Vec<Vec<(u32, [i32; 3])>> =
+            first.iter().map(|list| vec![(0, [0; 3]); list.len()]).collect();
         let mut positions = Vec::with_capacity(canonical.len());
         welds.push((rest, Vec::new()));
         for (id, &(_, s, g)) in canonical.iter().enumerate() {
-            global[s as usize][g as usize] = id as u32;
-            positions.push(welds[s as usize].0.positions[g as usize]);
+            let (s, g) = (s as usize, g as usize);
+            let (position, moved) = match side_keys.get(first[s][g].1 as usize) {
+                Some(&(_, _, _, Some((k, wrapped)))) => (wrapped, k),
+                _ => (welds[s].0.positions[g], [0; 3]),
+            };
+            global[s][g] = (id as u32, moved);
+            positions.push(position);
         }
+        let rekey = |(id, moved): (u32, [i32; 3]), k: [i32; 3]| {
+            (id, [k[0] - moved[0], k[1] - moved[1], k[2] - moved[2]])
+        };
         let mut keys: Vec<Vec<WeldKey>> = groups.iter().map(|g| vec![(0, [0; 3]); points(g).len()]).collect();
         for (s, (list, (_, local))) in members.iter().zip(&welds).enumerate() {
             for (&[g, j], &(id, k)) in list.iter().zip(local) {
-                keys[g as usize][j as usize] = (global[s][id as usize], k);
+                keys[g as usize][j as usize] = rekey(global[s][id as usize], k);
             }
         }
-        for (&[g, j], &(s, id, k)) in sides.iter().zip(&side_keys) {
-            keys[g as usize][j as usize] = (global[s as usize][id as usize], k);
+        for (&[g, j], &(s, id, k, _)) in sides.iter().zip(&side_keys) {
+            keys[g as usize][j as usize] = rekey(global[s as usize][id as usize], k);
         }
         (keys, positions)
     }
@@ -456,11 +477,28 @@ mod tests {
             assert_eq!(runs[0], runs[1], "the same for 1 and 3 threads");
             let (keys, positions) = &runs[0];
             assert_eq!(keys, &expected, "seed {seed}: canonical vertices, numbers and periods");
-            assert_eq!(positions.len(), weld.positions.len());
-            for (a, b) in positions.iter().zip(&weld.positions) {
-                assert!((*a - *b).length() <= 2e-3 * tolerance, "a copy of the same cluster: {a} {b}");
-            }
+            assert_eq!(positions, &weld.positions, "seed {seed}: the first copy of each cluster");
         }
+    }
+
+    #[test]
+    fn a_cluster_first_seen_near_a_slab_side_keeps_its_periods_across_a_seam() {
+        // Two copies 2e-10 apart, across the y seam: the first within two tolerances of a slab
+        // side, the second just inside the slab (found by the independent review).
+        let (size, tolerance) = (DVec3::new(3.0, 2.0, 1.0), 1e-6);
+        let lo = 5.0 * size.x / WELD_SLABS as f64;
+        let groups = vec![
+            vec![DVec3::new(lo + 2.0 * tolerance - 1e-10, -1e-10, 0.5)],
+            vec![DVec3::new(lo + 2.0 * tolerance + 1e-10, 1e-10, 0.5)],
+        ];
+        let mut weld = Weld::new(size, [true, true, false], tolerance);
+        let expected: Vec<Vec<WeldKey>> =
+            groups.iter().map(|g| g.iter().map(|&p| weld.key(p)).collect()).collect();
+        assert_eq!(expected, vec![vec![(0, [0, -1, 0])], vec![(0, [0, -1, 0])]]);
+        let (keys, positions) =
+            Weld::key_groups(size, [true, true, false], tolerance, &groups, |g| g.as_slice());
+        assert_eq!(keys, expected);
+        assert_eq!(positions, weld.positions);
     }
 
     #[test]

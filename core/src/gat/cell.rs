@@ -266,8 +266,10 @@ impl DualCell {
     }
 
     /// Whether the plane `n . x = d` leaves the cell's bounding box wholly on its inner
-    /// side: the plane cannot cut the cell, now or after further cuts (they only shrink
-    /// the box, and the test is monotone in it, in floating point too).
+    /// side: the plane cannot cut the cell, now or after further cuts. They shrink the box
+    /// (a new vertex lies on an edge of the old cell, up to a rounding of its coordinates far
+    /// below the `eps |n|` a cut needs to be beyond the plane), and the test is monotone in
+    /// the box, in floating point too.
     #[inline(always)]
     pub(super) fn misses(&self, n: DVec3, d: f64) -> bool {
         let corner = DVec3::new(

@@ -237,7 +237,7 @@ pub fn build_with(
         refine_vertices(&mut canon, &around, skeletons, size, h);
     }
     let position = |gid: u32, k: [i32; 3]| canon[gid as usize] + period(k, size);
-    // Tile vertices numbered by first appearance. `slot` (one per worker, reset after each
+    // Tile vertices numbered by first appearance. `slot` (one per rayon job, reset after each
     // tile) maps a canonical vertex to the tile vertex of its first key; the same vertex with
     // other periods (a tile that meets itself across the box) goes through a map.
     let tiles: Vec<Tile> = refs

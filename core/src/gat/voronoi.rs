@@ -200,6 +200,10 @@ struct Scratch {
     ring: Vec<(f64, DVec3, u32, [i32; 3])>,
     /// The ring's positions, nearest candidate first (see [`sort_ring`]).
     keys: Vec<u64>,
+    /// Candidates of the ring within the security radius, counting those dropped because
+    /// their plane misses the cell's box: the sort is chosen by this count, so dropping
+    /// them leaves the order of the others as it was.
+    gathered: usize,
 }
 
 /// The mean sample spacing `(volume / n)^(1/3)` the tolerances are relative to.
@@ -403,11 +407,12 @@ const _: () = assert!(RING_INDEX_BITS <= 12, "the index bits must stay below the
 /// (distances are >= 0, so their bits sort like the numbers) with the lowest
 /// [`RING_INDEX_BITS`] replaced by the candidate's position: one integer sort, and
 /// candidates whose squared distances agree to ~1e-12 keep their gathering order (the order
-/// only decides which of two equally near planes cuts first). A larger ring (tiny boxes seen
-/// through many images) is sorted by the exact key.
+/// only decides which of two equally near planes cuts first). A ring that gathered more
+/// candidates than the index bits hold (tiny boxes seen through many images; counted before
+/// the dropped ones are left out, [`Scratch::gathered`]) is sorted by the exact key.
 fn sort_ring(s: &mut Scratch) {
     s.keys.clear();
-    if s.ring.len() <= RING_INDEX_MASK as usize + 1 {
+    if s.gathered <= RING_INDEX_MASK as usize + 1 {
         s.keys.extend(s.ring.iter().enumerate().map(|(k, e)| (e.0.to_bits() & !RING_INDEX_MASK) | k as u64));
         s.keys.sort_unstable();
         for key in &mut s.keys {
@@ -436,6 +441,7 @@ fn gather_ring(
     coincident2: f64,
 ) {
     s.ring.clear();
+    s.gathered = 0;
     let size = domain.size;
     let b = grid.blocks.map(|n| n as i64);
     let h = home.map(|c| c as i64);
@@ -469,8 +475,11 @@ fn gather_ring(
                         // A plane that misses the cell's box now would miss it when its turn
                         // came: it never enters the sort (a coincident sample does, to be
                         // named).
-                        if d2 <= limit2 && (d2 <= coincident2 || !s.cell.misses(q, 0.5 * d2)) {
-                            s.ring.push((d2, q, j, image));
+                        if d2 <= limit2 {
+                            s.gathered += 1;
+                            if d2 <= coincident2 || !s.cell.misses(q, 0.5 * d2) {
+                                s.ring.push((d2, q, j, image));
+                            }
                         }
                     }
                 }
