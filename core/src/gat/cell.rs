@@ -272,24 +272,26 @@ impl DualCell {
     /// the box, in floating point too.
     #[inline(always)]
     pub(super) fn misses(&self, n: DVec3, d: f64) -> bool {
+        self.box_excess(n, d) <= 0.0
+    }
+
+    /// How far the bounding box's corner farthest along `n` lies beyond `n . x = d` (times
+    /// `|n|`): an upper bound of every vertex's.
+    #[inline(always)]
+    fn box_excess(&self, n: DVec3, d: f64) -> f64 {
         let corner = DVec3::new(
             if n.x > 0.0 { self.hi.x } else { self.lo.x },
             if n.y > 0.0 { self.hi.y } else { self.lo.y },
             if n.z > 0.0 { self.hi.z } else { self.lo.z },
         );
-        n.dot(corner) - d <= 0.0
+        n.dot(corner) - d
     }
 
     /// Keep the half-space `n . x <= d`; a vertex within `eps` (a distance) of the plane
     /// counts as lying on it. The new face gets `tag`.
     pub(super) fn cut(&mut self, n: DVec3, d: f64, eps: f64, tag: FaceNeighbor) -> Clip {
         let tol = eps * n.length();
-        let corner = DVec3::new(
-            if n.x > 0.0 { self.hi.x } else { self.lo.x },
-            if n.y > 0.0 { self.hi.y } else { self.lo.y },
-            if n.z > 0.0 { self.hi.z } else { self.lo.z },
-        );
-        if n.dot(corner) - d <= tol {
+        if self.box_excess(n, d) <= tol {
             return Clip::Unchanged;
         }
         // One pass: signed distances (times |n|) and how many vertices lie beyond.
