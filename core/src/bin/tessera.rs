@@ -710,257 +710,28 @@ fn equilibrium_command(args: &EquilibriumArgs) -> Result<bool> {
     })
 }
 
-/// Cells per batch of `tessera voronoi` (bounds the memory of large diagrams: ~6 kB of JSON
-/// per cell, three batches alive).
-const VORONOI_BATCH: usize = 1 << 12;
-
-/// `tessera voronoi`: the engine on raw points, streamed to JSON
-/// `{"domain", "periodic", "cells": [{"id", "volume", "neighbors", "faces": [{"neighbor",
-/// "image", "vertices"}]}]}`; a face's `neighbor` is a cell id, `"bottom"` or `"top"`.
+/// `tessera voronoi`: the engine on raw points, streamed to JSON or NPZ by the kernel
+/// (`export::cells`, where the layouts are documented).
 fn voronoi(args: &VoronoiArgs) -> Result<()> {
-    use tessera_core::gat::voronoi::{self, Cell, Diagram, FaceNeighbor, VoronoiBox};
+    use tessera_core::export::cells::{self, CellsFormat};
+    use tessera_core::gat::voronoi::{self, VoronoiBox};
 
     check_destination(&args.output)?;
-    let extension = args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    if !matches!(extension.as_deref(), Some("json" | "npz")) {
-        return Err(Error::Input(format!(
-            "{}: give an output ending in .json (text) or .npz (NumPy arrays)",
-            args.output.display()
-        )));
-    }
+    CellsFormat::of(&args.output)?;
     let [w, h, t] = args.domain;
     let vbox = VoronoiBox::new(glam::DVec3::new(w, h, t), args.periodic == "xyz")?;
     let text = std::fs::read_to_string(&args.points)
         .map_err(|e| Error::Input(format!("cannot read {}: {e}", args.points.display())))?;
     let points = voronoi::parse_points(&text).map_err(|e| e.in_file(&args.points))?;
-    let (wrapped, _) = voronoi::wrap_points(&points, &vbox)?;
-    // Numbers as shortest round-trip text (zmij, itoa: what serde_json writes), straight into
-    // the cell's string.
-    let cell_json = |i: usize, c: &Cell| -> String {
-        let mut s = String::with_capacity(16384);
-        let mut floats = zmij::Buffer::new();
-        let mut ints = itoa::Buffer::new();
-        let mut neighbors: Vec<u32> = c
-            .neighbors
-            .iter()
-            .filter_map(|n| if let FaceNeighbor::Sample { index, .. } = n { Some(*index) } else { None })
-            .collect();
-        neighbors.sort_unstable();
-        neighbors.dedup();
-        s.push_str("{\"id\":");
-        s.push_str(ints.format(i));
-        s.push_str(",\"volume\":");
-        s.push_str(floats.format(c.volume()));
-        s.push_str(",\"neighbors\":[");
-        for (k, n) in neighbors.iter().enumerate() {
-            if k > 0 {
-                s.push(',');
-            }
-            s.push_str(ints.format(*n));
-        }
-        s.push_str("],\"faces\":[");
-        for k in 0..c.face_count() {
-            if k > 0 {
-                s.push(',');
-            }
-            let image = match c.neighbors[k] {
-                FaceNeighbor::Sample { index, image } => {
-                    s.push_str("{\"neighbor\":");
-                    s.push_str(ints.format(index));
-                    image
-                }
-                FaceNeighbor::Bottom => {
-                    s.push_str("{\"neighbor\":\"bottom\"");
-                    [0; 3]
-                }
-                FaceNeighbor::Top => {
-                    s.push_str("{\"neighbor\":\"top\"");
-                    [0; 3]
-                }
-            };
-            s.push_str(",\"image\":[");
-            for (a, v) in image.iter().enumerate() {
-                if a > 0 {
-                    s.push(',');
-                }
-                s.push_str(ints.format(*v));
-            }
-            s.push_str("],\"vertices\":[");
-            for (m, &v) in c.face(k).iter().enumerate() {
-                let p = c.vertices[v as usize];
-                s.push_str(if m > 0 { ",[" } else { "[" });
-                s.push_str(floats.format(p.x));
-                s.push(',');
-                s.push_str(floats.format(p.y));
-                s.push(',');
-                s.push_str(floats.format(p.z));
-                s.push(']');
-            }
-            s.push_str("]}");
-        }
-        s.push_str("]}");
-        s
-    };
     let pool = tessera_core::job::pool(args.threads)?;
-    let diagram = Diagram::new(&wrapped, &vbox);
-    let n = wrapped.len();
-    let mut failure: Option<Error> = None;
-    let mut volume = 0.0;
-    match extension.as_deref() {
-        Some("npz") => {
-            use tessera_core::export::npz::{Dtype, NpzWriter};
-            // The arrays, in the order given to the writer.
-            const VOLUME: usize = 0;
-            const VERTEX_OFFSETS: usize = 1;
-            const VERTICES: usize = 2;
-            const FACE_OFFSETS: usize = 3;
-            const FACE_VERTEX_OFFSETS: usize = 4;
-            const FACE_VERTICES: usize = 5;
-            const NEIGHBOR: usize = 6;
-            const IMAGE: usize = 7;
-            const DOMAIN: usize = 8;
-            const PERIODIC: usize = 9;
-            let mut npz = NpzWriter::new(
-                &args.output,
-                &[
-                    ("volume", Dtype::F64, &[]),
-                    ("vertex_offsets", Dtype::I64, &[]),
-                    ("vertices", Dtype::F64, &[3]),
-                    ("face_offsets", Dtype::I64, &[]),
-                    ("face_vertex_offsets", Dtype::I64, &[]),
-                    ("face_vertices", Dtype::I64, &[]),
-                    ("face_neighbor", Dtype::I64, &[]),
-                    ("face_image", Dtype::I32, &[3]),
-                    ("domain", Dtype::F64, &[]),
-                    ("periodic", Dtype::Bool, &[]),
-                ],
-            )?;
-            let (mut vertex_base, mut face_base, mut face_vertex_base) = (0i64, 0i64, 0i64);
-            let mut write = |npz: &mut NpzWriter, batch: Vec<Cell>| -> io::Result<()> {
-                for c in &batch {
-                    volume += c.volume();
-                    npz.f64s(VOLUME, &[c.volume()])?;
-                    let xyz: Vec<f64> = c.vertices.iter().flat_map(|p| p.to_array()).collect();
-                    npz.f64s(VERTICES, &xyz)?;
-                    for k in 0..c.face_count() {
-                        let f = c.face(k);
-                        let global: Vec<i64> = f.iter().map(|&v| vertex_base + v as i64).collect();
-                        npz.i64s(FACE_VERTICES, &global)?;
-                        face_vertex_base += f.len() as i64;
-                        npz.i64s(FACE_VERTEX_OFFSETS, &[face_vertex_base])?;
-                        let (neighbor, image) = match c.neighbors[k] {
-                            FaceNeighbor::Sample { index, image } => (index as i64, image),
-                            FaceNeighbor::Bottom => (-1, [0; 3]),
-                            FaceNeighbor::Top => (-2, [0; 3]),
-                        };
-                        npz.i64s(NEIGHBOR, &[neighbor])?;
-                        npz.i32s(IMAGE, &image)?;
-                    }
-                    vertex_base += c.vertices.len() as i64;
-                    face_base += c.face_count() as i64;
-                    npz.i64s(VERTEX_OFFSETS, &[vertex_base])?;
-                    npz.i64s(FACE_OFFSETS, &[face_base])?;
-                }
-                Ok(())
-            };
-            let started = (|| -> io::Result<()> {
-                npz.i64s(VERTEX_OFFSETS, &[0])?;
-                npz.i64s(FACE_OFFSETS, &[0])?;
-                npz.i64s(FACE_VERTEX_OFFSETS, &[0])?;
-                npz.f64s(DOMAIN, &[w, h, t])?;
-                npz.bools(PERIODIC, &[true, true, args.periodic == "xyz"])
-            })();
-            let streamed = started.and_then(|()| {
-                pipeline(&diagram, &pool, n, |_, c| c.clone(), |batch| write(&mut npz, batch), &mut failure)
-            });
-            if let Some(e) = failure {
-                return Err(e);
-            }
-            streamed.map_err(|source| Error::Write { path: args.output.clone(), source })?;
-            npz.finish()?;
-        }
-        Some("json") => {
-            let written = export::write_atomic(&args.output, |out| {
-                write!(
-                    out,
-                    "{{\"domain\":[{w:?},{h:?},{t:?}],\"periodic\":\"{}\",\"cells\":[",
-                    args.periodic
-                )?;
-                let mut first = true;
-                pipeline(
-                    &diagram,
-                    &pool,
-                    n,
-                    |i, c| (c.volume(), cell_json(i, c)),
-                    |batch| {
-                        for (v, json) in &batch {
-                            volume += v;
-                            if !first {
-                                out.write_all(b",\n")?;
-                            }
-                            first = false;
-                            out.write_all(json.as_bytes())?;
-                        }
-                        Ok(())
-                    },
-                    &mut failure,
-                )?;
-                out.write_all(b"]}\n")
-            });
-            if let Some(e) = failure {
-                return Err(e);
-            }
-            written?;
-        }
-        _ => unreachable!("the extension was checked above"),
-    }
+    let written = cells::write_cells(&args.output, &points, &vbox, &pool, control("cells", 0.0, 1.0))?;
     print(&format!(
-        "wrote {} ({} cells, volume {volume} of {})\n",
+        "wrote {} ({} cells, volume {} of {})\n",
         args.output.display(),
-        wrapped.len(),
+        written.cells,
+        written.volume,
         w * h * t
     ))
-}
-
-/// Cells of `diagram` in batches of [`VORONOI_BATCH`], mapped through `make` on `pool` while
-/// `consume` takes the previous batch on this thread (at most three batches alive). A failed
-/// batch is left in `failure` (and reported as an I/O error to stop the consumer's write);
-/// a failed `consume` stops the producer.
-fn pipeline<T: Send>(
-    diagram: &tessera_core::gat::voronoi::Diagram<'_>,
-    pool: &rayon::ThreadPool,
-    n: usize,
-    make: impl Fn(usize, &tessera_core::gat::voronoi::Cell) -> T + Sync,
-    mut consume: impl FnMut(Vec<T>) -> io::Result<()>,
-    failure: &mut Option<Error>,
-) -> io::Result<()> {
-    std::thread::scope(|scope| {
-        let (send, receive) = std::sync::mpsc::sync_channel(1);
-        let make = &make;
-        scope.spawn(move || {
-            for start in (0..n).step_by(VORONOI_BATCH) {
-                let (lo, hi) =
-                    (start as f64 / n as f64, ((start + VORONOI_BATCH) as f64 / n as f64).min(1.0));
-                let control = control("cells", lo, hi);
-                let batch = pool.install(|| diagram.map_range(start..start + VORONOI_BATCH, control, make));
-                let failed = batch.is_err();
-                // The consumer hung up (a write failed): stop.
-                if send.send(batch).is_err() || failed {
-                    break;
-                }
-            }
-        });
-        for batch in receive {
-            match batch {
-                Ok(b) => consume(b)?,
-                Err(e) => {
-                    *failure = Some(e);
-                    return Err(io::Error::other("the diagram failed"));
-                }
-            }
-        }
-        Ok(())
-    })
 }
 
 /// `tessera demo`: the demo assembly in every mesh format plus its report, in `dir`.

@@ -2,6 +2,7 @@
 //! printing), and assemblies to USD ([`usd`]: prototypes and instances), always written
 //! atomically so that a failed export never leaves a partial file.
 
+pub mod cells;
 pub mod npz;
 mod obj;
 mod ply;

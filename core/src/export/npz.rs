@@ -1,13 +1,12 @@
 //! NumPy `.npz` archives written as a stream: every array grows in its own scratch file
 //! beside the destination while the data comes in (memory stays flat whatever the size),
-//! and [`NpzWriter::finish`] assembles the ZIP (stored, ZIP64 for large arrays) atomically:
-//! the destination is complete or untouched. `numpy.load` reads it.
+//! and [`NpzWriter::finish`] assembles the ZIP (entries stored, ZIP64 sizes) atomically: the
+//! destination is complete or untouched. `numpy.load` reads it. Each byte of the data is
+//! written by this process once: the archive takes the scratch files by a file-to-file copy
+//! in the kernel.
 
-use std::io::{self, Write};
+use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
-
-use zip::write::SimpleFileOptions;
-use zip::{CompressionMethod, ZipWriter};
 
 use super::{write_atomic_seekable, Scratch};
 use crate::error::{Error, Result};
@@ -28,6 +27,15 @@ pub enum Dtype {
 }
 
 impl Dtype {
+    /// Bytes per element.
+    fn size(self) -> u64 {
+        match self {
+            Dtype::F64 | Dtype::I64 => 8,
+            Dtype::I32 | Dtype::U32 => 4,
+            Dtype::Bool => 1,
+        }
+    }
+
     fn descr(self) -> &'static str {
         match self {
             Dtype::F64 => "<f8",
@@ -46,6 +54,10 @@ struct Column {
     row: Vec<usize>,
     /// Elements written.
     items: u64,
+    /// CRC-32 of the bytes written (the ZIP entry's checksum, with the header's combined in).
+    crc: crc32fast::Hasher,
+    /// The little-endian bytes of one append, reused.
+    bytes: Vec<u8>,
     scratch: Scratch,
 }
 
@@ -54,6 +66,10 @@ pub struct NpzWriter {
     dest: PathBuf,
     columns: Vec<Column>,
 }
+
+/// Bytes moved from a scratch file into the archive per system call (between two looks at
+/// the interrupt flag).
+const COPY_CHUNK: u64 = 1 << 26;
 
 impl NpzWriter {
     /// An archive for `dest` with the arrays `(name, dtype, row shape)`. Errors:
@@ -67,13 +83,22 @@ impl NpzWriter {
                 dtype,
                 row: row.to_vec(),
                 items: 0,
+                crc: crc32fast::Hasher::new(),
+                bytes: Vec::new(),
                 scratch: Scratch::new(dest)?,
             });
         }
         Ok(NpzWriter { dest: dest.to_path_buf(), columns })
     }
 
-    fn column(&mut self, k: usize, dtype: Dtype, items: usize) -> io::Result<&mut impl Write> {
+    /// Append `values` to array `k`, `N` little-endian bytes each.
+    fn append<T: Copy, const N: usize>(
+        &mut self,
+        k: usize,
+        dtype: Dtype,
+        values: &[T],
+        bytes: impl Fn(T) -> [u8; N],
+    ) -> io::Result<()> {
         let column = self.columns.get_mut(k).ok_or_else(|| io::Error::other(format!("no array {k}")))?;
         if column.dtype != dtype {
             return Err(io::Error::other(format!(
@@ -81,43 +106,46 @@ impl NpzWriter {
                 column.name, column.dtype
             )));
         }
-        column.items += items as u64;
-        Ok(column.scratch.writer())
+        column.items += values.len() as u64;
+        column.bytes.clear();
+        column.bytes.extend(values.iter().flat_map(|&v| bytes(v)));
+        column.crc.update(&column.bytes);
+        column.scratch.writer().write_all(&column.bytes)
     }
 
     /// Append to array `k` (a `float64` array).
     pub fn f64s(&mut self, k: usize, values: &[f64]) -> io::Result<()> {
-        let out = self.column(k, Dtype::F64, values.len())?;
-        values.iter().try_for_each(|v| out.write_all(&v.to_le_bytes()))
+        self.append(k, Dtype::F64, values, f64::to_le_bytes)
     }
 
     /// Append to array `k` (an `int64` array).
     pub fn i64s(&mut self, k: usize, values: &[i64]) -> io::Result<()> {
-        let out = self.column(k, Dtype::I64, values.len())?;
-        values.iter().try_for_each(|v| out.write_all(&v.to_le_bytes()))
+        self.append(k, Dtype::I64, values, i64::to_le_bytes)
     }
 
     /// Append to array `k` (an `int32` array).
     pub fn i32s(&mut self, k: usize, values: &[i32]) -> io::Result<()> {
-        let out = self.column(k, Dtype::I32, values.len())?;
-        values.iter().try_for_each(|v| out.write_all(&v.to_le_bytes()))
+        self.append(k, Dtype::I32, values, i32::to_le_bytes)
     }
 
     /// Append to array `k` (a `uint32` array).
     pub fn u32s(&mut self, k: usize, values: &[u32]) -> io::Result<()> {
-        let out = self.column(k, Dtype::U32, values.len())?;
-        values.iter().try_for_each(|v| out.write_all(&v.to_le_bytes()))
+        self.append(k, Dtype::U32, values, u32::to_le_bytes)
     }
 
     /// Append to array `k` (a `bool` array).
     pub fn bools(&mut self, k: usize, values: &[bool]) -> io::Result<()> {
-        let out = self.column(k, Dtype::Bool, values.len())?;
-        values.iter().try_for_each(|&v| out.write_all(&[v as u8]))
+        self.append(k, Dtype::Bool, values, |v| [v as u8])
     }
 
     /// Write the archive to the destination (atomically) and remove the scratch files.
     /// Errors: [`Error::Write`]; [`Error::Input`] when an array's length is not a whole
     /// number of rows (a bug of the caller).
+    ///
+    /// The ZIP (entries stored, ZIP64 sizes and offsets, so any size) is written here rather
+    /// than by a ZIP library: the checksums were taken as the data came in, so each scratch
+    /// file goes into the archive by the kernel's file-to-file copy (`copy_file_range` on
+    /// Linux), never read back through this process.
     pub fn finish(mut self) -> Result<()> {
         for c in &self.columns {
             let per_row = c.row.iter().product::<usize>().max(1) as u64;
@@ -131,18 +159,140 @@ impl NpzWriter {
         let dest = self.dest.clone();
         let columns = &mut self.columns;
         write_atomic_seekable(&dest, |out| {
-            let mut zip = ZipWriter::new(out);
-            let options =
-                SimpleFileOptions::default().compression_method(CompressionMethod::Stored).large_file(true);
+            let mut offset = 0u64;
+            let mut central = Vec::new();
             for c in columns.iter_mut() {
-                zip.start_file(format!("{}.npy", c.name), options).map_err(io::Error::other)?;
-                zip.write_all(&npy_header(c))?;
-                io::copy(&mut c.scratch.reader()?, &mut zip)?;
+                let header = npy_header(c);
+                let mut crc = crc32fast::Hasher::new();
+                crc.update(&header);
+                crc.combine(&c.crc);
+                let size = header.len() as u64 + c.items * c.dtype.size();
+                let entry = ZipEntry { name: format!("{}.npy", c.name), crc: crc.finalize(), size, offset };
+                let local = entry.local_header();
+                out.write_all(&local)?;
+                out.write_all(&header)?;
+                // The data: straight from the scratch file to the archive's file.
+                out.flush()?;
+                let mut scratch = c.scratch.reader()?;
+                let file = &mut out.get_mut().0;
+                let mut left = c.items * c.dtype.size();
+                while left > 0 {
+                    if super::interrupted() {
+                        return Err(io::Error::other("interrupted by a signal"));
+                    }
+                    let moved = io::copy(&mut (&mut scratch).take(left.min(COPY_CHUNK)), file)?;
+                    if moved == 0 {
+                        return Err(io::Error::other(format!("the scratch file of {} ended early", c.name)));
+                    }
+                    left -= moved;
+                }
+                offset += local.len() as u64 + size;
+                central.extend(entry.central_header());
             }
-            zip.finish().map_err(io::Error::other)?;
-            Ok(())
+            out.write_all(&central)?;
+            out.write_all(&end_records(columns.len() as u64, central.len() as u64, offset))
         })
     }
+}
+
+/// One stored (uncompressed) ZIP entry, with ZIP64 sizes and offset.
+struct ZipEntry {
+    name: String,
+    crc: u32,
+    /// Bytes of the entry's data (stored: compressed = uncompressed).
+    size: u64,
+    /// Where its local header starts.
+    offset: u64,
+}
+
+/// ZIP 4.5 (ZIP64); the DOS date 1980-01-01, 00:00.
+const ZIP_VERSION: u16 = 45;
+const DOS_DATE: u16 = 0x21;
+/// A 32-bit field whose value is in the ZIP64 extra field.
+const IN_ZIP64: u32 = u32::MAX;
+
+impl ZipEntry {
+    /// The local file header (APPNOTE 4.3.7) with its ZIP64 extra field (sizes).
+    fn local_header(&self) -> Vec<u8> {
+        let mut h = Vec::with_capacity(50 + self.name.len());
+        h.extend(0x0403_4b50u32.to_le_bytes());
+        h.extend(ZIP_VERSION.to_le_bytes());
+        h.extend(0u16.to_le_bytes()); // flags
+        h.extend(0u16.to_le_bytes()); // stored
+        h.extend(0u16.to_le_bytes()); // time
+        h.extend(DOS_DATE.to_le_bytes());
+        h.extend(self.crc.to_le_bytes());
+        h.extend(IN_ZIP64.to_le_bytes());
+        h.extend(IN_ZIP64.to_le_bytes());
+        h.extend((self.name.len() as u16).to_le_bytes());
+        h.extend(20u16.to_le_bytes());
+        h.extend(self.name.as_bytes());
+        h.extend(1u16.to_le_bytes());
+        h.extend(16u16.to_le_bytes());
+        h.extend(self.size.to_le_bytes());
+        h.extend(self.size.to_le_bytes());
+        h
+    }
+
+    /// The central directory header (APPNOTE 4.3.12) with its ZIP64 extra field (sizes and
+    /// the local header's offset).
+    fn central_header(&self) -> Vec<u8> {
+        let mut h = Vec::with_capacity(74 + self.name.len());
+        h.extend(0x0201_4b50u32.to_le_bytes());
+        h.extend(ZIP_VERSION.to_le_bytes()); // made by
+        h.extend(ZIP_VERSION.to_le_bytes()); // needed
+        h.extend(0u16.to_le_bytes()); // flags
+        h.extend(0u16.to_le_bytes()); // stored
+        h.extend(0u16.to_le_bytes()); // time
+        h.extend(DOS_DATE.to_le_bytes());
+        h.extend(self.crc.to_le_bytes());
+        h.extend(IN_ZIP64.to_le_bytes());
+        h.extend(IN_ZIP64.to_le_bytes());
+        h.extend((self.name.len() as u16).to_le_bytes());
+        h.extend(28u16.to_le_bytes()); // extra
+        h.extend(0u16.to_le_bytes()); // comment
+        h.extend(0u16.to_le_bytes()); // disk
+        h.extend(0u16.to_le_bytes()); // internal attributes
+        h.extend(0u32.to_le_bytes()); // external attributes
+        h.extend(IN_ZIP64.to_le_bytes());
+        h.extend(self.name.as_bytes());
+        h.extend(1u16.to_le_bytes());
+        h.extend(24u16.to_le_bytes());
+        h.extend(self.size.to_le_bytes());
+        h.extend(self.size.to_le_bytes());
+        h.extend(self.offset.to_le_bytes());
+        h
+    }
+}
+
+/// The ZIP64 end of central directory record and locator, then the classic end record that
+/// points to them (APPNOTE 4.3.14-4.3.16), for `entries` entries whose central directory of
+/// `size` bytes starts at `offset`.
+fn end_records(entries: u64, size: u64, offset: u64) -> Vec<u8> {
+    let mut e = Vec::with_capacity(98);
+    e.extend(0x0606_4b50u32.to_le_bytes());
+    e.extend(44u64.to_le_bytes());
+    e.extend(ZIP_VERSION.to_le_bytes());
+    e.extend(ZIP_VERSION.to_le_bytes());
+    e.extend(0u32.to_le_bytes());
+    e.extend(0u32.to_le_bytes());
+    e.extend(entries.to_le_bytes());
+    e.extend(entries.to_le_bytes());
+    e.extend(size.to_le_bytes());
+    e.extend(offset.to_le_bytes());
+    e.extend(0x0706_4b50u32.to_le_bytes());
+    e.extend(0u32.to_le_bytes());
+    e.extend((offset + size).to_le_bytes());
+    e.extend(1u32.to_le_bytes());
+    e.extend(0x0605_4b50u32.to_le_bytes());
+    e.extend(0u16.to_le_bytes());
+    e.extend(0u16.to_le_bytes());
+    e.extend(u16::MAX.to_le_bytes());
+    e.extend(u16::MAX.to_le_bytes());
+    e.extend(IN_ZIP64.to_le_bytes());
+    e.extend(IN_ZIP64.to_le_bytes());
+    e.extend(0u16.to_le_bytes());
+    e
 }
 
 /// The `.npy` (version 1.0) header of a column: magic, version, length, the dict padded with
