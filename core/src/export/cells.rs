@@ -107,7 +107,7 @@ pub fn write_cells(
                 return Err(e);
             }
             streamed.map_err(|source| Error::Write { path: dest.to_path_buf(), source })?;
-            npz.finish()?;
+            npz.finish(control)?;
         }
         CellsFormat::Json => {
             let size = domain.size;
@@ -303,16 +303,35 @@ fn pipeline<T: Send>(
     mut consume: impl FnMut(Vec<T>) -> io::Result<()>,
     failure: &mut Option<Error>,
 ) -> io::Result<()> {
+    let part = |start: usize, scaled: &(dyn Fn(f64) + Sync)| {
+        let part = Control { cancel: control.cancel, progress: Some(scaled) };
+        diagram.map_range(start..start + BATCH, part, &make)
+    };
+    let fraction = |start: usize| (start as f64 / n as f64, ((start + BATCH) as f64 / n as f64).min(1.0));
+    if pool.current_thread_index().is_some() {
+        // Called from a worker of `pool` itself: a producer thread would wait for a worker
+        // that is waiting for it, so the batches are made and consumed in turn here.
+        for start in (0..n).step_by(BATCH) {
+            let (lo, hi) = fraction(start);
+            match part(start, &|f: f64| control.report(lo + f * (hi - lo))) {
+                Ok(b) => consume(b)?,
+                Err(e) => {
+                    *failure = Some(e);
+                    return Err(io::Error::other("the diagram failed"));
+                }
+            }
+        }
+        return Ok(());
+    }
     std::thread::scope(|scope| {
         let (send, receive) = std::sync::mpsc::sync_channel(1);
-        let make = &make;
+        let part = &part;
         scope.spawn(move || {
             for start in (0..n).step_by(BATCH) {
-                let (lo, hi) = (start as f64 / n as f64, ((start + BATCH) as f64 / n as f64).min(1.0));
+                let (lo, hi) = fraction(start);
                 // The batch's own fractions, as fractions of the whole job.
                 let scaled = |f: f64| control.report(lo + f * (hi - lo));
-                let part = Control { cancel: control.cancel, progress: Some(&scaled) };
-                let batch = pool.install(|| diagram.map_range(start..start + BATCH, part, make));
+                let batch = pool.install(|| part(start, &scaled));
                 let failed = batch.is_err();
                 // The consumer hung up (a write failed): stop.
                 if send.send(batch).is_err() || failed {
@@ -428,6 +447,22 @@ mod tests {
         let mut data = Vec::new();
         let read = zip.by_name("volume.npy").expect("member").read_to_end(&mut data);
         assert!(read.is_err(), "a damaged archive read back without a checksum error");
+    }
+
+    /// Called from a worker of its own pool (as a job run by `job::Job::run` would), with a
+    /// single worker: no producer thread waits for a worker that waits for it.
+    #[test]
+    fn a_write_from_inside_its_own_pool_finishes() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let domain = VoronoiBox::new(DVec3::ONE, false).expect("box");
+        let points = random_points(BATCH + 10);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+        let inside = dir.path().join("inside.npz");
+        let written = pool.install(|| write_cells(&inside, &points, &domain, &pool, Control::default()));
+        assert_eq!(written.expect("written").cells, points.len());
+        let outside = dir.path().join("outside.npz");
+        write_cells(&outside, &points, &domain, &pool, Control::default()).expect("written");
+        assert!(std::fs::read(&inside).expect("inside") == std::fs::read(&outside).expect("outside"));
     }
 
     #[test]

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 use super::{write_atomic_seekable, Scratch};
 use crate::error::{Error, Result};
+use crate::job::Control;
 
 /// The element type of an array (little-endian).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -67,14 +68,33 @@ pub struct NpzWriter {
     columns: Vec<Column>,
 }
 
+/// The longest array name: a ZIP entry's name (the array's name and `.npy`) has a 16-bit
+/// length.
+pub const MAX_NAME: usize = u16::MAX as usize - 4;
+
+/// Values converted to bytes at a time by an append (memory stays flat for a large slice).
+const APPEND_PIECE: usize = 8192;
+
 /// Bytes moved from a scratch file into the archive per system call (between two looks at
 /// the interrupt flag).
 const COPY_CHUNK: u64 = 1 << 26;
 
 impl NpzWriter {
     /// An archive for `dest` with the arrays `(name, dtype, row shape)`. Errors:
+    /// [`Error::Input`] for an empty, too long (over [`MAX_NAME`] bytes) or repeated name;
     /// [`Error::Write`] when a scratch file cannot be made beside `dest`.
     pub fn new(dest: &Path, arrays: &[(&str, Dtype, &[usize])]) -> Result<NpzWriter> {
+        for (k, &(name, _, _)) in arrays.iter().enumerate() {
+            if name.is_empty() || name.len() > MAX_NAME {
+                return Err(Error::Input(format!(
+                    "array name {:?}: give 1 to {MAX_NAME} bytes",
+                    name.chars().take(40).collect::<String>()
+                )));
+            }
+            if arrays[..k].iter().any(|a| a.0 == name) {
+                return Err(Error::Input(format!("array name {name:?} is given twice")));
+            }
+        }
         super::remove_stale_temporaries(dest);
         let mut columns = Vec::with_capacity(arrays.len());
         for &(name, dtype, row) in arrays {
@@ -107,10 +127,13 @@ impl NpzWriter {
             )));
         }
         column.items += values.len() as u64;
-        column.bytes.clear();
-        column.bytes.extend(values.iter().flat_map(|&v| bytes(v)));
-        column.crc.update(&column.bytes);
-        column.scratch.writer().write_all(&column.bytes)
+        for piece in values.chunks(APPEND_PIECE) {
+            column.bytes.clear();
+            column.bytes.extend(piece.iter().flat_map(|&v| bytes(v)));
+            column.crc.update(&column.bytes);
+            column.scratch.writer().write_all(&column.bytes)?;
+        }
+        Ok(())
     }
 
     /// Append to array `k` (a `float64` array).
@@ -138,15 +161,16 @@ impl NpzWriter {
         self.append(k, Dtype::Bool, values, |v| [v as u8])
     }
 
-    /// Write the archive to the destination (atomically) and remove the scratch files.
-    /// Errors: [`Error::Write`]; [`Error::Input`] when an array's length is not a whole
-    /// number of rows (a bug of the caller).
+    /// Write the archive to the destination (atomically) and remove the scratch files; the
+    /// copy stops between chunks when `control` is cancelled. Errors: [`Error::Write`];
+    /// [`Error::Cancelled`]; [`Error::Input`] when an array's length is not a whole number of
+    /// rows (a bug of the caller).
     ///
     /// The ZIP (entries stored, ZIP64 sizes and offsets, so any size) is written here rather
     /// than by a ZIP library: the checksums were taken as the data came in, so each scratch
     /// file goes into the archive by the kernel's file-to-file copy (`copy_file_range` on
     /// Linux), never read back through this process.
-    pub fn finish(mut self) -> Result<()> {
+    pub fn finish(mut self, control: Control) -> Result<()> {
         for c in &self.columns {
             let per_row = c.row.iter().product::<usize>().max(1) as u64;
             if c.items % per_row != 0 {
@@ -158,7 +182,8 @@ impl NpzWriter {
         }
         let dest = self.dest.clone();
         let columns = &mut self.columns;
-        write_atomic_seekable(&dest, |out| {
+        let mut cancelled = false;
+        let written = write_atomic_seekable(&dest, |out| {
             let mut offset = 0u64;
             let mut central = Vec::new();
             for c in columns.iter_mut() {
@@ -180,6 +205,10 @@ impl NpzWriter {
                     if super::interrupted() {
                         return Err(io::Error::other("interrupted by a signal"));
                     }
+                    if control.cancelled() {
+                        cancelled = true;
+                        return Err(io::Error::other("cancelled"));
+                    }
                     let moved = io::copy(&mut (&mut scratch).take(left.min(COPY_CHUNK)), file)?;
                     if moved == 0 {
                         return Err(io::Error::other(format!("the scratch file of {} ended early", c.name)));
@@ -191,7 +220,11 @@ impl NpzWriter {
             }
             out.write_all(&central)?;
             out.write_all(&end_records(columns.len() as u64, central.len() as u64, offset))
-        })
+        });
+        if cancelled {
+            return Err(Error::Cancelled);
+        }
+        written
     }
 }
 
@@ -210,6 +243,10 @@ const ZIP_VERSION: u16 = 45;
 const DOS_DATE: u16 = 0x21;
 /// A 32-bit field whose value is in the ZIP64 extra field.
 const IN_ZIP64: u32 = u32::MAX;
+/// "Made by" Unix (so the attributes below are Unix modes).
+const MADE_BY_UNIX: u16 = 3 << 8;
+/// A regular file, `rw-r--r--`.
+const UNIX_FILE_0644: u32 = 0o100_644 << 16;
 
 impl ZipEntry {
     /// The local file header (APPNOTE 4.3.7) with its ZIP64 extra field (sizes).
@@ -217,7 +254,7 @@ impl ZipEntry {
         let mut h = Vec::with_capacity(50 + self.name.len());
         h.extend(0x0403_4b50u32.to_le_bytes());
         h.extend(ZIP_VERSION.to_le_bytes());
-        h.extend(0u16.to_le_bytes()); // flags
+        h.extend(self.flags().to_le_bytes());
         h.extend(0u16.to_le_bytes()); // stored
         h.extend(0u16.to_le_bytes()); // time
         h.extend(DOS_DATE.to_le_bytes());
@@ -238,10 +275,12 @@ impl ZipEntry {
     /// the local header's offset).
     fn central_header(&self) -> Vec<u8> {
         let mut h = Vec::with_capacity(74 + self.name.len());
+        // The offset in 32 bits when it fits, else in the extra field after the sizes.
+        let far = u32::try_from(self.offset).ok().filter(|&o| o != IN_ZIP64);
         h.extend(0x0201_4b50u32.to_le_bytes());
-        h.extend(ZIP_VERSION.to_le_bytes()); // made by
+        h.extend((MADE_BY_UNIX | ZIP_VERSION).to_le_bytes());
         h.extend(ZIP_VERSION.to_le_bytes()); // needed
-        h.extend(0u16.to_le_bytes()); // flags
+        h.extend(self.flags().to_le_bytes());
         h.extend(0u16.to_le_bytes()); // stored
         h.extend(0u16.to_le_bytes()); // time
         h.extend(DOS_DATE.to_le_bytes());
@@ -249,19 +288,30 @@ impl ZipEntry {
         h.extend(IN_ZIP64.to_le_bytes());
         h.extend(IN_ZIP64.to_le_bytes());
         h.extend((self.name.len() as u16).to_le_bytes());
-        h.extend(28u16.to_le_bytes()); // extra
+        h.extend((if far.is_some() { 20u16 } else { 28 }).to_le_bytes()); // extra
         h.extend(0u16.to_le_bytes()); // comment
         h.extend(0u16.to_le_bytes()); // disk
         h.extend(0u16.to_le_bytes()); // internal attributes
-        h.extend(0u32.to_le_bytes()); // external attributes
-        h.extend(IN_ZIP64.to_le_bytes());
+        h.extend(UNIX_FILE_0644.to_le_bytes()); // external attributes
+        h.extend(far.unwrap_or(IN_ZIP64).to_le_bytes());
         h.extend(self.name.as_bytes());
         h.extend(1u16.to_le_bytes());
-        h.extend(24u16.to_le_bytes());
+        h.extend((if far.is_some() { 16u16 } else { 24 }).to_le_bytes());
         h.extend(self.size.to_le_bytes());
         h.extend(self.size.to_le_bytes());
-        h.extend(self.offset.to_le_bytes());
+        if far.is_none() {
+            h.extend(self.offset.to_le_bytes());
+        }
         h
+    }
+
+    /// General-purpose flags: bit 11 when the name is UTF-8 beyond ASCII.
+    fn flags(&self) -> u16 {
+        if self.name.is_ascii() {
+            0
+        } else {
+            1 << 11
+        }
     }
 }
 
@@ -331,7 +381,7 @@ mod tests {
             NpzWriter::new(&dest, &[("x", Dtype::F64, &[3]), ("n", Dtype::I64, &[])]).expect("scratch");
         npz.i64s(1, &[7, -2]).expect("write");
         npz.f64s(0, &[1.0, 2.0, 3.0, 4.5, 5.0, 6.0]).expect("write");
-        npz.finish().expect("finish");
+        npz.finish(Control::default()).expect("finish");
         let mut zip = zip::ZipArchive::new(std::fs::File::open(&dest).expect("open")).expect("zip");
         let mut x = Vec::new();
         zip.by_name("x.npy").expect("x").read_to_end(&mut x).expect("read");
@@ -353,13 +403,69 @@ mod tests {
         assert_eq!(names, ["a.npz"]);
     }
 
+    /// The local headers alone (a streaming reader, as `unzip` and Java read) give the same
+    /// members as the central directory: names (UTF-8 flagged), sizes and checksums.
+    #[test]
+    fn a_streaming_reader_finds_every_member_by_its_local_header() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let dest = dir.path().join("s.npz");
+        let arrays: [(&str, Dtype, &[usize]); 3] =
+            [("naïve_ü", Dtype::I64, &[]), ("empty", Dtype::F64, &[3]), ("flags", Dtype::Bool, &[])];
+        let mut npz = NpzWriter::new(&dest, &arrays).expect("scratch");
+        npz.i64s(0, &(0..20_000).collect::<Vec<i64>>()).expect("write");
+        npz.bools(2, &[true, false, true]).expect("write");
+        npz.finish(Control::default()).expect("finish");
+        let mut central = zip::ZipArchive::new(std::fs::File::open(&dest).expect("open")).expect("zip");
+        let mut stream = std::fs::File::open(&dest).expect("open");
+        let mut seen = Vec::new();
+        while let Some(mut member) = zip::read::read_zipfile_from_stream(&mut stream).expect("local header") {
+            let mut streamed = Vec::new();
+            member.read_to_end(&mut streamed).expect("read with its checksum");
+            let name = member.name().to_string();
+            drop(member);
+            let mut direct = Vec::new();
+            central.by_name(&name).expect("in the central directory").read_to_end(&mut direct).expect("read");
+            assert_eq!(streamed, direct, "{name}");
+            seen.push(name);
+        }
+        assert_eq!(seen, ["naïve_ü.npy", "empty.npy", "flags.npy"]);
+    }
+
+    #[test]
+    fn bad_names_are_refused_before_any_file() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let dest = dir.path().join("n.npz");
+        let long = "x".repeat(MAX_NAME + 1);
+        for (arrays, says) in [
+            (vec![("a", Dtype::F64, &[][..]), ("a", Dtype::I64, &[][..])], "twice"),
+            (vec![(long.as_str(), Dtype::F64, &[][..])], "bytes"),
+            (vec![("", Dtype::F64, &[][..])], "bytes"),
+        ] {
+            let result = NpzWriter::new(&dest, &arrays);
+            assert!(matches!(&result, Err(Error::Input(m)) if m.contains(says)), "{says}");
+        }
+        assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0);
+    }
+
+    #[test]
+    fn a_cancelled_finish_leaves_nothing() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let dest = dir.path().join("c.npz");
+        let mut npz = NpzWriter::new(&dest, &[("x", Dtype::F64, &[])]).expect("scratch");
+        npz.f64s(0, &[1.0; 100]).expect("write");
+        let stop = std::sync::atomic::AtomicBool::new(true);
+        let result = npz.finish(Control { cancel: Some(&stop), progress: None });
+        assert!(matches!(result, Err(Error::Cancelled)), "{result:?}");
+        assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0);
+    }
+
     #[test]
     fn ragged_rows_are_refused_and_leave_nothing() {
         let dir = tempfile::tempdir().expect("temp dir");
         let dest = dir.path().join("b.npz");
         let mut npz = NpzWriter::new(&dest, &[("x", Dtype::F64, &[3])]).expect("scratch");
         npz.f64s(0, &[1.0, 2.0]).expect("write");
-        assert!(matches!(npz.finish(), Err(Error::Input(m)) if m.contains("whole rows")));
+        assert!(matches!(npz.finish(Control::default()), Err(Error::Input(m)) if m.contains("whole rows")));
         assert_eq!(std::fs::read_dir(dir.path()).expect("dir").count(), 0);
     }
 }
