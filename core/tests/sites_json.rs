@@ -311,3 +311,20 @@ fn a_point_thousands_of_periods_away_is_a_named_error() {
         other => panic!("expected curve 3's error, got {other:?}"),
     }
 }
+
+/// Found by the `sites_json` fuzz target: one site in a 2 x 712 053 strip. Its triangles have
+/// circles as long as the strip, so the triangulation widened its band of periodic copies
+/// to hundreds of thousands and ran for minutes (in the fuzzer) before failing; now a named
+/// input error before the copies are made.
+#[test]
+fn a_strip_far_longer_than_its_sites_are_apart_is_a_named_error() {
+    let json = r#"{"domain": {"size": [2.0, 712053.08075688772, 1.0]},
+ "curves": [{"points": [[0.0, 0.0127018922193, 0.0], [1.0, 0.8660254037844386, 1.0]],
+             "interpolation": "hermite"}]}"#;
+    match tessera_core::build(&tessera_core::Source::SitesJson(json.into()), [1, 1], Default::default()) {
+        Err(Error::Input(reason)) => {
+            assert!(reason.contains("too sparse") && reason.contains("712053"), "{reason}")
+        }
+        other => panic!("expected the sparse-sites error, got {:?}", other.map(|_| ())),
+    }
+}

@@ -189,6 +189,12 @@ impl HasPosition for Image {
 /// Sites closer than this fraction of the mean spacing count as coinciding.
 pub const COINCIDENT_SITES: f64 = 1e-9;
 
+/// Periodic copies per site, plus a fixed allowance, beyond which a layer's triangulation is
+/// refused as too sparse for its domain (a compact domain needs 1-50 per site; a strip of one
+/// site 2 x 712 053 found by the fuzzer needed millions and ran for minutes before failing).
+const MAX_COPIES_PER_SITE: usize = 64;
+const MAX_COPIES_BASE: usize = 4096;
+
 impl PeriodicTriangulation {
     /// The periodic Delaunay triangulation of one layer, from spade on image points in a band
     /// around the fundamental rectangle that widens until every triangle touching the
@@ -212,6 +218,15 @@ impl PeriodicTriangulation {
             .collect();
         let mut pad = (2.5 * spacing).min(w.max(h));
         for _attempt in 0..6 {
+            // Copies within `pad` of the domain (about n (w + 2 pad) (h + 2 pad) / (w h)): a
+            // domain far longer than its sites' spacing is wide would need millions (a thin
+            // strip's triangles have circles as large as the strip is long).
+            let copies = n as f64 * (w + 2.0 * pad) * (h + 2.0 * pad) / (w * h);
+            if copies > (MAX_COPIES_PER_SITE * n + MAX_COPIES_BASE) as f64 {
+                return Err(Error::Input(format!(
+                    "sites too sparse for the domain {w} x {h}: the periodic Delaunay triangulation at z = {z} would need over {copies:.0} periodic copies of its {n} sites; use more sites or a less elongated domain"
+                )));
+            }
             let kx = (pad / w).ceil() as i32;
             let ky = (pad / h).ceil() as i32;
             let mut images = Vec::with_capacity(n * ((2 * kx + 1) * (2 * ky + 1)) as usize);
