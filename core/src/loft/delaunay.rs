@@ -190,10 +190,12 @@ impl HasPosition for Image {
 pub const COINCIDENT_SITES: f64 = 1e-9;
 
 /// Periodic copies per site, plus a fixed allowance, beyond which a layer's triangulation is
-/// refused as too sparse for its domain (a compact domain needs 1-50 per site; a strip of one
-/// site 2 x 712 053 found by the fuzzer needed millions and ran for minutes before failing).
-const MAX_COPIES_PER_SITE: usize = 64;
-const MAX_COPIES_BASE: usize = 4096;
+/// refused as too sparse for its domain. A compact domain needs 9-50 per site; a strip whose
+/// sites are farther apart than it is wide needs more (1000 sites in 10 000 x 1: 129 per site,
+/// 0.26 s; one site in 3000 x 1: 10 800); one site in a 2 x 712 053 strip, found by the
+/// fuzzer, needed hundreds of thousands of thin triangles and ran for minutes before failing.
+const MAX_COPIES_PER_SITE: usize = 256;
+const MAX_COPIES_BASE: usize = 1 << 16;
 
 impl PeriodicTriangulation {
     /// The periodic Delaunay triangulation of one layer, from spade on image points in a band
