@@ -253,15 +253,7 @@ impl ZipEntry {
     fn local_header(&self) -> Vec<u8> {
         let mut h = Vec::with_capacity(50 + self.name.len());
         h.extend(0x0403_4b50u32.to_le_bytes());
-        h.extend(ZIP_VERSION.to_le_bytes());
-        h.extend(self.flags().to_le_bytes());
-        h.extend(0u16.to_le_bytes()); // stored
-        h.extend(0u16.to_le_bytes()); // time
-        h.extend(DOS_DATE.to_le_bytes());
-        h.extend(self.crc.to_le_bytes());
-        h.extend(IN_ZIP64.to_le_bytes());
-        h.extend(IN_ZIP64.to_le_bytes());
-        h.extend((self.name.len() as u16).to_le_bytes());
+        self.common_fields(&mut h);
         h.extend(20u16.to_le_bytes());
         h.extend(self.name.as_bytes());
         h.extend(1u16.to_le_bytes());
@@ -279,15 +271,7 @@ impl ZipEntry {
         let far = u32::try_from(self.offset).ok().filter(|&o| o != IN_ZIP64);
         h.extend(0x0201_4b50u32.to_le_bytes());
         h.extend((MADE_BY_UNIX | ZIP_VERSION).to_le_bytes());
-        h.extend(ZIP_VERSION.to_le_bytes()); // needed
-        h.extend(self.flags().to_le_bytes());
-        h.extend(0u16.to_le_bytes()); // stored
-        h.extend(0u16.to_le_bytes()); // time
-        h.extend(DOS_DATE.to_le_bytes());
-        h.extend(self.crc.to_le_bytes());
-        h.extend(IN_ZIP64.to_le_bytes());
-        h.extend(IN_ZIP64.to_le_bytes());
-        h.extend((self.name.len() as u16).to_le_bytes());
+        self.common_fields(&mut h);
         h.extend((if far.is_some() { 20u16 } else { 28 }).to_le_bytes()); // extra
         h.extend(0u16.to_le_bytes()); // comment
         h.extend(0u16.to_le_bytes()); // disk
@@ -303,6 +287,21 @@ impl ZipEntry {
             h.extend(self.offset.to_le_bytes());
         }
         h
+    }
+
+    /// The fields the local and central headers share, in their order: version needed,
+    /// flags, method (stored), time, date, CRC-32, the two sizes (in the ZIP64 extra field),
+    /// the name's length.
+    fn common_fields(&self, h: &mut Vec<u8>) {
+        h.extend(ZIP_VERSION.to_le_bytes());
+        h.extend(self.flags().to_le_bytes());
+        h.extend(0u16.to_le_bytes()); // stored
+        h.extend(0u16.to_le_bytes()); // time
+        h.extend(DOS_DATE.to_le_bytes());
+        h.extend(self.crc.to_le_bytes());
+        h.extend(IN_ZIP64.to_le_bytes());
+        h.extend(IN_ZIP64.to_le_bytes());
+        h.extend((self.name.len() as u16).to_le_bytes());
     }
 
     /// General-purpose flags: bit 11 when the name is UTF-8 beyond ASCII.
