@@ -116,3 +116,53 @@ fn shrunk_neighbours_end_the_requested_gap_apart() {
         }
     }
 }
+
+#[test]
+fn congruent_tiles_shrink_to_congruent_tiles_that_face_their_neighbours() {
+    // One printed shape per shape class: the prototype of each class is shrunk once and
+    // placed on its members (mirror images in scutoid and pent-quad-pent). Shrinking each
+    // tile on its own gave pa2d and pa3d 4 shapes for 1, hex-quad-hex at 5 % 2.
+    for preset in ["hex-quad-hex", "pent-quad-pent", "scutoid", "pa2d", "pa3d"] {
+        let assembly = build(&Source::preset(preset), [1, 1], Control::default()).expect(preset).assembly;
+        let classes = assembly.shape_classes().classes.len();
+        assert!(classes < assembly.tiles.len(), "{preset}: no two tiles congruent");
+        let size = assembly.domain.size;
+        // The tags of a placed copy: at a gap far below the tolerance each face of the copy
+        // lies on the member's own face with that tag (a face is never within 1e-5 of a
+        // face it does not touch, except along their shared edge).
+        let thin = shrink_assembly(&assembly, 1e-8).expect(preset);
+        for (tile, member) in thin.tiles.iter().zip(&assembly.tiles) {
+            for (t, neighbor) in tile.triangles.iter().zip(&tile.neighbors) {
+                let [a, b, c] = t.map(|i| tile.vertices[i as usize]);
+                let centre = (a + b + c) / 3.0;
+                let on_it = member.triangles.iter().zip(&member.neighbors).any(|(u, n)| {
+                    let [p, q, r] = u.map(|i| member.vertices[i as usize]);
+                    n == neighbor && point_triangle(centre, p, q, r) < 1e-5
+                });
+                assert!(
+                    on_it,
+                    "{preset}: a face tagged {neighbor:?} lies on no face of the member so tagged"
+                );
+            }
+        }
+        for gap in [0.01, 0.05, 0.1] {
+            let shrunk =
+                shrink_assembly(&assembly, gap).unwrap_or_else(|e| panic!("{preset} gap {gap}: {e}"));
+            assert_eq!(shrunk.shape_classes().classes.len(), classes, "{preset} gap {gap}");
+            // Every face still names a tile it faces: its centroid lies within a few gaps of
+            // that neighbour's shrunk mesh (any other tile is a spacing away).
+            let mut farthest: f64 = 0.0;
+            for tile in &shrunk.tiles {
+                assert_eq!(tile.neighbors.len(), tile.triangles.len(), "{preset} gap {gap}");
+                for (t, neighbor) in tile.triangles.iter().zip(&tile.neighbors) {
+                    let Neighbor::Tile { id, offset } = *neighbor else { continue };
+                    let [a, b, c] = t.map(|i| tile.vertices[i as usize]);
+                    let shift = DVec3::new(offset[0] as f64, offset[1] as f64, offset[2] as f64) * size;
+                    farthest = farthest.max(distance_to((a + b + c) / 3.0, &shrunk.tiles[id], shift));
+                }
+            }
+            println!("{preset} gap {gap}: {classes} classes, farthest tagged neighbour {farthest:.5}");
+            assert!(farthest < 3.0 * gap, "{preset} gap {gap}: a face is {farthest} from the tile it names");
+        }
+    }
+}

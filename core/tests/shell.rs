@@ -633,3 +633,33 @@ fn the_report_finds_a_broken_tile_in_a_repeated_row() {
     assert_eq!(broken(&rep), vec![good.names[r].clone()]);
     assert!(!rep.report().valid);
 }
+
+#[test]
+fn rows_the_shell_repeats_shrink_to_one_printed_shape() {
+    // The clearance of a shell's export shrinks one mapped tile per shape class and places
+    // it: the shrunk tiles have exactly the shell's shape classes, and each is the gap
+    // inside its unshrunk tile (its volume smaller, its vertices within the gap of it).
+    let a = flat("hex-quad-hex", [6, 2]);
+    let r = 6.0 * a.domain.width() / TAU;
+    let cylinder = shell(&a, &format!("cylinder:radius={r},turn=full"));
+    let shapes = cylinder.shape_classes();
+    let gap = 0.02;
+    let shrunk = tessera_core::tiles::clearance::shrink_classes(
+        &cylinder.tiles,
+        shapes,
+        gap,
+        cylinder.congruence_tolerance(),
+        |k| cylinder.names[k].clone(),
+    )
+    .expect("shrinks");
+    let again = congruence_classes(&shrunk, cylinder.congruence_tolerance(), true);
+    assert_eq!(again.classes.len(), shapes.classes.len());
+    assert_eq!(again.class_of, shapes.class_of);
+    for (k, (s, t)) in shrunk.iter().zip(&cylinder.tiles).enumerate() {
+        let check = s.check();
+        assert!(check.closed && check.manifold && check.outward, "{}: {check:?}", cylinder.names[k]);
+        assert!(s.volume() < t.volume(), "{}", cylinder.names[k]);
+        let (lo, hi) = t.bounds();
+        assert!(s.vertices.iter().all(|v| v.cmpge(lo - gap).all() && v.cmple(hi + gap).all()));
+    }
+}

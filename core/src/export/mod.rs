@@ -213,7 +213,8 @@ pub fn export_with(
 
 /// Write every mapped tile of a shell to `path`, as [`export`] does for an assembly: meshes
 /// one object per tile, or a USD stage with one prototype per unique mapped shape (rows the
-/// shell repeats share one). Tiles are shrunk by `options.clearance` first, each on its own.
+/// shell repeats share one). Tiles are shrunk by `options.clearance` first, one shrink per
+/// unique shape ([`clearance::shrink_classes`]).
 pub fn export_shell(path: &Path, shell: &ShellAssembly, options: &ExportOptions) -> Result<()> {
     export_shell_with(path, shell, options, Control::default())
 }
@@ -229,19 +230,14 @@ pub fn export_shell_with(
     let gap = options.clearance;
     let shrunk;
     let shell = if gap > 0.0 {
-        let tiles = shell
-            .tiles
-            .par_iter()
-            .zip(&shell.names)
-            .map(|(t, name)| {
-                clearance::shrink(t, gap).map_err(|e| match e {
-                    Error::Input(reason) => Error::Input(format!("clearance of {name}: {reason}")),
-                    other => other,
-                })
-            })
-            .collect::<Vec<Result<Tile>>>()
-            .into_iter()
-            .collect::<Result<Vec<Tile>>>()?;
+        let names = &shell.names;
+        let tiles = clearance::shrink_classes(
+            &shell.tiles,
+            shell.shape_classes(),
+            gap,
+            shell.congruence_tolerance(),
+            |k| names.get(k).cloned().unwrap_or_else(|| format!("tile {k}")),
+        )?;
         shrunk = shell.with_tiles(tiles);
         &shrunk
     } else {

@@ -126,6 +126,19 @@ impl ShellAssembly {
         plan_tiles(&self.tiles, &placed, self.shape_classes(), size)
     }
 
+    /// The distance within which [`ShellAssembly::shape_classes`] matches vertices:
+    /// [`CONGRUENCE_TOLERANCE`] times the diagonal of the mapped tiles' bounds.
+    pub fn congruence_tolerance(&self) -> f64 {
+        let (lo, hi) = self
+            .tiles
+            .iter()
+            .map(Tile::bounds)
+            .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(a, b), (l, h)| {
+                (a.min(l), b.max(h))
+            });
+        CONGRUENCE_TOLERANCE * (hi - lo).length()
+    }
+
     /// Congruence classes of the mapped tiles (mirror images included), within
     /// [`CONGRUENCE_TOLERANCE`] of the shell's size; found once.
     ///
@@ -138,12 +151,7 @@ impl ShellAssembly {
     /// class order and member order are those the comparison of every tile would give.
     pub fn shape_classes(&self) -> &ShapeClasses {
         self.shapes.get_or_init(|| {
-            let (lo, hi) =
-                self.tiles.iter().map(Tile::bounds).fold(
-                    (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
-                    |(a, b), (l, h)| (a.min(l), b.max(h)),
-                );
-            let tolerance = CONGRUENCE_TOLERANCE * (hi - lo).length();
+            let tolerance = self.congruence_tolerance();
             let reps: Vec<usize> = (0..self.tiles.len()).filter(|&k| self.representative(k) == k).collect();
             if reps.len() == self.tiles.len() {
                 return crate::tiles::congruence_classes(&self.tiles, tolerance, true);

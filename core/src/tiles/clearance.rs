@@ -14,14 +14,16 @@
 //!   smooth or flat region slide along it as the discrete harmonic extension of their region's
 //!   boundary motion, so a face's triangles follow its moving edges instead of folding.
 
+use std::collections::{BTreeMap, HashMap};
+
 use glam::{DMat3, DVec2, DVec3};
 
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::geom;
-use crate::tiles::Assembly;
-use crate::tiles::{Neighbor, Tile};
+use crate::tiles::congruence;
+use crate::tiles::{Assembly, Neighbor, RigidMap, ShapeClasses, Tile, CONGRUENCE_TOLERANCE};
 
 /// Eigenvalues of a vertex's normal matrix, normalised to trace 1 by the fan's area, below
 /// which a direction counts as unconstrained (pseudo-inverse): a fan whose normals spread by
@@ -80,23 +82,176 @@ pub fn check_gap(gap: f64) -> Result<()> {
 }
 
 /// `assembly` with every tile [`shrink`]ed by `gap` (the CLI's `--clearance`, the front ends'
-/// clearance option); errors name the tile.
+/// clearance option), one shrink per unique shape ([`shrink_classes`] of
+/// [`Assembly::shape_classes`]), so congruent tiles stay congruent; errors name the tile.
 pub fn shrink_assembly(assembly: &Assembly, gap: f64) -> Result<Assembly> {
     check_gap(gap)?;
-    let tiles = assembly
-        .tiles
-        .par_iter()
-        .enumerate()
-        .map(|(i, tile)| {
-            shrink(tile, gap).map_err(|e| match e {
-                Error::Input(reason) => Error::Input(format!("clearance of tile {i}: {reason}")),
-                other => other,
-            })
-        })
-        .collect::<Vec<Result<Tile>>>()
-        .into_iter()
-        .collect::<Result<Vec<Tile>>>()?;
+    if gap == 0.0 {
+        return Ok(assembly.clone());
+    }
+    let tolerance = CONGRUENCE_TOLERANCE * assembly.domain.size.length();
+    let tiles =
+        shrink_classes(&assembly.tiles, &assembly.shape_classes(), gap, tolerance, |i| format!("tile {i}"))?;
     Ok(Assembly { tiles, ..assembly.clone() })
+}
+
+/// `tiles` [`shrink`]ed by `gap`, congruent tiles alike by construction: the prototype of
+/// each class of `shapes` (the tiles' congruence classes, found within `tolerance`) is shrunk
+/// once about its centroid, as [`crate::tiles::scene::Scene::shrunk`] shrinks it, and placed
+/// onto every member by the class's map, its triangles reversed for a mirror image. Each
+/// face takes the neighbour tag of the member face it lies on (the faces are matched through
+/// the vertex correspondence of the map). The offset's thresholds see rounding, so
+/// shrinking each tile on its own could split one shape into several (one mould each); this
+/// way a design keeps one printed shape per class.
+///
+/// Errors: [`Error::Input`] as [`shrink`], naming the prototype by `name`;
+/// [`Error::Geometry`] when `shapes` does not fit `tiles`.
+pub fn shrink_classes(
+    tiles: &[Tile],
+    shapes: &ShapeClasses,
+    gap: f64,
+    tolerance: f64,
+    name: impl Fn(usize) -> String + Sync,
+) -> Result<Vec<Tile>> {
+    check_gap(gap)?;
+    let mut seen = vec![false; tiles.len()];
+    for class in &shapes.classes {
+        for &(m, _) in &class.members {
+            match seen.get_mut(m) {
+                Some(slot) if !*slot && class.prototype < tiles.len() => *slot = true,
+                _ => {
+                    return Err(Error::Geometry(format!(
+                        "shape classes do not fit the {} tiles (tile {m} listed twice or missing)",
+                        tiles.len()
+                    )))
+                }
+            }
+        }
+    }
+    if let Some(m) = seen.iter().position(|&s| !s) {
+        return Err(Error::Geometry(format!("tile {m} belongs to no shape class")));
+    }
+    // Per class: the prototype's centroid and its shrunk mesh about it.
+    let shrunk: Vec<(DVec3, Tile)> = shapes
+        .classes
+        .par_iter()
+        .map(|class| {
+            let tile = &tiles[class.prototype];
+            let centre = tile.centroid();
+            let local = shrink(&tile.translated(-centre), gap).map_err(|e| match e {
+                Error::Input(reason) => {
+                    Error::Input(format!("clearance of {}: {reason}", name(class.prototype)))
+                }
+                other => other,
+            })?;
+            Ok((centre, local))
+        })
+        .collect::<Vec<Result<(DVec3, Tile)>>>()
+        .into_iter()
+        .collect::<Result<Vec<_>>>()?;
+    let members: Vec<(usize, usize, RigidMap)> = shapes
+        .classes
+        .iter()
+        .enumerate()
+        .flat_map(|(k, class)| class.members.iter().map(move |&(m, map)| (k, m, map)))
+        .collect();
+    let placed = members
+        .par_iter()
+        .map(|&(k, m, map)| {
+            let prototype = shapes.classes[k].prototype;
+            let (centre, local) = &shrunk[k];
+            let mut tile = local.clone();
+            for v in &mut tile.vertices {
+                *v = map.apply(*v + *centre);
+            }
+            if map.is_mirror() {
+                for t in &mut tile.triangles {
+                    t.swap(1, 2);
+                }
+            }
+            if m != prototype {
+                let tags = member_tags(&tiles[prototype], &tiles[m], &map, tolerance).ok_or_else(|| {
+                    Error::Geometry(format!(
+                        "the faces of {} do not match those of {}, its shape class's prototype",
+                        name(m),
+                        name(prototype)
+                    ))
+                })?;
+                for n in &mut tile.neighbors {
+                    *n = tags.get(n).copied().unwrap_or(*n);
+                }
+            }
+            Ok((m, tile))
+        })
+        .collect::<Vec<Result<(usize, Tile)>>>();
+    let mut out: Vec<Option<Tile>> = vec![None; tiles.len()];
+    for result in placed {
+        let (m, tile) = result?;
+        out[m] = Some(tile);
+    }
+    out.into_iter()
+        .enumerate()
+        .map(|(m, t)| t.ok_or_else(|| Error::Geometry(format!("tile {m} belongs to no shape class"))))
+        .collect()
+}
+
+/// How the neighbour tags of a class prototype's faces read on the member `member` that
+/// `map` takes it onto: each prototype triangle votes for the tag of the member triangle on
+/// its partner vertices ([`congruence::vertex_partners`] within a few `tolerance`s), or, where
+/// the member is triangulated differently, for the one tag its three partner vertices share;
+/// the most votes win (ties to the lowest tag). `None` when the vertices do not correspond or
+/// some prototype tag gets no vote.
+fn member_tags(
+    proto: &Tile,
+    member: &Tile,
+    map: &RigidMap,
+    tolerance: f64,
+) -> Option<BTreeMap<Neighbor, Neighbor>> {
+    let (lo, hi) = member.bounds();
+    let rounding = 256.0 * f64::EPSILON * lo.abs().max(hi.abs()).max_element();
+    let partners = congruence::vertex_partners(proto, member, map, 4.0 * tolerance + rounding)?;
+    let sorted = |mut t: [u32; 3]| {
+        t.sort_unstable();
+        t
+    };
+    let faces: HashMap<[u32; 3], Neighbor> =
+        member.triangles.iter().zip(&member.neighbors).map(|(t, &n)| (sorted(*t), n)).collect();
+    let mut vertex_tags: Vec<Vec<Neighbor>> = vec![Vec::new(); member.vertices.len()];
+    for (t, &n) in member.triangles.iter().zip(&member.neighbors) {
+        for &v in t {
+            if let Some(tags) = vertex_tags.get_mut(v as usize) {
+                if !tags.contains(&n) {
+                    tags.push(n);
+                }
+            }
+        }
+    }
+    let mut votes: BTreeMap<(Neighbor, Neighbor), usize> = BTreeMap::new();
+    for (t, &n) in proto.triangles.iter().zip(&proto.neighbors) {
+        let image = t.map(|i| partners.get(i as usize).copied().unwrap_or(u32::MAX));
+        let tag = faces.get(&sorted(image)).copied().or_else(|| {
+            let shared = |tag: &&Neighbor| {
+                image[1..].iter().all(|&v| vertex_tags.get(v as usize).is_some_and(|tags| tags.contains(tag)))
+            };
+            let common: Vec<&Neighbor> = vertex_tags.get(image[0] as usize)?.iter().filter(shared).collect();
+            match common.as_slice() {
+                [only] => Some(**only),
+                _ => None,
+            }
+        });
+        if let Some(m) = tag {
+            *votes.entry((n, m)).or_default() += 1;
+        }
+    }
+    let mut best: BTreeMap<Neighbor, (usize, Neighbor)> = BTreeMap::new();
+    for (&(n, m), &count) in &votes {
+        let entry = best.entry(n).or_insert((count, m));
+        if count > entry.0 {
+            *entry = (count, m);
+        }
+    }
+    let tags: BTreeMap<Neighbor, Neighbor> = best.into_iter().map(|(n, (_, m))| (n, m)).collect();
+    proto.neighbors.iter().all(|n| tags.contains_key(n)).then_some(tags)
 }
 
 /// `tile` with every face offset inward by `gap / 2`, so that two tiles sharing an interface

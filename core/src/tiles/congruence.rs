@@ -444,6 +444,26 @@ impl ProjectionIndex {
     }
 }
 
+/// For each vertex of `from`, the vertex of `onto` nearest to its image under `map`, each
+/// used once; `None` when some image has no unused vertex within `radius`. The vertex
+/// correspondence of a class member ([`ShapeClass::members`]): with `radius` a few times the
+/// congruence tolerance it is the one the class's map was verified on.
+pub(crate) fn vertex_partners(from: &Tile, onto: &Tile, map: &RigidMap, radius: f64) -> Option<Vec<u32>> {
+    if from.vertices.len() != onto.vertices.len() {
+        return None;
+    }
+    let index = ProjectionIndex::new(&onto.vertices);
+    let mut used = vec![0_u32; onto.vertices.len()];
+    from.vertices
+        .iter()
+        .map(|&v| {
+            let j = index.nearest(&onto.vertices, map.apply(v), radius, &used, 1)?;
+            used[j] = 1;
+            u32::try_from(j).ok()
+        })
+        .collect()
+}
+
 /// The orthogonal matrix (determinant -1 when `mirror`) that best maps `p`'s vertices about
 /// its centroid onto their partners in `q` about its centroid, in the least-squares sense:
 /// Horn's unit-quaternion solution (1987), the mirror case fitted to `-p`.

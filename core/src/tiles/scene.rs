@@ -372,12 +372,10 @@ mod tests {
             let mesh = if placement.is_mirror() { proto.mirrored() } else { proto.mesh.clone() };
             let points: Vec<DVec3> =
                 mesh.vertices.iter().map(|&p| placement.rigid().transform_point3(p)).collect();
-            // The offset is not exactly equivariant (its collinearity and pseudo-inverse
-            // thresholds see rotated rounding): on the scutoid 12 of 16 tiles shrunk on their own
-            // match their shrunk prototype placed to 1e-15, 4 differ by 6e-6 to 5.7e-5 (0.3 % of
-            // the gap). Shrinking the prototype keeps every member of a class congruent.
+            // `shrink_assembly` shrinks each class's prototype about its centroid and places
+            // it, as the scene does: the same points to rounding, mirror images included.
             let d = set_distance(&points, &shrunk.tiles[placement.tile]);
-            assert!(d < 5e-3 * gap, "{}: {d} (mirror {})", placement.name, placement.is_mirror());
+            assert!(d < 1e-12, "{}: {d} (mirror {})", placement.name, placement.is_mirror());
         }
         assert!(matches!(Scene::plan(&assembly).expect("plan").shrunk(-1.0), Err(Error::Input(_))));
     }

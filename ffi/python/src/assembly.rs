@@ -285,7 +285,8 @@ impl Assembly {
     }
 
     /// A new assembly (same grid and recipe) whose tiles are shrunk by the printing clearance
-    /// `gap` between neighbours (`clearance::shrink`); not a tiling any more.
+    /// `gap` between neighbours (`clearance::shrink_assembly`: one shrink per unique shape, so
+    /// congruent tiles stay congruent); not a tiling any more.
     fn shrunk(&self, py: Python<'_>, gap: f64) -> PyResult<Assembly> {
         let core = self.core();
         let next = job::run(py, &Options::default(), move |_| clearance::shrink_assembly(&core, gap))?;
