@@ -1,9 +1,9 @@
 //! Printing clearance measured, not assumed: after `shrink_assembly(gap)` every tile is still
 //! closed, manifold and outward, and the distance from the points of a tile's shared faces to
 //! the neighbour behind them (its shrunk mesh, moved by the lattice offset) is the requested
-//! gap, at the median within 1e-3 (lofts at 5 and 10 %: 1.5e-3) and nowhere less than
-//! `gap - 1e-3` (lofts at 5 and 10 %: 0.88 gap, at their topology events). The caps (faces
-//! shared with no tile) do not move. Lofts (hex-quad-hex, pent-quad-pent: the slice
+//! gap, at the median within 1e-3 and nowhere less than `gap - 1e-3` (the lofts' topology
+//! events included, where the slice offset alone comes 12 % closer). The caps (faces shared
+//! with no tile) do not move. Lofts (hex-quad-hex, pent-quad-pent: the slice
 //! method) and GATs (pa2d, pa3d: the vertex offset with edge collapse), gaps of 1, 5 and 10 %
 //! of the spacing.
 
@@ -103,16 +103,9 @@ fn shrunk_neighbours_end_the_requested_gap_apart() {
                 "{preset} gap {gap}: {} samples, least {least:.5}, median {median:.5}, 90 % {p90:.5}",
                 gaps.len()
             );
-            // What holds (measured; docs/cli.md "Clearance"): the GATs and every loft at 1 %
-            // keep the gap everywhere to 1e-3; lofts at 5 and 10 % come up to 12 % closer at
-            // the height of a topology event (a face that starts at a vertex of the slice),
-            // and their median is within 1.5e-3.
-            let (floor, spread) = match (preset, gap) {
-                ("hex-quad-hex" | "pent-quad-pent", g) if g > 0.01 => (0.88 * gap, 1.5e-3),
-                _ => (gap - 1e-3, 1e-3),
-            };
-            assert!(least > floor, "{preset} gap {gap}: two tiles come {least} close");
-            assert!((median - gap).abs() < spread, "{preset} gap {gap}: median gap {median}");
+            // Issue 17's requirement, for every preset and gap (docs/cli.md "Clearance").
+            assert!(least > gap - 1e-3, "{preset} gap {gap}: two tiles come {least} close");
+            assert!((median - gap).abs() < 1e-3, "{preset} gap {gap}: median gap {median}");
         }
     }
 }

@@ -8,7 +8,9 @@
 //!   every vertex, each slice (a convex polygon) is replaced by its exact inward offset, each
 //!   edge moved by `gap / 2 / |n_xy|` where `n` is the 3D normal of the face it lies on (so the
 //!   face moves `gap / 2` along its own normal), and each vertex follows its edge. Edges that
-//!   vanish collapse; nothing folds, whatever the triangulation of the sides.
+//!   vanish collapse; nothing folds, whatever the triangulation of the sides. Then each vertex
+//!   moves within its slice to `gap / 2` from the tile's interface by the 3D distance, which
+//!   the slice offset misses near topology events and on twisted faces (`keep_half_gap`).
 //! - **Vertex offset** (any other tile): each vertex moves to the least-squares meeting point of
 //!   its moved incident planes (exact at edges and convex corners), and the vertices inside a
 //!   smooth or flat region slide along it as the discrete harmonic extension of their region's
@@ -698,37 +700,43 @@ fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
     p.distance(a + d * t)
 }
 
-/// Distance from `p` to the triangle `a b c` (Ericson, Real-Time Collision Detection 5.1.5).
+/// Distance from `p` to the triangle `a b c`.
 fn triangle_distance(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> f64 {
+    p.distance(closest_on_triangle(p, a, b, c))
+}
+
+/// The point of the triangle `a b c` nearest to `p` (Ericson, Real-Time Collision Detection
+/// 5.1.5).
+fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
     let (ab, ac, ap) = (b - a, c - a, p - a);
     let (d1, d2) = (ab.dot(ap), ac.dot(ap));
     if d1 <= 0.0 && d2 <= 0.0 {
-        return p.distance(a);
+        return a;
     }
     let bp = p - b;
     let (d3, d4) = (ab.dot(bp), ac.dot(bp));
     if d3 >= 0.0 && d4 <= d3 {
-        return p.distance(b);
+        return b;
     }
     let vc = d1 * d4 - d3 * d2;
     if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        return p.distance(a + ab * (d1 / (d1 - d3)));
+        return a + ab * (d1 / (d1 - d3));
     }
     let cp = p - c;
     let (d5, d6) = (ab.dot(cp), ac.dot(cp));
     if d6 >= 0.0 && d5 <= d6 {
-        return p.distance(c);
+        return c;
     }
     let vb = d5 * d2 - d1 * d6;
     if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        return p.distance(a + ac * (d2 / (d2 - d6)));
+        return a + ac * (d2 / (d2 - d6));
     }
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        return p.distance(b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))));
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
     }
     let denom = 1.0 / (va + vb + vc);
-    p.distance(a + ab * (vb * denom) + ac * (vc * denom))
+    a + ab * (vb * denom) + ac * (vc * denom)
 }
 
 /// The slice method of [`shrink`] (module doc).
@@ -894,7 +902,238 @@ fn shrink_slices(tile: &Tile, gap: f64, slices: &[Slice]) -> Result<Tile> {
     };
     // The correction makes the gap hold at topology events; where it would fold a strip, the
     // plain slice offset.
-    attempt(true).or_else(|_| attempt(false))
+    let shrunk = attempt(true).or_else(|_| attempt(false))?;
+    Ok(keep_half_gap(tile, shrunk, gap))
+}
+
+/// Newton steps per vertex of [`keep_half_gap`]'s projection.
+const PROJECT_ROUNDS: usize = 8;
+/// Rounds of [`keep_half_gap`]'s push of the triangles still short of the gap.
+const PUSH_ROUNDS: usize = 4;
+/// Part of `gap / 2` that [`keep_half_gap`] leaves as it is.
+const HALF_GAP_SLACK: f64 = 1e-4;
+
+/// The shared triangles of a tile in a uniform grid of cells (each triangle in every cell its
+/// bounding box meets), for the nearest point of the interface to a point.
+struct Interface {
+    triangles: Vec<[DVec3; 3]>,
+    origin: DVec3,
+    cell: f64,
+    dims: [usize; 3],
+    /// Per cell, `members[start[c]..start[c + 1]]`.
+    start: Vec<u32>,
+    members: Vec<u32>,
+}
+
+impl Interface {
+    fn new(tile: &Tile, reach: f64) -> Interface {
+        let triangles: Vec<[DVec3; 3]> = tile
+            .triangles
+            .iter()
+            .zip(&tile.neighbors)
+            .filter(|(_, n)| matches!(n, Neighbor::Tile { .. }))
+            .map(|(t, _)| t.map(|i| tile.vertices[i as usize]))
+            .collect();
+        let (lo, hi) = tile.bounds();
+        let (origin, extent) = (lo - DVec3::splat(reach), hi - lo + DVec3::splat(2.0 * reach));
+        // About as many cells as triangles, none smaller than the reach.
+        let cell = (extent.x * extent.y * extent.z / triangles.len().max(1) as f64).cbrt().max(reach);
+        let dims = (extent / cell).ceil().max(DVec3::ONE).to_array().map(|d| (d as usize).min(256));
+        let cell_of = |p: DVec3| -> [usize; 3] {
+            let c = (p - origin) / cell;
+            [0, 1, 2].map(|k| (c[k].max(0.0) as usize).min(dims[k] - 1))
+        };
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
+        for (k, t) in triangles.iter().enumerate() {
+            let (a, b) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+            let (ca, cb) = (cell_of(a), cell_of(b));
+            for z in ca[2]..=cb[2] {
+                for y in ca[1]..=cb[1] {
+                    for x in ca[0]..=cb[0] {
+                        pairs.push((((z * dims[1] + y) * dims[0] + x) as u32, k as u32));
+                    }
+                }
+            }
+        }
+        pairs.sort_unstable();
+        let cells = dims[0] * dims[1] * dims[2];
+        let mut start = vec![0u32; cells + 1];
+        for &(c, _) in &pairs {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..cells {
+            start[c + 1] += start[c];
+        }
+        let members = pairs.into_iter().map(|(_, k)| k).collect();
+        Interface { triangles, origin, cell, dims, start, members }
+    }
+
+    /// The distance from `p` to the interface and the nearest point, when it is within
+    /// `reach`; `(f64::INFINITY, p)` otherwise.
+    fn nearest(&self, p: DVec3, reach: f64) -> (f64, DVec3) {
+        let span = |k: usize, v: f64| -> (usize, usize) {
+            let lo = ((v - reach - self.origin[k]) / self.cell).floor().max(0.0) as usize;
+            let hi = ((v + reach - self.origin[k]) / self.cell).floor().max(0.0) as usize;
+            (lo.min(self.dims[k] - 1), hi.min(self.dims[k] - 1))
+        };
+        let ((x0, x1), (y0, y1), (z0, z1)) = (span(0, p.x), span(1, p.y), span(2, p.z));
+        let mut best = (f64::INFINITY, p);
+        for z in z0..=z1 {
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let c = (z * self.dims[1] + y) * self.dims[0] + x;
+                    for &k in &self.members[self.start[c] as usize..self.start[c + 1] as usize] {
+                        let [a, b, t] = self.triangles[k as usize];
+                        let q = closest_on_triangle(p, a, b, t);
+                        let d = p.distance(q);
+                        // Ties go to the first found, in a fixed order of cells.
+                        if d < best.0 {
+                            best = (d, q);
+                        }
+                    }
+                }
+            }
+        }
+        if best.0 > reach {
+            (f64::INFINITY, p)
+        } else {
+            best
+        }
+    }
+}
+
+/// The slice offset moves each face by `gap / 2` within its slice, but near a topology event
+/// (where a face starts or ends at a point, or a short edge vanishes) the nearest point of the
+/// interface to a slice's vertex lies at another height, so the vertex ends up to 12 % of the
+/// gap closer to it (the correction by the moved planes would fold there), and on twisted
+/// faces split into triangles it ends up farther (1.3 % of the gap on pent-quad-pent at 10 %).
+/// The shrunk surface of a tile is the set of points `gap / 2` from its interface (the faces
+/// it shares with other tiles; the neighbour's is as far on the other side, so the two end
+/// `gap` apart), so here:
+///
+/// 1. each vertex of `shrunk` moves within its slice, along the direction the slice offset
+///    moved it in, until it is `gap / 2` from the interface (Newton steps on the distance);
+/// 2. each shared triangle whose centroid is still closer than `gap / 2` (it spans a concave
+///    part of the interface) pushes its vertices on along their directions by what it
+///    lacks, for a few rounds.
+///
+/// Vertices on a free face that is not horizontal stay. When a move would turn a triangle
+/// over, `shrunk` is kept as it was.
+fn keep_half_gap(tile: &Tile, shrunk: Tile, gap: f64) -> Tile {
+    match half_gap_moves(tile, &shrunk, gap, true).or_else(|| half_gap_moves(tile, &shrunk, gap, false)) {
+        Some(vertices) => Tile { vertices, ..shrunk },
+        None => shrunk,
+    }
+}
+
+/// The vertices of [`keep_half_gap`], each moved along a `fixed` direction (the slice offset's)
+/// or, when not `fixed`, away from its nearest point at every step (which reaches further
+/// before a triangle turns over: hex-quad-hex at 10 % of the spacing, but jumps where two parts
+/// of the interface are about as near, so rotated copies shrink up to 1 % of the gap apart:
+/// congruent tiles of an assembly stay congruent only because [`shrink_classes`] shrinks one
+/// prototype per class); `None` when a triangle would turn over.
+fn half_gap_moves(tile: &Tile, shrunk: &Tile, gap: f64, fixed: bool) -> Option<Vec<DVec3>> {
+    let half = 0.5 * gap;
+    // Far enough to see the nearest point of a vertex that the slice offset left up to twice
+    // too far or too near.
+    let reach = 2.0 * gap;
+    let interface = Interface::new(tile, reach);
+    let mut pinned = vec![false; shrunk.vertices.len()];
+    for (t, neighbor) in shrunk.triangles.iter().zip(&shrunk.neighbors) {
+        if !matches!(neighbor, Neighbor::Tile { .. })
+            && face_cross(shrunk, t).normalize_or_zero().truncate().length() >= MIN_HORIZONTAL_NORMAL
+        {
+            t.iter().for_each(|&v| pinned[v as usize] = true);
+        }
+    }
+    let (lo, hi) = tile.bounds();
+    let tiny = 1e-12 * (hi - lo).max_element();
+    let slack = HALF_GAP_SLACK * half;
+    // Each vertex moves along one horizontal direction: the one the slice offset moved it in
+    // (or, where it did not move it, away from its nearest point of the interface). A fixed
+    // direction makes the result continuous in the input: the nearest point itself jumps
+    // where two parts of the interface are about as near, and a rotated copy of a tile would
+    // then shrink to another shape (congruent tiles must stay congruent).
+    let same_vertices = shrunk.vertices.len() == tile.vertices.len();
+    let directions: Vec<Option<DVec2>> = (0..shrunk.vertices.len())
+        .into_par_iter()
+        .map(|v| {
+            let p = shrunk.vertices[v];
+            let moved = if same_vertices && fixed { (p - tile.vertices[v]).truncate() } else { DVec2::ZERO };
+            if moved.length() > tiny {
+                return Some(moved.normalize());
+            }
+            let (d, q) = interface.nearest(p, reach);
+            let away = (p - q).truncate();
+            (d.is_finite() && away.length() > tiny).then(|| away.normalize())
+        })
+        .collect();
+    // The distance from the interface of `p` and its rate of change along `u` (the unit
+    // gradient's component along it, at least a tenth so that a step stays bounded).
+    let probe = |p: DVec3, u: DVec2| -> (f64, f64) {
+        let (d, q) = interface.nearest(p, reach);
+        let rate = if d > tiny { ((p - q).truncate().dot(u) / d).max(0.1) } else { 1.0 };
+        (d, rate)
+    };
+    let mut vertices = shrunk.vertices.clone();
+    vertices.par_iter_mut().enumerate().filter(|(v, _)| !pinned[*v]).for_each(|(v, p)| {
+        let Some(mut u) = directions[v] else { return };
+        for _ in 0..PROJECT_ROUNDS {
+            if !fixed {
+                // Away from the nearest point, wherever it is now.
+                let (d, q) = interface.nearest(*p, reach);
+                let away = (*p - q).truncate();
+                if !d.is_finite() || away.length() <= tiny {
+                    break;
+                }
+                u = away.normalize();
+            }
+            let (d, rate) = probe(*p, u);
+            if !d.is_finite() || (d - half).abs() <= slack {
+                break;
+            }
+            *p += (u * ((half - d) / rate).clamp(-half, half)).extend(0.0);
+        }
+    });
+    for _ in 0..PUSH_ROUNDS {
+        let mut push = vec![0.0f64; vertices.len()];
+        let mut short = false;
+        for (t, neighbor) in shrunk.triangles.iter().zip(&shrunk.neighbors) {
+            if !matches!(neighbor, Neighbor::Tile { .. }) {
+                continue;
+            }
+            let c = t.iter().map(|&i| vertices[i as usize]).sum::<DVec3>() / 3.0;
+            let (d, _) = interface.nearest(c, reach);
+            if d >= half - slack {
+                continue;
+            }
+            for &v in t {
+                if !pinned[v as usize] && directions[v as usize].is_some() && half - d > push[v as usize] {
+                    push[v as usize] = half - d;
+                    short = true;
+                }
+            }
+        }
+        if !short {
+            break;
+        }
+        for ((p, step), u) in vertices.iter_mut().zip(&push).zip(&directions) {
+            if let Some(u) = u {
+                *p += (*u * *step).extend(0.0);
+            }
+        }
+    }
+    // A sliver that turns over by less than FOLD_GAPS x gap (as the slice offset allows) is
+    // no fold.
+    let fold = FOLD_GAPS * gap;
+    let turned = shrunk.triangles.iter().any(|t| {
+        let before = face_cross(shrunk, t);
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        let after = (b - a).cross(c - a);
+        let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+        after.dot(before) < 0.0 && after.length() > fold * longest
+    });
+    (!turned).then_some(vertices)
 }
 
 /// The least-squares vertex motion `d` with `n_f . d = -o_f` for every incident face `f`
