@@ -3,7 +3,8 @@
 # tessera-cxx`), compile the sample host (ffi/cxx/examples/host.cpp) and the error-path test
 # (ffi/cxx/tests/errors.cpp), the sites-file test (ffi/cxx/tests/sites.cpp: the C++ API
 # gives the CLI's tiles for tests/data/*.json) and the shell test (ffi/cxx/tests/shell.cpp:
-# the CLI's tiles of a dome) with g++ using the README's exact line, and
+# the CLI's tiles of a dome) and the Voronoi test (ffi/cxx/tests/voronoi.cpp: the CLI's
+# cell files of examples/points.txt) with g++ using the README's exact line, and
 # run them.
 # Cost: the crate's release build (the kernel is shared with the rust section) plus ~20 s.
 
@@ -30,7 +31,14 @@ section_cxx() {
     # The CLI's mapped tiles of a shell, which the C++ API must reproduce (tests/shell.cpp).
     target/release/tessera generate pa2d --grid 9x2 --shell sphere:radius=3.8,angle=80,tolerance=0.02 \
         -o "$out/cli-dome.obj" >/dev/null
-    for program in examples/host tests/errors tests/sites tests/shell; do
+    # The CLI's Voronoi cells of the example points, which the C++ API must reproduce
+    # (tests/voronoi.cpp).
+    local ext
+    for ext in json npz; do
+        target/release/tessera voronoi --points examples/points.txt --domain 1,1,1 --periodic xyz \
+            -o "$out/cli-cells.$ext" >/dev/null
+    done
+    for program in examples/host tests/errors tests/sites tests/shell tests/voronoi; do
         local name
         name=$(basename "$program")
         say "g++ ffi/cxx/$program.cpp"
@@ -44,6 +52,7 @@ section_cxx() {
         say "target/cxx_$name $out"
         local extra=()
         [[ $name == sites ]] && extra=("${sites[@]}")
+        [[ $name == voronoi ]] && extra=(examples/points.txt)
         "target/cxx_$name" "$out" "${extra[@]}" 2>&1 | tee -a "$log" || status=1
     done
     local passed failed

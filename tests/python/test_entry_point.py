@@ -224,3 +224,26 @@ def test_scene_and_palette_reject_bad_values() -> None:
         span = lambda v: v.max(axis=0) - v.min(axis=0)  # noqa: E731
         assert np.all(span(s.vertices)[:2] < span(p.vertices)[:2])
         assert abs(span(s.vertices)[2] - span(p.vertices)[2]) < 1e-12
+
+
+@pytest.mark.parametrize("suffix", [".json", ".npz"])
+def test_voronoi_cells_are_the_cli_file_byte_for_byte(tmp_path: Path, cli: Path, suffix: str) -> None:
+    # `tessera.voronoi_cells` and `tessera voronoi` write through the kernel's one
+    # `export::cells::write_cells`: the same points give the same file.
+    points = ROOT / "examples" / "points.txt"
+    ours = tmp_path / f"py{suffix}"
+    theirs = tmp_path / f"cli{suffix}"
+    array = np.array(
+        [[float(v) for v in line.replace(",", " ").split()] for line in points.read_text().splitlines()
+         if line.strip() and not line.lstrip().startswith("#")]
+    )
+    written = tessera.voronoi_cells(ours, array, (1.0, 1.0, 1.0), periodic="xyz", threads=2)
+    subprocess.run(
+        [str(cli), "voronoi", "--points", str(points), "--domain", "1,1,1", "--periodic", "xyz", "-o", str(theirs)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert written["cells"] == len(array)
+    assert abs(written["volume"] - 1.0) < 1e-9
+    assert ours.read_bytes() == theirs.read_bytes()

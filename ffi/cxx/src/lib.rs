@@ -148,6 +148,15 @@ pub mod ffi {
         pub mirror: bool,
     }
 
+    /// What `write_voronoi_cells` wrote.
+    #[derive(Clone, Copy, Debug)]
+    pub struct CellsWritten {
+        /// Cells, one per point.
+        pub cells: usize,
+        /// Sum of the cell volumes (the box's volume, up to rounding).
+        pub volume: f64,
+    }
+
     /// Tiles congruent to one prototype (mirror images included): instance the prototype.
     #[derive(Clone, Debug)]
     pub struct ShapeClass {
@@ -215,6 +224,20 @@ pub mod ffi {
         fn from_sites_json(json: &str, nx: usize, ny: usize) -> Result<Box<Assembly>>;
         /// `from_sites_json` with the threads and cancellation of `job`.
         fn from_sites_json_job(json: &str, nx: usize, ny: usize, job: &Job) -> Result<Box<Assembly>>;
+        /// The 3D Voronoi cells of raw points (`x0 y0 z0 x1 y1 z1 ...`) in the box
+        /// `domain = [W, H, T]`, periodic in x and y, and in z too when `periodic_z` (else
+        /// walls at z = 0 and T), written to `path` (`.json` or `.npz`) exactly as
+        /// `tessera voronoi` writes them (docs/cli.md); on `job`'s threads, the file the same
+        /// for any number. Points outside the box are wrapped into it. Throws for a bad
+        /// extension, box or point count, coincident points, a write error or a cancel; the
+        /// file is then not there.
+        fn write_voronoi_cells(
+            path: &str,
+            points: &[f64],
+            domain: [f64; 3],
+            periodic_z: bool,
+            job: &Job,
+        ) -> Result<CellsWritten>;
 
         /// `[W, H, T]` of the periodic domain.
         fn domain(self: &Assembly) -> [f64; 3];
@@ -518,6 +541,39 @@ fn from_sites_json(json: &str, nx: usize, ny: usize) -> Result<Box<Assembly>, Er
 
 fn from_sites_json_job(json: &str, nx: usize, ny: usize, job: &Job) -> Result<Box<Assembly>, Error> {
     guarded(|| build(&Source::SitesJson(json.into()), nx, ny, job))
+}
+
+fn write_voronoi_cells(
+    path: &str,
+    points: &[f64],
+    domain: [f64; 3],
+    periodic_z: bool,
+    job: &Job,
+) -> Result<ffi::CellsWritten, Error> {
+    use tessera_core::export::cells;
+    use tessera_core::gat::voronoi::VoronoiBox;
+
+    guarded(|| {
+        let path = Path::new(path);
+        cells::CellsFormat::of(path)?;
+        if points.len() % 3 != 0 {
+            return Err(Error::Input(format!(
+                "{} point coordinates: give x, y, z for each point (a multiple of 3)",
+                points.len()
+            )));
+        }
+        let points: Vec<DVec3> = points.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect();
+        let vbox = VoronoiBox::new(DVec3::from_array(domain), periodic_z)?;
+        let threads = job.0.threads();
+        // The cells are computed on a pool of the job's threads; the job's control reports
+        // progress and carries its cancel.
+        job.0
+            .run(|control| {
+                let pool = tessera_core::job::pool(threads)?;
+                cells::write_cells(path, &points, &vbox, &pool, control)
+            })
+            .map(|w| ffi::CellsWritten { cells: w.cells, volume: w.volume })
+    })
 }
 
 impl Assembly {

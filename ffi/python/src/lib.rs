@@ -130,6 +130,59 @@ fn curve_points(py: Python<'_>, index: usize, curve: &Bound<'_, PyAny>) -> PyRes
     Ok(view.rows().into_iter().map(|r| DVec3::new(r[0], r[1], r[2])).collect())
 }
 
+/// The 3D Voronoi cells of raw points in the box `domain = (W, H, T)`, periodic in x and y
+/// (`periodic = "xy"`, walls at z = 0 and T) or in all three (`"xyz"`), written to `path`:
+/// `.json` or `.npz` (NumPy arrays), the layouts of `tessera voronoi` (`export::cells`).
+/// Points outside the box are wrapped into it. Returns `{"cells": n, "volume": v}`.
+#[pyfunction]
+#[pyo3(signature = (path, points, domain, *, periodic = "xy", progress = None, cancel = None, threads = None))]
+#[allow(clippy::too_many_arguments)]
+fn voronoi_cells<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    points: Bound<'py, PyAny>,
+    domain: (f64, f64, f64),
+    periodic: &str,
+    progress: Option<Bound<'py, PyAny>>,
+    cancel: Option<Bound<'py, CancelToken>>,
+    threads: Option<i64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use tessera_core::export::cells;
+    use tessera_core::gat::voronoi::VoronoiBox;
+
+    let periodic_z = match periodic {
+        "xy" => false,
+        "xyz" => true,
+        other => return Err(error::input(py, format!("periodic {other:?}: give \"xy\" or \"xyz\""))),
+    };
+    let array: PyArrayLike2<'_, f64, AllowTypeChange> = points
+        .extract()
+        .map_err(|e| error::input(py, format!("points: not an (n x 3) array of numbers: {}", e.value(py))))?;
+    let view = array.as_array();
+    if view.ncols() != 3 {
+        return Err(error::input(
+            py,
+            format!("points have shape {:?}; expected (n, 3): x, y, z", view.shape()),
+        ));
+    }
+    let points: Vec<DVec3> = view.rows().into_iter().map(|r| DVec3::new(r[0], r[1], r[2])).collect();
+    let vbox = VoronoiBox::new(DVec3::new(domain.0, domain.1, domain.2), periodic_z)
+        .map_err(|e| error::to_py(py, e))?;
+    cells::CellsFormat::of(&path).map_err(|e| error::to_py(py, e))?;
+    let options = Options::new(py, progress, cancel.as_ref(), threads)?;
+    let workers = options.threads.and_then(std::num::NonZeroUsize::new);
+    // The job itself runs on its own thread; the cells are computed on a pool of `threads`.
+    let options = Options { threads: None, ..options };
+    let written = job::run(py, &options, move |control| {
+        let pool = tessera_core::job::pool(workers)?;
+        cells::write_cells(&path, &points, &vbox, &pool, control)
+    })?;
+    let out = PyDict::new(py);
+    out.set_item("cells", written.cells)?;
+    out.set_item("volume", written.volume)?;
+    Ok(out)
+}
+
 /// Tiles from the kernel's sites JSON (curves, a layer stack, skeletons or a weave): the
 /// text itself or a file path.
 #[pyfunction]
@@ -216,6 +269,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(usd_available, m)?)?;
     m.add_function(wrap_pyfunction!(curve_from_samples, m)?)?;
     m.add_function(wrap_pyfunction!(palette, m)?)?;
+    m.add_function(wrap_pyfunction!(voronoi_cells, m)?)?;
     m.add_function(wrap_pyfunction!(_kernel_error_examples, m)?)?;
     m.add_class::<CancelToken>()?;
     m.add_class::<preset::PresetSpec>()?;
@@ -250,6 +304,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "usd_available",
         "curve_from_samples",
         "palette",
+        "voronoi_cells",
         "CancelToken",
         "PresetSpec",
         "ParamSpec",

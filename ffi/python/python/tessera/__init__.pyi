@@ -333,6 +333,26 @@ def palette(k: int) -> tuple[float, float, float]:
     RGB in [0, 1]. Every host (the Blender add-on, the FreeCAD workbench, the USD exporter's
     displayColor) colours with it, so one tile has one colour everywhere."""
 
+def voronoi_cells(
+    path: str | os.PathLike[str],
+    points: npt.ArrayLike,
+    domain: tuple[float, float, float],
+    *,
+    periodic: str = "xy",
+    progress: Progress | None = None,
+    cancel: CancelToken | None = None,
+    threads: int | None = None,
+) -> dict[str, float]:
+    """The 3D Voronoi cells of raw points (n x 3) in the box `domain = (W, H, T)`, periodic in
+    x and y (`periodic="xy"`: walls at z = 0 and T) or in all three (`"xyz"`), written to
+    `path` in the layout of `tessera voronoi` (docs/cli.md): `.json`, or `.npz` for
+    `numpy.load` (`volume`, `vertices`, `vertex_offsets`, `face_offsets`,
+    `face_vertex_offsets`, `face_vertices`, `face_neighbor` (-1 bottom wall, -2 top),
+    `face_image`, `domain`, `periodic`). Points outside the box are wrapped into it; the file
+    is complete or not there, and the same for any `threads`. Returns `{"cells": n,
+    "volume": sum of the cell volumes}`. `InputError` for a bad shape, extension or
+    `periodic` and for coincident points, `DomainError` for a bad box."""
+
 # ----------------------------------------------------------------------------- results
 
 class MeshCheck:
