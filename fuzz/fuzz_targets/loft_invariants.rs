@@ -26,7 +26,13 @@ fuzz_target!(|data: &[u8]| {
             ControlCurve::line(p0, p1, t)
         })
         .collect();
-    let options = LoftOptions { min_layers: 2, ..LoftOptions::default() };
+    // Curves drifting up to half the domain twist every face hard: at the default tolerance
+    // (1e-3 of the spacing) one input meshes millions of triangles (47 s, 2 GB instrumented).
+    // The events and the tiles' topology are what is fuzzed here, so the tolerance is 1e-2
+    // to 1e-1 of the spacing, as in core/tests/loft_random.rs (accuracy: loft_oracle.rs).
+    let spacing = (domain.width() * domain.height() / n as f64).sqrt();
+    let tolerance = spacing * 10f64.powf(-1.0 - unit(data[data.len() - 1]));
+    let options = LoftOptions { tolerance: Some(tolerance), min_layers: 2, ..LoftOptions::default() };
     let Ok(asm) = build(domain, &curves, &options, Control::default()) else { return };
     let mut sum = 0.0;
     for (i, tile) in asm.tiles.iter().enumerate() {

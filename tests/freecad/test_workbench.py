@@ -332,6 +332,92 @@ def save_reopen_recompute():
     App.closeDocument(doc.Name)
 
 
+#: Run by `reopened_in_a_fresh_freecadcmd_recomputes_identically` in a second freecadcmd:
+#: open the document, record every solid's vertices as loaded and after a forced recompute.
+REOPEN_SCRIPT = """
+import json, sys
+import FreeCAD as App
+path, out = {path!r}, {out!r}
+def shapes(doc):
+    return {{o.Name: [[list(v.Point) for v in s.Vertexes] for s in o.Shape.Solids]
+            for o in doc.Objects if o.Name in ("Tessera", "TesseraCurves")}}
+try:
+    doc = App.openDocument(path)
+    loaded = shapes(doc)
+    for o in doc.Objects:
+        if o.Name in ("Tessera", "TesseraCurves"):
+            o.touch()
+    doc.recompute()
+    valid = {{o.Name: o.isValid() for o in doc.Objects}}
+    json.dump({{"loaded": loaded, "recomputed": shapes(doc), "valid": valid,
+               "clearance": doc.getObject("Tessera").Clearance}}, open(out, "w"))
+except Exception as e:
+    json.dump({{"error": repr(e)}}, open(out, "w"))
+"""
+
+
+def solid_points(obj) -> list:
+    return [[list(v.Point) for v in s.Vertexes] for s in obj.Shape.Solids]
+
+
+@test
+def reopened_in_a_fresh_freecadcmd_recomputes_identically():
+    # A document saved here and opened by another freecadcmd process (its own HOME, the
+    # workbench found through -M as a user's would be): the objects load with their solids
+    # (as stored, to the BRep's 15 digits), recompute valid, and give this process's
+    # vertices bit for bit.
+    import json
+    import shutil
+    import subprocess
+
+    doc = new_doc("fresh")
+    obj = feature.make_preset(doc, "pent-quad-pent")
+    obj.GridX = 2
+    obj.Clearance = 0.02
+    curves, size = hex_quad_hex_curves(doc)
+    loft = feature.make_curves(curves, size, doc)
+    doc.recompute()
+    assert obj.isValid() and loft.isValid(), (obj.Status, loft.Status)
+    expected = {"Tessera": solid_points(obj), "TesseraCurves": solid_points(loft)}
+    path = os.path.join(TMP, "fresh.FCStd")
+    out = os.path.join(TMP, "fresh.json")
+    doc.saveAs(path)
+    App.closeDocument(doc.Name)
+    script = os.path.join(TMP, "reopen.py")
+    with open(script, "w") as f:
+        f.write(REOPEN_SCRIPT.format(path=path, out=out))
+    home = tempfile.mkdtemp(prefix="tessera-fresh-home-")
+    mod = os.path.dirname(tessera_wb.LIB)
+    exe = shutil.which("freecadcmd")
+    assert exe, "freecadcmd is not on PATH"
+    env = dict(os.environ, HOME=home)
+    done = subprocess.run([exe, script, "-M", mod], env=env, capture_output=True, text=True, timeout=600)
+    assert os.path.exists(out), (done.returncode, done.stdout[-2000:], done.stderr[-2000:])
+    with open(out) as f:
+        got = json.load(f)
+    assert "error" not in got, got
+    assert all(got["valid"].values()), got["valid"]
+    assert abs(got["clearance"] - 0.02) < 1e-15, got["clearance"]
+    for name, points in expected.items():
+        assert len(got["loaded"][name]) == len(points) > 0, name
+        # The stored BRep holds 15 significant digits: as loaded, within rounding of them.
+        loaded = np.array([p for solid in got["loaded"][name] for p in solid])
+        saved = np.array([p for solid in points for p in solid])
+        assert loaded.shape == saved.shape and np.abs(loaded - saved).max() < 1e-12, name
+        if name == "Tessera":
+            assert got["recomputed"][name] == points, f"{name} recomputed in a fresh process differs"
+        else:
+            # The curves are read back from the stored wires (15 digits), so the loft of them
+            # is the same up to that rounding: the same solids and vertex counts, the points
+            # within it.
+            again = got["recomputed"][name]
+            assert [len(s) for s in again] == [len(s) for s in points], name
+            moved = max(
+                max(abs(a - b) for p, q in zip(s, t) for a, b in zip(p, q)) for s, t in zip(again, points)
+            )
+            assert moved < 1e-9, (name, moved)
+
+
 @test
 def step_export_and_reimport_keep_the_volume():
     doc = new_doc("step")
