@@ -122,6 +122,60 @@ fn bad_curves_are_named() {
     assert!(build(domain, &[line(0.1), line(0.6)], &bad_tol, Control::default()).is_err());
 }
 
+/// The curves the `loft_invariants` fuzz target makes of its input bytes (fuzz/fuzz_targets).
+fn fuzz_curves(data: &[u8]) -> (Domain, Vec<ControlCurve>, LoftOptions) {
+    let unit = |b: u8| f64::from(b) / 256.0;
+    let n = 2 + (data[0] as usize % 40);
+    let t = 0.25 + unit(data[1]);
+    let domain = Domain::new(1.0, 0.5 + unit(data[2]), t).expect("positive sizes");
+    let h = domain.height();
+    let bytes = &data[3..];
+    let curves = (0..n)
+        .map(|i| {
+            let b = |k: usize| bytes[(4 * i + k) % bytes.len()] ^ (i as u8).wrapping_mul(37);
+            let p0 = DVec2::new(unit(b(0)), unit(b(1)) * h);
+            let p1 = p0 + DVec2::new(unit(b(2)) - 0.5, unit(b(3)) - 0.5) * 0.5;
+            ControlCurve::line(p0, p1, t)
+        })
+        .collect();
+    let spacing = (domain.width() * domain.height() / n as f64).sqrt();
+    let tolerance = spacing * 10f64.powf(-1.0 - unit(data[data.len() - 1]));
+    (domain, curves, LoftOptions { tolerance: Some(tolerance), min_layers: 2, ..LoftOptions::default() })
+}
+
+/// Fuzzing found two curve sets (37 and 36 straight curves) in which two curves cross at one
+/// height, through a periodic image: `loft::build` stepped towards the crossing in ever
+/// smaller steps (5 s and 3 GB, then a geometry error; 10 s, then the layer budget). The loft
+/// checks the separation itself now, as the entry points did: a named error at once.
+#[test]
+fn curves_that_cross_at_one_height_are_named_by_the_loft_itself() {
+    use tessera_core::Error;
+    for (bytes, pair) in [
+        ([0x73, 0x00, 0x00, 0x0a, 0xcc, 0x00, 0x00, 0x00], (15, 27)),
+        ([0x9a, 0x00, 0x00, 0x00, 0x00, 0x00, 0xe9, 0x00], (7, 34)),
+    ] {
+        let (domain, curves, options) = fuzz_curves(&bytes);
+        match build(domain, &curves, &options, Control::default()) {
+            Err(Error::CoincidentSites { a, b, z, distance }) => {
+                assert_eq!((a, b), pair);
+                assert!(z > 0.0 && z < domain.thickness() && distance < 1e-12, "{z} {distance}");
+            }
+            other => panic!("{bytes:?}: expected sites {pair:?} to coincide, got {other:?}"),
+        }
+    }
+    // Two curves crossing mid-height, one of them through the periodic image in x.
+    let domain = Domain::new(1.0, 1.0, 1.0).expect("domain");
+    let crossing = vec![
+        ControlCurve::line(DVec2::new(0.9, 0.5), DVec2::new(1.1, 0.5), 1.0),
+        ControlCurve::line(DVec2::new(0.1, 0.5), DVec2::new(-0.1, 0.5), 1.0),
+        ControlCurve::line(DVec2::new(0.5, 0.2), DVec2::new(0.5, 0.3), 1.0),
+    ];
+    match build(domain, &crossing, &LoftOptions::default(), Control::default()) {
+        Err(Error::CoincidentSites { a: 0, b: 1, z, .. }) => assert!((z - 0.5).abs() < 1e-9, "{z}"),
+        other => panic!("expected sites 0 and 1 to coincide at z = 0.5, got {other:?}"),
+    }
+}
+
 /// A cancelled job stops with `Error::Cancelled`, and progress is reported up to 1.
 #[test]
 fn cancellation_and_progress() {

@@ -96,6 +96,13 @@ impl Sites<'_> {
 }
 
 /// Build the tiles of one domain from control curves.
+///
+/// Errors: [`Error::EmptySites`]; [`Error::Curve`] for an invalid curve and
+/// [`Error::CoincidentSites`] for two that meet at some height ([`check_separation`]);
+/// [`Error::Input`] for a bad tolerance; [`Error::Budget`]; [`Error::Cancelled`];
+/// [`Error::Geometry`] when the engine fails.
+///
+/// [`check_separation`]: crate::input::check_separation
 pub fn build(
     domain: Domain,
     curves: &[ControlCurve],
@@ -105,9 +112,10 @@ pub fn build(
     if curves.is_empty() {
         return Err(Error::EmptySites);
     }
-    for (i, c) in curves.iter().enumerate() {
-        c.validate(i, &domain)?;
-    }
+    // Curves that meet leave an empty cell between them, and the sweep would step towards
+    // the meeting height in ever smaller steps (37 straight curves, two of them crossing:
+    // 5 s and 3 GB before a geometry error); the entry points check this too.
+    crate::input::check_separation(curves, &domain)?;
     if !(options.cocircular.is_finite() && options.cocircular >= 0.0) {
         return Err(Error::Input(format!("cocircular tolerance {} must be >= 0", options.cocircular)));
     }
