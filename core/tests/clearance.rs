@@ -113,9 +113,9 @@ fn shrunk_neighbours_end_the_requested_gap_apart() {
 #[test]
 fn congruent_tiles_shrink_to_congruent_tiles_that_face_their_neighbours() {
     // One printed shape per shape class: the prototype of each class is shrunk once and
-    // placed on its members (mirror images in scutoid and pent-quad-pent). Shrinking each
-    // tile on its own gave pa2d and pa3d 4 shapes for 1, hex-quad-hex at 5 % 2.
-    for preset in ["hex-quad-hex", "pent-quad-pent", "scutoid", "pa2d", "pa3d"] {
+    // placed on its members (mirror images in scutoid and tw2d). Shrinking each tile on its
+    // own gave pa2d and pa3d 4 shapes for 1, hex-quad-hex at 5 % 2.
+    for preset in ["hex-quad-hex", "pent-quad-pent", "scutoid", "tw2d", "pa2d", "pa3d"] {
         let assembly = build(&Source::preset(preset), [1, 1], Control::default()).expect(preset).assembly;
         let classes = assembly.shape_classes().classes.len();
         assert!(classes < assembly.tiles.len(), "{preset}: no two tiles congruent");
@@ -141,7 +141,14 @@ fn congruent_tiles_shrink_to_congruent_tiles_that_face_their_neighbours() {
         for gap in [0.01, 0.05, 0.1] {
             let shrunk =
                 shrink_assembly(&assembly, gap).unwrap_or_else(|e| panic!("{preset} gap {gap}: {e}"));
-            assert_eq!(shrunk.shape_classes().classes.len(), classes, "{preset} gap {gap}");
+            assert_eq!(
+                shrunk.shape_classes().classes.len(),
+                classes,
+                "{preset} gap {gap}: printed {}",
+                tessera_core::tiles::scene::Scene::plan_shrunk(&assembly, &assembly.shape_classes(), gap)
+                    .map(|s| s.prototypes.len())
+                    .unwrap_or(0)
+            );
             // Every face still names a tile it faces: its centroid lies within a few gaps of
             // that neighbour's shrunk mesh (any other tile is a spacing away).
             let mut farthest: f64 = 0.0;
@@ -157,5 +164,42 @@ fn congruent_tiles_shrink_to_congruent_tiles_that_face_their_neighbours() {
             println!("{preset} gap {gap}: {classes} classes, farthest tagged neighbour {farthest:.5}");
             assert!(farthest < 3.0 * gap, "{preset} gap {gap}: a face is {farthest} from the tile it names");
         }
+    }
+}
+
+#[test]
+fn congruent_blocks_that_touch_different_neighbours_print_as_different_shapes() {
+    // The abeille-flat vault: its 49 blocks are congruent, but a frame block has free faces
+    // where an inner one touches a neighbour, and only shared faces move. So the printed
+    // shapes split the one class by contact pattern, each shrunk once; every pair of
+    // neighbours still ends the gap apart. The split may be finer than needed, never
+    // coarser: 4 printed shapes (the corners and one side's edge blocks apart) where the
+    // shrunk blocks fall into 3 congruence classes, since a member joins a group only through
+    // the class's map composed with a symmetry of the prototype.
+    use tessera_core::tiles::scene::Scene;
+    let assembly =
+        build(&Source::preset("abeille-flat"), [1, 1], Control::default()).expect("vault").assembly;
+    let shapes = assembly.shape_classes();
+    assert_eq!(shapes.classes.len(), 1);
+    for gap in [0.01, 0.05, 0.1] {
+        let shrunk = shrink_assembly(&assembly, gap).unwrap_or_else(|e| panic!("gap {gap}: {e}"));
+        for (i, tile) in shrunk.tiles.iter().enumerate() {
+            let check = tile.check();
+            assert!(check.closed && check.manifold && check.outward, "{gap} tile {i}: {check:?}");
+        }
+        let scene = Scene::plan_shrunk(&assembly, &shapes, gap).expect("scene");
+        let printed = scene.prototypes.len();
+        assert!(printed > 1 && printed < assembly.tiles.len(), "gap {gap}: {printed} printed shapes");
+        let geometric = shrunk.shape_classes().classes.len();
+        assert!(geometric > 1 && geometric <= printed, "gap {gap}: {geometric} classes, {printed} printed");
+        let mut gaps = measured_gaps(&assembly, &shrunk);
+        assert!(!gaps.is_empty());
+        gaps.sort_by(f64::total_cmp);
+        let (least, median) = (gaps[0], gaps[gaps.len() / 2]);
+        println!("abeille-flat gap {gap}: {printed} printed shapes ({geometric} classes), least {least:.5}, median {median:.5}");
+        assert!(
+            least > gap - 1e-3 && (median - gap).abs() < 1e-3,
+            "gap {gap}: least {least}, median {median}"
+        );
     }
 }

@@ -644,7 +644,7 @@ fn rows_the_shell_repeats_shrink_to_one_printed_shape() {
     let cylinder = shell(&a, &format!("cylinder:radius={r},turn=full"));
     let shapes = cylinder.shape_classes();
     let gap = 0.02;
-    let shrunk = tessera_core::tiles::clearance::shrink_classes(
+    let (shrunk, printed) = tessera_core::tiles::clearance::shrink_classes(
         &cylinder.tiles,
         shapes,
         gap,
@@ -652,6 +652,7 @@ fn rows_the_shell_repeats_shrink_to_one_printed_shape() {
         |k| cylinder.names[k].clone(),
     )
     .expect("shrinks");
+    assert_eq!(printed.class_of, shapes.class_of, "the cylinder's tiles all touch their neighbours alike");
     let again = congruence_classes(&shrunk, cylinder.congruence_tolerance(), true);
     assert_eq!(again.classes.len(), shapes.classes.len());
     assert_eq!(again.class_of, shapes.class_of);

@@ -231,14 +231,14 @@ pub fn export_shell_with(
     let shrunk;
     let shell = if gap > 0.0 {
         let names = &shell.names;
-        let tiles = clearance::shrink_classes(
+        let (tiles, shapes) = clearance::shrink_classes(
             &shell.tiles,
             shell.shape_classes(),
             gap,
             shell.congruence_tolerance(),
             |k| names.get(k).cloned().unwrap_or_else(|| format!("tile {k}")),
         )?;
-        shrunk = shell.with_tiles(tiles);
+        shrunk = shell.with_tiles(tiles, shapes);
         &shrunk
     } else {
         shell

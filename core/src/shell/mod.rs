@@ -209,10 +209,10 @@ impl ShellAssembly {
         placed_index(self.grid, self.tiles_per_domain, at, inst.tile)
     }
 
-    /// This shell with other meshes for its tiles (the same tiles shrunk, say), keeping the
-    /// congruence classes found so far: shrinking commutes with rigid motions.
-    pub(crate) fn with_tiles(&self, tiles: Vec<Tile>) -> ShellAssembly {
-        ShellAssembly { tiles, ..self.clone() }
+    /// This shell with other meshes for its tiles and their congruence classes (the tiles
+    /// shrunk and their printed shapes, [`crate::tiles::clearance::shrink_classes`]).
+    pub(crate) fn with_tiles(&self, tiles: Vec<Tile>, shapes: ShapeClasses) -> ShellAssembly {
+        ShellAssembly { tiles, shapes: OnceLock::from(shapes), ..self.clone() }
     }
 }
 

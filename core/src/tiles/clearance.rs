@@ -25,7 +25,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::geom;
 use crate::tiles::congruence;
-use crate::tiles::{Assembly, Neighbor, RigidMap, ShapeClasses, Tile, CONGRUENCE_TOLERANCE};
+use crate::tiles::{Assembly, Neighbor, RigidMap, ShapeClass, ShapeClasses, Tile, CONGRUENCE_TOLERANCE};
 
 /// Eigenvalues of a vertex's normal matrix, normalised to trace 1 by the fan's area, below
 /// which a direction counts as unconstrained (pseudo-inverse): a fan whose normals spread by
@@ -84,7 +84,7 @@ pub fn check_gap(gap: f64) -> Result<()> {
 }
 
 /// `assembly` with every tile [`shrink`]ed by `gap` (the CLI's `--clearance`, the front ends'
-/// clearance option), one shrink per unique shape ([`shrink_classes`] of
+/// clearance option), one shrink per printed shape ([`shrink_classes`] of
 /// [`Assembly::shape_classes`]), so congruent tiles stay congruent; errors name the tile.
 pub fn shrink_assembly(assembly: &Assembly, gap: f64) -> Result<Assembly> {
     check_gap(gap)?;
@@ -92,29 +92,40 @@ pub fn shrink_assembly(assembly: &Assembly, gap: f64) -> Result<Assembly> {
         return Ok(assembly.clone());
     }
     let tolerance = CONGRUENCE_TOLERANCE * assembly.domain.size.length();
-    let tiles =
+    let (tiles, _) =
         shrink_classes(&assembly.tiles, &assembly.shape_classes(), gap, tolerance, |i| format!("tile {i}"))?;
     Ok(Assembly { tiles, ..assembly.clone() })
 }
 
-/// `tiles` [`shrink`]ed by `gap`, congruent tiles alike by construction: the prototype of
-/// each class of `shapes` (the tiles' congruence classes, found within `tolerance`) is shrunk
-/// once about its centroid, as [`crate::tiles::scene::Scene::shrunk`] shrinks it, and placed
-/// onto every member by the class's map, its triangles reversed for a mirror image. Each
-/// face takes the neighbour tag of the member face it lies on (the faces are matched through
-/// the vertex correspondence of the map). The offset's thresholds see rounding, so
-/// shrinking each tile on its own could split one shape into several (one mould each); this
-/// way a design keeps one printed shape per class.
+/// `tiles` [`shrink`]ed by `gap`, congruent tiles alike by construction, and their printed
+/// shapes: the classes of `shapes` (the tiles' congruence classes, found within `tolerance`)
+/// split where the shrink must differ.
 ///
-/// Errors: [`Error::Input`] as [`shrink`], naming the prototype by `name`;
-/// [`Error::Geometry`] when `shapes` does not fit `tiles`.
+/// A shrink moves only the faces shared with another tile, so two congruent tiles print
+/// alike only when the map between them takes shared faces onto shared faces and free faces
+/// (the caps, a vault's outer faces) onto free ones: a corner block of the abeille-flat frame
+/// is congruent to an inner one but touches fewer neighbours. Each class is split into
+/// groups of such members, in member order (a member joins the first group whose first
+/// member, its representative, maps onto it face for face; otherwise it starts a group).
+/// Each representative is shrunk once about its centroid, as
+/// [`crate::tiles::scene::Scene::plan_shrunk`] shrinks it, and placed onto every member of
+/// its group by the map, its triangles reversed for a mirror image; each face takes the
+/// neighbour tag of the member face it lies on (matched through the map's vertex
+/// correspondence). The offset's thresholds see rounding, so shrinking each tile on its own
+/// would split one shape into several (one mould each); this way a design keeps one printed
+/// shape per group. The groups come back as [`ShapeClasses`] of the shrunk tiles, ordered
+/// by prototype.
+///
+/// `gap == 0` returns the tiles and classes as they are. Errors: [`Error::Input`] as
+/// [`shrink`], naming the representative by `name`; [`Error::Geometry`] when `shapes` does
+/// not fit `tiles`.
 pub fn shrink_classes(
     tiles: &[Tile],
     shapes: &ShapeClasses,
     gap: f64,
     tolerance: f64,
     name: impl Fn(usize) -> String + Sync,
-) -> Result<Vec<Tile>> {
+) -> Result<(Vec<Tile>, ShapeClasses)> {
     check_gap(gap)?;
     let mut seen = vec![false; tiles.len()];
     for class in &shapes.classes {
@@ -133,17 +144,58 @@ pub fn shrink_classes(
     if let Some(m) = seen.iter().position(|&s| !s) {
         return Err(Error::Geometry(format!("tile {m} belongs to no shape class")));
     }
-    // Per class: the prototype's centroid and its shrunk mesh about it.
-    let shrunk: Vec<(DVec3, Tile)> = shapes
+    if gap == 0.0 {
+        return Ok((tiles.to_vec(), shapes.clone()));
+    }
+    // Per class, its groups: (representative, the class map onto it, members with the map
+    // from the representative and the tag relabelling).
+    type Member = (usize, RigidMap, Option<BTreeMap<Neighbor, Neighbor>>);
+    let grouped: Vec<Vec<(usize, RigidMap, Vec<Member>)>> = shapes
         .classes
         .par_iter()
         .map(|class| {
-            let tile = &tiles[class.prototype];
+            let mut groups: Vec<(usize, RigidMap, Vec<Member>)> = Vec::new();
+            // The prototype's own symmetries, found when a member first needs them: its map
+            // is one of several, and another may match its faces to a representative's.
+            let mut symmetries: Option<Vec<RigidMap>> = None;
+            for &(m, map) in &class.members {
+                let joins = |groups: &Vec<(usize, RigidMap, Vec<Member>)>, map: &RigidMap| {
+                    groups.iter().enumerate().find_map(|(g, (rep, rep_map, _))| {
+                        let onto = compose(&inverse(rep_map), map);
+                        let tags = if *rep == m {
+                            None
+                        } else {
+                            Some(member_tags(&tiles[*rep], &tiles[m], &onto, tolerance)?)
+                        };
+                        Some((g, onto, tags))
+                    })
+                };
+                let mut joined = joins(&groups, &map);
+                if joined.is_none() && !groups.is_empty() {
+                    let syms = symmetries
+                        .get_or_insert_with(|| congruence::symmetries(&tiles[class.prototype], tolerance));
+                    joined = syms.iter().skip(1).find_map(|s| joins(&groups, &compose(s, &map)));
+                }
+                let joined = joined.map(|(g, onto, tags)| (&mut groups[g].2, onto, tags));
+                match joined {
+                    Some((members, onto, tags)) => members.push((m, onto, tags)),
+                    None => groups.push((m, map, vec![(m, RigidMap::IDENTITY, None)])),
+                }
+            }
+            groups
+        })
+        .collect();
+    let mut groups: Vec<(usize, Vec<Member>)> =
+        grouped.into_iter().flatten().map(|(rep, _, members)| (rep, members)).collect();
+    groups.sort_by_key(|(rep, _)| *rep);
+    // Per group: the representative's centroid and its shrunk mesh about it.
+    let shrunk: Vec<(DVec3, Tile)> = groups
+        .par_iter()
+        .map(|&(rep, _)| {
+            let tile = &tiles[rep];
             let centre = tile.centroid();
             let local = shrink(&tile.translated(-centre), gap).map_err(|e| match e {
-                Error::Input(reason) => {
-                    Error::Input(format!("clearance of {}: {reason}", name(class.prototype)))
-                }
+                Error::Input(reason) => Error::Input(format!("clearance of {}: {reason}", name(rep))),
                 other => other,
             })?;
             Ok((centre, local))
@@ -151,67 +203,74 @@ pub fn shrink_classes(
         .collect::<Vec<Result<(DVec3, Tile)>>>()
         .into_iter()
         .collect::<Result<Vec<_>>>()?;
-    let members: Vec<(usize, usize, RigidMap)> = shapes
-        .classes
-        .iter()
-        .enumerate()
-        .flat_map(|(k, class)| class.members.iter().map(move |&(m, map)| (k, m, map)))
-        .collect();
-    let placed = members
-        .par_iter()
-        .map(|&(k, m, map)| {
-            let prototype = shapes.classes[k].prototype;
-            let (centre, local) = &shrunk[k];
-            let mut tile = local.clone();
-            for v in &mut tile.vertices {
-                *v = map.apply(*v + *centre);
-            }
-            if map.is_mirror() {
-                for t in &mut tile.triangles {
-                    t.swap(1, 2);
-                }
-            }
-            if m != prototype {
-                let tags = member_tags(&tiles[prototype], &tiles[m], &map, tolerance).ok_or_else(|| {
-                    Error::Geometry(format!(
-                        "the faces of {} do not match those of {}, its shape class's prototype",
-                        name(m),
-                        name(prototype)
-                    ))
-                })?;
-                for n in &mut tile.neighbors {
-                    *n = tags.get(n).copied().unwrap_or(*n);
-                }
-            }
-            Ok((m, tile))
-        })
-        .collect::<Vec<Result<(usize, Tile)>>>();
     let mut out: Vec<Option<Tile>> = vec![None; tiles.len()];
-    for result in placed {
-        let (m, tile) = result?;
-        out[m] = Some(tile);
+    let mut class_of = vec![0; tiles.len()];
+    let mut classes = Vec::with_capacity(groups.len());
+    for (k, ((rep, members), (centre, local))) in groups.iter().zip(&shrunk).enumerate() {
+        let placed: Vec<(usize, Tile)> = members
+            .par_iter()
+            .map(|(m, map, tags)| {
+                let mut tile = local.clone();
+                for v in &mut tile.vertices {
+                    *v = map.apply(*v + *centre);
+                }
+                if map.is_mirror() {
+                    for t in &mut tile.triangles {
+                        t.swap(1, 2);
+                    }
+                }
+                if let Some(tags) = tags {
+                    for n in &mut tile.neighbors {
+                        *n = tags.get(n).copied().unwrap_or(*n);
+                    }
+                }
+                (*m, tile)
+            })
+            .collect();
+        for (m, tile) in placed {
+            out[m] = Some(tile);
+            class_of[m] = k;
+        }
+        classes.push(ShapeClass {
+            prototype: *rep,
+            members: members.iter().map(|(m, map, _)| (*m, *map)).collect(),
+        });
     }
-    out.into_iter()
+    let tiles = out
+        .into_iter()
         .enumerate()
         .map(|(m, t)| t.ok_or_else(|| Error::Geometry(format!("tile {m} belongs to no shape class"))))
-        .collect()
+        .collect::<Result<Vec<Tile>>>()?;
+    Ok((tiles, ShapeClasses { class_of, classes }))
 }
 
-/// How the neighbour tags of a class prototype's faces read on the member `member` that
-/// `map` takes it onto: each prototype triangle votes for the tag of the member triangle on
-/// its partner vertices ([`congruence::vertex_partners`] within a few `tolerance`s), or, where
-/// the member is triangulated differently, for the one tag its three partner vertices share;
-/// the most votes win (ties to the lowest tag). `None` when the vertices do not correspond or
-/// some prototype tag gets no vote.
+/// `b` after `a`.
+fn compose(a: &RigidMap, b: &RigidMap) -> RigidMap {
+    RigidMap { rotation: b.rotation * a.rotation, translation: b.rotation * a.translation + b.translation }
+}
+
+/// The inverse of a rigid map (its rotation is orthogonal).
+fn inverse(a: &RigidMap) -> RigidMap {
+    let rotation = a.rotation.transpose();
+    RigidMap { rotation, translation: -(rotation * a.translation) }
+}
+
+/// How the neighbour tags of `rep`'s faces read on `member`, which `map` takes it onto, when
+/// the two shrink alike: each triangle of `rep` finds the member triangle on its partner
+/// vertices ([`congruence::vertex_partners`] within a few `tolerance`s) or, where the member
+/// is triangulated differently, the one tag its three partner vertices share (a triangle whose
+/// corners all lie where faces meet has none and is skipped). `None` unless
+/// every tag of `rep` finds exactly one tag of the member, shared faces (another tile behind
+/// them) onto shared faces and free ones (caps, outer faces) onto free ones.
 fn member_tags(
-    proto: &Tile,
+    rep: &Tile,
     member: &Tile,
     map: &RigidMap,
     tolerance: f64,
 ) -> Option<BTreeMap<Neighbor, Neighbor>> {
     let (lo, hi) = member.bounds();
     let rounding = 256.0 * f64::EPSILON * lo.abs().max(hi.abs()).max_element();
-    let partners = congruence::vertex_partners(proto, member, map, 4.0 * tolerance + rounding)?;
+    let partners = congruence::vertex_partners(rep, member, map, 4.0 * tolerance + rounding)?;
     let sorted = |mut t: [u32; 3]| {
         t.sort_unstable();
         t
@@ -228,32 +287,32 @@ fn member_tags(
             }
         }
     }
-    let mut votes: BTreeMap<(Neighbor, Neighbor), usize> = BTreeMap::new();
-    for (t, &n) in proto.triangles.iter().zip(&proto.neighbors) {
+    let shared = |n: &Neighbor| matches!(n, Neighbor::Tile { .. });
+    let mut tags: BTreeMap<Neighbor, Neighbor> = BTreeMap::new();
+    for (t, &n) in rep.triangles.iter().zip(&rep.neighbors) {
         let image = t.map(|i| partners.get(i as usize).copied().unwrap_or(u32::MAX));
-        let tag = faces.get(&sorted(image)).copied().or_else(|| {
-            let shared = |tag: &&Neighbor| {
-                image[1..].iter().all(|&v| vertex_tags.get(v as usize).is_some_and(|tags| tags.contains(tag)))
-            };
-            let common: Vec<&Neighbor> = vertex_tags.get(image[0] as usize)?.iter().filter(shared).collect();
-            match common.as_slice() {
-                [only] => Some(**only),
-                _ => None,
+        let m = match faces.get(&sorted(image)) {
+            Some(&m) => m,
+            None => {
+                let on_all = |tag: &&Neighbor| {
+                    image[1..]
+                        .iter()
+                        .all(|&v| vertex_tags.get(v as usize).is_some_and(|tags| tags.contains(tag)))
+                };
+                let common: Vec<&Neighbor> =
+                    vertex_tags.get(image[0] as usize)?.iter().filter(on_all).collect();
+                match common.as_slice() {
+                    [only] => **only,
+                    // A triangle whose corners all lie where faces meet: no vote.
+                    _ => continue,
+                }
             }
-        });
-        if let Some(m) = tag {
-            *votes.entry((n, m)).or_default() += 1;
+        };
+        if shared(&n) != shared(&m) || *tags.entry(n).or_insert(m) != m {
+            return None;
         }
     }
-    let mut best: BTreeMap<Neighbor, (usize, Neighbor)> = BTreeMap::new();
-    for (&(n, m), &count) in &votes {
-        let entry = best.entry(n).or_insert((count, m));
-        if count > entry.0 {
-            *entry = (count, m);
-        }
-    }
-    let tags: BTreeMap<Neighbor, Neighbor> = best.into_iter().map(|(n, (_, m))| (n, m)).collect();
-    proto.neighbors.iter().all(|n| tags.contains_key(n)).then_some(tags)
+    rep.neighbors.iter().all(|n| tags.contains_key(n)).then_some(tags)
 }
 
 /// `tile` with every face offset inward by `gap / 2`, so that two tiles sharing an interface

@@ -297,13 +297,30 @@ fn congruence_map(
     index: &mut Option<ProjectionIndex>,
     limits: &Limits,
 ) -> Option<RigidMap> {
+    let mut found = None;
+    congruence_maps(p, q, index, limits, |map| {
+        found = Some(map);
+        true
+    });
+    found
+}
+
+/// Every map [`congruence_map`] tries that takes `p`'s vertex set onto `q`'s, passed to
+/// `visit` until it returns `true` (stop).
+fn congruence_maps(
+    p: &Shape<'_>,
+    q: &Shape<'_>,
+    index: &mut Option<ProjectionIndex>,
+    limits: &Limits,
+    mut visit: impl FnMut(RigidMap) -> bool,
+) {
     let n = p.vertices.len();
     let eps = 2.0 * limits.tolerance + limits.slack;
     if n != q.vertices.len() || !measures_agree(p, q, limits) {
-        return None;
+        return;
     }
     if p.sorted_radii.iter().zip(&q.sorted_radii).any(|(a, b)| (a - b).abs() > eps) {
-        return None;
+        return;
     }
     let index = index.get_or_insert_with(|| ProjectionIndex::new(q.vertices));
     let mut search = Search {
@@ -320,11 +337,19 @@ fn congruence_map(
     let towards =
         |a: usize| (0..n).filter(move |&j| (q.radii[j] - p.radii[a]).abs() <= eps && q.radii[j] > 0.0);
     match p.frame {
-        Frame::Point => search.attempt(DMat3::IDENTITY),
-        Frame::Line { a, basis } => towards(a).find_map(|ja| {
-            let f1 = (q.vertices[ja] - q.centroid) / q.radii[ja];
-            search.attempt(basis_along(f1) * basis.transpose())
-        }),
+        Frame::Point => {
+            if let Some(map) = search.attempt(DMat3::IDENTITY) {
+                visit(map);
+            }
+        }
+        Frame::Line { a, basis } => {
+            for ja in towards(a) {
+                let f1 = (q.vertices[ja] - q.centroid) / q.radii[ja];
+                if search.attempt(basis_along(f1) * basis.transpose()).is_some_and(&mut visit) {
+                    return;
+                }
+            }
+        }
         Frame::Full { a, b, basis, .. } => {
             let ab = p.vertices[a].distance(p.vertices[b]);
             let (first, second): (Vec<usize>, Vec<usize>) = (towards(a).collect(), towards(b).collect());
@@ -347,12 +372,11 @@ fn congruence_map(
             for &mirror in handedness {
                 for f in frames() {
                     let f = if mirror { DMat3::from_cols(f.x_axis, f.y_axis, -f.z_axis) } else { f };
-                    if let Some(map) = search.attempt(f * basis.transpose()) {
-                        return Some(map);
+                    if search.attempt(f * basis.transpose()).is_some_and(&mut visit) {
+                        return;
                     }
                 }
             }
-            None
         }
     }
 }
@@ -442,6 +466,24 @@ impl ProjectionIndex {
         }
         best.map(|(j, _)| j)
     }
+}
+
+/// The rigid motions (mirror images included) that take `tile`'s vertex set onto itself
+/// within `tolerance`, the identity first, each once: what a class member's map may be
+/// composed with when another map between the same two tiles is wanted.
+pub(crate) fn symmetries(tile: &Tile, tolerance: f64) -> Vec<RigidMap> {
+    let shape = Shape::new(tile, tolerance);
+    let limits = Limits { tolerance, slack: ROUNDING * shape.magnitude, allow_mirror: true };
+    let mut index = None;
+    let mut found = vec![RigidMap::IDENTITY];
+    congruence_maps(&shape, &shape, &mut index, &limits, |map| {
+        let same = |m: &RigidMap| (m.rotation - map.rotation).to_cols_array().iter().all(|d| d.abs() < 1e-6);
+        if !found.iter().any(same) {
+            found.push(map);
+        }
+        false
+    });
+    found
 }
 
 /// For each vertex of `from`, the vertex of `onto` nearest to its image under `map`, each

@@ -12,7 +12,7 @@
 use glam::{DMat3, DMat4, DQuat, DVec3};
 
 use crate::error::{Error, Result};
-use crate::tiles::{clearance, Assembly, RigidMap, ShapeClasses, Tile};
+use crate::tiles::{clearance, Assembly, RigidMap, ShapeClasses, Tile, CONGRUENCE_TOLERANCE};
 
 /// One unique tile shape: the mesh of its congruence class's prototype, centred.
 #[derive(Clone, Debug, PartialEq)]
@@ -197,19 +197,25 @@ pub(crate) fn plan_tiles(
 }
 
 impl Scene {
-    /// This scene with every prototype shrunk by the printing clearance `gap`
-    /// ([`clearance::shrink`]), placements unchanged: shrinking commutes with rigid motions,
-    /// so one shrink per unique shape gives every placed tile's shrunk mesh. Errors:
-    /// [`Error::Input`] for a bad gap or one too large for a tile (naming the tile).
-    pub fn shrunk(mut self, gap: f64) -> Result<Scene> {
+    /// The scene of `assembly` shrunk by the printing clearance `gap`, planned on its printed
+    /// shapes: [`clearance::shrink_classes`] of the congruence classes `shapes` (the unshrunk
+    /// tiles', [`Assembly::shape_classes`]) shrinks one representative per printed shape and
+    /// places it on its members, so each prototype is one shrink and every placement gives
+    /// its tile's shrunk mesh ([`clearance::shrink_assembly`]'s, to rounding). A class whose
+    /// members touch different sets of neighbours (the corner and inner blocks of a vault)
+    /// gives one prototype per set. `gap == 0` is [`Scene::plan_with`]. Errors:
+    /// [`Error::Input`] for a bad gap or one too large for a tile (naming the tile);
+    /// [`Error::Geometry`] when `shapes` does not fit the assembly.
+    pub fn plan_shrunk(assembly: &Assembly, shapes: &ShapeClasses, gap: f64) -> Result<Scene> {
         clearance::check_gap(gap)?;
-        for proto in &mut self.prototypes {
-            proto.mesh = clearance::shrink(&proto.mesh, gap).map_err(|e| match e {
-                Error::Input(reason) => Error::Input(format!("clearance of tile {}: {reason}", proto.tile)),
-                other => other,
-            })?;
+        if gap == 0.0 {
+            return Scene::plan_with(assembly, shapes);
         }
-        Ok(self)
+        let tolerance = CONGRUENCE_TOLERANCE * assembly.domain.size.length();
+        let (tiles, printed) =
+            clearance::shrink_classes(&assembly.tiles, shapes, gap, tolerance, |i| format!("tile {i}"))?;
+        let shrunk = Assembly { tiles, ..assembly.clone() };
+        Scene::plan_with(&shrunk, &printed)
     }
 }
 
@@ -365,7 +371,7 @@ mod tests {
     fn shrunk_prototypes_give_the_shrunk_tiles() {
         let assembly = preset_assembly("scutoid", 1);
         let gap = 0.02;
-        let scene = Scene::plan(&assembly).expect("plan").shrunk(gap).expect("shrinks");
+        let scene = Scene::plan_shrunk(&assembly, &assembly.shape_classes(), gap).expect("shrinks");
         let shrunk = clearance::shrink_assembly(&assembly, gap).expect("shrinks");
         for placement in &scene.placements {
             let proto = &scene.prototypes[placement.prototype];
@@ -377,7 +383,10 @@ mod tests {
             let d = set_distance(&points, &shrunk.tiles[placement.tile]);
             assert!(d < 1e-12, "{}: {d} (mirror {})", placement.name, placement.is_mirror());
         }
-        assert!(matches!(Scene::plan(&assembly).expect("plan").shrunk(-1.0), Err(Error::Input(_))));
+        assert!(matches!(
+            Scene::plan_shrunk(&assembly, &assembly.shape_classes(), -1.0),
+            Err(Error::Input(_))
+        ));
     }
 
     #[test]

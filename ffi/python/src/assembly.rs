@@ -244,8 +244,9 @@ impl Assembly {
 
     /// The kernel's placement plan: one centred prototype mesh per unique shape (and its
     /// mirror image) and per placed tile the rigid motion onto it, the transform convention
-    /// and colours of every host. `clearance > 0`: the prototypes are shrunk by that gap
-    /// (the shape classes of the unshrunk tiles carry over).
+    /// and colours of every host. `clearance > 0`: the tiles are shrunk by that gap, one shrink
+    /// per printed shape (`Scene::plan_shrunk`: a class whose members touch different sets of
+    /// neighbours gives one prototype per set).
     #[pyo3(signature = (*, clearance = 0.0))]
     fn scene(&self, py: Python<'_>, clearance: f64) -> PyResult<crate::scene::Scene> {
         self.classes(py)?;
@@ -253,13 +254,8 @@ impl Assembly {
         let shapes = self.shapes.get();
         let plan = job::run(py, &Options::default(), move |_| {
             let shapes = shapes.ok_or_else(|| Error::Geometry("shape classes missing".into()))?;
-            let plan = Scene::plan_with(&core, shapes)?;
-            // One shrink per unique shape, not per tile.
-            if clearance != 0.0 {
-                plan.shrunk(clearance)
-            } else {
-                Ok(plan)
-            }
+            // One shrink per printed shape, not per tile.
+            Scene::plan_shrunk(&core, shapes, clearance)
         })?;
         crate::scene::Scene::new(py, &plan)
     }
