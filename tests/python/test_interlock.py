@@ -213,8 +213,13 @@ def test_shrunk_tiles_are_the_exported_clearance(tmp_path: Path) -> None:
     for before, after in zip(a.tiles, s.tiles, strict=True):
         assert after.volume < before.volume
         assert after.check().valid
-        assert np.array_equal(before.triangles, after.triangles)
-        assert np.array_equal(before.neighbors, after.neighbors)
+        # One shrink per printed shape: a tile triangulated like its shape's representative
+        # keeps its own triangles; one with other diagonals gets the representative's. Either
+        # way the same vertex and triangle counts (no edge collapses at 1 %) and neighbours.
+        assert len(after.vertices) == len(before.vertices) and len(after.triangles) == len(before.triangles)
+        assert {tuple(n) for n in after.neighbors} == {tuple(n) for n in before.neighbors}
+    assert np.array_equal(a.tiles[0].triangles, s.tiles[0].triangles)
+    assert np.array_equal(a.tiles[0].neighbors, s.tiles[0].neighbors)
     # The same geometry as the exporter's clearance (the kernel's one offset).
     a.export(tmp_path / "a.obj", clearance=gap)
     s.export(tmp_path / "s.obj")

@@ -109,8 +109,11 @@ pub fn shrink_assembly(assembly: &Assembly, gap: f64) -> Result<Assembly> {
 /// member, its representative, maps onto it face for face; otherwise it starts a group).
 /// Each representative is shrunk once about its centroid, as
 /// [`crate::tiles::scene::Scene::plan_shrunk`] shrinks it, and placed onto every member of
-/// its group by the map, its triangles reversed for a mirror image; each face takes the
-/// neighbour tag of the member face it lies on (matched through the map's vertex
+/// its group by the map. Where the member is triangulated as the representative and the
+/// shrink collapsed no edge, the copy keeps the member's own vertex order, triangles and
+/// tags (as shrinking each tile on its own did); otherwise (other diagonals, collapsed
+/// edges) it has the representative's triangles (reversed for a mirror image), each face
+/// tagged with the neighbour of the member face it lies on (matched through the map's vertex
 /// correspondence). The offset's thresholds see rounding, so shrinking each tile on its own
 /// would split one shape into several (one mould each); this way a design keeps one printed
 /// shape per group. The groups come back as [`ShapeClasses`] of the shrunk tiles, ordered
@@ -149,7 +152,7 @@ pub fn shrink_classes(
     }
     // Per class, its groups: (representative, the class map onto it, members with the map
     // from the representative and the tag relabelling).
-    type Member = (usize, RigidMap, Option<BTreeMap<Neighbor, Neighbor>>);
+    type Member = (usize, RigidMap, Option<Relabel>);
     let grouped: Vec<Vec<(usize, RigidMap, Vec<Member>)>> = shapes
         .classes
         .par_iter()
@@ -209,7 +212,29 @@ pub fn shrink_classes(
     for (k, ((rep, members), (centre, local))) in groups.iter().zip(&shrunk).enumerate() {
         let placed: Vec<(usize, Tile)> = members
             .par_iter()
-            .map(|(m, map, tags)| {
+            .map(|(m, map, relabel)| {
+                let member = &tiles[*m];
+                let rep_tile = &tiles[*rep];
+                // Where the member is triangulated as the representative (every triangle
+                // found on the partner vertices) and the shrink collapsed no edge, the copy
+                // keeps the member's own indexing: its triangles and tags as they were, each
+                // vertex the placed shrunk partner.
+                if let Some(r) = relabel.as_ref().filter(|r| {
+                    r.same_faces
+                        && local.vertices.len() == rep_tile.vertices.len()
+                        && local.triangles == rep_tile.triangles
+                }) {
+                    let mut vertices = member.vertices.clone();
+                    for (v, &j) in local.vertices.iter().zip(&r.partners) {
+                        vertices[j as usize] = map.apply(*v + *centre);
+                    }
+                    let tile = Tile {
+                        vertices,
+                        triangles: member.triangles.clone(),
+                        neighbors: member.neighbors.clone(),
+                    };
+                    return (*m, tile);
+                }
                 let mut tile = local.clone();
                 for v in &mut tile.vertices {
                     *v = map.apply(*v + *centre);
@@ -219,9 +244,9 @@ pub fn shrink_classes(
                         t.swap(1, 2);
                     }
                 }
-                if let Some(tags) = tags {
+                if let Some(r) = relabel {
                     for n in &mut tile.neighbors {
-                        *n = tags.get(n).copied().unwrap_or(*n);
+                        *n = r.tags.get(n).copied().unwrap_or(*n);
                     }
                 }
                 (*m, tile)
@@ -262,12 +287,17 @@ fn inverse(a: &RigidMap) -> RigidMap {
 /// corners all lie where faces meet has none and is skipped). `None` unless
 /// every tag of `rep` finds exactly one tag of the member, shared faces (another tile behind
 /// them) onto shared faces and free ones (caps, outer faces) onto free ones.
-fn member_tags(
-    rep: &Tile,
-    member: &Tile,
-    map: &RigidMap,
-    tolerance: f64,
-) -> Option<BTreeMap<Neighbor, Neighbor>> {
+/// How a representative's shrink reads on one member ([`member_tags`]).
+struct Relabel {
+    /// The member's tag for each of the representative's.
+    tags: BTreeMap<Neighbor, Neighbor>,
+    /// The member's vertex for each of the representative's.
+    partners: Vec<u32>,
+    /// Every triangle of the representative is one of the member's, and they have as many.
+    same_faces: bool,
+}
+
+fn member_tags(rep: &Tile, member: &Tile, map: &RigidMap, tolerance: f64) -> Option<Relabel> {
     let (lo, hi) = member.bounds();
     let rounding = 256.0 * f64::EPSILON * lo.abs().max(hi.abs()).max_element();
     let partners = congruence::vertex_partners(rep, member, map, 4.0 * tolerance + rounding)?;
@@ -289,10 +319,14 @@ fn member_tags(
     }
     let shared = |n: &Neighbor| matches!(n, Neighbor::Tile { .. });
     let mut tags: BTreeMap<Neighbor, Neighbor> = BTreeMap::new();
+    let mut found = 0;
     for (t, &n) in rep.triangles.iter().zip(&rep.neighbors) {
         let image = t.map(|i| partners.get(i as usize).copied().unwrap_or(u32::MAX));
         let m = match faces.get(&sorted(image)) {
-            Some(&m) => m,
+            Some(&m) => {
+                found += 1;
+                m
+            }
             None => {
                 let on_all = |tag: &&Neighbor| {
                     image[1..]
@@ -312,7 +346,8 @@ fn member_tags(
             return None;
         }
     }
-    rep.neighbors.iter().all(|n| tags.contains_key(n)).then_some(tags)
+    let same_faces = found == rep.triangles.len() && member.triangles.len() == rep.triangles.len();
+    rep.neighbors.iter().all(|n| tags.contains_key(n)).then_some(Relabel { tags, partners, same_faces })
 }
 
 /// `tile` with every face offset inward by `gap / 2`, so that two tiles sharing an interface
