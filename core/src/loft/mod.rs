@@ -400,7 +400,13 @@ fn sweep_with(sites: &Sites, z0: f64, z1: f64, eps: f64, fineness: usize) -> Res
             if depth >= MAX_RESTEP_DEPTH {
                 // Two events closer than the bisection can part: resolve them together here.
                 if lo_start > zc {
-                    out.push(Slab { z0: zc, z1: lo_start, tri: Arc::new(tri.clone()) });
+                    // A step that flipped nothing extends the slab before it: an edge no flip
+                    // repairs (sites passing very close) steps here many times, and a slab
+                    // per step held 2.7 GB for 36 sites (fuzzing).
+                    match out.last_mut() {
+                        Some(last) if last.z1 == zc && *last.tri == tri => last.z1 = lo_start,
+                        _ => out.push(Slab { z0: zc, z1: lo_start, tri: Arc::new(tri.clone()) }),
+                    }
                     zc = lo_start;
                 }
                 let just_after = sites.at(lo_start + delta_step);
