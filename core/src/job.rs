@@ -112,6 +112,19 @@ impl Job {
     }
 }
 
+impl Job {
+    /// [`Job::run`] on the calling thread, without a pool of the job's threads: for work that
+    /// starts its own pool of [`Job::threads`] (a pipeline of producers and a writer).
+    pub fn run_here<T>(&self, work: impl FnOnce(Control<'_>) -> Result<T>) -> Result<T> {
+        let report = |fraction: f64| {
+            if fraction.is_finite() && fraction >= 0.0 {
+                self.done.fetch_max(fraction.min(1.0).to_bits(), Ordering::Relaxed);
+            }
+        };
+        work(Control { cancel: Some(&self.stop), progress: Some(&report) })
+    }
+}
+
 /// A pool of `threads` workers (rayon's default size for `None`). Errors: [`Error::Input`]
 /// when the pool cannot be started.
 pub fn pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {

@@ -565,10 +565,10 @@ fn write_voronoi_cells(
         let points: Vec<DVec3> = points.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect();
         let vbox = VoronoiBox::new(DVec3::from_array(domain), periodic_z)?;
         let threads = job.0.threads();
-        // The cells are computed on a pool of the job's threads; the job's control reports
-        // progress and carries its cancel.
+        // The cells are computed on a pool of the job's threads, started here (not inside
+        // another pool); the job's control reports progress and carries its cancel.
         job.0
-            .run(|control| {
+            .run_here(|control| {
                 let pool = tessera_core::job::pool(threads)?;
                 cells::write_cells(path, &points, &vbox, &pool, control)
             })
