@@ -7,6 +7,7 @@
 //   shell OUT_DIR
 #include "rust/cxx.h"
 #include "tessera-cxx/src/lib.rs.h"
+#include "check.h"
 
 #include <array>
 #include <cmath>
@@ -20,19 +21,8 @@
 
 namespace {
 
-std::vector<bool> results;
-
-void expect(bool ok, const std::string &what) {
-    results.push_back(ok);
-    std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
-}
-
-std::string read(const std::string &path) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream text;
-    text << in.rdbuf();
-    return text.str();
-}
+using check::expect;
+using check::read;
 
 const char *const SPEC = "sphere:radius=3.8,angle=80,tolerance=0.02";
 
@@ -104,10 +94,5 @@ int main(int argc, char **argv) {
     } catch (const rust::Error &e) {
         expect(false, std::string("unexpected kernel error: ") + e.what());
     }
-    for (bool ok : results) {
-        if (!ok) {
-            return 1;
-        }
-    }
-    return 0;
+    return check::status();
 }

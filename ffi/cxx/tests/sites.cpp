@@ -6,6 +6,7 @@
 //   sites OUT_DIR SITES.json...
 #include "rust/cxx.h"
 #include "tessera-cxx/src/lib.rs.h"
+#include "check.h"
 
 #include <algorithm>
 #include <cmath>
@@ -18,20 +19,8 @@
 
 namespace {
 
-// Every check, printed as it is made: `ok` or `FAIL` and what it checks.
-std::vector<bool> results;
-
-void expect(bool ok, const std::string &what) {
-    results.push_back(ok);
-    std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
-}
-
-std::string read(const std::string &path) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream text;
-    text << in.rdbuf();
-    return text.str();
-}
+using check::expect;
+using check::read;
 
 // The tile volumes of a report JSON (pretty-printed): every `"volume": ` after `"tiles": [`.
 std::vector<double> report_volumes(const std::string &json) {
@@ -89,8 +78,8 @@ int main(int argc, char **argv) {
             expect(false, name + ": " + e.what());
         }
     }
-    const long passed = std::count(results.begin(), results.end(), true);
-    const long failed = static_cast<long>(results.size()) - passed;
+    const long passed = std::count(check::results().begin(), check::results().end(), true);
+    const long failed = static_cast<long>(check::results().size()) - passed;
     std::printf("cxx sites: %ld passed, %ld failed\n", passed, failed);
     return failed == 0 ? 0 : 1;
 }

@@ -8,6 +8,7 @@
 //   voronoi OUT_DIR POINTS.txt
 #include "rust/cxx.h"
 #include "tessera-cxx/src/lib.rs.h"
+#include "check.h"
 
 #include <array>
 #include <cmath>
@@ -19,19 +20,8 @@
 
 namespace {
 
-std::vector<bool> results;
-
-void expect(bool ok, const std::string &what) {
-    results.push_back(ok);
-    std::printf("%s %s\n", ok ? "ok  " : "FAIL", what.c_str());
-}
-
-std::string read(const std::string &path) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream text;
-    text << in.rdbuf();
-    return text.str();
-}
+using check::expect;
+using check::read;
 
 bool exists(const std::string &path) {
     std::ifstream in(path);
@@ -118,7 +108,5 @@ int main(int argc, char **argv) {
     expect_error("a cancelled job", [&] { tessera::write_voronoi_cells(bad, slice, unit, true, *cancelled); }, "cancel");
     expect(!exists(bad) && !exists(out + "/c.txt"), "no file is left by a failed call");
 
-    std::size_t failed = 0;
-    for (bool ok : results) failed += ok ? 0 : 1;
-    return failed == 0 ? 0 : 1;
+    return check::status();
 }
