@@ -39,6 +39,12 @@ impl VRef {
 /// non-Delaunay and Lawson flips would cycle between them.
 pub fn canonical_frame(q: [VRef; 4]) -> [VRef; 4] {
     let low = q.iter().map(|v| v.site).min().unwrap_or(0);
+    let mut lowest = q.iter().filter(|v| v.site == low);
+    if let (Some(only), None) = (lowest.next(), lowest.next()) {
+        // One image of the lowest site: it alone decides the frame.
+        let shift = sub([0, 0], only.off);
+        return q.map(|u| u.shifted(shift));
+    }
     let mut best: Option<([VRef; 4], [i32; 2])> = None;
     for v in q.iter().filter(|v| v.site == low) {
         let shift = sub([0, 0], v.off);
@@ -170,6 +176,19 @@ pub struct PeriodicTriangulation {
     pub triangles: Vec<[VRef; 3]>,
     /// Directed edge `t[k] -> t[k+1]` (in `t[k]`'s frame) to `(triangle, k)`.
     edges: HashMap<EdgeKey, (u32, u8)>,
+    /// Per triangle and corner `k`: what lies across the edge `t[k] -> t[k+1]` (derived from
+    /// `edges`, kept so that [`Self::quad`] reads one entry instead of hashing: the face
+    /// fixes walk a tile's corners through every slab, one triangulation after another).
+    across: Vec<[Across; 3]>,
+}
+
+/// The triangle across one edge: its `(index, corner of the edge's head)` and its third
+/// vertex in the frame of the triangle the edge belongs to, as stored.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Across {
+    triangle: u32,
+    corner: u8,
+    opposite: VRef,
 }
 
 /// The image point handed to spade.
@@ -341,7 +360,26 @@ impl PeriodicTriangulation {
         if edges.keys().any(|k| !edges.contains_key(&k.twin())) {
             return Err(Error::Geometry("periodic triangulation has a border edge".into()));
         }
-        Ok(Self { triangles, edges })
+        let mut tri = Self { triangles, edges, across: Vec::new() };
+        tri.across = (0..tri.triangles.len() as u32)
+            .map(|t| {
+                let [x, y, z] = [0u8, 1, 2].map(|k| tri.look_across(t, k));
+                Some([x?, y?, z?])
+            })
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| Error::Geometry("periodic triangulation has a border edge".into()))?;
+        Ok(tri)
+    }
+
+    /// What lies across the edge `t[k] -> t[k+1]`, from the edge map.
+    fn look_across(&self, t: u32, k: u8) -> Option<Across> {
+        let tri = self.triangles[t as usize];
+        let (a, b) = (tri[k as usize], tri[(k as usize + 1) % 3]);
+        let (t2, k2) = self.edge(EdgeKey::of(b, a))?;
+        // In the neighbour, the edge is b -> a at corner k2; translate it so b matches.
+        let other = self.triangles[t2 as usize];
+        let shift = sub(b.off, other[k2 as usize].off);
+        Some(Across { triangle: t2, corner: k2, opposite: other[(k2 as usize + 2) % 3].shifted(shift) })
     }
 
     /// `(triangle, corner)` holding the directed edge `key`.
@@ -360,15 +398,16 @@ impl PeriodicTriangulation {
     /// third vertex of `t` and `d` the opposite vertex across the edge, all in `a`'s frame,
     /// and the neighbouring triangle's `(index, corner of b)`.
     pub fn quad(&self, t: u32, k: u8) -> Option<([VRef; 4], (u32, u8))> {
-        let tri = self.at_corner(t, k);
+        let stored = self.triangles[t as usize];
+        let across = self.across.get(t as usize)?[k as usize];
+        let shift = sub([0, 0], stored[k as usize].off);
         let k = k as usize;
-        let (a, b, c) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
-        let (t2, k2) = self.edge(EdgeKey::of(b, a))?;
-        // In the neighbour, the edge is b -> a at corner k2; translate it so b matches.
-        let other = self.triangles[t2 as usize];
-        let shift = sub(b.off, other[k2 as usize].off);
-        let d = other[(k2 as usize + 2) % 3].shifted(shift);
-        Some(([a, b, c, d], (t2, k2)))
+        let (a, b, c) = (
+            stored[k].shifted(shift),
+            stored[(k + 1) % 3].shifted(shift),
+            stored[(k + 2) % 3].shifted(shift),
+        );
+        Some(([a, b, c, across.opposite.shifted(shift)], (across.triangle, across.corner)))
     }
 
     /// Flip the edge `t[k] -> t[k+1]` if its quadrilateral is strictly convex in `layer`;
@@ -397,6 +436,18 @@ impl PeriodicTriangulation {
             self.triangles[slot as usize] = canon;
             for j in 0..3 {
                 self.edges.insert(EdgeKey::of(canon[j], canon[(j + 1) % 3]), (slot, j as u8));
+            }
+        }
+        // The two new triangles and the four across their outer edges see new neighbours.
+        for slot in [t, t2] {
+            for j in 0..3u8 {
+                for (u, m) in
+                    [(slot, j), self.look_across(slot, j).map_or((slot, j), |x| (x.triangle, x.corner))]
+                {
+                    if let Some(x) = self.look_across(u, m) {
+                        self.across[u as usize][m as usize] = x;
+                    }
+                }
             }
         }
         true
