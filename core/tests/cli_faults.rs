@@ -161,8 +161,8 @@ fn a_file_size_limit_is_a_named_error_and_leaves_nothing() {
 #[test]
 fn an_over_budget_loft_stops_early_and_names_its_estimate() {
     // 4096 sites at tolerance 1e-6: the refinement would make far more layers than the
-    // triangle budget allows; it stops when the count passes the budget, with the lower
-    // bound it knows, and writes nothing.
+    // triangle budget allows; the estimate made before the refinement refuses it, names
+    // the estimate, and nothing is written.
     let dir = tempfile::tempdir().expect("temp dir");
     let out = tessera()
         .args([
@@ -182,7 +182,7 @@ fn an_over_budget_loft_stops_early_and_names_its_estimate() {
         .expect("tessera runs");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("triangles before decimation (at least"), "{stderr}");
+    assert!(stderr.contains("triangles before decimation (estimated; 98304 per layer)"), "{stderr}");
     assert!(stderr.contains("exceeds the budget of 50000000"), "{stderr}");
     assert!(names(dir.path()).is_empty());
 }

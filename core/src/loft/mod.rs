@@ -183,17 +183,39 @@ pub(crate) fn build_separated(
     }
     control.checkpoint(0.3)?;
 
-    // Refine slabs whose Voronoi vertex paths leave their chords. The slabs made so far are
-    // counted across threads, so a request past the budget (layers, or the triangles of
-    // every slab's side faces before decimation) stops as soon as it is known to be one,
-    // not after the whole refinement: the estimate in the error is then a lower bound.
-    let per_slab = 2 * 3 * 2 * n as u64;
+    // Refine slabs whose Voronoi vertex paths leave their chords. Budget: the layers, and
+    // the side-face triangles before decimation, 24 per site and slab (a layer's 3n
+    // Voronoi edges, each a face of two tiles drawn as a fan of four triangles): a bound on
+    // the tiles' side triangles, so a loft within it is within the output budget too.
+    let per_slab = 2 * 3 * 4 * n as u64;
     let budget = Budget {
         made: AtomicUsize::new(0),
         limit: options
             .max_layers
             .min(usize::try_from(options.max_triangles / per_slab).unwrap_or(usize::MAX)),
     };
+    let over_budget = |requested: u64, how: &str| {
+        if requested > options.max_layers as u64 {
+            Error::Budget { what: format!("layers ({how})"), requested, limit: options.max_layers as u64 }
+        } else {
+            Error::Budget {
+                what: format!("triangles before decimation ({how}; {per_slab} per layer)"),
+                requested: requested * per_slab,
+                limit: options.max_triangles,
+            }
+        }
+    };
+    // A request far past the budget is refused before the refinement, on an estimate from
+    // the vertex paths (two levels, a few circumcentres per triangle): more than twice the
+    // budget, so that a request which fits is never refused on the estimate's error. The
+    // refinement below stops at the budget itself.
+    let estimate = estimated_slabs(&sites, &slabs, TARGET * tolerance, eps);
+    if estimate > 2.0 * budget.limit as f64 {
+        return Err(over_budget(estimate.ceil() as u64, "estimated"));
+    }
+    // The slabs made are counted across threads, so a request past the budget stops as soon
+    // as it is known to be one, not after the whole refinement: the count in the error is
+    // then a lower bound.
     // Progress 0.3 to 0.5, by slabs refined.
     let refined_count = AtomicUsize::new(0);
     let to_refine = slabs.len().max(1) as f64;
@@ -208,20 +230,7 @@ pub(crate) fn build_separated(
         })
         .collect();
     if budget.made.load(Ordering::Relaxed) > budget.limit {
-        let at_least = budget.limit as u64 + 1;
-        return Err(if at_least > options.max_layers as u64 {
-            Error::Budget {
-                what: "layers (at least)".into(),
-                requested: at_least + 1,
-                limit: options.max_layers as u64,
-            }
-        } else {
-            Error::Budget {
-                what: format!("triangles before decimation (at least; {per_slab} per layer)"),
-                requested: at_least * per_slab,
-                limit: options.max_triangles,
-            }
-        });
+        return Err(over_budget(budget.limit as u64 + 1, "at least"));
     }
     let mut slabs: Vec<Slab> = Vec::new();
     for r in refined {
@@ -509,17 +518,9 @@ fn refine(
             })
             || [0.25, 0.75].into_iter().any(|tau| {
                 let pz = sites.at(slab.z0 + tau * h);
-                let lz = Layer { sites: &pz, period };
-                slab.tri.undirected_edges().into_iter().any(|(t, k)| {
-                    let Some((q, _)) = slab.tri.quad(t, k) else { return false };
-                    let ends = |l: &Layer| {
-                        let [a, b, c, d] = q.map(|v| l.pos(v));
-                        (delaunay::circumcentre(a, b, c), delaunay::circumcentre(a, d, b))
-                    };
-                    let collapsed = |l: &Layer| slab.tri.edge_length(l, t, k).abs() <= eps;
-                    let fan = Fan { bottom: ends(&l0), top: ends(&l1), truth: ends(&lz) };
-                    fan.error(tau, collapsed(&l0), collapsed(&l1)) > tolerance
-                })
+                let over = fan_errors(&slab.tri, [l0, l1, Layer { sites: &pz, period }], tau, eps)
+                    .any(|e| e > tolerance);
+                over
             })
     };
     if needs_split {
@@ -532,6 +533,83 @@ fn refine(
         out.push(slab);
     }
     Ok(())
+}
+
+/// Per Voronoi edge of `tri`, the [`Fan::error`] of its side face over a slab whose bottom,
+/// top and fraction `tau` are the layers `[l0, l1, lz]`.
+fn fan_errors<'a>(
+    tri: &'a PeriodicTriangulation,
+    [l0, l1, lz]: [Layer<'a>; 3],
+    tau: f64,
+    eps: f64,
+) -> impl Iterator<Item = f64> + 'a {
+    tri.undirected_edges().into_iter().filter_map(move |(t, k)| {
+        let (q, _) = tri.quad(t, k)?;
+        let ends = |l: &Layer| {
+            let [a, b, c, d] = q.map(|v| l.pos(v));
+            (delaunay::circumcentre(a, b, c), delaunay::circumcentre(a, d, b))
+        };
+        let collapsed = |l: &Layer| delaunay::voronoi_edge_length(q.map(|v| l.pos(v))).abs() <= eps;
+        let fan = Fan { bottom: ends(&l0), top: ends(&l1), truth: ends(&lz) };
+        Some(fan.error(tau, collapsed(&l0), collapsed(&l1)))
+    })
+}
+
+/// How many slabs the refinement will cut `slabs` into, estimated from two of its checks on
+/// each slab and on its two halves: the vertex paths' distance from their chords at the
+/// middle, and the fans' distance from the true faces at a quarter and three quarters.
+/// Each error is fitted as `a h + b h^2` in the slab height `h` from the two levels (a path's
+/// deviation is quadratic, a fan's twist error linear), and a slab needs the `k` pieces
+/// that bring that model within `tolerance`, at most what the refinement's depth allows.
+/// Up to 64 slabs evenly spread are measured and the rest extrapolated. The missed-event
+/// and collapse checks are not modelled, so the refinement may make more.
+fn estimated_slabs(sites: &Sites, slabs: &[Slab], tolerance: f64, eps: f64) -> f64 {
+    const SAMPLE: usize = 64;
+    let period = sites.period();
+    // Largest path and fan errors over the slab z0..z1 of the triangulation `tri`.
+    let errors = |tri: &PeriodicTriangulation, z0: f64, z1: f64| -> [f64; 2] {
+        let at = |f: f64| sites.at(z0 + f * (z1 - z0));
+        let (p0, pm, p1) = (at(0.0), at(0.5), at(1.0));
+        let (l0, lm, l1) =
+            (Layer { sites: &p0, period }, Layer { sites: &pm, period }, Layer { sites: &p1, period });
+        let path = tri
+            .triangles
+            .iter()
+            .map(|t| (lm.circumcentre(t) - 0.5 * (l0.circumcentre(t) + l1.circumcentre(t))).length())
+            .fold(0.0, f64::max);
+        let fan = [0.25, 0.75]
+            .into_iter()
+            .map(|tau| {
+                let pz = at(tau);
+                let worst =
+                    fan_errors(tri, [l0, l1, Layer { sites: &pz, period }], tau, eps).fold(0.0, f64::max);
+                worst
+            })
+            .fold(0.0, f64::max);
+        [path, fan]
+    };
+    // Pieces for an error e0 at the slab's height and e1 at half of it.
+    let pieces = |e0: f64, e1: f64| -> f64 {
+        let quadratic = (2.0 * (e0 - 2.0 * e1)).max(0.0);
+        let linear = (4.0 * e1 - e0).clamp(0.0, e0);
+        // Smallest k with linear / k + quadratic / k^2 <= tolerance.
+        (linear + (linear * linear + 4.0 * tolerance * quadratic).sqrt()) / (2.0 * tolerance)
+    };
+    let step = slabs.len().div_ceil(SAMPLE).max(1);
+    let sampled: Vec<f64> = slabs
+        .par_iter()
+        .step_by(step)
+        .map(|s| {
+            let zm = 0.5 * (s.z0 + s.z1);
+            let whole = errors(&s.tri, s.z0, s.z1);
+            let (lower, upper) = (errors(&s.tri, s.z0, zm), errors(&s.tri, zm, s.z1));
+            (0..2)
+                .map(|i| pieces(whole[i], lower[i].max(upper[i])))
+                .fold(1.0, f64::max)
+                .min(f64::from(1u32 << MAX_DEPTH))
+        })
+        .collect();
+    sampled.iter().sum::<f64>() * slabs.len() as f64 / sampled.len().max(1) as f64
 }
 
 /// Whether an edge of the slab's triangulation stops being Delaunay (by more than the
