@@ -57,6 +57,10 @@ const MAX_DEPTH: u32 = 12;
 /// the whole surface).
 const TARGET: f64 = 0.9;
 
+/// A request whose estimated slabs pass this many times the budget is refused before the
+/// refinement (see [`estimated_slabs`]).
+const ESTIMATE_MARGIN: f64 = 4.0;
+
 /// The slabs the refinement has made (all threads together) and how many fit the budget.
 struct Budget {
     made: AtomicUsize,
@@ -205,13 +209,19 @@ pub(crate) fn build_separated(
             }
         }
     };
-    // A request far past the budget is refused before the refinement, on an estimate from
-    // the vertex paths (two levels, a few circumcentres per triangle): more than twice the
-    // budget, so that a request which fits is never refused on the estimate's error. The
-    // refinement below stops at the budget itself.
-    let estimate = estimated_slabs(&sites, &slabs, TARGET * tolerance, eps);
-    if estimate > 2.0 * budget.limit as f64 {
-        return Err(over_budget(estimate.ceil() as u64, "estimated"));
+    // A request far past the budget is refused before the refinement, on an estimate (two
+    // levels of the refinement's path and fan checks on every slab): past four times the
+    // budget, a margin over the estimate's error (0.7-1.6x of the count made on the presets,
+    // examples and random sets). The refinement below stops at the budget itself.
+    // A sample of 64 slabs first (the whole estimate costs about a tenth of a 1000-site
+    // loft); only a sample that comes near the margin is checked on every slab.
+    let limit = budget.limit as f64;
+    let sampled = estimated_slabs(&sites, &slabs, TARGET * tolerance, eps, slabs.len().div_ceil(64));
+    if sampled > 0.5 * ESTIMATE_MARGIN * limit {
+        let estimate = estimated_slabs(&sites, &slabs, TARGET * tolerance, eps, 1);
+        if estimate > ESTIMATE_MARGIN * limit {
+            return Err(over_budget(estimate.ceil() as u64, "estimated"));
+        }
     }
     // The slabs made are counted across threads, so a request past the budget stops as soon
     // as it is known to be one, not after the whole refinement: the count in the error is
@@ -560,11 +570,12 @@ fn fan_errors<'a>(
 /// middle, and the fans' distance from the true faces at a quarter and three quarters.
 /// Each error is fitted as `a h + b h^2` in the slab height `h` from the two levels (a path's
 /// deviation is quadratic, a fan's twist error linear), and a slab needs the `k` pieces
-/// that bring that model within `tolerance`, at most what the refinement's depth allows.
-/// Up to 64 slabs evenly spread are measured and the rest extrapolated. The missed-event
-/// and collapse checks are not modelled, so the refinement may make more.
-fn estimated_slabs(sites: &Sites, slabs: &[Slab], tolerance: f64, eps: f64) -> f64 {
-    const SAMPLE: usize = 64;
+/// that bring that model within `tolerance` (no more than the halves' error would need if
+/// it only fell linearly from there, for an error that falls faster), at most what the
+/// refinement's depth allows. The model's pieces are uniform where the refinement's
+/// bisection adapts, and the missed-event and collapse checks are not modelled: the caller
+/// refuses only far past the budget. Every `every`-th slab is measured, the rest extrapolated.
+fn estimated_slabs(sites: &Sites, slabs: &[Slab], tolerance: f64, eps: f64, every: usize) -> f64 {
     let period = sites.period();
     // Largest path and fan errors over the slab z0..z1 of the triangulation `tri`.
     let errors = |tri: &PeriodicTriangulation, z0: f64, z1: f64| -> [f64; 2] {
@@ -595,21 +606,23 @@ fn estimated_slabs(sites: &Sites, slabs: &[Slab], tolerance: f64, eps: f64) -> f
         // Smallest k with linear / k + quadratic / k^2 <= tolerance.
         (linear + (linear * linear + 4.0 * tolerance * quadratic).sqrt()) / (2.0 * tolerance)
     };
-    let step = slabs.len().div_ceil(SAMPLE).max(1);
-    let sampled: Vec<f64> = slabs
+    let measured: Vec<f64> = slabs
         .par_iter()
-        .step_by(step)
+        .step_by(every.max(1))
         .map(|s| {
             let zm = 0.5 * (s.z0 + s.z1);
             let whole = errors(&s.tri, s.z0, s.z1);
             let (lower, upper) = (errors(&s.tri, s.z0, zm), errors(&s.tri, zm, s.z1));
             (0..2)
-                .map(|i| pieces(whole[i], lower[i].max(upper[i])))
+                .map(|i| {
+                    let half = lower[i].max(upper[i]);
+                    pieces(whole[i], half).min(2.0 * (half / tolerance).max(1.0))
+                })
                 .fold(1.0, f64::max)
                 .min(f64::from(1u32 << MAX_DEPTH))
         })
         .collect();
-    sampled.iter().sum::<f64>() * slabs.len() as f64 / sampled.len().max(1) as f64
+    measured.iter().sum::<f64>() * slabs.len() as f64 / measured.len().max(1) as f64
 }
 
 /// Whether an edge of the slab's triangulation stops being Delaunay (by more than the
