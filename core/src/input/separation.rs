@@ -28,11 +28,14 @@ const MAX_TURNS: usize = 64;
 /// Cost: a grid of the paths' horizontal extents finds the pairs that can meet, so curves
 /// that each stay in a small area (the usual drift of a site, a fraction of the spacing) cost
 /// about `n` pairs, not `n^2` steps of every curve at every knot of every other curve (400
-/// Hermite curves with ten knots each at different heights took 25 s that way).
+/// Hermite curves with eight knots each at different heights took 41.8 s that way, 0.19 s
+/// now). Paths that sweep more than 16 cells are paired with every path: a set that moves
+/// by several spacings costs `n^2 / 2` pairs.
 ///
-/// Errors: [`Error::Curve`] for an invalid curve; [`Error::CoincidentSites`] naming the two
-/// curves (of the lowest meeting, the smallest pair) and the height where they come closer
-/// than `1e-9` times the mean site spacing.
+/// Errors: [`Error::Curve`] for an invalid curve or one passing more than 2000 domain sizes
+/// from the origin; [`Error::CoincidentSites`] naming two curves that come closer than `1e-9`
+/// times the mean site spacing and the height of their closest approach in the first window
+/// of their paths where they do (the pair with the lowest such height, then the smallest).
 pub fn check_separation(curves: &[ControlCurve], domain: &Domain) -> Result<()> {
     for (i, c) in curves.iter().enumerate() {
         c.validate(i, domain)?;
@@ -63,7 +66,9 @@ pub fn check_separation(curves: &[ControlCurve], domain: &Domain) -> Result<()> 
         });
     }
     let grid = Grid::new(&paths, period, eps);
-    let meetings: Vec<(f64, usize, usize, f64)> = (0..n)
+    // The lowest meeting (then the smallest pair), reduced on the fly: many coincident
+    // curves must not list every pair that meets.
+    let lowest = (0..n)
         .into_par_iter()
         .flat_map_iter(|a| {
             let paths = &paths;
@@ -71,8 +76,8 @@ pub fn check_separation(curves: &[ControlCurve], domain: &Domain) -> Result<()> 
                 first_meeting(&paths[a], &paths[b], period, eps).map(|(z, d)| (z, a, b, d))
             })
         })
-        .collect();
-    match meetings.into_iter().min_by(|x, y| x.0.total_cmp(&y.0).then((x.1, x.2).cmp(&(y.1, y.2)))) {
+        .min_by(|x, y| x.0.total_cmp(&y.0).then((x.1, x.2).cmp(&(y.1, y.2))));
+    match lowest {
         Some((z, a, b, distance)) => Err(Error::CoincidentSites { a, b, z, distance }),
         None => Ok(()),
     }
@@ -285,11 +290,14 @@ mod tests {
         let d = Domain::new(1.3, 0.7, 1.0).expect("domain");
         let period = d.size.truncate();
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        for round in 0..40 {
-            let n = 2 + round % 23;
-            let wander = if round % 4 == 0 { 1.5 } else { 0.3 / (n as f64).sqrt() };
+        for round in 0..44 {
+            // Rounds 40..44: 150 curves, a grid of 13 x 13 with wide paths among small ones.
+            let n = if round < 40 { 2 + round % 23 } else { 150 };
+            let small = 0.3 / (n as f64).sqrt();
             let curves: Vec<ControlCurve> = (0..n)
                 .map(|i| {
+                    let wide = if round < 40 { round % 4 == 0 } else { i % 10 == 3 };
+                    let wander = if wide { 1.5 } else { small * (1.0 + (round % 3) as f64) };
                     let p = DVec2::new(uniform(&mut state) * 1.3, uniform(&mut state) * 0.7);
                     let step = |s: &mut u64| DVec2::new(uniform(s) - 0.5, uniform(s) - 0.5) * wander;
                     match i % 4 {

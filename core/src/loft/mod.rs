@@ -211,7 +211,7 @@ pub(crate) fn build_separated(
     };
     // A request far past the budget is refused before the refinement, on an estimate (two
     // levels of the refinement's path and fan checks on every slab): past four times the
-    // budget, a margin over the estimate's error (0.7-1.6x of the count made on the presets,
+    // budget, a margin over the estimate's error (0.65-1.6x of the count made on the presets,
     // examples and random sets). The refinement below stops at the budget itself.
     // A sample of 64 slabs first (the whole estimate costs about a tenth of a 1000-site
     // loft); only a sample that comes near the margin is checked on every slab.
