@@ -171,8 +171,7 @@ pub fn build(source: &Source, grid: [usize; 2], control: Control) -> Result<Desi
 pub fn assemble(input: &SiteInput, control: Control) -> Result<Assembly> {
     match &input.skeletons {
         Some(s) => gat::build_with(input.domain, &s.skeletons, s.spacing, s.refine, control),
-        // The parsers checked the curves' separation.
-        None => loft::build_separated(input.domain, &input.curves, &input.options, control),
+        None => loft::build(input.domain, &input.curves, &input.options, control),
     }
 }
 

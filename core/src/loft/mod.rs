@@ -118,26 +118,8 @@ pub fn build(
     }
     // Curves that meet leave an empty cell between them, and the sweep would step towards
     // the meeting height in ever smaller steps (37 straight curves, two of them crossing:
-    // 5 s and 3 GB before a geometry error).
+    // 5 s and 3 GB before a geometry error). The check also validates every curve.
     crate::input::check_separation(curves, &domain)?;
-    build_separated(domain, curves, options, control)
-}
-
-/// [`build`] of curves already checked by [`crate::input::check_separation`] (the sites
-/// parsers and the entry point check them once; the check costs up to a few seconds for
-/// thousands of curves with knots at different heights).
-pub(crate) fn build_separated(
-    domain: Domain,
-    curves: &[ControlCurve],
-    options: &LoftOptions,
-    control: Control,
-) -> Result<Assembly> {
-    if curves.is_empty() {
-        return Err(Error::EmptySites);
-    }
-    for (i, c) in curves.iter().enumerate() {
-        c.validate(i, &domain)?;
-    }
     if !(options.cocircular.is_finite() && options.cocircular >= 0.0) {
         return Err(Error::Input(format!("cocircular tolerance {} must be >= 0", options.cocircular)));
     }
