@@ -1302,6 +1302,39 @@ fn hex_quad_hex() {
     assert!(failures.is_empty(), "{} failure(s):\n{}", failures.len(), failures.join("\n"));
 }
 
+/// 36 straight curves from the `loft_invariants` fuzz target (input `9a 25 00 00 9a 2d 00 02
+/// eb ff`): four sites pass within a few thousandths of the spacing of each other near
+/// z = 0.3, and a long skinny triangle beside them turned clockwise between two checks of
+/// the sweep (its in-circle sign turns over with it, so its wrong edge tested Delaunay again).
+/// The sweep then crept to its event budget (a geometry error), and after a change of the
+/// edge bookkeeping it built a loft from a triangulation with one edge in two triangles,
+/// which this oracle accepted (the folded triangle's faces are far below the tolerance;
+/// `loft::tests` checks the triangulations themselves). Decoded as the fuzz target does.
+#[test]
+fn sites_passing_very_close() {
+    let data = [0x9au8, 0x25, 0x00, 0x00, 0x9a, 0x2d, 0x00, 0x02, 0xeb, 0xff];
+    let unit = |b: u8| f64::from(b) / 256.0;
+    let n = 2 + usize::from(data[0]) % 40;
+    let (w, h, t) = (1.0, 0.5 + unit(data[2]), 0.25 + unit(data[1]));
+    let bytes = &data[3..];
+    let curves: Vec<Curve> = (0..n)
+        .map(|i| {
+            let b = |k: usize| bytes[(4 * i + k) % bytes.len()] ^ (i as u8).wrapping_mul(37);
+            let p0 = DVec2::new(unit(b(0)), unit(b(1)) * h);
+            let p1 = p0 + DVec2::new(unit(b(2)) - 0.5, unit(b(3)) - 0.5) * 0.5;
+            Curve::Polyline(vec![p0.extend(0.0), p1.extend(t)])
+        })
+        .collect();
+    assert_eq!(curves.len(), 36);
+    let spec = Spec { name: "FuzzCloseSites".into(), w, h, t, curves };
+    let exact = exact_integrals(&spec.curves, w, h, t);
+    let mut failures = Vec::new();
+    for tol in [1e-2, 1e-3] {
+        failures.extend(run_case(&spec, &exact, tol, 40, 3, None).failures);
+    }
+    assert!(failures.is_empty(), "{} failure(s):\n{}", failures.len(), failures.join("\n"));
+}
+
 /// `LOFT_ORACLE_FULL=1` runs the whole matrix (more sites, finer tolerances: minutes); the
 /// default is the subset the test command runs.
 fn full() -> bool {

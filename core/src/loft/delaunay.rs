@@ -151,6 +151,13 @@ pub fn incircle(p: [DVec2; 4]) -> f64 {
     robust::incircle(c(p[0]), c(p[1]), c(p[2]), c(p[3]))
 }
 
+/// Whether either triangle of the quadrilateral `[a, b, c, d]` (`a, b, c` and `b, a, d`)
+/// is not strictly counter-clockwise (exact orientation test).
+pub fn folded(p: [DVec2; 4]) -> bool {
+    let c = |v: DVec2| robust::Coord { x: v.x, y: v.y };
+    robust::orient2d(c(p[0]), c(p[1]), c(p[2])) <= 0.0 || robust::orient2d(c(p[1]), c(p[0]), c(p[3])) <= 0.0
+}
+
 /// [`Layer::voronoi_edge_length`] on positions `[a, b, c, d]`.
 pub fn voronoi_edge_length(p: [DVec2; 4]) -> f64 {
     let (pb, pc, pd) = (p[1] - p[0], p[2] - p[0], p[3] - p[0]);
@@ -424,6 +431,11 @@ impl PeriodicTriangulation {
         if (pa - pc).perp_dot(pd - pc) <= 0.0 || (pb - pd).perp_dot(pc - pd) <= 0.0 {
             return false;
         }
+        // The new diagonal already an edge: the triangulation is folded in `layer` (a
+        // triangle clockwise), and flipping would give two triangles one directed edge.
+        if self.edges.contains_key(&EdgeKey::of(c, d)) || self.edges.contains_key(&EdgeKey::of(d, c)) {
+            return false;
+        }
         for &i in &[t, t2] {
             let tri = self.triangles[i as usize];
             for j in 0..3 {
@@ -473,6 +485,43 @@ impl PeriodicTriangulation {
             Some(([a, b, c, d], _)) => layer.voronoi_edge_length(a, b, c, d),
             None => f64::INFINITY,
         }
+    }
+
+    /// The bookkeeping's consistency (tests): every directed edge in exactly one triangle,
+    /// its twin in another, the edge map pointing at it, and `across` what the map says.
+    #[cfg(test)]
+    pub fn consistency(&self) -> std::result::Result<(), String> {
+        let mut seen = HashMap::default();
+        for (t, tri) in self.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let key = EdgeKey::of(tri[k], tri[(k + 1) % 3]);
+                if let Some(other) = seen.insert(key, (t as u32, k as u8)) {
+                    return Err(format!("edge {key:?} in triangles {other:?} and ({t}, {k})"));
+                }
+            }
+        }
+        for (key, at) in &seen {
+            if !seen.contains_key(&key.twin()) {
+                return Err(format!("edge {key:?} has no twin"));
+            }
+            if self.edges.get(key) != Some(at) {
+                return Err(format!(
+                    "edge map holds {:?} for {key:?}, triangles say {at:?}",
+                    self.edges.get(key)
+                ));
+            }
+        }
+        if self.edges.len() != seen.len() {
+            return Err(format!("edge map has {} keys for {} edges", self.edges.len(), seen.len()));
+        }
+        for t in 0..self.triangles.len() as u32 {
+            for k in 0..3u8 {
+                if self.look_across(t, k) != Some(self.across[t as usize][k as usize]) {
+                    return Err(format!("across ({t}, {k}) is stale"));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Whether every triangle is counter-clockwise in `layer` (exact orientation test).

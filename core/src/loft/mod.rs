@@ -90,8 +90,11 @@ impl Sites<'_> {
             + self.domain.lattice(v.off[0], v.off[1])
     }
 
-    fn incircle(&self, q: [VRef; 4], z: f64) -> f64 {
-        delaunay::incircle(delaunay::canonical_frame(q).map(|v| self.pos(v, z)))
+    /// Whether the edge of `q` is not Delaunay at `z`, or one of its two triangles is not
+    /// counter-clockwise there (the in-circle sign alone turns over with the triangle).
+    fn wrong(&self, q: [VRef; 4], z: f64) -> bool {
+        let p = delaunay::canonical_frame(q).map(|v| self.pos(v, z));
+        delaunay::incircle(p) > 0.0 || delaunay::folded(p)
     }
 
     fn period(&self) -> DVec2 {
@@ -381,31 +384,39 @@ fn sweep_with(sites: &Sites, z0: f64, z1: f64, eps: f64, fineness: usize) -> Res
         let top_layer = Layer { sites: &top, period };
         let mut first: Option<f64> = None;
         let mut immediate = false;
+        // A triangle turned clockwise at the target hides the edge that went wrong before
+        // it: its in-circle sign turns over with it, so the edge can test Delaunay again at
+        // the target (sites passing very close: fuzzing). Then every edge also asks whether
+        // its triangles stay counter-clockwise, and the event is where either first fails.
+        let folds = !tri.is_counter_clockwise(&top_layer);
         for (t, k) in tri.undirected_edges() {
-            // Sites that stay co-circular (within the tolerance) are no event: the diagram
-            // merges them at every layer, whatever diagonal the triangulation holds.
-            if !tri.violates(&top_layer, t, k) {
+            let Some((q, _)) = tri.quad(t, k) else { continue };
+            let violates = top_layer.incircle(q) > 0.0;
+            if !(violates || folds && sites.wrong(q, target)) {
                 continue;
             }
-            let Some((q, _)) = tri.quad(t, k) else { continue };
-            if tri.edge_length(&top_layer, t, k) >= -eps
+            // Sites that stay co-circular (within the tolerance) are no event: the diagram
+            // merges them at every layer, whatever diagonal the triangulation holds.
+            if violates
+                && tri.edge_length(&top_layer, t, k) >= -eps
                 && delaunay::voronoi_edge_length(q.map(|v| sites.pos(v, lo_start))).abs() <= eps
+                && !(folds && delaunay::folded(delaunay::canonical_frame(q).map(|v| sites.pos(v, target))))
             {
                 continue;
             }
-            // Bisection for the co-circular height: Delaunay at lo, not at hi.
+            // Bisection for the event height: right at lo, wrong at hi.
             let (mut lo, mut hi) = (lo_start.min(target), target);
-            if sites.incircle(q, lo) > 0.0 {
+            if sites.wrong(q, lo) {
                 // Just resolved at lo (rounding says "inside" at the event itself).
                 lo = (lo + delta_step).min(target);
-                if sites.incircle(q, lo) > 0.0 {
+                if sites.wrong(q, lo) {
                     immediate = true;
                     break;
                 }
             }
             while hi - lo > precision {
                 let mid = 0.5 * (lo + hi);
-                if sites.incircle(q, mid) <= 0.0 {
+                if !sites.wrong(q, mid) {
                     lo = mid;
                 } else {
                     hi = mid;
@@ -1316,4 +1327,81 @@ fn cap_ring(
         }
     }
     Err(Error::Geometry(format!("site {a}: the fan around it does not close")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 36 straight curves of the `loft_invariants` fuzz input `9a 25 00 00 9a 2d 00 02 eb
+    /// ff`, decoded as that target does: four sites pass within a few thousandths of the
+    /// spacing of each other near z = 0.3, beside a long skinny triangle.
+    fn close_passing_sites() -> (Domain, Vec<ControlCurve>) {
+        let data = [0x9au8, 0x25, 0x00, 0x00, 0x9a, 0x2d, 0x00, 0x02, 0xeb, 0xff];
+        let unit = |b: u8| f64::from(b) / 256.0;
+        let n = 2 + usize::from(data[0]) % 40;
+        let t = 0.25 + unit(data[1]);
+        let domain = Domain::new(1.0, 0.5 + unit(data[2]), t).expect("positive sizes");
+        let h = domain.height();
+        let bytes = &data[3..];
+        let curves = (0..n)
+            .map(|i| {
+                let b = |k: usize| bytes[(4 * i + k) % bytes.len()] ^ (i as u8).wrapping_mul(37);
+                let p0 = DVec2::new(unit(b(0)), unit(b(1)) * h);
+                let p1 = p0 + DVec2::new(unit(b(2)) - 0.5, unit(b(3)) - 0.5) * 0.5;
+                ControlCurve::line(p0, p1, t)
+            })
+            .collect();
+        (domain, curves)
+    }
+
+    /// Every slab the sweep makes holds a valid triangulation: each edge in one triangle
+    /// (and its twin in another), the bookkeeping consistent, every triangle counter-clockwise
+    /// at the slab's ends (just inside them) and middle. A skinny triangle that turned over
+    /// between two checks hid its wrong edge (the in-circle sign turns with it): the sweep
+    /// then flipped in a folded triangulation and gave one edge two triangles.
+    #[test]
+    fn sweep_keeps_a_valid_triangulation_when_sites_pass_very_close() {
+        let (domain, curves) = close_passing_sites();
+        let sites = Sites { curves: &curves, domain };
+        let spacing = (domain.width() * domain.height() / curves.len() as f64).sqrt();
+        let eps = LoftOptions::default().cocircular * spacing;
+        let t = domain.thickness();
+        let mut slabs = 0;
+        for (z0, z1) in [(0.0, 0.5 * t), (0.5 * t, t)] {
+            for slab in sweep(&sites, z0, z1, eps).expect("the sweep follows the sites") {
+                slabs += 1;
+                if let Err(e) = slab.tri.consistency() {
+                    panic!("slab {} .. {}: {e}", slab.z0, slab.z1);
+                }
+                let span = slab.z1 - slab.z0;
+                for z in [slab.z0 + 1e-3 * span, 0.5 * (slab.z0 + slab.z1), slab.z1 - 1e-3 * span] {
+                    let at = sites.at(z);
+                    let layer = Layer { sites: &at, period: sites.period() };
+                    assert!(
+                        slab.tri.is_counter_clockwise(&layer),
+                        "slab {} .. {}: folded at z = {z}",
+                        slab.z0,
+                        slab.z1
+                    );
+                }
+            }
+        }
+        assert!(slabs > 100, "{slabs} slabs: the sites' many events near z = 0.3 are missing");
+    }
+
+    /// The same input through the whole loft: closed tiles whose volumes add up.
+    #[test]
+    fn close_passing_sites_loft() {
+        let (domain, curves) = close_passing_sites();
+        let options = LoftOptions { tolerance: Some(1e-2), min_layers: 2, ..LoftOptions::default() };
+        let asm = build(domain, &curves, &options, Control::default()).expect("builds");
+        let mut sum = 0.0;
+        for (i, tile) in asm.tiles.iter().enumerate() {
+            let c = tile.check();
+            assert!(c.closed && c.manifold && c.outward, "tile {i}: {c:?}");
+            sum += c.volume;
+        }
+        assert!((sum - domain.volume()).abs() <= 1e-9 * domain.volume(), "volumes {sum}");
+    }
 }
