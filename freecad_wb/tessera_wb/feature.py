@@ -41,7 +41,7 @@ GROUP_RESULT = "Result"
 
 #: Property flags (App::PropertyType): read-only in the editor, output (setting it does not
 #: touch the object).
-READ_ONLY, OUTPUT = 1, 8
+READ_ONLY, HIDDEN, OUTPUT = 1, 4, 8
 
 #: The colourings of `ColourBy` (the Blender add-on's `colour_by`), all from the kernel's
 #: palette (`tessera.palette`).
@@ -127,6 +127,9 @@ class TesseraFeature:
               "Unique shape (congruence class) of each solid, in solid order", READ_ONLY | OUTPUT)
         _prop(obj, "App::PropertyIntegerList", "TileOfSolid", GROUP_RESULT,
               "Tile of the domain of each solid, in solid order", READ_ONLY | OUTPUT)
+        _prop(obj, "App::PropertyVectorList", "FeatureEdges", GROUP_RESULT,
+              "Segments (pairs of points, in the object's own frame) where two faces of a tile meet: the "
+              "outlines the 3D view draws, without the triangles inside twisted faces", READ_ONLY | HIDDEN | OUTPUT)
         if _prop(obj, "App::PropertyEnumeration", "ColourBy", GROUP_ASSEMBLY,
                  "What the solids' colours show: the tile of the domain, its unique shape, or the placed tile"):
             obj.ColourBy = list(COLOUR_BY)
@@ -158,7 +161,7 @@ class TesseraFeature:
                 report["shell"] = shown.report()
             kernel = time.perf_counter() - start
             start = time.perf_counter()
-            shape, shapes, tiles = build_shape(shown, float(obj.Clearance), self._cache())
+            shape, shapes, tiles, edges = build_shape(shown, float(obj.Clearance), self._cache())
             shaping = time.perf_counter() - start
         except Exception as error:  # noqa: BLE001 - every failure becomes the object's error
             message = f"{type(error).__name__}: {error}"
@@ -170,6 +173,7 @@ class TesseraFeature:
         shape.Placement = obj.Placement  # keep where the user put the object
         obj.ShapeOfSolid = shapes
         obj.TileOfSolid = tiles
+        obj.FeatureEdges = [App.Vector(*p) for p in edges.reshape(-1, 3).tolist()]
         obj.Shape = shape
         interlock.forget(obj)
         equilibrium.forget(obj)
@@ -520,8 +524,10 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
     """The compound of one `Part.Solid` per placed tile, in `instances()` order, from the
     kernel's placement plan (`Assembly.scene()`): one solid per unique shape (and one for
     its mirror image, the prototype reflected in its local plane z = 0), each placed tile a
-    located copy by its proper rigid motion. Returns the compound and, per solid, the index
-    of its unique shape and of its tile in the domain (for the colours).
+    located copy by its proper rigid motion. Returns the compound; per solid, the index of
+    its unique shape and of its tile in the domain (for the colours); and the (k, 2, 3)
+    feature edges of all solids (`solid.feature_edges`, placed like them; creases only for
+    tiles that are not lofts).
 
     `cache` (a dict kept by the caller) holds the last prototype solids under a digest of
     the kernel's prototype meshes: a recompute whose shapes did not change (the grid, say)
@@ -531,6 +537,8 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
     scene = assembly.scene(clearance=clearance) if flat else assembly.scene()
     prototypes = scene.prototypes
     tags = [t.neighbors for t in assembly.tiles] if flat else [None] * len(assembly)
+    # A loft (it has layers) has smooth twisted faces; a polyhedral tile's faces can crease.
+    creases = not (flat and len(assembly.layers) > 0)
     key = _digest(prototypes, tags, clearance)
     if cache is not None and cache.get("key") == key:
         solids = cache["solids"]
@@ -540,6 +548,7 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
             cache.clear()
             cache.update(key=key, solids=solids)
     placed = []
+    edges = []
     for p in scene.placements:
         solid = solids.get((p.shape, p.mirror))
         if solid is None:
@@ -547,12 +556,17 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
             # Faces merge by neighbour tag; a shrunk tile keeps the triangle order of its tile.
             tag = tags[proto.tile]
             if p.mirror:
-                solid = solid_mod.tile_solid(proto.mirrored_vertices, proto.mirrored_triangles, tag, proto.tile)
+                vertices, triangles = proto.mirrored_vertices, proto.mirrored_triangles
             else:
-                solid = solid_mod.tile_solid(proto.vertices, proto.triangles, tag, proto.tile)
-            solids[(p.shape, p.mirror)] = solid
-        placed.append(solid.transformed(App.Matrix(*p.matrix.ravel().tolist())))
-    return Part.Compound(placed), [p.shape for p in scene.placements], [p.tile for p in scene.placements]
+                vertices, triangles = proto.vertices, proto.triangles
+            solid = solid_mod.tile_solid(vertices, triangles, tag, proto.tile)
+            outline = np.asarray(vertices, dtype=float)[solid_mod.feature_edges(vertices, triangles, tag, creases)]
+            solids[(p.shape, p.mirror)] = solid = (solid, outline)
+        matrix = np.asarray(p.matrix, dtype=float)
+        placed.append(solid[0].transformed(App.Matrix(*matrix.ravel().tolist())))
+        edges.append(solid[1] @ matrix[:3, :3].T + matrix[:3, 3])
+    edges = np.concatenate(edges) if edges else np.zeros((0, 2, 3))
+    return Part.Compound(placed), [p.shape for p in scene.placements], [p.tile for p in scene.placements], edges
 
 
 def _digest(prototypes, tags, clearance: float) -> bytes:

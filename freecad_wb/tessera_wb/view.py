@@ -1,5 +1,11 @@
 """The view provider of Tessera objects (GUI only): icon, per-tile colours (the solids an
-interlocking witness moves in red), and the curves of a `TesseraCurves` object shown under it in the tree."""
+interlocking witness moves in red), the tiles' outlines, and the curves of a `TesseraCurves`
+object shown under it in the tree.
+
+Outlines: the twisted side faces of a loft are triangles in the solid (a BRep face each), so
+FreeCAD's "Flat Lines" mode draws every triangle edge, a dense hatching. Tessera objects open
+in "Shaded" mode instead, with their feature edges (`FeatureEdges`: where two faces of a tile
+meet) drawn over the faces; "Flat Lines" still shows every edge of the solids."""
 
 from __future__ import annotations
 
@@ -62,20 +68,88 @@ def _paint_later(obj) -> None:
 MOVING_COLOUR = (1.0, 0.08, 0.02, 0.0)
 
 
+#: The display mode the outlines are drawn in (the others draw the solids' own edges or none).
+OUTLINE_MODE = "Shaded"
+#: Colour of the outlines (dark grey: never one of the palette's or the analysis's colours).
+OUTLINE_COLOUR = (0.1, 0.1, 0.1)
+
+
+class Outline:
+    """The Coin nodes of the outlines under the view provider's root (after its transform,
+    so in the object's own frame): an unpickable, unlit line set of the `FeatureEdges`
+    segments, shown in `OUTLINE_MODE` only. The faces of every mode are pushed back by a
+    polygon offset so that lines on them are not hidden by depth rounding."""
+
+    def __init__(self, vobj) -> None:
+        from pivy import coin
+
+        self.coin = coin
+        root = vobj.RootNode
+        self.switch = coin.SoSwitch()
+        separator = coin.SoSeparator()
+        pick = coin.SoPickStyle()
+        pick.style = coin.SoPickStyle.UNPICKABLE
+        light = coin.SoLightModel()
+        light.model = coin.SoLightModel.BASE_COLOR
+        colour = coin.SoBaseColor()
+        colour.rgb.setValue(*OUTLINE_COLOUR)
+        style = coin.SoDrawStyle()
+        style.lineWidth = 1.0
+        self.coords = coin.SoCoordinate3()
+        self.lines = coin.SoLineSet()
+        for node in (pick, light, colour, style, self.coords, self.lines):
+            separator.addChild(node)
+        self.switch.addChild(separator)
+        # The faces are drawn under the mode switch: an offset before it reaches every mode.
+        offset = coin.SoPolygonOffset()
+        modes = next((i for i in range(root.getNumChildren()) if isinstance(root.getChild(i), coin.SoSwitch)), None)
+        if modes is not None:
+            root.insertChild(offset, modes)
+        root.addChild(self.switch)
+
+    def update(self, points, mode: str) -> None:
+        """Show `points` (pairs, a flat list of vectors) if `mode` is the outline mode."""
+        count = len(points) - len(points) % 2
+        self.coords.point.setNum(count)
+        if count:
+            self.coords.point.setValues(0, count, [(p.x, p.y, p.z) for p in points[:count]])
+        self.lines.numVertices.setNum(count // 2)
+        if count:
+            self.lines.numVertices.setValues(0, count // 2, [2] * (count // 2))
+        self.switch.whichChild = 0 if count and mode == OUTLINE_MODE else -1
+
+
 class ViewProviderTessera:
-    """Icon, one colour per solid, linked curves as children."""
+    """Icon, one colour per solid, outlines, linked curves as children."""
 
     def __init__(self, vobj) -> None:
         vobj.Proxy = self
 
     def attach(self, vobj) -> None:
         self.Object = vobj.Object
+        self.outline = Outline(vobj)
+        self._outline(vobj)
+
+    def getDefaultDisplayMode(self) -> str:
+        return OUTLINE_MODE
+
+    def onChanged(self, vobj, prop: str) -> None:
+        if prop == "DisplayMode":
+            self._outline(vobj)
+
+    def _outline(self, vobj) -> None:
+        outline = getattr(self, "outline", None)
+        if outline is not None:
+            obj = vobj.Object
+            outline.update(list(getattr(obj, "FeatureEdges", []) or []), vobj.DisplayMode)
 
     def getIcon(self) -> str:
         kind = "curves" if "Curves" in self.Object.PropertiesList else "preset"
         return icon(f"tessera_{kind}")
 
     def updateData(self, obj, prop: str) -> None:
+        if prop == "FeatureEdges" and getattr(obj, "ViewObject", None) is not None:
+            self._outline(obj.ViewObject)
         if prop in ("Shape", "MovingSolids", "ColourBy") and obj.Shape.Solids and hasattr(obj, "ViewObject"):
             paint(obj)
             if prop == "Shape":

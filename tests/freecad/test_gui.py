@@ -135,6 +135,11 @@ def document_with_view_providers_saves_and_reopens():
     doc = App.openDocument(copy)
     obj = doc.getObject(obj.Name)
     assert isinstance(obj.ViewObject.Proxy, view.ViewProviderTessera), obj.ViewObject.Proxy
+    # The outlines come back with the document, before any recompute.
+    outline = obj.ViewObject.Proxy.outline
+    assert obj.ViewObject.DisplayMode == "Shaded", obj.ViewObject.DisplayMode
+    assert outline.coords.point.getNum() == len(obj.FeatureEdges) > 0, len(obj.FeatureEdges)
+    assert outline.switch.whichChild.getValue() == 0
     obj.n = 2
     doc.recompute()
     assert obj.isValid(), obj.Status
@@ -279,6 +284,62 @@ def tiles_are_drawn_in_their_colours_fresh_and_after_the_face_count_changes():
     doc.recompute()
     share, hues = rendered_hues(doc, "grid")
     assert share > 0.3 and hues >= 3, f"after GridX = 2: {share:.0%} coloured, {hues} hues"
+
+
+def dark_pixels(doc, name: str) -> tuple[int, int]:
+    """Render the document's 3D view (isometric, fitted, 640 x 480) and count the model's
+    pixels and its dark ones (value below 0.3: edges and outlines; the palette is lighter)."""
+    from PySide import QtCore
+
+    Gui.getDocument(doc.Name).activeView().viewIsometric()
+    Gui.SendMsgToActiveView("ViewFit")
+    for _ in range(3):
+        QtGui.QApplication.processEvents()
+        QtCore.QThread.msleep(50)
+    path = os.path.join(TMP, f"{name}.png")
+    Gui.getDocument(doc.Name).activeView().saveImage(path, 640, 480, "White")
+    image = QtGui.QImage(path)
+    assert not image.isNull(), path
+    model = dark = 0
+    for y in range(0, image.height(), 2):
+        for x in range(0, image.width(), 2):
+            c = QtGui.QColor(image.pixel(x, y))
+            if c.red() > 245 and c.green() > 245 and c.blue() > 245:
+                continue
+            model += 1
+            dark += c.valueF() < 0.3
+    assert model > 1000, f"{name}: the view shows no model ({model} pixels)"
+    return model, dark
+
+
+@test
+def twisted_faces_show_their_outlines_not_their_triangles():
+    """A loft opens in Shaded mode with its feature edges drawn over the faces: the tile
+    outlines, not the dense hatching of every triangle edge of the twisted faces that
+    Flat Lines draws (which the user can still choose)."""
+    doc = App.newDocument("outlines")
+    obj = feature.make_preset(doc, "hex-quad-hex")
+    doc.recompute()
+    vobj = obj.ViewObject
+    assert vobj.DisplayMode == "Shaded", vobj.DisplayMode
+    switch = vobj.Proxy.outline.switch
+    model, outlined = dark_pixels(doc, "outlined")
+    vobj.DisplayMode = "Flat Lines"
+    assert switch.whichChild.getValue() == -1  # the solids' own edges instead
+    _, hatched = dark_pixels(doc, "hatched")
+    vobj.DisplayMode = "Shaded"
+    assert switch.whichChild.getValue() == 0
+    switch.whichChild = -1
+    _, bare = dark_pixels(doc, "bare")
+    switch.whichChild = 0
+    print(f"     dark pixels of {model}: outlined {outlined}, no outline {bare}, Flat Lines {hatched}")
+    assert outlined > bare + 0.01 * model, "the outlines are not drawn"
+    assert hatched > 2 * outlined, "the outlines are as dense as every triangle edge"
+    # After an edit the outline follows the new shape.
+    before = len(obj.FeatureEdges)
+    obj.GridX = 2
+    doc.recompute()
+    assert vobj.Proxy.outline.coords.point.getNum() == len(obj.FeatureEdges) == 2 * before
 
 
 def main() -> int:

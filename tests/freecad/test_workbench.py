@@ -19,6 +19,8 @@ import Part
 import tessera
 import tessera_wb
 from tessera_wb import equilibrium, feature, fem, interlock
+from tessera_wb import solid as feature_mod
+from tessera_wb.solid import feature_edges
 
 #: Relative tolerance of the volume checks (Part volumes of planar solids are exact to
 #: rounding; the kernel's sums to 1e-9).
@@ -140,6 +142,92 @@ def coplanar_triangles_become_one_face():
         # The hexagonal caps: six corners each.
         assert len(bottom[0].Vertexes) >= 6, len(bottom[0].Vertexes)
     App.closeDocument(doc.Name)
+
+
+def edge_key(a, b, digits: int = 9) -> tuple:
+    """An undirected segment as a hashable key (endpoints rounded)."""
+    a, b = (tuple(round(float(c), digits) for c in p) for p in (a, b))
+    return (a, b) if a <= b else (b, a)
+
+
+def outline_keys(obj) -> set:
+    points = obj.FeatureEdges
+    assert len(points) % 2 == 0, len(points)
+    return {edge_key(points[i], points[i + 1]) for i in range(0, len(points), 2)}
+
+
+def brep_edges(solid, frame=None) -> dict:
+    """Each straight edge of `solid` by its key, with the normals of the (two) faces on it
+    (from Part's own topology, not from the kernel's tags); points taken into the frame
+    whose placement is `frame` (default: the document's)."""
+    back = frame.inverse() if frame is not None else App.Placement()
+    out = {}
+    for face in solid.Faces:
+        u0, u1, v0, v1 = face.ParameterRange
+        normal = face.normalAt(0.5 * (u0 + u1), 0.5 * (v0 + v1))
+        for e in face.Edges:
+            a, b = (back.multVec(x.Point) for x in (e.Vertexes[0], e.Vertexes[-1]))
+            out.setdefault(edge_key(a, b), []).append((face.hashCode(), normal))
+    return out
+
+
+@test
+def feature_edges_of_a_cube_with_tagged_faces():
+    # A unit cube, two triangles per face, each face its own tag (as a tile's neighbours):
+    # its 12 edges are features and no face diagonal is; with one tag for every face, none
+    # is a tag change, and creases (90 degrees) give the 12 again.
+    v = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
+    quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
+    tri = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))], dtype=np.int64)
+    tags = np.repeat(np.arange(6), 2)[:, None]
+    cube = {frozenset(e) for e in feature_edges(v, tri, tags, creases=False).tolist()}
+    diagonals = {frozenset((a, c)) for a, _b, c, _d in quads}
+    assert len(cube) == 12 and not cube & diagonals, sorted(map(sorted, cube))
+    for a, b in cube:
+        assert np.sum(v[a] != v[b]) == 1, (v[a], v[b])  # an axis-parallel unit edge
+    assert len(feature_edges(v, tri, np.zeros((12, 1)), creases=False)) == 0
+    assert {frozenset(e) for e in feature_edges(v, tri, np.zeros((12, 1)), creases=True).tolist()} == cube
+    assert {frozenset(e) for e in feature_edges(v, tri, None, creases=False).tolist()} == cube
+    # An open mesh: its border edges are features.
+    assert len(feature_edges(v, tri[:2], tags[:2], creases=False)) == 4
+
+
+@test
+def outlines_are_the_tiles_feature_edges_not_their_triangles():
+    doc = new_doc("outline")
+    loft = feature.make_preset(doc, "hex-quad-hex")
+    gat = feature.make_preset(doc, "pa2d")
+    doc.recompute()
+    for obj in (loft, gat):
+        keys = outline_keys(obj)
+        edges = {}
+        for solid in obj.Shape.Solids:
+            edges.update(brep_edges(solid))
+        # Every outline segment is an edge of the solids: nothing is drawn off them.
+        assert keys <= set(edges), f"{obj.Preset}: {len(keys - set(edges))} outline segments are no solid edge"
+        # Every edge where the solid's faces meet at more than the crease angle is drawn.
+        cos = math.cos(math.radians(feature_mod.FEATURE_ANGLE))
+        sharp = {k for k, faces in edges.items() if len(faces) == 2 and faces[0][1].dot(faces[1][1]) < cos}
+        assert obj is loft or sharp <= keys, f"{obj.Preset}: {len(sharp - keys)} sharp edges not drawn"
+        print(f"     {obj.Preset}: {len(keys)} outline segments, {len(edges)} solid edges, {len(sharp)} sharp")
+    # The loft's twisted faces are triangles in the solid; their edges are not drawn.
+    assert len(outline_keys(loft)) < 0.4 * len(obj_edges(loft)), (len(outline_keys(loft)), len(obj_edges(loft)))
+    # Placed copies move their outlines with them, and the object's Placement does not (the
+    # 3D view applies it): a grid doubles the segments.
+    count = len(loft.FeatureEdges)
+    loft.Placement = App.Placement(App.Vector(5, 0, 0), App.Rotation())
+    loft.GridX = 2
+    doc.recompute()
+    assert len(loft.FeatureEdges) == 2 * count, (len(loft.FeatureEdges), count)
+    local = set()
+    for solid in loft.Shape.Solids:
+        local.update(brep_edges(solid, loft.Placement))
+    assert outline_keys(loft) <= local, len(outline_keys(loft) - local)
+    App.closeDocument(doc.Name)
+
+
+def obj_edges(obj) -> set:
+    return {edge_key(e.Vertexes[0].Point, e.Vertexes[-1].Point) for e in obj.Shape.Edges}
 
 
 @test
