@@ -77,15 +77,22 @@ OUTLINE_COLOUR = (0.1, 0.1, 0.1)
 class Outline:
     """The Coin nodes of the outlines under the view provider's root (after its transform,
     so in the object's own frame): an unpickable, unlit line set of the `FeatureEdges`
-    segments, shown in `OUTLINE_MODE` only. The faces of every mode are pushed back by a
-    polygon offset so that lines on them are not hidden by depth rounding."""
+    segments, shown in `OUTLINE_MODE` only and while the object is visible. The faces of
+    every mode are pushed back by a polygon offset so that lines on them are not hidden by
+    depth rounding. The nodes are named, so a second attach replaces them."""
+
+    NAMES = ("TesseraOutline", "TesseraOutlineOffset")
 
     def __init__(self, vobj) -> None:
         from pivy import coin
 
-        self.coin = coin
         root = vobj.RootNode
+        for name in self.NAMES:
+            for i in reversed(range(root.getNumChildren())):
+                if root.getChild(i).getName().getString() == name:
+                    root.removeChild(i)
         self.switch = coin.SoSwitch()
+        self.switch.setName(self.NAMES[0])
         separator = coin.SoSeparator()
         pick = coin.SoPickStyle()
         pick.style = coin.SoPickStyle.UNPICKABLE
@@ -100,23 +107,30 @@ class Outline:
         for node in (pick, light, colour, style, self.coords, self.lines):
             separator.addChild(node)
         self.switch.addChild(separator)
+        self.points = None
         # The faces are drawn under the mode switch: an offset before it reaches every mode.
         offset = coin.SoPolygonOffset()
-        modes = next((i for i in range(root.getNumChildren()) if isinstance(root.getChild(i), coin.SoSwitch)), None)
-        if modes is not None:
-            root.insertChild(offset, modes)
+        offset.setName(self.NAMES[1])
+        modes = getattr(vobj, "SwitchNode", None)
+        index = root.findChild(modes) if modes is not None else -1
+        if index < 0:
+            index = next((i for i in range(root.getNumChildren()) if isinstance(root.getChild(i), coin.SoSwitch)), -1)
+        if index >= 0:
+            root.insertChild(offset, index)
         root.addChild(self.switch)
 
-    def update(self, points, mode: str) -> None:
-        """Show `points` (pairs, a flat list of vectors) if `mode` is the outline mode."""
-        count = len(points) - len(points) % 2
-        self.coords.point.setNum(count)
-        if count:
-            self.coords.point.setValues(0, count, [(p.x, p.y, p.z) for p in points[:count]])
-        self.lines.numVertices.setNum(count // 2)
-        if count:
-            self.lines.numVertices.setValues(0, count // 2, [2] * (count // 2))
-        self.switch.whichChild = 0 if count and mode == OUTLINE_MODE else -1
+    def update(self, points, shown: bool) -> None:
+        """Draw `points` (pairs, a flat list of vectors; None: keep the last ones) if `shown`."""
+        if points is not None and points != self.points:
+            self.points = points
+            count = len(points) - len(points) % 2
+            self.coords.point.setNum(count)
+            if count:
+                self.coords.point.setValues(0, count, [(p.x, p.y, p.z) for p in points[:count]])
+            self.lines.numVertices.setNum(count // 2)
+            if count:
+                self.lines.numVertices.setValues(0, count // 2, [2] * (count // 2))
+        self.switch.whichChild = 0 if shown and self.coords.point.getNum() else -1
 
 
 class ViewProviderTessera:
@@ -124,24 +138,29 @@ class ViewProviderTessera:
 
     def __init__(self, vobj) -> None:
         vobj.Proxy = self
+        if not hasattr(self, "outline"):
+            # FreeCAD attaches a proxy set on a new view object, not one set again on a
+            # live one: attach here, or the old outline would stay in the scene, stale.
+            self.attach(vobj)
 
     def attach(self, vobj) -> None:
         self.Object = vobj.Object
         self.outline = Outline(vobj)
-        self._outline(vobj)
+        self._outline(vobj, reload=True)
 
     def getDefaultDisplayMode(self) -> str:
         return OUTLINE_MODE
 
     def onChanged(self, vobj, prop: str) -> None:
-        if prop == "DisplayMode":
-            self._outline(vobj)
+        if prop in ("DisplayMode", "Visibility"):
+            self._outline(vobj, reload=False)
 
-    def _outline(self, vobj) -> None:
+    def _outline(self, vobj, reload: bool) -> None:
         outline = getattr(self, "outline", None)
         if outline is not None:
             obj = vobj.Object
-            outline.update(list(getattr(obj, "FeatureEdges", []) or []), vobj.DisplayMode)
+            points = list(getattr(obj, "FeatureEdges", []) or []) if reload else None
+            outline.update(points, bool(vobj.Visibility) and vobj.DisplayMode == OUTLINE_MODE)
 
     def getIcon(self) -> str:
         kind = "curves" if "Curves" in self.Object.PropertiesList else "preset"
@@ -149,7 +168,7 @@ class ViewProviderTessera:
 
     def updateData(self, obj, prop: str) -> None:
         if prop == "FeatureEdges" and getattr(obj, "ViewObject", None) is not None:
-            self._outline(obj.ViewObject)
+            self._outline(obj.ViewObject, reload=True)
         if prop in ("Shape", "MovingSolids", "ColourBy") and obj.Shape.Solids and hasattr(obj, "ViewObject"):
             paint(obj)
             if prop == "Shape":

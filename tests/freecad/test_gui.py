@@ -335,11 +335,22 @@ def twisted_faces_show_their_outlines_not_their_triangles():
     print(f"     dark pixels of {model}: outlined {outlined}, no outline {bare}, Flat Lines {hatched}")
     assert outlined > bare + 0.01 * model, "the outlines are not drawn"
     assert hatched > 2 * outlined, "the outlines are as dense as every triangle edge"
+    # Hidden objects hide their outline too (FreeCAD hides the mode switch, not the root).
+    vobj.Visibility = False
+    assert switch.whichChild.getValue() == -1
+    vobj.Visibility = True
+    assert switch.whichChild.getValue() == 0
     # After an edit the outline follows the new shape.
     before = len(obj.FeatureEdges)
     obj.GridX = 2
     doc.recompute()
     assert vobj.Proxy.outline.coords.point.getNum() == len(obj.FeatureEdges) == 2 * before
+    # A second attach (the proxy set again) replaces the nodes instead of adding stale ones.
+    view.ViewProviderTessera(vobj)
+    root = vobj.RootNode
+    names = [root.getChild(i).getName().getString() for i in range(root.getNumChildren())]
+    assert names.count("TesseraOutline") == 1 and names.count("TesseraOutlineOffset") == 1, names
+    assert vobj.Proxy.outline.coords.point.getNum() == len(obj.FeatureEdges)
 
 
 def main() -> int:

@@ -324,11 +324,14 @@ fn sweep(sites: &Sites, z0: f64, z1: f64, eps: f64) -> Result<Vec<Slab>> {
         let end = sites.at(z1);
         let layer = Layer { sites: &end, period: sites.period() };
         let tri = &slabs.last().expect("a sweep yields at least one slab").tri;
-        let delaunay = tri.is_counter_clockwise(&layer)
-            && tri
-                .undirected_edges()
-                .into_iter()
-                .all(|(t, k)| !tri.violates(&layer, t, k) || tri.edge_length(&layer, t, k) >= -eps);
+        // A folded end (a triangle clockwise) is no triangulation at all: never kept.
+        if !tri.is_counter_clockwise(&layer) {
+            continue;
+        }
+        let delaunay = tri
+            .undirected_edges()
+            .into_iter()
+            .all(|(t, k)| !tri.violates(&layer, t, k) || tri.edge_length(&layer, t, k) >= -eps);
         if delaunay {
             return Ok(slabs);
         }
@@ -440,7 +443,15 @@ fn sweep_with(sites: &Sites, z0: f64, z1: f64, eps: f64, fineness: usize) -> Res
                     zc = lo_start;
                 }
                 let just_after = sites.at(lo_start + delta_step);
-                tri.make_delaunay(&Layer { sites: &just_after, period });
+                let after = Layer { sites: &just_after, period };
+                tri.make_delaunay(&after);
+                if !tri.is_counter_clockwise(&after) {
+                    // Flips cannot unfold a triangulation: stepping on would only creep to
+                    // the event budget (O(n) per step).
+                    return Err(Error::Geometry(format!(
+                        "the Delaunay triangulation folds at z = {lo_start} (sites passing too close to be followed)"
+                    )));
+                }
                 lo_start += delta_step;
                 checkpoint = (tri.clone(), zc, lo_start, out.len());
                 continue;
