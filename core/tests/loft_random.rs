@@ -176,6 +176,23 @@ fn curves_that_cross_at_one_height_are_named_by_the_loft_itself() {
     }
 }
 
+/// The `loft_invariants` input whose sweep folded (four sites passing within thousandths of
+/// the spacing; loft::tests checks the sweep's triangulations): closed tiles whose volumes
+/// add up.
+#[test]
+fn sites_passing_very_close_give_closed_tiles() {
+    let (domain, curves, options) =
+        fuzz_curves(&[0x9a, 0x25, 0x00, 0x00, 0x9a, 0x2d, 0x00, 0x02, 0xeb, 0xff]);
+    let asm = build(domain, &curves, &options, Control::default()).expect("builds");
+    let mut sum = 0.0;
+    for (i, tile) in asm.tiles.iter().enumerate() {
+        let c = tile.check();
+        assert!(c.closed && c.manifold && c.outward, "tile {i}: {c:?}");
+        sum += c.volume;
+    }
+    assert!((sum - domain.volume()).abs() <= 1e-9 * domain.volume(), "volumes {sum}");
+}
+
 /// A cancelled job stops with `Error::Cancelled`, and progress is reported up to 1.
 #[test]
 fn cancellation_and_progress() {

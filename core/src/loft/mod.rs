@@ -1345,7 +1345,8 @@ mod tests {
     use super::*;
 
     /// The 36 straight curves of the `loft_invariants` fuzz input `9a 25 00 00 9a 2d 00 02 eb
-    /// ff`, decoded as that target does: four sites pass within a few thousandths of the
+    /// ff`, decoded as that target does (as `fuzz_curves` in tests/loft_random.rs, which runs
+    /// the whole loft on it; this copy is here for the sweep's internals): four sites pass within a few thousandths of the
     /// spacing of each other near z = 0.3, beside a long skinny triangle.
     fn close_passing_sites() -> (Domain, Vec<ControlCurve>) {
         let data = [0x9au8, 0x25, 0x00, 0x00, 0x9a, 0x2d, 0x00, 0x02, 0xeb, 0xff];
@@ -1399,20 +1400,5 @@ mod tests {
             }
         }
         assert!(slabs > 100, "{slabs} slabs: the sites' many events near z = 0.3 are missing");
-    }
-
-    /// The same input through the whole loft: closed tiles whose volumes add up.
-    #[test]
-    fn close_passing_sites_loft() {
-        let (domain, curves) = close_passing_sites();
-        let options = LoftOptions { tolerance: Some(1e-2), min_layers: 2, ..LoftOptions::default() };
-        let asm = build(domain, &curves, &options, Control::default()).expect("builds");
-        let mut sum = 0.0;
-        for (i, tile) in asm.tiles.iter().enumerate() {
-            let c = tile.check();
-            assert!(c.closed && c.manifold && c.outward, "tile {i}: {c:?}");
-            sum += c.volume;
-        }
-        assert!((sum - domain.volume()).abs() <= 1e-9 * domain.volume(), "volumes {sum}");
     }
 }
