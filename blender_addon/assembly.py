@@ -63,8 +63,8 @@ class Plan:
 
     assembly: Any
     report: dict[str, Any]
-    # (unique shape, mirrored) -> (vertices, triangles) of the kernel's prototype mesh
-    meshes: dict[tuple[int, bool], tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]]
+    # (unique shape, mirrored) -> (vertices, triangles, feature edges) of the kernel's prototype
+    meshes: dict[tuple[int, bool], tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32], npt.NDArray[np.uint32]]]
     placements: list[Placement] = field(default_factory=list)
     shape_of: list[int] = field(default_factory=list)
     seconds: float = 0.0
@@ -143,15 +143,16 @@ def build_plan(props: Any, progress: Progress | None = None) -> Plan:
     if gap > 0.0:
         report["clearance"] = gap
     prototypes = plan_scene.prototypes
-    meshes: dict[tuple[int, bool], tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]] = {}
+    meshes: dict[tuple[int, bool], tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32], npt.NDArray[np.uint32]]] = {}
     placements = []
     for p in plan_scene.placements:
         key = (p.shape, bool(p.mirror))
         if key not in meshes:
             proto = prototypes[p.shape]
-            meshes[key] = (
+            vertices, triangles = (
                 (proto.mirrored_vertices, proto.mirrored_triangles) if p.mirror else (proto.vertices, proto.triangles)
             )
+            meshes[key] = (vertices, triangles, proto.edges)
         placements.append(Placement(p.name, p.tile, tuple(p.cell), p.shape, key, Matrix(p.matrix.tolist())))
     end = time.perf_counter()
     return Plan(
@@ -263,11 +264,11 @@ def _apply_plan(root: bpy.types.Object, plan: Plan) -> None:
     spare = list(old_meshes)
     spare_prototypes = list(old_prototypes)
     for key in sorted(plan.meshes):
-        vertices, triangles = plan.meshes[key]
+        vertices, triangles, edges = plan.meshes[key]
         name = _mesh_name(root, key[0], key[1])
         me = spare.pop(0) if spare else bpy.data.meshes.new(name)
         me.name = name
-        transfer.fill_mesh(me, vertices, triangles)
+        transfer.fill_mesh(me, vertices, triangles, edges)
         if me.materials.get(material.name) is None:
             me.materials.clear()
             me.materials.append(material)

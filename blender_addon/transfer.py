@@ -7,27 +7,23 @@ object using it, its materials and its name stay.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import bpy
 import numpy as np
 import numpy.typing as npt
 
-# Edges between faces meeting at more than this angle are sharp; the faces are shaded
-# smooth otherwise, so the curved (hyperbolic paraboloid) interfaces look curved and the
-# tile's creases stay crisp.
-SHARP_ANGLE = math.radians(30.0)
-
-
 def fill_mesh(
     mesh: bpy.types.Mesh,
     vertices: npt.NDArray[np.float64],
     triangles: npt.NDArray[np.uint32],
+    edges: npt.NDArray[np.uint32],
 ) -> None:
     """Replace the geometry of `mesh` by the triangle mesh (`vertices` (n, 3), `triangles`
     (m, 3), counter-clockwise seen from outside; a mirror image comes mirrored from the
-    kernel)."""
+    kernel), shaded smooth with its feature edges `edges` ((k, 2) vertex pairs, the kernel's
+    `Prototype.edges`) sharp: the tile's own edges stay crisp and its curved (twisted)
+    faces look curved, sliver triangles and all."""
     co = np.array(vertices, dtype=np.float32, order="C")
     corners = np.array(triangles, dtype=np.int32, order="C")
     n_tri = len(corners)
@@ -40,7 +36,20 @@ def fill_mesh(
     mesh.polygons.add(n_tri)
     mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * n_tri, 3, dtype=np.int32))
     mesh.update(calc_edges=True)
-    mesh.set_sharp_from_angle(angle=SHARP_ANGLE)
+    mesh.shade_smooth()
+    sharp = sharp_edges(mesh, edges)
+    attribute = mesh.attributes.get("sharp_edge") or mesh.attributes.new("sharp_edge", "BOOLEAN", "EDGE")
+    attribute.data.foreach_set("value", sharp)
+
+
+def sharp_edges(mesh: bpy.types.Mesh, edges: npt.NDArray[np.uint32]) -> npt.NDArray[np.bool_]:
+    """Per edge of `mesh`, whether it is one of the vertex pairs `edges` (either order)."""
+    ends = np.empty(2 * len(mesh.edges), dtype=np.int64)
+    mesh.edges.foreach_get("vertices", ends)
+    ends = np.sort(ends.reshape(-1, 2), axis=1)
+    n = max(len(mesh.vertices), 1)
+    wanted = np.sort(np.asarray(edges, dtype=np.int64).reshape(-1, 2), axis=1)
+    return np.isin(ends[:, 0] * n + ends[:, 1], wanted[:, 0] * n + wanted[:, 1])
 
 
 def _set_attribute(

@@ -526,8 +526,7 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
     its mirror image, the prototype reflected in its local plane z = 0), each placed tile a
     located copy by its proper rigid motion. Returns the compound; per solid, the index of
     its unique shape and of its tile in the domain (for the colours); and the (k, 2, 3)
-    feature edges of all solids (`solid.feature_edges`, placed like them; creases only for
-    tiles that are not lofts).
+    feature edges of all solids (the kernel's `Prototype.edges`, placed like them).
 
     `cache` (a dict kept by the caller) holds the last prototype solids under a digest of
     the kernel's prototype meshes: a recompute whose shapes did not change (the grid, say)
@@ -537,8 +536,6 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
     scene = assembly.scene(clearance=clearance) if flat else assembly.scene()
     prototypes = scene.prototypes
     tags = [t.neighbors for t in assembly.tiles] if flat else [None] * len(assembly)
-    # A loft (it has layers) has smooth twisted faces; a polyhedral tile's faces can crease.
-    creases = not (flat and len(assembly.layers) > 0)
     key = _digest(prototypes, tags, clearance)
     if cache is not None and cache.get("key") == key:
         solids = cache["solids"]
@@ -560,7 +557,7 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
             else:
                 vertices, triangles = proto.vertices, proto.triangles
             solid = solid_mod.tile_solid(vertices, triangles, tag, proto.tile)
-            outline = np.asarray(vertices, dtype=float)[solid_mod.feature_edges(vertices, triangles, tag, creases)]
+            outline = np.asarray(vertices, dtype=float)[np.asarray(proto.edges, dtype=np.int64)]
             solids[(p.shape, p.mirror)] = solid = (solid, outline)
         matrix = np.asarray(p.matrix, dtype=float)
         placed.append(solid[0].transformed(App.Matrix(*matrix.ravel().tolist())))

@@ -20,48 +20,6 @@ ANGLE_TOLERANCE = 1e-8
 OFFSET_TOLERANCE = 1e-9
 
 
-#: A crease: a mesh edge where the normals of its two triangles differ by more than this
-#: angle (degrees).
-FEATURE_ANGLE = 30.0
-
-
-def feature_edges(vertices: np.ndarray, triangles: np.ndarray, tags: np.ndarray | None, creases: bool) -> np.ndarray:
-    """(k, 2) vertex index pairs of the tile's feature edges: the mesh edges where two faces
-    of the tile meet (the triangles on either side have different neighbour tags: another
-    tile, another image of it, or a cap) and, if `creases`, where the surface folds by more
-    than `FEATURE_ANGLE` within one face (a polyhedral tile's face towards one neighbour can
-    be bent). A loft's twisted faces are smooth: the angles between their triangles are the
-    triangulation's, up to 78 degrees at slivers beside a topology event, so a loft takes
-    `creases=False`. Without tags (a shell's curved tiles), creases only. Edges with one
-    triangle only (an open mesh) are features too."""
-    triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
-    m = len(triangles)
-    if m == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    u = triangles.ravel()
-    v = np.roll(triangles, -1, axis=1).ravel()
-    owner = np.repeat(np.arange(m), 3)
-    lo, hi = np.minimum(u, v), np.maximum(u, v)
-    order = np.lexsort((hi, lo))
-    lo, hi, owner = lo[order], hi[order], owner[order]
-    first = np.ones(len(lo), dtype=bool)
-    first[1:] = (lo[1:] != lo[:-1]) | (hi[1:] != hi[:-1])
-    starts = np.flatnonzero(first)
-    counts = np.diff(np.append(starts, len(lo)))
-    pair = starts[counts == 2]
-    a, b = owner[pair], owner[pair + 1]
-    sharp = np.zeros(len(pair), dtype=bool)
-    if tags is not None:
-        tags = np.asarray(tags).reshape(m, -1)
-        sharp |= np.any(tags[a] != tags[b], axis=1)
-    if creases or tags is None:
-        normals = _normals(np.asarray(vertices, dtype=float), triangles)
-        sharp |= np.einsum("ij,ij->i", normals[a], normals[b]) < np.cos(np.radians(FEATURE_ANGLE))
-    keep = np.concatenate([pair[sharp], starts[counts != 2]])
-    keep.sort()
-    return np.stack([lo[keep], hi[keep]], axis=1)
-
-
 class SolidError(RuntimeError):
     """A tile mesh could not be turned into a valid Part solid."""
 

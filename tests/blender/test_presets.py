@@ -116,3 +116,56 @@ def test_clearance_shrinks_tiles_in_place(scene) -> None:
     assert after.keys() == before.keys()
     for name, volume in after.items():
         assert 0.0 < volume < before[name]
+
+
+def _edge_dihedrals(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Per edge of `mesh`: its two sorted vertex indices, and the cosine between the normals
+    of its two faces (Blender's own polygon normals and loop-edge topology; 1 for an edge
+    without two faces)."""
+    ends = np.empty(2 * len(mesh.edges), dtype=np.int64)
+    mesh.edges.foreach_get("vertices", ends)
+    normals = np.empty(3 * len(mesh.polygons), dtype=np.float64)
+    mesh.polygons.foreach_get("normal", normals)
+    normals = normals.reshape(-1, 3)
+    loop_edge = np.empty(len(mesh.loops), dtype=np.int64)
+    mesh.loops.foreach_get("edge_index", loop_edge)
+    faces = [[] for _ in mesh.edges]
+    for corner, edge in enumerate(loop_edge.tolist()):
+        faces[edge].append(corner // 3)
+    cos = np.array([normals[f[0]] @ normals[f[1]] if len(f) == 2 else 1.0 for f in faces])
+    return np.sort(ends.reshape(-1, 2), axis=1), cos
+
+
+def test_tiles_shade_smooth_with_the_kernels_feature_edges_sharp(scene) -> None:
+    # Every tile mesh is smooth-shaded with exactly the kernel's feature edges sharp: a
+    # polyhedral tile (pa2d) keeps every crease Blender itself measures beyond the angle, and
+    # a loft with curved faces (hermite) is not cut into facets along its triangles, as
+    # Blender's sharp-by-angle rule would do.
+    cos = np.cos(np.radians(tessera.CREASE_DEGREES))
+    by_angle = {}
+    for preset in ("pa2d", "hermite"):
+        root = add_preset(preset)
+        assert root.tessera.error == ""
+        scene_plan = tessera.generate(preset).scene()
+        counts = []
+        for ob in tiles(root):
+            mesh = ob.data
+            smooth = np.empty(len(mesh.polygons), dtype=bool)
+            mesh.polygons.foreach_get("use_smooth", smooth)
+            assert smooth.all(), ob.name
+            sharp = np.empty(len(mesh.edges), dtype=bool)
+            mesh.edges.foreach_get("use_edge_sharp", sharp)
+            ends, edge_cos = _edge_dihedrals(mesh)
+            drawn = {tuple(e) for e in ends[sharp].tolist()}
+            shape = ob.tessera.shape
+            proto = scene_plan.prototypes[shape]
+            assert drawn == {tuple(e) for e in proto.edges.tolist()}, (ob.name, len(drawn), len(proto.edges))
+            creased = {tuple(e) for e in ends[edge_cos < cos].tolist()}
+            if preset == "pa2d":
+                assert creased <= drawn, (ob.name, len(creased - drawn))
+            counts.append((len(drawn), len(creased | drawn)))
+        by_angle[preset] = np.sum(counts, axis=0)
+        print(preset, "sharp edges (kernel, by angle):", by_angle[preset])
+    # hermite: 12 480 sharp edges, and sharp-by-angle would cut 12 032 more through its faces.
+    kernel, angle = by_angle["hermite"]
+    assert angle - kernel > kernel / 2, by_angle

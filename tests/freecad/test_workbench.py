@@ -19,8 +19,6 @@ import Part
 import tessera
 import tessera_wb
 from tessera_wb import equilibrium, feature, fem, interlock
-from tessera_wb import solid as feature_mod
-from tessera_wb.solid import feature_edges
 
 #: Relative tolerance of the volume checks (Part volumes of planar solids are exact to
 #: rounding; the kernel's sums to 1e-9).
@@ -172,27 +170,6 @@ def brep_edges(solid, frame=None) -> dict:
 
 
 @test
-def feature_edges_of_a_cube_with_tagged_faces():
-    # A unit cube, two triangles per face, each face its own tag (as a tile's neighbours):
-    # its 12 edges are features and no face diagonal is; with one tag for every face, none
-    # is a tag change, and creases (90 degrees) give the 12 again.
-    v = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
-    quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
-    tri = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))], dtype=np.int64)
-    tags = np.repeat(np.arange(6), 2)[:, None]
-    cube = {frozenset(e) for e in feature_edges(v, tri, tags, creases=False).tolist()}
-    diagonals = {frozenset((a, c)) for a, _b, c, _d in quads}
-    assert len(cube) == 12 and not cube & diagonals, sorted(map(sorted, cube))
-    for a, b in cube:
-        assert np.sum(v[a] != v[b]) == 1, (v[a], v[b])  # an axis-parallel unit edge
-    assert len(feature_edges(v, tri, np.zeros((12, 1)), creases=False)) == 0
-    assert {frozenset(e) for e in feature_edges(v, tri, np.zeros((12, 1)), creases=True).tolist()} == cube
-    assert {frozenset(e) for e in feature_edges(v, tri, None, creases=False).tolist()} == cube
-    # An open mesh: its border edges are features.
-    assert len(feature_edges(v, tri[:2], tags[:2], creases=False)) == 4
-
-
-@test
 def outlines_are_the_tiles_feature_edges_not_their_triangles():
     doc = new_doc("outline")
     loft = feature.make_preset(doc, "hex-quad-hex")
@@ -206,7 +183,7 @@ def outlines_are_the_tiles_feature_edges_not_their_triangles():
         # Every outline segment is an edge of the solids: nothing is drawn off them.
         assert keys <= set(edges), f"{obj.Preset}: {len(keys - set(edges))} outline segments are no solid edge"
         # Every edge where the solid's faces meet at more than the crease angle is drawn.
-        cos = math.cos(math.radians(feature_mod.FEATURE_ANGLE))
+        cos = math.cos(math.radians(tessera.CREASE_DEGREES))
         sharp = {k for k, faces in edges.items() if len(faces) == 2 and faces[0][1].dot(faces[1][1]) < cos}
         assert obj is loft or sharp <= keys, f"{obj.Preset}: {len(sharp - keys)} sharp edges not drawn"
         print(f"     {obj.Preset}: {len(keys)} outline segments, {len(edges)} solid edges, {len(sharp)} sharp")

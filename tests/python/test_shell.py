@@ -80,6 +80,33 @@ def test_the_scene_places_every_tile_from_one_prototype_per_ring(dome: tessera.S
         assert d.max() < 1e-6, (placement.name, d.max())
 
 
+def mesh_edges(t: np.ndarray) -> dict[tuple[int, int], list[int]]:
+    """Each undirected edge (smaller vertex first) with the triangles on it."""
+    out: dict[tuple[int, int], list[int]] = {}
+    for k, tri in enumerate(t.tolist()):
+        for a, b in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])):
+            out.setdefault((min(a, b), max(a, b)), []).append(k)
+    return out
+
+
+def test_the_outlines_of_mapped_tiles_are_their_edges_and_creases(dome: tessera.Shell) -> None:
+    # The mapped pa2d tiles are polyhedral: every mesh edge where the triangles meet at more
+    # than the crease angle (normals computed here) is drawn, and only mesh edges are, far
+    # fewer than all of them (the curved faces' refinement is not drawn).
+    cos = np.cos(np.radians(tessera.CREASE_DEGREES))
+    for k, proto in enumerate(dome.scene().prototypes):
+        v, t = proto.vertices, proto.triangles.astype(np.int64)
+        n = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+        n /= np.linalg.norm(n, axis=1)[:, None]
+        edges = mesh_edges(t)
+        drawn = {tuple(e) for e in proto.edges.tolist()}
+        assert drawn and drawn <= set(edges), k
+        assert len(drawn) < len(edges) / 2, (k, len(drawn), len(edges))
+        creases = {e for e, tris in edges.items() if len(tris) == 2 and n[tris[0]] @ n[tris[1]] < cos}
+        assert creases <= drawn, (k, len(creases - drawn))
+        assert proto.edges.dtype == np.uint32 and proto.edges.shape[1] == 2
+
+
 def test_the_dome_held_at_its_rim_interlocks(dome: tessera.Shell) -> None:
     result = dome.interlock(single=False)
     assert result.interlocked

@@ -55,6 +55,9 @@ pub struct ShellAssembly {
     /// Their mapped meshes; each triangle keeps the neighbour tag of the flat face it
     /// refines (a neighbour across a closed seam is at the cell `mod nx` or `mod ny`).
     pub tiles: Vec<Tile>,
+    /// The crease angle of the mapped tiles' outlines: the flat assembly's
+    /// ([`Assembly::outline_crease`]).
+    pub outline_crease: Option<f64>,
     /// The congruence classes of `tiles`, found on first use (the report and the scene share
     /// them).
     shapes: OnceLock<ShapeClasses>,
@@ -64,6 +67,12 @@ impl ShellAssembly {
     /// Total volume of the mapped tiles.
     pub fn volume(&self) -> f64 {
         self.tiles.iter().map(Tile::volume).sum()
+    }
+
+    /// The feature edges of mapped tile `tile` ([`Assembly::feature_edges`]); `None` for a
+    /// tile that does not exist.
+    pub fn feature_edges(&self, tile: usize) -> Option<Vec<[u32; 2]>> {
+        Some(self.tiles.get(tile)?.feature_edges(self.outline_crease))
     }
 
     /// Triangles of all mapped tiles.
@@ -123,7 +132,7 @@ impl ShellAssembly {
             .iter()
             .map(Tile::bounds)
             .fold(0.0_f64, |m, (lo, hi)| m.max(hi.abs().max(lo.abs()).length()));
-        plan_tiles(&self.tiles, &placed, self.shape_classes(), size)
+        plan_tiles(&self.tiles, &placed, self.shape_classes(), size, self.outline_crease)
     }
 
     /// The distance within which [`ShellAssembly::shape_classes`] matches vertices:
@@ -545,6 +554,7 @@ pub fn map_assembly(assembly: &Assembly, shell: &Shell, control: Control) -> Res
         instances,
         names,
         tiles,
+        outline_crease: assembly.outline_crease(),
         shapes: OnceLock::new(),
     })
 }

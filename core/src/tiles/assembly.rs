@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::input::Domain;
 use crate::tiles::congruence::{self, ShapeClasses};
-use crate::tiles::Tile;
+use crate::tiles::{Tile, CREASE_DEGREES};
 
 /// Most placed tiles an assembly may have (`nx * ny * tiles`): the memory budget of a grid.
 pub const MAX_INSTANCES: u64 = 1_000_000;
@@ -67,6 +67,19 @@ pub struct Instance {
 }
 
 impl Assembly {
+    /// The crease angle of the tiles' outlines ([`Tile::feature_edges`]): none for a loft
+    /// (it has layers), whose twisted faces are smooth surfaces, [`CREASE_DEGREES`] for
+    /// polyhedral tiles, whose faces towards one neighbour can fold.
+    pub fn outline_crease(&self) -> Option<f64> {
+        self.layers.is_empty().then_some(CREASE_DEGREES)
+    }
+
+    /// The feature edges of tile `tile` (the outline a host draws and shades sharp), by
+    /// [`Assembly::outline_crease`]; `None` for a tile that does not exist.
+    pub fn feature_edges(&self, tile: usize) -> Option<Vec<[u32; 2]>> {
+        Some(self.tiles.get(tile)?.feature_edges(self.outline_crease()))
+    }
+
     /// Every placed tile, cell by cell (x fastest), tile by tile within a cell.
     pub fn instances(&self) -> Vec<Instance> {
         let mut out = Vec::with_capacity(self.grid[0] * self.grid[1] * self.tiles.len());

@@ -4,6 +4,11 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+/// The angle (degrees) between two triangles of one face of a polyhedral tile beyond which
+/// their edge is a crease, drawn and shaded sharp ([`Tile::feature_edges`]); Blender's default
+/// auto-smooth angle.
+pub const CREASE_DEGREES: f64 = 30.0;
+
 /// What lies on the other side of a tile face.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 pub enum Neighbor {
@@ -111,6 +116,59 @@ impl Tile {
             triangles: self.triangles.clone(),
             neighbors: self.neighbors.clone(),
         }
+    }
+
+    /// The tile's feature edges: where two of its faces meet, the lines a host draws as the
+    /// tile's outline and shades sharp. Sorted vertex pairs `[a, b]` (`a < b`), in increasing
+    /// order. A mesh edge is a feature edge when
+    /// - its two triangles lie on different faces: their neighbour tags differ (another tile,
+    ///   another lattice image of it, or a cap), when the tile has a tag per triangle;
+    /// - with `crease_degrees`, its two triangles meet at more than that angle (between their
+    ///   normals): a polyhedral tile's face towards one neighbour can fold.
+    ///   Degenerate triangles have no normal and never crease;
+    /// - it does not have exactly two triangles (an open border, a non-manifold edge).
+    ///
+    /// A loft's twisted faces are smooth surfaces whose triangles meet at up to 78 degrees at
+    /// slivers beside a topology event, so lofts take tags only ([`crate::tiles::scene::Prototype::edges`]).
+    pub fn feature_edges(&self, crease_degrees: Option<f64>) -> Vec<[u32; 2]> {
+        let tagged = self.neighbors.len() == self.triangles.len();
+        let mut corners: Vec<(u32, u32, usize)> = Vec::with_capacity(3 * self.triangles.len());
+        for (k, t) in self.triangles.iter().enumerate() {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                corners.push((a.min(b), a.max(b), k));
+            }
+        }
+        corners.sort_unstable();
+        let normal = |k: usize| -> Option<DVec3> {
+            let [a, b, c] = self.triangles[k].map(|i| self.vertices.get(i as usize).copied());
+            let n = (b? - a?).cross(c? - a?);
+            (n.length() > 0.0).then(|| n.normalize())
+        };
+        let cos = crease_degrees.map(|d| d.to_radians().cos());
+        let mut edges = Vec::new();
+        let mut i = 0;
+        while i < corners.len() {
+            let (lo, hi, first) = corners[i];
+            let mut j = i + 1;
+            while j < corners.len() && (corners[j].0, corners[j].1) == (lo, hi) {
+                j += 1;
+            }
+            let sharp = if j - i != 2 {
+                true
+            } else {
+                let second = corners[i + 1].2;
+                (tagged && self.neighbors[first] != self.neighbors[second])
+                    || cos.is_some_and(|cos| match (normal(first), normal(second)) {
+                        (Some(n), Some(m)) => n.dot(m) < cos,
+                        _ => false,
+                    })
+            };
+            if sharp {
+                edges.push([lo, hi]);
+            }
+            i = j;
+        }
+        edges
     }
 
     /// Closedness, manifoldness, orientation and volume of this mesh.
@@ -234,4 +292,72 @@ fn components(vertex_count: usize, triangles: &[[u32; 3]]) -> usize {
         parent[rc] = ra;
     }
     (0..vertex_count).filter(|&v| used[v] && find(&mut parent, v) == v).count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unit cube, two triangles per face, each face tagged with its own neighbour.
+    fn cube() -> Tile {
+        let vertices = (0..8)
+            .map(|i| DVec3::new(f64::from(i & 1), f64::from((i >> 1) & 1), f64::from(i >> 2)))
+            .collect();
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let triangles = quads.iter().flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]]).collect();
+        let neighbors = (0..12).map(|k| Neighbor::Tile { id: k / 2, offset: [0, 0, 0] }).collect();
+        Tile { vertices, triangles, neighbors }
+    }
+
+    #[test]
+    fn a_cube_has_its_twelve_edges_and_no_diagonals() {
+        let cube = cube();
+        assert!(cube.check().manifold && cube.check().outward);
+        let edges = cube.feature_edges(None);
+        assert_eq!(edges.len(), 12);
+        for &[a, b] in &edges {
+            assert!(a < b);
+            let d = cube.vertices[b as usize] - cube.vertices[a as usize];
+            // An axis-parallel unit edge: a face diagonal has two unit components.
+            assert_eq!(d.abs().element_sum(), 1.0, "edge {a}-{b} is {d}");
+        }
+        assert!(edges.windows(2).all(|w| w[0] < w[1]), "sorted and unique: {edges:?}");
+        // One tag everywhere: no faces to tell apart, but every edge is a 90 degree crease.
+        let untagged = Tile { neighbors: vec![Neighbor::Bottom; 12], ..cube.clone() };
+        assert!(untagged.feature_edges(None).is_empty());
+        assert_eq!(untagged.feature_edges(Some(CREASE_DEGREES)), edges);
+        assert!(untagged.feature_edges(Some(91.0)).is_empty());
+        // No tags at all: creases only.
+        let bare = Tile { neighbors: Vec::new(), ..cube.clone() };
+        assert_eq!(bare.feature_edges(Some(CREASE_DEGREES)), edges);
+        // An open mesh: its border edges are features, the shared diagonal is not.
+        let open =
+            Tile { triangles: cube.triangles[..2].to_vec(), neighbors: cube.neighbors[..2].to_vec(), ..cube };
+        assert_eq!(open.feature_edges(None), vec![[0, 1], [0, 2], [1, 3], [2, 3]]);
+    }
+
+    #[test]
+    fn a_fold_inside_one_face_is_a_crease_beyond_the_angle_only() {
+        // Two triangles of one face folded by 40 degrees along the x axis, and a third lying
+        // flat beside the second.
+        let (s, c) = 40.0_f64.to_radians().sin_cos();
+        let vertices = vec![
+            DVec3::ZERO,
+            DVec3::X,
+            DVec3::new(0.5, -c, s),
+            DVec3::new(0.5, 1.0, 0.0),
+            DVec3::new(1.5, 1.0, 0.0),
+        ];
+        let triangles = vec![[0, 2, 1], [0, 1, 3], [1, 4, 3]];
+        let tile = Tile { vertices, triangles, neighbors: vec![Neighbor::Top; 3] };
+        let border = vec![[0, 2], [0, 3], [1, 2], [1, 4], [3, 4]];
+        assert_eq!(tile.feature_edges(Some(60.0)), border);
+        let mut folded = border.clone();
+        folded.insert(0, [0, 1]);
+        assert_eq!(tile.feature_edges(Some(CREASE_DEGREES)), folded);
+        // A degenerate triangle has no normal: it never creases.
+        let mut flat = tile.clone();
+        flat.vertices[2] = DVec3::new(0.5, 0.0, 0.0);
+        assert_eq!(flat.feature_edges(Some(CREASE_DEGREES)), border);
+    }
 }

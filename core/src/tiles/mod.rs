@@ -19,4 +19,4 @@ pub use assembly::{
 };
 pub use congruence::shape_classes as congruence_classes;
 pub use congruence::{RigidMap, ShapeClass, ShapeClasses};
-pub use mesh::{signed_volume, MeshCheck, Neighbor, Tile};
+pub use mesh::{signed_volume, MeshCheck, Neighbor, Tile, CREASE_DEGREES};

@@ -27,6 +27,11 @@ pub struct Prototype {
     pub mesh: Tile,
     /// Display colour (linear RGB in `[0, 1]`), one per shape: [`palette`] of the class.
     pub color: [f32; 3],
+    /// The feature edges of `mesh` (and of [`Prototype::mirrored`], which keeps the vertex
+    /// indices): [`Tile::feature_edges`] where faces meet by their neighbour tags, plus
+    /// creases by [`Assembly::outline_crease`] (none for a loft, whose twisted faces are
+    /// smooth). What every host draws as the tile's outline and shades sharp.
+    pub edges: Vec<[u32; 2]>,
 }
 
 impl Prototype {
@@ -129,7 +134,7 @@ impl Scene {
                 translation: i.translation,
             })
             .collect();
-        plan_tiles(&assembly.tiles, &placed, shapes, assembly.domain.size.length())
+        plan_tiles(&assembly.tiles, &placed, shapes, assembly.domain.size.length(), assembly.outline_crease())
     }
 }
 
@@ -144,12 +149,14 @@ pub(crate) struct Placed {
 }
 
 /// The scene of `tiles` grouped by `shapes`, placed as `placed`; positions snapped to zero
-/// within rounding of `size`.
+/// within rounding of `size`; the prototypes' outlines with creases beyond `crease` degrees
+/// ([`Assembly::outline_crease`]).
 pub(crate) fn plan_tiles(
     tiles: &[Tile],
     placed: &[Placed],
     shapes: &ShapeClasses,
     size: f64,
+    crease: Option<f64>,
 ) -> Result<Scene> {
     let mut prototypes = Vec::with_capacity(shapes.classes.len());
     // For each tile: (class, map from the prototype onto it).
@@ -165,6 +172,7 @@ pub(crate) fn plan_tiles(
             centre,
             mesh: tile.translated(-centre),
             color: palette(k),
+            edges: tile.feature_edges(crease),
         });
         for &(member, map) in &class.members {
             if let Some(slot) = tile_map.get_mut(member) {
@@ -283,6 +291,7 @@ pub fn palette(k: usize) -> [f32; 3] {
 mod tests {
     use super::*;
     use crate::export::fixtures::preset_assembly;
+    use crate::tiles::CREASE_DEGREES;
 
     /// No palette colour is near the hosts' analysis colours: red (a moving tile) by hue,
     /// grey (a fixed tile) by saturation; neighbouring indices stay distinct.
@@ -304,6 +313,40 @@ mod tests {
             assert!(from_red >= 50.0 - 1e-3, "{k}: hue {h} is {from_red} degrees from red");
             assert_ne!(palette(k), palette(k + 1));
         }
+    }
+
+    /// A prototype's outline: where faces meet by tag, plus creases for polyhedral tiles only
+    /// (a loft's slivers would crease); its mirror image, whose feature edges are found on its
+    /// own mesh, has the same ones (a reflection keeps angles and the vertex indices).
+    #[test]
+    fn prototype_outlines_follow_the_faces_and_hold_for_mirror_images() {
+        let mut creased = 0;
+        for name in
+            ["hex-quad-hex", "pent-quad-pent", "scutoid", "hermite", "p4g", "graded", "pa2d", "abeille-flat"]
+        {
+            let assembly = preset_assembly(name, 1);
+            let loft = !assembly.layers.is_empty();
+            for (k, proto) in Scene::plan(&assembly).expect("plan").prototypes.iter().enumerate() {
+                let by_tags = proto.mesh.feature_edges(None);
+                let with_creases = proto.mesh.feature_edges(Some(CREASE_DEGREES));
+                assert!(!proto.edges.is_empty(), "{name} shape {k}: no outline");
+                assert_eq!(
+                    proto.edges,
+                    if loft { by_tags.clone() } else { with_creases.clone() },
+                    "{name} shape {k}"
+                );
+                assert!(by_tags.iter().all(|e| with_creases.contains(e)));
+                if loft {
+                    creased += with_creases.len() - by_tags.len();
+                }
+                let crease = assembly.outline_crease();
+                assert_eq!(crease.is_none(), loft);
+                assert_eq!(proto.mirrored().feature_edges(crease), proto.edges, "{name} shape {k} mirrored");
+            }
+        }
+        // Why lofts take no creases: their smooth faces bend by more than the angle between
+        // triangles (hermite's, 752 times in one tile).
+        assert!(creased > 0, "no loft face bends beyond the angle: the rule is untested");
     }
 
     /// Largest distance from a placed point to the nearest vertex of `tile`.

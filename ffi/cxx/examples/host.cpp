@@ -15,7 +15,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace {
@@ -46,6 +49,7 @@ void check_assembly(const tessera::Assembly &assembly, const std::string &label)
     double sum = 0.0;
     bool all_valid = true;
     bool arrays_ok = true;
+    bool outlines_ok = true;
     for (std::size_t i = 0; i < assembly.tile_count(); ++i) {
         const tessera::MeshCheck check = assembly.tile_check(i);
         all_valid = all_valid && check.closed && check.manifold && check.outward && check.components == 1;
@@ -56,12 +60,33 @@ void check_assembly(const tessera::Assembly &assembly, const std::string &label)
         arrays_ok = arrays_ok && vertices.size() % 3 == 0 && triangles.size() % 3 == 0 &&
                     neighbors.size() == triangles.size() / 3 * 4;
         for (std::uint32_t v : triangles) arrays_ok = arrays_ok && 3 * std::size_t(v) < vertices.size();
+        // The outline: mesh edges only, and every edge between two faces (triangles with
+        // different neighbours) among them.
+        std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::size_t>> by_edge;
+        for (std::size_t t = 0; t + 2 < triangles.size(); t += 3)
+            for (int k = 0; k < 3; ++k) {
+                const std::uint32_t a = triangles[t + k], b = triangles[t + (k + 1) % 3];
+                by_edge[{std::min(a, b), std::max(a, b)}].push_back(t / 3);
+            }
+        const rust::Vec<std::uint32_t> outline = assembly.tile_feature_edges(i);
+        std::set<std::pair<std::uint32_t, std::uint32_t>> drawn;
+        for (std::size_t e = 0; e + 1 < outline.size(); e += 2) drawn.insert({outline[e], outline[e + 1]});
+        bool tags_drawn = outline.size() % 2 == 0 && drawn.size() == outline.size() / 2 && !drawn.empty();
+        for (const auto &edge : drawn) tags_drawn = tags_drawn && by_edge.count(edge) == 1;
+        for (const auto &[edge, owners] : by_edge) {
+            if (owners.size() != 2) continue;
+            const bool differ = !std::equal(&neighbors[4 * owners[0]], &neighbors[4 * owners[0]] + 4,
+                                            &neighbors[4 * owners[1]]);
+            tags_drawn = tags_drawn && (!differ || drawn.count(edge) == 1);
+        }
+        outlines_ok = outlines_ok && tags_drawn;
     }
     const double domain = size[0] * size[1] * size[2];
     const double error = std::abs(sum - domain) / domain;
     expect(assembly.tile_count() > 0, label + ": " + std::to_string(assembly.tile_count()) + " tiles");
     expect(all_valid, label + ": every tile closed, manifold, outward, one component");
     expect(arrays_ok, label + ": vertex, triangle and neighbour arrays consistent");
+    expect(outlines_ok, label + ": feature edges are mesh edges, every edge between two faces among them");
     if (assembly.tiling()) {
         char line[160];
         std::snprintf(line, sizeof line, "%s: tile volumes sum to W*H*T (relative error %.2e)", label.c_str(), error);

@@ -261,6 +261,11 @@ pub mod ffi {
         /// Per triangle `id, dx, dy, dz`: the tile behind the face and the lattice
         /// translation it is seen through; `id` is -1 on the bottom cap, -2 on the top.
         fn tile_neighbors(self: &Assembly, tile: usize) -> Result<Vec<i64>>;
+        /// Feature edges of tile `tile`: flat vertex index pairs (smaller first, sorted), the
+        /// outline to draw and the edges to shade sharp. Where two faces meet by neighbour,
+        /// plus creases beyond 30 degrees for tiles that are not a loft's (whose twisted faces
+        /// are smooth).
+        fn tile_feature_edges(self: &Assembly, tile: usize) -> Result<Vec<u32>>;
         /// Volume of tile `tile`.
         fn tile_volume(self: &Assembly, tile: usize) -> Result<f64>;
         /// The mesh invariants of tile `tile`.
@@ -299,6 +304,8 @@ pub mod ffi {
         /// Triangles of mapped tile `tile`: flat vertex index triples, counter-clockwise
         /// from outside.
         fn tile_triangles(self: &Shell, tile: usize) -> Result<Vec<u32>>;
+        /// Feature edges of mapped tile `tile`, as `Assembly::tile_feature_edges`.
+        fn tile_feature_edges(self: &Shell, tile: usize) -> Result<Vec<u32>>;
         /// Total volume of the mapped tiles.
         fn volume(self: &Shell) -> f64;
         /// Triangles of all mapped tiles.
@@ -346,6 +353,13 @@ impl Shell {
 
     fn tile_triangles(&self, tile: usize) -> Result<Vec<u32>, Error> {
         guarded(|| Ok(self.mesh(tile)?.triangles.iter().flatten().copied().collect()))
+    }
+
+    fn tile_feature_edges(&self, tile: usize) -> Result<Vec<u32>, Error> {
+        guarded(|| {
+            self.mesh(tile)?;
+            Ok(self.core.feature_edges(tile).unwrap_or_default().into_iter().flatten().collect())
+        })
     }
 
     fn volume(&self) -> f64 {
@@ -637,6 +651,13 @@ impl Assembly {
                     Neighbor::Top => [-2, 0, 0, 0],
                 })
                 .collect())
+        })
+    }
+
+    fn tile_feature_edges(&self, tile: usize) -> Result<Vec<u32>, Error> {
+        guarded(|| {
+            self.tile(tile)?;
+            Ok(self.design.assembly.feature_edges(tile).unwrap_or_default().into_iter().flatten().collect())
         })
     }
 

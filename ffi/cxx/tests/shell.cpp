@@ -2,7 +2,7 @@
 // CLI's mapped tiles. `OUT_DIR/cli-dome.obj` (written by scripts/sections/60-cxx.sh with
 // `tessera generate pa2d --grid 9x2 --shell sphere:radius=3.8,angle=80,tolerance=0.02`) must
 // equal the C++ export byte for byte; the meshes are closed with positive volumes adding up
-// to the reported volume; a bad spec throws the kernel's named error.
+// to the reported volume, their feature edges are edges of the meshes; a bad spec throws the kernel's named error.
 //
 //   shell OUT_DIR
 #include "rust/cxx.h"
@@ -43,7 +43,7 @@ int main(int argc, char **argv) {
 
         // Every mapped tile closed (each directed edge once, its reverse once), outward.
         double total = 0.0;
-        bool closed = true, outward = true;
+        bool closed = true, outward = true, outlined = true;
         for (std::size_t t = 0; t < shell->tile_count(); ++t) {
             auto v = shell->tile_vertices(t);
             auto f = shell->tile_triangles(t);
@@ -63,11 +63,25 @@ int main(int argc, char **argv) {
                 auto back = edges.find({edge.second, edge.first});
                 closed = closed && count == 1 && back != edges.end() && back->second == 1;
             }
+            // The outline: sorted pairs (smaller first) that are edges of the mesh, fewer
+            // than its edges (the faces' inner triangle edges are not drawn), at least a
+            // closed polyhedron's 6.
+            auto outline = shell->tile_feature_edges(t);
+            bool on_mesh = outline.size() % 2 == 0 && outline.size() / 2 >= 6 && outline.size() / 2 < edges.size() / 2;
+            for (std::size_t i = 0; i + 1 < outline.size(); i += 2) {
+                on_mesh = on_mesh && outline[i] < outline[i + 1] && edges.count({outline[i], outline[i + 1]}) +
+                                                                         edges.count({outline[i + 1], outline[i]}) ==
+                                                                     2;
+                on_mesh = on_mesh && (i == 0 || std::make_pair(outline[i - 2], outline[i - 1]) <
+                                                    std::make_pair(outline[i], outline[i + 1]));
+            }
+            outlined = outlined && on_mesh;
             outward = outward && volume > 0.0;
             total += volume;
         }
         expect(closed, "every mapped tile is closed");
         expect(outward, "every mapped tile is outward");
+        expect(outlined, "every mapped tile's feature edges are sorted edges of its mesh, fewer than its edges");
         expect(std::fabs(total - shell->volume()) <= 1e-9 * total, "the volumes add up to Shell::volume");
         expect(std::string(shell->report_json()).find("\"valid\": true") != std::string::npos,
                "the shell's report is valid");

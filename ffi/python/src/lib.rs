@@ -261,6 +261,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("BOTTOM", assembly::BOTTOM)?;
     m.add("TOP", assembly::TOP)?;
+    m.add("CREASE_DEGREES", tessera_core::tiles::CREASE_DEGREES)?;
     m.add_function(wrap_pyfunction!(preset::presets, m)?)?;
     m.add_function(wrap_pyfunction!(preset::find, m)?)?;
     m.add_function(wrap_pyfunction!(generate, m)?)?;
@@ -296,6 +297,7 @@ fn tessera_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "__version__",
         "BOTTOM",
         "TOP",
+        "CREASE_DEGREES",
         "presets",
         "preset",
         "generate",

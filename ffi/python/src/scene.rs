@@ -18,6 +18,7 @@ pub struct Prototype {
     triangles: Py<PyArray2<u32>>,
     mirrored_vertices: Py<PyArray2<f64>>,
     mirrored_triangles: Py<PyArray2<u32>>,
+    edges: Py<PyArray2<u32>>,
 }
 
 /// A mesh as read-only numpy arrays: vertices (n, 3) and triangles (m, 3).
@@ -34,6 +35,7 @@ impl Prototype {
         let (vertices, triangles) = arrays(py, &proto.mesh)?;
         let (mirrored_vertices, mirrored_triangles) = arrays(py, &proto.mirrored())?;
         let [r, g, b] = proto.color;
+        let edges = frozen_array(py, proto.edges.len(), 2, proto.edges.iter().flatten().copied().collect())?;
         Ok(Prototype {
             tile: proto.tile,
             centre: proto.centre.into(),
@@ -42,6 +44,7 @@ impl Prototype {
             triangles,
             mirrored_vertices,
             mirrored_triangles,
+            edges,
         })
     }
 }
@@ -89,6 +92,15 @@ impl Prototype {
     #[getter]
     fn mirrored_triangles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<u32>> {
         self.mirrored_triangles.bind(py).clone()
+    }
+
+    /// (k, 2) uint32 vertex index pairs (smaller first, sorted) of the feature edges, the
+    /// same for the mirror image: where two faces of the tile meet by their neighbour tags,
+    /// plus creases beyond `CREASE_DEGREES` for tiles that are not a loft's (whose twisted
+    /// faces are smooth). What hosts draw as the outline and shade sharp (read-only).
+    #[getter]
+    fn edges<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<u32>> {
+        self.edges.bind(py).clone()
     }
 
     fn __repr__(&self) -> String {

@@ -27,6 +27,9 @@ __version__: Final[str]
 BOTTOM: Final[int]  # == -1
 #: `Tile.neighbors[:, 0]` of a face on the top cap (z = T).
 TOP: Final[int]  # == -2
+#: The angle (degrees) beyond which two triangles of one face of a polyhedral tile crease
+#: (`Prototype.edges`).
+CREASE_DEGREES: Final[float]  # == 30.0
 
 Progress = Callable[[float], object]
 """Called with the fraction done, 0..1 (non-decreasing); the return value is ignored."""
@@ -478,6 +481,11 @@ class Prototype:
     @property
     def mirrored_triangles(self) -> npt.NDArray[np.uint32]:
         """The mirror image's triangles (reversed, still facing outward)."""
+    @property
+    def edges(self) -> npt.NDArray[np.uint32]:
+        """(k, 2) vertex index pairs of the feature edges (the same for the mirror image):
+        where faces meet by neighbour tag, plus creases beyond `CREASE_DEGREES` unless the
+        tiles are a loft's. The outline to draw and the edges to shade sharp."""
 
 class Placement:
     """One placed tile of `Assembly.scene()`."""
