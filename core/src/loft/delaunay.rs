@@ -151,11 +151,17 @@ pub fn incircle(p: [DVec2; 4]) -> f64 {
     robust::incircle(c(p[0]), c(p[1]), c(p[2]), c(p[3]))
 }
 
+/// Exact orientation: positive when `a, b, c` turn counter-clockwise, zero when collinear
+/// (Shewchuk's adaptive predicate).
+pub fn orient(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+    let k = |v: DVec2| robust::Coord { x: v.x, y: v.y };
+    robust::orient2d(k(a), k(b), k(c))
+}
+
 /// Whether either triangle of the quadrilateral `[a, b, c, d]` (`a, b, c` and `b, a, d`)
 /// is not strictly counter-clockwise (exact orientation test).
 pub fn folded(p: [DVec2; 4]) -> bool {
-    let c = |v: DVec2| robust::Coord { x: v.x, y: v.y };
-    robust::orient2d(c(p[0]), c(p[1]), c(p[2])) <= 0.0 || robust::orient2d(c(p[1]), c(p[0]), c(p[3])) <= 0.0
+    orient(p[0], p[1], p[2]) <= 0.0 || orient(p[1], p[0], p[3]) <= 0.0
 }
 
 /// [`Layer::voronoi_edge_length`] on positions `[a, b, c, d]`.
@@ -427,8 +433,9 @@ impl PeriodicTriangulation {
             return false;
         }
         let (pa, pb, pc, pd) = (layer.pos(a), layer.pos(b), layer.pos(c), layer.pos(d));
-        // New triangles (c, a, d) and (d, b, c) must both be counter-clockwise.
-        if (pa - pc).perp_dot(pd - pc) <= 0.0 || (pb - pd).perp_dot(pc - pd) <= 0.0 {
+        // New triangles (c, a, d) and (d, b, c) must both be counter-clockwise (exactly: a
+        // rounded sign could let a flip fold the triangulation).
+        if orient(pc, pa, pd) <= 0.0 || orient(pd, pb, pc) <= 0.0 {
             return false;
         }
         // The new diagonal already an edge: the triangulation is folded in `layer` (a
@@ -526,10 +533,9 @@ impl PeriodicTriangulation {
 
     /// Whether every triangle is counter-clockwise in `layer` (exact orientation test).
     pub fn is_counter_clockwise(&self, layer: &Layer) -> bool {
-        let c = |v: DVec2| robust::Coord { x: v.x, y: v.y };
         self.triangles.iter().all(|t| {
-            let [a, b, d] = t.map(|v| c(layer.pos(v)));
-            robust::orient2d(a, b, d) > 0.0
+            let [a, b, d] = t.map(|v| layer.pos(v));
+            orient(a, b, d) > 0.0
         })
     }
 
