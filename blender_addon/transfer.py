@@ -13,6 +13,7 @@ import bpy
 import numpy as np
 import numpy.typing as npt
 
+
 def fill_mesh(
     mesh: bpy.types.Mesh,
     vertices: npt.NDArray[np.float64],
@@ -38,7 +39,13 @@ def fill_mesh(
     mesh.update(calc_edges=True)
     mesh.shade_smooth()
     sharp = sharp_edges(mesh, edges)
-    attribute = mesh.attributes.get("sharp_edge") or mesh.attributes.new("sharp_edge", "BOOLEAN", "EDGE")
+    # shade_smooth drops Blender's own "sharp_edge"; one of another kind (a user's) goes too.
+    attribute = mesh.attributes.get("sharp_edge")
+    if attribute is not None and (attribute.data_type != "BOOLEAN" or attribute.domain != "EDGE"):
+        mesh.attributes.remove(attribute)
+        attribute = None
+    if attribute is None:
+        attribute = mesh.attributes.new("sharp_edge", "BOOLEAN", "EDGE")
     attribute.data.foreach_set("value", sharp)
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import os
 import time
+from dataclasses import dataclass
 
 import FreeCAD as App
 import numpy as np
@@ -128,8 +129,16 @@ class TesseraFeature:
         _prop(obj, "App::PropertyIntegerList", "TileOfSolid", GROUP_RESULT,
               "Tile of the domain of each solid, in solid order", READ_ONLY | OUTPUT)
         _prop(obj, "App::PropertyVectorList", "FeatureEdges", GROUP_RESULT,
-              "Segments (pairs of points, in the object's own frame) where two faces of a tile meet: the "
-              "outlines the 3D view draws, without the triangles inside twisted faces", READ_ONLY | HIDDEN | OUTPUT)
+              "Segments (pairs of points) where two faces of a tile meet, of each unique shape in its own "
+              "frame, one after the other: the outlines the 3D view draws (outline_segments), without the "
+              "triangles inside twisted faces", READ_ONLY | HIDDEN | OUTPUT)
+        _prop(obj, "App::PropertyIntegerList", "FeatureEdgeSizes", GROUP_RESULT,
+              "Points of each unique shape's outline in FeatureEdges", READ_ONLY | HIDDEN | OUTPUT)
+        _prop(obj, "App::PropertyIntegerList", "OutlineOfSolid", GROUP_RESULT,
+              "The outline (index into FeatureEdgeSizes) of each solid, in solid order", READ_ONLY | HIDDEN | OUTPUT)
+        _prop(obj, "App::PropertyFloatList", "OutlineMatrices", GROUP_RESULT,
+              "Per solid, the rigid motion (3 x 4, row-major) placing its outline in the object's own frame",
+              READ_ONLY | HIDDEN | OUTPUT)
         if _prop(obj, "App::PropertyEnumeration", "ColourBy", GROUP_ASSEMBLY,
                  "What the solids' colours show: the tile of the domain, its unique shape, or the placed tile"):
             obj.ColourBy = list(COLOUR_BY)
@@ -173,7 +182,13 @@ class TesseraFeature:
         shape.Placement = obj.Placement  # keep where the user put the object
         obj.ShapeOfSolid = shapes
         obj.TileOfSolid = tiles
-        obj.FeatureEdges = [App.Vector(*p) for p in edges.reshape(-1, 3).tolist()]
+        # The outlines once per unique shape and a motion per solid: a 16 x 16 grid of a loft
+        # has a million outline points, which took longer to store than the solids to build.
+        # OutlineMatrices goes last: the view redraws on it.
+        obj.FeatureEdges = [App.Vector(*p) for p in edges.points.tolist()]
+        obj.FeatureEdgeSizes = edges.sizes
+        obj.OutlineOfSolid = edges.of_solid
+        obj.OutlineMatrices = edges.matrices.ravel().tolist()
         obj.Shape = shape
         interlock.forget(obj)
         equilibrium.forget(obj)
@@ -525,8 +540,9 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
     kernel's placement plan (`Assembly.scene()`): one solid per unique shape (and one for
     its mirror image, the prototype reflected in its local plane z = 0), each placed tile a
     located copy by its proper rigid motion. Returns the compound; per solid, the index of
-    its unique shape and of its tile in the domain (for the colours); and the (k, 2, 3)
-    feature edges of all solids (the kernel's `Prototype.edges`, placed like them).
+    its unique shape and of its tile in the domain (for the colours); and the
+    outlines of all solids (`Outlines`: the kernel's `Prototype.edges` of each unique shape,
+    and how each solid places them).
 
     `cache` (a dict kept by the caller) holds the last prototype solids under a digest of
     the kernel's prototype meshes: a recompute whose shapes did not change (the grid, say)
@@ -535,8 +551,7 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
     flat = isinstance(assembly, tessera.Assembly)
     scene = assembly.scene(clearance=clearance) if flat else assembly.scene()
     prototypes = scene.prototypes
-    tags = [t.neighbors for t in assembly.tiles] if flat else [None] * len(assembly)
-    key = _digest(prototypes, tags, clearance)
+    key = _digest(prototypes, flat, clearance)
     if cache is not None and cache.get("key") == key:
         solids = cache["solids"]
     else:
@@ -545,38 +560,109 @@ def build_shape(assembly: tessera.Assembly | tessera.Shell, clearance: float, ca
             cache.clear()
             cache.update(key=key, solids=solids)
     placed = []
-    edges = []
+    outlines: dict[tuple[int, bool], int] = {}
+    of_solid = []
+    matrices = []
     for p in scene.placements:
         solid = solids.get((p.shape, p.mirror))
         if solid is None:
             proto = prototypes[p.shape]
-            # Faces merge by neighbour tag; a shrunk tile keeps the triangle order of its tile.
-            tag = tags[proto.tile]
+            # Faces merge by neighbour tag: the prototype's own (a shrunk tile can lose
+            # triangles, so its tile's tags would not match them).
+            tag = proto.neighbors if flat else None
             if p.mirror:
                 vertices, triangles = proto.mirrored_vertices, proto.mirrored_triangles
             else:
                 vertices, triangles = proto.vertices, proto.triangles
             solid = solid_mod.tile_solid(vertices, triangles, tag, proto.tile)
             outline = np.asarray(vertices, dtype=float)[np.asarray(proto.edges, dtype=np.int64)]
-            solids[(p.shape, p.mirror)] = solid = (solid, outline)
+            solids[(p.shape, p.mirror)] = solid = (solid, outline.reshape(-1, 3))
         matrix = np.asarray(p.matrix, dtype=float)
         placed.append(solid[0].transformed(App.Matrix(*matrix.ravel().tolist())))
-        edges.append(solid[1] @ matrix[:3, :3].T + matrix[:3, 3])
-    edges = np.concatenate(edges) if edges else np.zeros((0, 2, 3))
+        of_solid.append(outlines.setdefault((p.shape, p.mirror), len(outlines)))
+        matrices.append(matrix[:3])
+    keys = sorted(outlines, key=outlines.get)
+    local = [solids[key][1] for key in keys]
+    edges = Outlines(
+        points=np.concatenate(local) if local else np.zeros((0, 3)),
+        sizes=[len(points) for points in local],
+        of_solid=of_solid,
+        matrices=np.array(matrices, dtype=float).reshape(-1, 3, 4),
+    )
     return Part.Compound(placed), [p.shape for p in scene.placements], [p.tile for p in scene.placements], edges
 
 
-def _digest(prototypes, tags, clearance: float) -> bytes:
-    """A digest of what the cached solids are built from: the prototype meshes, their tiles'
-    neighbour tags (which merge triangles into faces) and the clearance."""
+@dataclass
+class Outlines:
+    """The outlines of a build: each unique shape's segments in its own frame (`points`,
+    pairs, one shape after the other, `sizes` points each) and per solid the index of its
+    outline and the rigid motion (3 x 4) that places it."""
+
+    points: np.ndarray
+    sizes: list[int]
+    of_solid: list[int]
+    matrices: np.ndarray
+
+    def key(self) -> bytes:
+        """A digest of the outlines (what the 3D view last drew)."""
+        h = hashlib.blake2b(digest_size=20)
+        for part in (self.points, np.asarray(self.sizes, dtype=np.int64), np.asarray(self.of_solid, dtype=np.int64),
+                     self.matrices):
+            h.update(np.ascontiguousarray(part, dtype=float).tobytes())
+            h.update(b"|")
+        return h.digest()
+
+    def segments(self) -> np.ndarray:
+        """(k, 2, 3) every solid's outline segments, placed, in solid order."""
+        starts = np.concatenate([[0], np.cumsum(self.sizes, dtype=np.int64)])
+        out = [
+            self.points[starts[k]:starts[k + 1]] @ m[:, :3].T + m[:, 3]
+            for k, m in zip(self.of_solid, self.matrices)
+        ]
+        return np.concatenate(out).reshape(-1, 2, 3) if out else np.zeros((0, 2, 3))
+
+
+def outlines(obj) -> Outlines | None:
+    """The outlines of `obj` from its FeatureEdges properties (in its own frame: the
+    object's Placement is not applied, the 3D view applies it); None while they disagree
+    (a recompute writes them in turn). A document saved before outlines were stored per
+    shape has placed segments in FeatureEdges alone: one outline, placed once."""
+    points = np.array([(v.x, v.y, v.z) for v in getattr(obj, "FeatureEdges", []) or []], dtype=float).reshape(-1, 3)
+    sizes = list(getattr(obj, "FeatureEdgeSizes", []) or [])
+    of_solid = list(getattr(obj, "OutlineOfSolid", []) or [])
+    matrices = np.asarray(getattr(obj, "OutlineMatrices", []) or [], dtype=float)
+    if not sizes and not of_solid:
+        points = points[: len(points) - len(points) % 2]
+        return Outlines(points, [len(points)], [0], np.eye(4)[None, :3])
+    if (
+        sum(sizes) != len(points)
+        or any(n % 2 for n in sizes)
+        or len(matrices) != 12 * len(of_solid)
+        or any(not 0 <= k < len(sizes) for k in of_solid)
+    ):
+        return None
+    return Outlines(points, sizes, of_solid, matrices.reshape(-1, 3, 4))
+
+
+def outline_segments(obj) -> np.ndarray:
+    """(k, 2, 3) the placed outline segments of `obj` (`outlines`), none while they disagree."""
+    found = outlines(obj)
+    return found.segments() if found is not None else np.zeros((0, 2, 3))
+
+
+def _digest(prototypes, tagged: bool, clearance: float) -> bytes:
+    """A digest of what the cached solids and outlines are built from: the prototype meshes,
+    their neighbour tags if `tagged` (which merge triangles into faces), their feature edges
+    and the clearance."""
     h = hashlib.blake2b(digest_size=20)
-    h.update(np.array([clearance], dtype=float).tobytes())
+    h.update(np.array([clearance, float(tagged)], dtype=float).tobytes())
     for proto in prototypes:
         h.update(np.array([proto.tile], dtype=np.int64).tobytes())
         h.update(proto.vertices.tobytes())
         h.update(proto.triangles.tobytes())
-        if tags[proto.tile] is not None:
-            h.update(tags[proto.tile].tobytes())
+        h.update(proto.edges.tobytes())
+        if tagged:
+            h.update(proto.neighbors.tobytes())
     return h.digest()
 
 

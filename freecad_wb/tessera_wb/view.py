@@ -4,8 +4,8 @@ object shown under it in the tree.
 
 Outlines: the twisted side faces of a loft are triangles in the solid (a BRep face each), so
 FreeCAD's "Flat Lines" mode draws every triangle edge, a dense hatching. Tessera objects open
-in "Shaded" mode instead, with their feature edges (`FeatureEdges`: where two faces of a tile
-meet) drawn over the faces; "Flat Lines" still shows every edge of the solids."""
+in "Shaded" mode instead, with their feature edges (`feature.outlines`: where two faces of a
+tile meet) drawn over the faces; "Flat Lines" still shows every edge of the solids."""
 
 from __future__ import annotations
 
@@ -74,12 +74,16 @@ OUTLINE_MODE = "Shaded"
 OUTLINE_COLOUR = (0.1, 0.1, 0.1)
 
 
+#: The properties the outlines are drawn from (`feature.outlines`).
+OUTLINE_PROPERTIES = ("FeatureEdges", "FeatureEdgeSizes", "OutlineOfSolid", "OutlineMatrices")
+
+
 class Outline:
     """The Coin nodes of the outlines under the view provider's root (after its transform,
-    so in the object's own frame): an unpickable, unlit line set of the `FeatureEdges`
-    segments, shown in `OUTLINE_MODE` only and while the object is visible. The faces of
-    every mode are pushed back by a polygon offset so that lines on them are not hidden by
-    depth rounding. The nodes are named, so a second attach replaces them."""
+    so in the object's own frame): an unpickable, unlit line set of the outline segments,
+    shown in `OUTLINE_MODE` only and while the object is visible. The faces of every mode
+    are pushed back by a polygon offset so that lines on them are not hidden by depth
+    rounding. The nodes are named, so a second attach replaces them."""
 
     NAMES = ("TesseraOutline", "TesseraOutlineOffset")
 
@@ -107,7 +111,7 @@ class Outline:
         for node in (pick, light, colour, style, self.coords, self.lines):
             separator.addChild(node)
         self.switch.addChild(separator)
-        self.points = None
+        self.drawn = None
         # The faces are drawn under the mode switch: an offset before it reaches every mode.
         offset = coin.SoPolygonOffset()
         offset.setName(self.NAMES[1])
@@ -119,14 +123,16 @@ class Outline:
             root.insertChild(offset, index)
         root.addChild(self.switch)
 
-    def update(self, points, shown: bool) -> None:
-        """Draw `points` (pairs, a flat list of vectors; None: keep the last ones) if `shown`."""
-        if points is not None and points != self.points:
-            self.points = points
-            count = len(points) - len(points) % 2
+    def update(self, outlines, shown: bool) -> None:
+        """Draw `outlines` (`feature.Outlines`; None: keep the last ones) if `shown`."""
+        key = outlines.key() if outlines is not None else None
+        if key is not None and key != self.drawn:
+            self.drawn = key
+            segments = outlines.segments()
+            count = 2 * len(segments)
             self.coords.point.setNum(count)
             if count:
-                self.coords.point.setValues(0, count, [(p.x, p.y, p.z) for p in points[:count]])
+                self.coords.point.setValues(0, count, segments.reshape(-1, 3).tolist())
             self.lines.numVertices.setNum(count // 2)
             if count:
                 self.lines.numVertices.setValues(0, count // 2, [2] * (count // 2))
@@ -159,15 +165,18 @@ class ViewProviderTessera:
         outline = getattr(self, "outline", None)
         if outline is not None:
             obj = vobj.Object
-            points = list(getattr(obj, "FeatureEdges", []) or []) if reload else None
-            outline.update(points, bool(vobj.Visibility) and vobj.DisplayMode == OUTLINE_MODE)
+            from .feature import outlines  # feature attaches this module's view
+
+            outline.update(outlines(obj) if reload else None, bool(vobj.Visibility) and vobj.DisplayMode == OUTLINE_MODE)
 
     def getIcon(self) -> str:
         kind = "curves" if "Curves" in self.Object.PropertiesList else "preset"
         return icon(f"tessera_{kind}")
 
     def updateData(self, obj, prop: str) -> None:
-        if prop == "FeatureEdges" and getattr(obj, "ViewObject", None) is not None:
+        # A recompute (and a restore) writes the outline properties in turn: each write
+        # redraws once they agree and differ from what is drawn.
+        if prop in OUTLINE_PROPERTIES and getattr(obj, "ViewObject", None) is not None:
             self._outline(obj.ViewObject, reload=True)
         if prop in ("Shape", "MovingSolids", "ColourBy") and obj.Shape.Solids and hasattr(obj, "ViewObject"):
             paint(obj)

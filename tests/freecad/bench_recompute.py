@@ -73,7 +73,18 @@ def grid_change():
 
 
 row("doc.recompute() after a grid change (domain solids reused)", median_time(grid_change))
-obj.GridX = GRID[0]
+
+
+def large_grid():
+    obj.GridX = obj.GridY = 8 if obj.GridX != 8 else 7
+    doc.recompute()
+
+
+large = median_time(large_grid, 3)
+row(f"doc.recompute() to an 8x8 / 7x7 grid ({len(feature.outline_segments(obj))} outline segments)", large)
+outline = median_time(lambda: feature.outline_segments(obj), 3)
+row(f"outline segments placed for the 3D view, from {len(obj.FeatureEdges)} stored points", outline)
+obj.GridX, obj.GridY = GRID
 doc.recompute()
 
 one = median_time(lambda: solid.tile_solid(tiles[0].vertices, tiles[0].triangles, tiles[0].neighbors, 0))

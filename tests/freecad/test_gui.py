@@ -138,7 +138,7 @@ def document_with_view_providers_saves_and_reopens():
     # The outlines come back with the document, before any recompute.
     outline = obj.ViewObject.Proxy.outline
     assert obj.ViewObject.DisplayMode == "Shaded", obj.ViewObject.DisplayMode
-    assert outline.coords.point.getNum() == len(obj.FeatureEdges) > 0, len(obj.FeatureEdges)
+    assert outline.coords.point.getNum() == 2 * len(feature.outline_segments(obj)) > 0, outline.coords.point.getNum()
     assert outline.switch.whichChild.getValue() == 0
     obj.n = 2
     doc.recompute()
@@ -341,16 +341,16 @@ def twisted_faces_show_their_outlines_not_their_triangles():
     vobj.Visibility = True
     assert switch.whichChild.getValue() == 0
     # After an edit the outline follows the new shape.
-    before = len(obj.FeatureEdges)
+    before = len(feature.outline_segments(obj))
     obj.GridX = 2
     doc.recompute()
-    assert vobj.Proxy.outline.coords.point.getNum() == len(obj.FeatureEdges) == 2 * before
+    assert vobj.Proxy.outline.coords.point.getNum() == 2 * len(feature.outline_segments(obj)) == 4 * before
     # A second attach (the proxy set again) replaces the nodes instead of adding stale ones.
     view.ViewProviderTessera(vobj)
     root = vobj.RootNode
     names = [root.getChild(i).getName().getString() for i in range(root.getNumChildren())]
     assert names.count("TesseraOutline") == 1 and names.count("TesseraOutlineOffset") == 1, names
-    assert vobj.Proxy.outline.coords.point.getNum() == len(obj.FeatureEdges)
+    assert vobj.Proxy.outline.coords.point.getNum() == 2 * len(feature.outline_segments(obj))
 
 
 def main() -> int:

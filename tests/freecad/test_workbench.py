@@ -149,9 +149,7 @@ def edge_key(a, b, digits: int = 9) -> tuple:
 
 
 def outline_keys(obj) -> set:
-    points = obj.FeatureEdges
-    assert len(points) % 2 == 0, len(points)
-    return {edge_key(points[i], points[i + 1]) for i in range(0, len(points), 2)}
+    return {edge_key(a, b) for a, b in feature.outline_segments(obj).tolist()}
 
 
 def brep_edges(solid, frame=None) -> dict:
@@ -191,15 +189,34 @@ def outlines_are_the_tiles_feature_edges_not_their_triangles():
     assert len(outline_keys(loft)) < 0.4 * len(obj_edges(loft)), (len(outline_keys(loft)), len(obj_edges(loft)))
     # Placed copies move their outlines with them, and the object's Placement does not (the
     # 3D view applies it): a grid doubles the segments.
-    count = len(loft.FeatureEdges)
+    count, stored = len(feature.outline_segments(loft)), len(loft.FeatureEdges)
     loft.Placement = App.Placement(App.Vector(5, 0, 0), App.Rotation())
     loft.GridX = 2
     doc.recompute()
-    assert len(loft.FeatureEdges) == 2 * count, (len(loft.FeatureEdges), count)
+    assert len(feature.outline_segments(loft)) == 2 * count, (len(feature.outline_segments(loft)), count)
+    # Stored once per unique shape, placed per solid: the document does not grow with the grid.
+    assert len(loft.FeatureEdges) == stored and len(loft.OutlineOfSolid) == len(loft.Shape.Solids)
     local = set()
     for solid in loft.Shape.Solids:
         local.update(brep_edges(solid, loft.Placement))
     assert outline_keys(loft) <= local, len(outline_keys(loft) - local)
+    # Shrunk for printing, a tile can lose triangles: its faces and outline follow the shrunk
+    # prototype's own tags, so the outline stays on the solids' edges.
+    loft.Clearance = 0.05  # 2108 triangles, 2078 shrunk
+    doc.recompute()
+    assert loft.isValid(), loft.Status
+    shrunk = set()
+    for solid in loft.Shape.Solids:
+        shrunk.update(brep_edges(solid, loft.Placement))
+    assert outline_keys(loft) and outline_keys(loft) <= shrunk, len(outline_keys(loft) - shrunk)
+    # A document saved before outlines were stored per shape: placed pairs in FeatureEdges
+    # alone are drawn as they are; a set that disagrees (mid-recompute) draws nothing.
+    placed = feature.outline_segments(loft)
+    gat.FeatureEdges = [App.Vector(*p) for p in placed.reshape(-1, 3).tolist()]
+    gat.FeatureEdgeSizes, gat.OutlineOfSolid, gat.OutlineMatrices = [], [], []
+    assert np.array_equal(feature.outline_segments(gat), placed)
+    gat.OutlineOfSolid = [0]
+    assert feature.outlines(gat) is None and len(feature.outline_segments(gat)) == 0
     App.closeDocument(doc.Name)
 
 

@@ -183,6 +183,25 @@ def test_palette_is_the_documented_one() -> None:
     assert len({tessera.palette(k) for k in range(40)}) == 40
 
 
+def test_shrunk_prototypes_carry_their_own_tags_and_outlines() -> None:
+    # Shrinking can drop triangles, so a shrunk prototype's tags are its own, one per
+    # triangle, and its outline holds every edge where they change (computed here).
+    a = tessera.generate("hermite")  # 3056 triangles, 3040 shrunk by 0.02
+    changed = 0
+    for proto in a.scene(clearance=0.02).prototypes:
+        t, tags = proto.triangles.astype(np.int64), proto.neighbors
+        assert tags.shape == (len(t), 4) and proto.mirrored_triangles.shape == t.shape
+        changed += len(t) != len(a.tiles[proto.tile].triangles)
+        owners: dict[tuple[int, int], list[int]] = {}
+        for k, tri in enumerate(t.tolist()):
+            for u, v in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])):
+                owners.setdefault((min(u, v), max(u, v)), []).append(k)
+        drawn = {tuple(e) for e in proto.edges.tolist()}
+        faces = {e for e, ks in owners.items() if len(ks) == 2 and (tags[ks[0]] != tags[ks[1]]).any()}
+        assert faces and faces <= drawn <= set(owners), (len(faces - drawn), len(drawn - set(owners)))
+    assert changed, "no shrunk prototype lost triangles: the own-tags path is untested"
+
+
 def test_mirrored_tiles_in_the_obj_export_are_where_the_scene_puts_them(tmp_path: Path) -> None:
     a = tessera.generate("scutoid", (2, 1))
     a.export(tmp_path / "s.obj")

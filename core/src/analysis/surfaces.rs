@@ -17,12 +17,14 @@ use rayon::prelude::*;
 use super::blocks::{Blocks, Shapes};
 use super::interlock::{fixed_set, Fixed};
 use crate::error::Result;
-use crate::tiles::Neighbor;
+use crate::tiles::{Neighbor, CREASE_DEGREES};
 
 /// Largest angle (radians) between the normals of two edge-adjacent triangles of one patch:
-/// 30 degrees, far above the chords of a curved loft interface (a fraction of a degree), far
-/// below the corner between two faces of a tile.
-pub const FEATURE_ANGLE: f64 = std::f64::consts::PI / 6.0;
+/// [`CREASE_DEGREES`], far below the corner between two faces of a tile. A loft's twisted
+/// face bends by more between the sliver triangles beside a topology event (up to 78
+/// degrees), so such a face can split into several patches there: each still touches the
+/// same blocks, only the mesher's patches are smaller.
+pub const FEATURE_ANGLE: f64 = CREASE_DEGREES * std::f64::consts::PI / 180.0;
 
 /// One patch of a block's surface.
 #[derive(Clone, Debug, PartialEq)]

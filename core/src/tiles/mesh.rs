@@ -153,7 +153,9 @@ impl Tile {
             while j < corners.len() && (corners[j].0, corners[j].1) == (lo, hi) {
                 j += 1;
             }
-            let sharp = if j - i != 2 {
+            let sharp = if lo == hi {
+                false // a triangle with a repeated corner has no such edge
+            } else if j - i != 2 {
                 true
             } else {
                 let second = corners[i + 1].2;

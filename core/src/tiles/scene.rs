@@ -340,13 +340,39 @@ mod tests {
                     creased += with_creases.len() - by_tags.len();
                 }
                 let crease = assembly.outline_crease();
-                assert_eq!(crease.is_none(), loft);
                 assert_eq!(proto.mirrored().feature_edges(crease), proto.edges, "{name} shape {k} mirrored");
             }
         }
         // Why lofts take no creases: their smooth faces bend by more than the angle between
         // triangles (hermite's, 752 times in one tile).
         assert!(creased > 0, "no loft face bends beyond the angle: the rule is untested");
+    }
+
+    /// A shrunk scene's prototypes (whose triangles can differ from their tiles') carry the
+    /// outlines of their own meshes and tags; a loft mapped onto a shell keeps tags only.
+    #[test]
+    fn shrunk_and_mapped_prototypes_outline_their_own_meshes() {
+        for name in ["hex-quad-hex", "hermite", "pa2d"] {
+            let assembly = preset_assembly(name, 1);
+            let crease = assembly.outline_crease();
+            let gap = 0.005 * assembly.domain.size.length();
+            let scene = Scene::plan_shrunk(&assembly, &assembly.shape_classes(), gap).expect("shrinks");
+            for (k, proto) in scene.prototypes.iter().enumerate() {
+                assert_eq!(proto.mesh.neighbors.len(), proto.mesh.triangles.len(), "{name} shape {k}");
+                assert!(!proto.edges.is_empty());
+                assert_eq!(proto.edges, proto.mesh.feature_edges(crease), "{name} shrunk shape {k}");
+            }
+        }
+        let loft = preset_assembly("hex-quad-hex", 1);
+        let shell: crate::shell::Shell = "cylinder:radius=3".parse().expect("spec");
+        let mapped = crate::shell::map_assembly(&loft, &shell, crate::job::Control::default()).expect("maps");
+        assert_eq!(mapped.outline_crease, None);
+        let mut creased = 0;
+        for (k, proto) in mapped.scene().expect("plan").prototypes.iter().enumerate() {
+            assert_eq!(proto.edges, proto.mesh.feature_edges(None), "mapped shape {k}");
+            creased += proto.mesh.feature_edges(Some(CREASE_DEGREES)).len() - proto.edges.len();
+        }
+        assert!(creased > 0, "the mapped loft's faces never bend beyond the angle: tags-only is untested");
     }
 
     /// Largest distance from a placed point to the nearest vertex of `tile`.

@@ -529,6 +529,22 @@ impl Tile {
     }
 }
 
+/// The read-only (m, 4) int64 `[id, dx, dy, dz]` rows of `neighbors` (`id` BOTTOM / TOP for
+/// the caps), as `Tile.neighbors` and `Prototype.neighbors` give them.
+pub fn neighbor_array(py: Python<'_>, neighbors: &[Neighbor]) -> PyResult<Py<PyArray2<i64>>> {
+    let flat: Vec<i64> = neighbors
+        .iter()
+        .flat_map(|nb| match *nb {
+            Neighbor::Tile { id, offset: [dx, dy, dz] } => {
+                [id as i64, i64::from(dx), i64::from(dy), i64::from(dz)]
+            }
+            Neighbor::Bottom => [BOTTOM, 0, 0, 0],
+            Neighbor::Top => [TOP, 0, 0, 0],
+        })
+        .collect();
+    frozen_array(py, neighbors.len(), 4, flat)
+}
+
 /// A read-only (n, k) numpy array owning `flat`.
 pub fn frozen_array<T: numpy::Element>(
     py: Python<'_>,
@@ -577,20 +593,7 @@ impl Tile {
     /// (m, 4) int64 `[id, dx, dy, dz]` per triangle; id BOTTOM (-1) / TOP (-2) for the caps.
     #[getter]
     fn neighbors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<i64>>> {
-        let array = self.neighbors.get_or_try_init(py, || {
-            let n = &self.core().neighbors;
-            let flat: Vec<i64> = n
-                .iter()
-                .flat_map(|nb| match *nb {
-                    Neighbor::Tile { id, offset: [dx, dy, dz] } => {
-                        [id as i64, i64::from(dx), i64::from(dy), i64::from(dz)]
-                    }
-                    Neighbor::Bottom => [BOTTOM, 0, 0, 0],
-                    Neighbor::Top => [TOP, 0, 0, 0],
-                })
-                .collect();
-            frozen_array(py, n.len(), 4, flat)
-        })?;
+        let array = self.neighbors.get_or_try_init(py, || neighbor_array(py, &self.core().neighbors))?;
         Ok(array.bind(py).clone())
     }
 

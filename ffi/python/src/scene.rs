@@ -6,7 +6,7 @@ use pyo3::prelude::*;
 use tessera_core::tiles::scene::{self, Placement as CorePlacement, Prototype as CorePrototype};
 use tessera_core::tiles::Tile;
 
-use crate::assembly::frozen_array;
+use crate::assembly::{frozen_array, neighbor_array};
 
 /// One unique shape: its prototype tile's mesh, centred on the tile's centroid.
 #[pyclass(name = "Prototype", module = "tessera", frozen)]
@@ -19,6 +19,7 @@ pub struct Prototype {
     mirrored_vertices: Py<PyArray2<f64>>,
     mirrored_triangles: Py<PyArray2<u32>>,
     edges: Py<PyArray2<u32>>,
+    neighbors: Py<PyArray2<i64>>,
 }
 
 /// A mesh as read-only numpy arrays: vertices (n, 3) and triangles (m, 3).
@@ -45,6 +46,7 @@ impl Prototype {
             mirrored_vertices,
             mirrored_triangles,
             edges,
+            neighbors: neighbor_array(py, &proto.mesh.neighbors)?,
         })
     }
 }
@@ -101,6 +103,15 @@ impl Prototype {
     #[getter]
     fn edges<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<u32>> {
         self.edges.bind(py).clone()
+    }
+
+    /// (m, 4) int64 `[id, dx, dy, dz]` per triangle of `triangles` (and of
+    /// `mirrored_triangles`, in the same order), as `Tile.neighbors`: the prototype's own
+    /// tags, which for a shrunk prototype (`scene(clearance=...)`, whose triangles can differ
+    /// from its tile's) are not the tile's (read-only).
+    #[getter]
+    fn neighbors<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i64>> {
+        self.neighbors.bind(py).clone()
     }
 
     fn __repr__(&self) -> String {

@@ -486,6 +486,10 @@ class Prototype:
         """(k, 2) vertex index pairs of the feature edges (the same for the mirror image):
         where faces meet by neighbour tag, plus creases beyond `CREASE_DEGREES` unless the
         tiles are a loft's. The outline to draw and the edges to shade sharp."""
+    @property
+    def neighbors(self) -> npt.NDArray[np.int64]:
+        """(m, 4) `[id, dx, dy, dz]` per triangle (mirror image: same order), as
+        `Tile.neighbors`; a shrunk prototype's own, not its tile's."""
 
 class Placement:
     """One placed tile of `Assembly.scene()`."""
