@@ -129,11 +129,11 @@ class TesseraFeature:
         _prop(obj, "App::PropertyIntegerList", "TileOfSolid", GROUP_RESULT,
               "Tile of the domain of each solid, in solid order", READ_ONLY | OUTPUT)
         _prop(obj, "App::PropertyVectorList", "FeatureEdges", GROUP_RESULT,
-              "Segments (pairs of points) where two faces of a tile meet, of each unique shape in its own "
-              "frame, one after the other: the outlines the 3D view draws (outline_segments), without the "
+              "Segments (pairs of points) where two faces of a tile meet, of each unique shape (and mirror "
+              "image) in its own frame, one after the other: the outlines the 3D view draws (outline_segments), without the "
               "triangles inside twisted faces", READ_ONLY | HIDDEN | OUTPUT)
         _prop(obj, "App::PropertyIntegerList", "FeatureEdgeSizes", GROUP_RESULT,
-              "Points of each unique shape's outline in FeatureEdges", READ_ONLY | HIDDEN | OUTPUT)
+              "Points of each unique shape's (and mirror image's) outline in FeatureEdges", READ_ONLY | HIDDEN | OUTPUT)
         _prop(obj, "App::PropertyIntegerList", "OutlineOfSolid", GROUP_RESULT,
               "The outline (index into FeatureEdgeSizes) of each solid, in solid order", READ_ONLY | HIDDEN | OUTPUT)
         _prop(obj, "App::PropertyFloatList", "OutlineMatrices", GROUP_RESULT,
@@ -182,9 +182,11 @@ class TesseraFeature:
         shape.Placement = obj.Placement  # keep where the user put the object
         obj.ShapeOfSolid = shapes
         obj.TileOfSolid = tiles
-        # The outlines once per unique shape and a motion per solid: a 16 x 16 grid of a loft
-        # has a million outline points, which took longer to store than the solids to build.
-        # OutlineMatrices goes last: the view redraws on it.
+        # The outlines once per unique shape (and mirror image) and a motion per solid: an
+        # 8 x 8 grid of a loft has a million outline points, which took longer to store than
+        # the solids to build. The matrices are emptied first and written last, so no state
+        # in between agrees (`outlines` is None) and the view draws once, the final one.
+        obj.OutlineMatrices = []
         obj.FeatureEdges = [App.Vector(*p) for p in edges.points.tolist()]
         obj.FeatureEdgeSizes = edges.sizes
         obj.OutlineOfSolid = edges.of_solid

@@ -127,7 +127,6 @@ class Outline:
         """Draw `outlines` (`feature.Outlines`; None: keep the last ones) if `shown`."""
         key = outlines.key() if outlines is not None else None
         if key is not None and key != self.drawn:
-            self.drawn = key
             segments = outlines.segments()
             count = 2 * len(segments)
             self.coords.point.setNum(count)
@@ -136,6 +135,7 @@ class Outline:
             self.lines.numVertices.setNum(count // 2)
             if count:
                 self.lines.numVertices.setValues(0, count // 2, [2] * (count // 2))
+            self.drawn = key
         self.switch.whichChild = 0 if shown and self.coords.point.getNum() else -1
 
 

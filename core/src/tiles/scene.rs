@@ -352,17 +352,21 @@ mod tests {
     /// outlines of their own meshes and tags; a loft mapped onto a shell keeps tags only.
     #[test]
     fn shrunk_and_mapped_prototypes_outline_their_own_meshes() {
+        let mut changed = 0;
         for name in ["hex-quad-hex", "hermite", "pa2d"] {
             let assembly = preset_assembly(name, 1);
             let crease = assembly.outline_crease();
             let gap = 0.005 * assembly.domain.size.length();
             let scene = Scene::plan_shrunk(&assembly, &assembly.shape_classes(), gap).expect("shrinks");
             for (k, proto) in scene.prototypes.iter().enumerate() {
+                changed +=
+                    usize::from(proto.mesh.triangles.len() != assembly.tiles[proto.tile].triangles.len());
                 assert_eq!(proto.mesh.neighbors.len(), proto.mesh.triangles.len(), "{name} shape {k}");
                 assert!(!proto.edges.is_empty());
                 assert_eq!(proto.edges, proto.mesh.feature_edges(crease), "{name} shrunk shape {k}");
             }
         }
+        assert!(changed > 0, "no shrunk prototype lost triangles: its own tags are untested");
         let loft = preset_assembly("hex-quad-hex", 1);
         let shell: crate::shell::Shell = "cylinder:radius=3".parse().expect("spec");
         let mapped = crate::shell::map_assembly(&loft, &shell, crate::job::Control::default()).expect("maps");
