@@ -69,12 +69,6 @@ impl ShellAssembly {
         self.tiles.iter().map(Tile::volume).sum()
     }
 
-    /// The feature edges of mapped tile `tile` ([`Assembly::feature_edges`]); `None` for a
-    /// tile that does not exist.
-    pub fn feature_edges(&self, tile: usize) -> Option<Vec<[u32; 2]>> {
-        Some(self.tiles.get(tile)?.feature_edges(self.outline_crease))
-    }
-
     /// Triangles of all mapped tiles.
     pub fn triangle_count(&self) -> u64 {
         self.tiles.iter().map(|t| t.triangles.len() as u64).sum()

@@ -74,12 +74,6 @@ impl Assembly {
         self.layers.is_empty().then_some(CREASE_DEGREES)
     }
 
-    /// The feature edges of tile `tile` (the outline a host draws and shades sharp), by
-    /// [`Assembly::outline_crease`]; `None` for a tile that does not exist.
-    pub fn feature_edges(&self, tile: usize) -> Option<Vec<[u32; 2]>> {
-        Some(self.tiles.get(tile)?.feature_edges(self.outline_crease()))
-    }
-
     /// Every placed tile, cell by cell (x fastest), tile by tile within a cell.
     pub fn instances(&self) -> Vec<Instance> {
         let mut out = Vec::with_capacity(self.grid[0] * self.grid[1] * self.tiles.len());

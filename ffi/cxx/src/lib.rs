@@ -357,8 +357,7 @@ impl Shell {
 
     fn tile_feature_edges(&self, tile: usize) -> Result<Vec<u32>, Error> {
         guarded(|| {
-            self.mesh(tile)?;
-            Ok(self.core.feature_edges(tile).unwrap_or_default().into_iter().flatten().collect())
+            Ok(self.mesh(tile)?.feature_edges(self.core.outline_crease).into_iter().flatten().collect())
         })
     }
 
@@ -656,8 +655,8 @@ impl Assembly {
 
     fn tile_feature_edges(&self, tile: usize) -> Result<Vec<u32>, Error> {
         guarded(|| {
-            self.tile(tile)?;
-            Ok(self.design.assembly.feature_edges(tile).unwrap_or_default().into_iter().flatten().collect())
+            let crease = self.design.assembly.outline_crease();
+            Ok(self.tile(tile)?.feature_edges(crease).into_iter().flatten().collect())
         })
     }
 

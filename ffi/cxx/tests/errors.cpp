@@ -128,6 +128,8 @@ int main(int argc, char **argv) {
     rust::Box<tessera::Assembly> assembly = preset(name, {});
     const std::size_t n = assembly->tile_count();
     expect_error("tile index out of range", [&] { assembly->tile_vertices(n); }, {std::to_string(n)});
+    expect_error("feature edges of a tile out of range", [&] { assembly->tile_feature_edges(n); },
+                 {std::to_string(n)});
     expect_error("grid change past the budget", [&] { assembly->set_grid(1000000, 1000000); }, {"budget"});
     expect(assembly->grid()[0] == 1 && assembly->grid()[1] == 1, "a failed set_grid leaves the grid unchanged");
 

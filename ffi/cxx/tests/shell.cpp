@@ -100,6 +100,13 @@ int main(int argc, char **argv) {
                    "a full turn the grid does not fit names the counts that fit: " + message);
         }
         try {
+            shell->tile_feature_edges(shell->tile_count());
+            expect(false, "the feature edges of a tile past the mapped ones throw");
+        } catch (const rust::Error &e) {
+            expect(std::string(e.what()).find("tile 72 is past") != std::string::npos,
+                   "a tile past the mapped ones is named: " + std::string(e.what()));
+        }
+        try {
             assembly->shell("cone:radius=1");
             expect(false, "an unknown kind throws");
         } catch (const rust::Error &e) {
