@@ -11,6 +11,10 @@
 //!   vanish collapse; nothing folds, whatever the triangulation of the sides. Then each vertex
 //!   moves within its slice to `gap / 2` from the tile's interface by the 3D distance, which
 //!   the slice offset misses near topology events and on twisted faces (`keep_half_gap`).
+//!   A tile with vertical-ish shared faces whose slices are not convex (two merged loft cells)
+//!   is sliced too: each slice traced through the mesh as one simple polygon and reduced to
+//!   its corners, offset with mitred reflex corners (`offset_ring_by`); the vertex offset is
+//!   its fallback.
 //! - **Vertex offset** (any other tile): each vertex moves to the least-squares meeting point of
 //!   its moved incident planes (exact at edges and convex corners), and the vertices inside a
 //!   smooth or flat region slide along it as the discrete harmonic extension of their region's
@@ -365,8 +369,14 @@ pub fn shrink(tile: &Tile, gap: f64) -> Result<Tile> {
         return Ok(tile.clone());
     }
     validate(tile)?;
-    if let Some(slices) = convex_slices(tile) {
-        return shrink_slices(tile, gap, &slices);
+    if let Some(slices) = slices_of(tile) {
+        if slices.iter().all(|s| s.convex) {
+            return shrink_slices(tile, gap, &slices);
+        }
+        // Non-convex slices (merged cells). The vertex offset comes nearer the gap where it
+        // works, but moves the caps off their planes (grouped: by 15 % of the gap), and folds
+        // at 7, 9 and 10 %; it stays as the fallback of a slice offset that fails.
+        return shrink_slices(tile, gap, &slices).or_else(|e| shrink_vertices(tile, gap).map_err(|_| e));
     }
     shrink_vertices(tile, gap)
 }
@@ -717,8 +727,22 @@ struct Slice {
     z: f64,
     /// The tile's vertices at this height.
     vertices: Vec<u32>,
-    /// The slice's convex hull, counter-clockwise.
+    /// The slice's polygon, counter-clockwise: its convex hull when `convex`, otherwise its
+    /// boundary reduced to its corners ([`slice_polygon`]).
     hull: Vec<DVec2>,
+    convex: bool,
+}
+
+impl Slice {
+    /// The polygon offset inward with edge `k` moved by `offsets[k]`, one point per corner;
+    /// `None` when nothing is left (or, for a non-convex slice, the offset is no simple polygon).
+    fn offset(&self, offsets: &[f64]) -> Option<Vec<DVec2>> {
+        if self.convex {
+            offset_polygon_by(&self.hull, offsets)
+        } else {
+            offset_ring_by(&self.hull, offsets)
+        }
+    }
 }
 
 /// The unique edges of `triangles`.
@@ -732,10 +756,12 @@ fn edges_of(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
     edges
 }
 
-/// The slices of `tile` at the heights of its vertices, when the slice method applies: every
-/// slice convex (each of its points on its convex hull, within [`CONVEX_SLACK`]) and no face
-/// shared with another tile horizontal (a slice cannot move it). `None` otherwise.
-fn convex_slices(tile: &Tile) -> Option<Vec<Slice>> {
+/// The slices of `tile` at the heights of its vertices, when the slice method applies: no face
+/// shared with another tile horizontal (a slice cannot move it), and every slice either convex
+/// (each of its points on its convex hull, within [`CONVEX_SLACK`]) or one simple polygon
+/// traced from the mesh ([`slice_polygon`]: two merged cells, a notched tile). `None`
+/// otherwise.
+fn slices_of(tile: &Tile) -> Option<Vec<Slice>> {
     for (t, neighbor) in tile.triangles.iter().zip(&tile.neighbors) {
         let normal = face_cross(tile, t).normalize_or_zero();
         if matches!(neighbor, Neighbor::Tile { .. }) && normal.truncate().length() < MIN_HORIZONTAL_NORMAL {
@@ -755,11 +781,161 @@ fn convex_slices(tile: &Tile) -> Option<Vec<Slice>> {
             (0..m).map(|k| segment_distance(p, hull[k], hull[(k + 1) % m])).fold(f64::INFINITY, f64::min)
         };
         if points.iter().any(|&p| off_hull(p) > slack) {
-            return None;
+            let polygon = slice_polygon(tile, z, &hull, slack)?;
+            slices.push(Slice { z, vertices: level, hull: polygon, convex: false });
+        } else {
+            slices.push(Slice { z, vertices: level, hull, convex: true });
         }
-        slices.push(Slice { z, vertices: level, hull });
     }
     Some(slices)
+}
+
+/// A node of a slice's contour: a vertex at the slice's height, or the crossing of an edge.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Node {
+    Vertex(u32),
+    Edge(u32, u32),
+}
+
+/// The boundary of `tile`'s cross-section at the height `z` of some of its vertices, traced
+/// through the triangles that meet the plane, counter-clockwise and reduced to its corners: per
+/// edge of the convex `hull` (consecutive hull points in the boundary's order) the stretch of
+/// boundary between its ends, by Douglas-Peucker within `slack`, so a stretch that keeps to the
+/// hull edge is that edge and a pocket (a reflex corner) keeps its corners. `None` when the
+/// cross-section is not one simple polygon through every hull point.
+fn slice_polygon(tile: &Tile, z: f64, hull: &[DVec2], slack: f64) -> Option<Vec<DVec2>> {
+    let side = |v: u32| tile.vertices[v as usize].z.total_cmp(&z) as i8;
+    let edge = |a: u32, b: u32| Node::Edge(a.min(b), a.max(b));
+    let mut segments: Vec<(Node, Node)> = Vec::new();
+    // Edges in the plane, with the sides (-1, 1; 0 for a triangle in the plane) of their triangles.
+    let mut flat: BTreeMap<(u32, u32), Vec<i8>> = BTreeMap::new();
+    for t in &tile.triangles {
+        let s = t.map(side);
+        let zeros = s.iter().filter(|&&x| x == 0).count();
+        match zeros {
+            0 if s.iter().any(|&x| x > 0) && s.iter().any(|&x| x < 0) => {
+                let crossed: Vec<Node> =
+                    (0..3).filter(|&k| s[k] != s[(k + 1) % 3]).map(|k| edge(t[k], t[(k + 1) % 3])).collect();
+                segments.push((crossed[0], crossed[1]));
+            }
+            1 => {
+                let k = (0..3).find(|&k| s[k] == 0)?;
+                let (a, b) = (t[(k + 1) % 3], t[(k + 2) % 3]);
+                if s[(k + 1) % 3] != s[(k + 2) % 3] {
+                    segments.push((Node::Vertex(t[k]), edge(a, b)));
+                }
+            }
+            2 => {
+                let k = (0..3).find(|&k| s[k] != 0)?;
+                let (a, b) = (t[(k + 1) % 3], t[(k + 2) % 3]);
+                flat.entry((a.min(b), a.max(b))).or_default().push(s[k]);
+            }
+            3 => {
+                for k in 0..3 {
+                    let (a, b) = (t[k], t[(k + 1) % 3]);
+                    flat.entry((a.min(b), a.max(b))).or_default().push(0);
+                }
+            }
+            _ => {}
+        }
+    }
+    for ((a, b), sides) in flat {
+        // On the boundary where the surface passes through the plane along the edge, or leaves
+        // a face lying in it; not where it only touches the plane.
+        let (below, above) = (sides.contains(&-1), sides.contains(&1));
+        if (below && above) || ((below || above) && sides.contains(&0)) {
+            segments.push((Node::Vertex(a), Node::Vertex(b)));
+        }
+    }
+    segments.retain(|(a, b)| a != b);
+    segments.sort_unstable();
+    segments.dedup();
+    let mut around: BTreeMap<Node, Vec<Node>> = BTreeMap::new();
+    for &(a, b) in &segments {
+        around.entry(a).or_default().push(b);
+        around.entry(b).or_default().push(a);
+    }
+    if around.values().any(|next| next.len() != 2) {
+        return None;
+    }
+    let position = |node: Node| -> DVec2 {
+        match node {
+            Node::Vertex(v) => tile.vertices[v as usize].truncate(),
+            Node::Edge(a, b) => {
+                // As `levels` computes it, so the hull's points are found among these.
+                let (pa, pb) = (tile.vertices[a as usize], tile.vertices[b as usize]);
+                let (lo, hi) = if pa.z < pb.z { (pa, pb) } else { (pb, pa) };
+                lo.truncate().lerp(hi.truncate(), (z - lo.z) / (hi.z - lo.z))
+            }
+        }
+    };
+    // One cycle through every node.
+    let (&start, _) = around.iter().next()?;
+    let mut ring = vec![start];
+    let (mut previous, mut current) = (start, around[&start][0]);
+    while current != start {
+        if ring.len() > around.len() {
+            return None;
+        }
+        ring.push(current);
+        let next = &around[&current];
+        let following = if next[0] == previous { next[1] } else { next[0] };
+        (previous, current) = (current, following);
+    }
+    if ring.len() != around.len() {
+        return None;
+    }
+    let mut points: Vec<DVec2> = ring.into_iter().map(position).collect();
+    points.dedup();
+    if points.first() == points.last() {
+        points.pop();
+    }
+    let m = points.len();
+    let area: f64 = (0..m).map(|k| points[k].perp_dot(points[(k + 1) % m])).sum();
+    if area < 0.0 {
+        points.reverse();
+    }
+    // The hull's corners in the boundary's order, each once.
+    let mut at: Vec<usize> = Vec::with_capacity(hull.len());
+    for corner in hull {
+        let found: Vec<usize> = (0..m).filter(|&k| points[k] == *corner).collect();
+        if found.len() != 1 {
+            return None;
+        }
+        at.push(found[0]);
+    }
+    let lowest = *at.iter().min()?;
+    let first = at.iter().position(|&k| k == lowest)?;
+    at.rotate_left(first);
+    if at.windows(2).any(|w| w[0] >= w[1]) {
+        return None;
+    }
+    let mut corners = Vec::new();
+    for (j, &from) in at.iter().enumerate() {
+        let to = if j + 1 < at.len() { at[j + 1] } else { at[0] + m };
+        let stretch: Vec<DVec2> = (from..=to).map(|k| points[k % m]).collect();
+        corners.push(stretch[0]);
+        douglas_peucker(&stretch, slack, &mut corners);
+    }
+    (corners.len() >= 3).then_some(corners)
+}
+
+/// The inner corners of the polyline `points` (its ends excluded) that Douglas-Peucker keeps
+/// within `slack`, in order, appended to `out`.
+fn douglas_peucker(points: &[DVec2], slack: f64, out: &mut Vec<DVec2>) {
+    if points.len() < 3 {
+        return;
+    }
+    let (a, b) = (points[0], points[points.len() - 1]);
+    let (k, far) = (1..points.len() - 1)
+        .map(|k| (k, segment_distance(points[k], a, b)))
+        .fold((0, f64::NEG_INFINITY), |best, x| if x.1 > best.1 { x } else { best });
+    if far <= slack {
+        return;
+    }
+    douglas_peucker(&points[..=k], slack, out);
+    out.push(points[k]);
+    douglas_peucker(&points[k..], slack, out);
 }
 
 /// `tile` cut at the height of every vertex, from the bottom up: the height, the vertices at
@@ -900,11 +1076,9 @@ fn shrink_slices(tile: &Tile, gap: f64, slices: &[Slice]) -> Result<Tile> {
     let attempt = |correct: bool| -> Result<Tile> {
         let mut vertices = tile.vertices.clone();
         for (k, slice) in slices.iter().enumerate() {
-            let Some(inner) = offset_polygon_by(&slice.hull, &offsets(k, gap)) else {
+            let Some(inner) = slice.offset(&offsets(k, gap)) else {
                 // The largest gap every slice takes (bisection: a slice's offset only shrinks).
-                let fits = |g: f64| {
-                    (0..slices.len()).all(|j| offset_polygon_by(&slices[j].hull, &offsets(j, g)).is_some())
-                };
+                let fits = |g: f64| (0..slices.len()).all(|j| slices[j].offset(&offsets(j, g)).is_some());
                 let (mut ok, mut bad) = (0.0, gap);
                 for _ in 0..40 {
                     let mid = 0.5 * (ok + bad);
@@ -914,9 +1088,11 @@ fn shrink_slices(tile: &Tile, gap: f64, slices: &[Slice]) -> Result<Tile> {
                         bad = mid;
                     }
                 }
+                // The representative is shrunk about its centroid: say the height in the tile.
                 return Err(Error::Input(format!(
-                    "gap {gap} too large for this tile: its cross-section at z = {} vanishes (it takes gaps up to {ok:.4})",
-                    slice.z
+                    "gap {gap} too large for this tile: its cross-section at {:.4} above its bottom vanishes \
+                     (it takes gaps up to {ok:.4})",
+                    slice.z - lo.z
                 )));
             };
             for &v in &slice.vertices {
@@ -1006,6 +1182,10 @@ const PROJECT_ROUNDS: usize = 8;
 const PUSH_ROUNDS: usize = 4;
 /// Part of `gap / 2` that [`keep_half_gap`] leaves as it is.
 const HALF_GAP_SLACK: f64 = 1e-4;
+/// `1 - cos` of the smallest angle between two faces around a vertex that makes it a mitre
+/// point for [`keep_half_gap`] (about 2.6 degrees; the triangles of one twisted face turn
+/// less).
+const MITRE_TURN: f64 = 1e-3;
 
 /// The shared triangles of a tile in a uniform grid of cells (each triangle in every cell its
 /// bounding box meets), for the nearest point of the interface to a point.
@@ -1170,8 +1350,31 @@ fn half_gap_moves(tile: &Tile, shrunk: &Tile, gap: f64, fixed: bool) -> Option<V
         (d, rate)
     };
     let mut vertices = shrunk.vertices.clone();
+    // A vertex on the moved plane of every shared face around it (a mitre point) is where the
+    // offset faces meet; beyond `gap / 2` from the interface it is at a reflex edge, whose
+    // exact offset is rounded: pulling the vertex in would bend its flat faces towards the
+    // interface (the push below would then push their other corners too far).
+    let mut planes_at: Vec<Vec<(DVec3, f64)>> = vec![Vec::new(); shrunk.vertices.len()];
+    if same_vertices {
+        for (t, neighbor) in tile.triangles.iter().zip(&tile.neighbors) {
+            let normal = face_cross(tile, t).normalize_or_zero();
+            if normal != DVec3::ZERO && matches!(neighbor, Neighbor::Tile { .. }) {
+                let level = normal.dot(tile.vertices[t[0] as usize]) - half;
+                t.iter().for_each(|&v| planes_at[v as usize].push((normal, level)));
+            }
+        }
+    }
+    let mitre = |v: usize, p: DVec3| {
+        let planes = &planes_at[v];
+        planes.len() > 1
+            && planes.iter().all(|&(n, level)| (n.dot(p) - level).abs() <= slack)
+            && planes.iter().any(|&(n, _)| n.dot(planes[0].0) < 1.0 - MITRE_TURN)
+    };
     vertices.par_iter_mut().enumerate().filter(|(v, _)| !pinned[*v]).for_each(|(v, p)| {
         let Some(mut u) = directions[v] else { return };
+        if mitre(v, *p) && interface.nearest(*p, reach).0 > half {
+            return;
+        }
         for _ in 0..PROJECT_ROUNDS {
             if !fixed {
                 // Away from the nearest point, wherever it is now.
@@ -1457,6 +1660,93 @@ fn offset_polygon_by(polygon: &[DVec2], offsets: &[f64]) -> Option<Vec<DVec2>> {
     (0..m).map(|k| (0..m).find_map(|step| start_of((k + step) % m))).collect::<Option<Vec<DVec2>>>()
 }
 
+/// [`offset_polygon_by`] for a simple counter-clockwise `polygon` that need not be convex: each
+/// edge's line moves inward by its offset and each corner goes where the lines of its
+/// surviving neighbouring edges meet (a reflex corner moves deeper in). An edge whose moved
+/// line turns it around vanishes, the first to vanish as the offsets grow from zero first,
+/// and its ends meet where its neighbours' lines do. `None` when fewer than three edges
+/// survive, two surviving neighbours are parallel, or the result is not a simple polygon of
+/// positive area (a pocket closing, a part pinched off: the straight skeleton's split events,
+/// which this does not follow).
+fn offset_ring_by(polygon: &[DVec2], offsets: &[f64]) -> Option<Vec<DVec2>> {
+    let m = polygon.len();
+    if m < 3 {
+        return None;
+    }
+    let perimeter: f64 = (0..m).map(|k| polygon[k].distance(polygon[(k + 1) % m])).sum();
+    let mut alive: Vec<bool> =
+        (0..m).map(|k| polygon[k].distance(polygon[(k + 1) % m]) > TINY_EDGE * perimeter).collect();
+    let direction: Vec<DVec2> =
+        (0..m).map(|k| (polygon[(k + 1) % m] - polygon[k]).normalize_or_zero()).collect();
+    // Edge k's line: normal . p = level + scale * offsets[k].
+    let line = |k: usize, scale: f64| -> (DVec2, f64) {
+        let normal = direction[k].perp();
+        (normal, normal.dot(polygon[k]) + scale * offsets[k])
+    };
+    let meet = |i: usize, j: usize, scale: f64| -> Option<DVec2> {
+        let ((ni, ci), (nj, cj)) = (line(i, scale), line(j, scale));
+        let det = ni.perp_dot(nj);
+        if det.abs() <= COLLINEAR {
+            return None;
+        }
+        Some(DVec2::new(ci * nj.y - cj * ni.y, ni.x * cj - nj.x * ci) / det)
+    };
+    let moved = loop {
+        let live: Vec<usize> = (0..m).filter(|&k| alive[k]).collect();
+        let n = live.len();
+        if n < 3 {
+            return None;
+        }
+        // Per surviving edge, its start at zero offset and at the full offsets.
+        let mut starts = Vec::with_capacity(n);
+        for j in 0..n {
+            let (p, k) = (live[(j + n - 1) % n], live[j]);
+            starts.push((meet(p, k, 0.0)?, meet(p, k, 1.0)?));
+        }
+        // The edge that vanishes first: where its length, linear in the scale, reaches zero.
+        let mut first: Option<(f64, usize)> = None;
+        for j in 0..n {
+            let k = live[j];
+            let (s0, s1) = starts[j];
+            let (e0, e1) = starts[(j + 1) % n];
+            let (before, after) = ((e0 - s0).dot(direction[k]), (e1 - s1).dot(direction[k]));
+            if after <= 0.0 {
+                let at = if before > after { before / (before - after) } else { 0.0 };
+                if first.is_none_or(|(t, _)| at < t) {
+                    first = Some((at, k));
+                }
+            }
+        }
+        match first {
+            Some((_, k)) => alive[k] = false,
+            None => break starts.into_iter().map(|s| s.1).zip(live).collect::<Vec<_>>(),
+        }
+    };
+    let ring: Vec<DVec2> = moved.iter().map(|&(p, _)| p).collect();
+    let n = ring.len();
+    let area: f64 = (0..n).map(|k| ring[k].perp_dot(ring[(k + 1) % n])).sum();
+    if area <= 0.0 {
+        return None;
+    }
+    let crosses = |a: DVec2, b: DVec2, c: DVec2, d: DVec2| {
+        let side = |p: DVec2, q: DVec2, r: DVec2| (q - p).perp_dot(r - p);
+        side(a, b, c) * side(a, b, d) < 0.0 && side(c, d, a) * side(c, d, b) < 0.0
+    };
+    for i in 0..n {
+        for j in i + 2..n {
+            if (j + 1) % n == i {
+                continue;
+            }
+            if crosses(ring[i], ring[(i + 1) % n], ring[j], ring[(j + 1) % n]) {
+                return None;
+            }
+        }
+    }
+    // Vertex k goes to the start of the first surviving edge from it on.
+    let start_of = |k: usize| moved.iter().find(|&&(_, e)| e == k).map(|&(p, _)| p);
+    (0..m).map(|k| (0..m).find_map(|step| start_of((k + step) % m))).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1621,6 +1911,143 @@ mod tests {
         let miter = 0.01 * (2f64.sqrt() - 1.0);
         assert!((inner[2] - DVec2::new(0.99, 0.95 - miter)).length() < 1e-12, "{inner:?}");
         assert!(offset_polygon(&polygon, 0.6).is_none());
+    }
+
+    /// The L-shaped prism over `(0,0) (2,0) (2,1) (1,1) (1,2) (0,2)`, `z` in `[0, 1]`, its walls
+    /// shared with neighbours (each wall split into `rows` bands, so the slices have vertices
+    /// inside the walls' height) and its caps free.
+    fn l_prism(rows: usize) -> Tile {
+        let outline =
+            [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]].map(DVec2::from);
+        let m = outline.len();
+        let mut tile = Tile::default();
+        for r in 0..=rows {
+            let z = r as f64 / rows as f64;
+            tile.vertices.extend(outline.iter().map(|p| p.extend(z)));
+        }
+        let at = |r: usize, k: usize| (r * m + k % m) as u32;
+        for r in 0..rows {
+            for k in 0..m {
+                let (a, b, c, d) = (at(r, k), at(r, k + 1), at(r + 1, k + 1), at(r + 1, k));
+                tile.triangles.extend([[a, b, c], [a, c, d]]);
+                let shared = Neighbor::Tile { id: k + 1, offset: [0, 0, 0] };
+                tile.neighbors.extend([shared, shared]);
+            }
+        }
+        // The caps as fans from the corner (0, 0), which sees every other corner.
+        for k in 1..m - 1 {
+            tile.triangles.push([at(0, 0), at(0, k + 1), at(0, k)]);
+            tile.neighbors.push(Neighbor::Bottom);
+            tile.triangles.push([at(rows, 0), at(rows, k), at(rows, k + 1)]);
+            tile.neighbors.push(Neighbor::Top);
+        }
+        tile
+    }
+
+    #[test]
+    fn a_non_convex_slice_is_traced_to_its_corners() {
+        let tile = l_prism(3);
+        assert_valid(&tile);
+        let slices = slices_of(&tile).expect("the L prism slices");
+        assert_eq!(slices.len(), 4);
+        let corners =
+            [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]].map(DVec2::from);
+        for slice in &slices {
+            assert!(!slice.convex, "z = {}", slice.z);
+            assert_eq!(slice.vertices.len(), 6);
+            // The same cycle, counter-clockwise, from some corner on.
+            assert_eq!(slice.hull.len(), 6, "{:?}", slice.hull);
+            let first = corners.iter().position(|&c| c == slice.hull[0]).expect("a corner");
+            for (k, &p) in slice.hull.iter().enumerate() {
+                assert_eq!(p, corners[(first + k) % 6], "z = {}: {:?}", slice.z, slice.hull);
+            }
+        }
+        // A convex tile keeps its hulls.
+        assert!(slices_of(&unit_cube()).expect("cube").iter().all(|s| s.convex));
+    }
+
+    #[test]
+    fn the_ring_offset_is_the_convex_offset_on_convex_polygons() {
+        // Random convex polygons (points on an ellipse), random per-edge offsets: the mitered
+        // offset with edge events and the half-plane intersection agree.
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..200 {
+            let m = 3 + case % 9;
+            let mut angles: Vec<f64> = (0..m).map(|_| next() * std::f64::consts::TAU).collect();
+            angles.sort_by(f64::total_cmp);
+            let polygon: Vec<DVec2> = angles.iter().map(|a| DVec2::new(2.0 * a.cos(), a.sin())).collect();
+            let offsets: Vec<f64> = (0..m).map(|_| 0.02 + 0.2 * next()).collect();
+            let convex = offset_polygon_by(&polygon, &offsets);
+            let ring = offset_ring_by(&polygon, &offsets);
+            match (convex, ring) {
+                (Some(a), Some(b)) => {
+                    for (p, q) in a.iter().zip(&b) {
+                        assert!(p.distance(*q) < 1e-9, "case {case}: {a:?} vs {b:?}");
+                    }
+                }
+                (None, None) => {}
+                (a, b) => panic!("case {case}: {a:?} vs {b:?} for {polygon:?} by {offsets:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn the_ring_offset_mitres_reflex_corners_and_keeps_steps() {
+        let l = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]].map(DVec2::from);
+        let inner = offset_ring_by(&l, &[0.1; 6]).expect("an L offset");
+        // Every corner moves along its bisector; the reflex one (1, 1) into the L.
+        let expected = [[0.1, 0.1], [1.9, 0.1], [1.9, 0.9], [0.9, 0.9], [0.9, 1.9], [0.1, 1.9]];
+        for (p, e) in inner.iter().zip(expected) {
+            assert!(p.distance(DVec2::from(e)) < 1e-12, "{inner:?}");
+        }
+        // A step shorter than the offset stays a step (its edge never turns around).
+        let step =
+            [[0.0, 0.0], [3.0, 0.0], [3.0, 2.0], [1.5, 2.0], [1.5, 2.05], [0.0, 2.05]].map(DVec2::from);
+        let inner = offset_ring_by(&step, &[0.2; 6]).expect("a step offset");
+        assert!(inner[3].distance(DVec2::new(1.3, 1.8)) < 1e-12, "{inner:?}");
+        assert!(inner[4].distance(DVec2::new(1.3, 1.85)) < 1e-12, "{inner:?}");
+        // A short edge between two convex corners vanishes, its ends meeting.
+        let cut = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.05, 1.0], [1.0, 0.95], [1.0, 2.0], [0.0, 2.0]]
+            .map(DVec2::from);
+        let inner = offset_ring_by(&cut, &[0.1; 7]).expect("a notch offset");
+        assert!(inner[3].distance(inner[4]) > 0.0, "the notch's edge is reflex: it grows");
+        // The L's arm closes at an offset of half its width: nothing simple is left.
+        assert!(offset_ring_by(&l, &[0.6; 6]).is_none());
+    }
+
+    #[test]
+    fn a_prism_with_a_reflex_edge_shrinks_by_slices_to_the_gap() {
+        let tile = l_prism(4);
+        let slices = slices_of(&tile).expect("slices");
+        let gap = 0.1;
+        let shrunk = shrink_slices(&tile, gap, &slices).expect("the slice offset");
+        assert_valid(&shrunk);
+        assert_eq!(shrunk.triangles, tile.triangles);
+        // Every vertex lies on the plane of each of its walls moved in by gap / 2: the walls
+        // stay flat, the corners (the reflex one too) are their mitre points.
+        for (t, neighbor) in tile.triangles.iter().zip(&tile.neighbors) {
+            if !matches!(neighbor, Neighbor::Tile { .. }) {
+                continue;
+            }
+            let normal = face_cross(&tile, t).normalize();
+            let level = normal.dot(tile.vertices[t[0] as usize]) - 0.5 * gap;
+            for &v in t {
+                let p = shrunk.vertices[v as usize];
+                assert!((normal.dot(p) - level).abs() < 1e-12, "vertex {v} at {p} is off its moved wall");
+                assert_eq!(p.z, tile.vertices[v as usize].z, "vertex {v} keeps its height");
+            }
+        }
+        for (v, q) in tile.vertices.iter().enumerate() {
+            if q.x == 1.0 && q.y == 1.0 {
+                assert!((shrunk.vertices[v] - DVec3::new(0.95, 0.95, q.z)).length() < 1e-12);
+            }
+        }
+        // The slices take the gaps the vertex offset takes on this tile, and more.
+        assert!(shrink(&tile, gap).is_ok());
     }
 
     #[test]
