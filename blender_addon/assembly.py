@@ -383,6 +383,12 @@ def _remember(root: bpy.types.Object, plan: Plan) -> None:
     _plans[root.session_uid] = (recipe_key(root.tessera, plan.surface_digest), plan)
 
 
+def shows(root: bpy.types.Object, plan: Plan) -> bool:
+    """Whether the tiles `root` shows are still those of `plan` (no rebuild since)."""
+    cached = _plans.get(root.session_uid)
+    return cached is not None and cached[1] is plan
+
+
 def is_current(root: bpy.types.Object) -> bool:
     """Whether the last build (or failed attempt) of `root` was of its present recipe."""
     return _attempted.get(root.session_uid) == recipe_key(root.tessera)

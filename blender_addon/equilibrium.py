@@ -7,8 +7,9 @@ friction they use (green: none, red: about to slide; the held frame grey). Gravi
 load point down the scene's -z, also when the assembly object is rotated.
 
 What the scene keeps (`Object.tessera.equilibrium` on the assembly): the verdict, the load
-factor and counts for the panel. The analysis runs first, in memory; only a successful one
-touches the scene. A rebuild of the assembly clears it.
+factor and counts for the panel. The analysis runs first, in memory (from the panel in a
+background thread: Esc or Cancel stops it, `background`); only a successful one touches the
+scene. A rebuild of the assembly clears it.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 import bpy
 from mathutils import Vector
 
-from . import assembly, scene
+from . import assembly, background, scene
 
 #: The longest arrow, in length units of the kernel (its largest tile's diagonal).
 ARROW_LENGTH = 0.35
@@ -57,6 +58,42 @@ def loads_of(root: bpy.types.Object, kernel: Any) -> list[tuple[str, tuple[float
             if name is not None:
                 out.append((name, down))
     return out
+
+
+def job(root: bpy.types.Object) -> background.Job:
+    """The analysis of the tiles `root` shows with the settings of `root.tessera.equilibrium`
+    and the load on the selected tiles, ready to run in a background thread (the plan,
+    settings and loads read here, in the main thread); `job.loaded` counts the loaded tiles."""
+    plan = assembly.current_plan(root)
+    state = root.tessera.equilibrium
+    loads = loads_of(root, plan.assembly)
+    target = plan.shell.blocks() if plan.shell is not None else plan.assembly
+    options = {
+        "fixed": state.fixed.lower(),
+        "friction": scene.decimal_value(state.friction),
+        "density": scene.decimal_value(state.density),
+        "gravity": _local(root, (0.0, 0.0, -9.81)),
+        "loads": loads,
+    }
+
+    def work(cancel: Any, progress: Any) -> Any:
+        return target.equilibrium(progress=progress, cancel=cancel, **options)
+
+    made = background.Job("equilibrium", root.name, plan, work)
+    made.loaded = len(loads)  # type: ignore[attr-defined]
+    return made
+
+
+def finish(root: bpy.types.Object, job: background.Job) -> BaseException | None:
+    """Put a finished background job into the scene (main thread), or its error into the
+    panel (the scene as it was); the error, or None."""
+    state = root.tessera.equilibrium
+    error = background.error_of(root, job)
+    if error is not None:
+        state.error = scene.error_text(error)
+        return error
+    apply(root, job.plan.assembly, job.result, job.loaded, job.seconds())  # type: ignore[attr-defined]
+    return None
 
 
 def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -> tuple[Any, Any, int]:

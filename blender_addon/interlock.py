@@ -10,8 +10,9 @@ of the witness (reference point, velocity, angular velocity) and its rest placem
 unit (the witness is normalised so that its fastest point moves one length unit per unit
 time: at `s = 1` the fastest tile has moved by about half the size of the largest tile).
 
-The analysis runs first, in memory; only a successful one touches the scene. A rebuild of
-the assembly clears it (the tiles it was about are gone).
+The analysis runs first, in memory (from the panel in a background thread: Esc or Cancel
+stops it, `background`); only a successful one touches the scene. A rebuild of the assembly
+clears it (the tiles it was about are gone).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from typing import Any
 import bpy
 from mathutils import Euler, Matrix, Vector
 
-from . import assembly, scene
+from . import assembly, background, scene
 
 #: Slider value 1 follows the witness for this many length units of time.
 MOTION_SCALE = 0.5
@@ -58,6 +59,19 @@ def motion_matrix(reference: Vector, velocity: Vector, angular: Vector, t: float
     return Matrix.Translation(ref + Vector(velocity) * t) @ rotation @ Matrix.Translation(-ref)
 
 
+def job(root: bpy.types.Object) -> background.Job:
+    """The analysis of the tiles `root` shows with its frame setting, ready to run in a
+    background thread (the plan and settings read here, in the main thread)."""
+    plan = assembly.current_plan(root)
+    fixed = root.tessera.interlock.fixed.lower()
+    shown = plan.shown()
+
+    def work(cancel: Any, progress: Any) -> Any:
+        return shown.interlock(fixed=fixed, single=True, progress=progress, cancel=cancel)
+
+    return background.Job("interlock", root.name, plan, work)
+
+
 def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -> tuple[Any, Any]:
     """The kernel assembly of the tiles `root` shows and its analysis with the assembly's
     frame setting; raises `tessera.TesseraError` without touching the scene."""
@@ -65,6 +79,18 @@ def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -
     fixed = root.tessera.interlock.fixed.lower()
     # Tile objects are found by the flat assembly's instances; a shell's tiles keep their names.
     return plan.assembly, plan.shown().interlock(fixed=fixed, single=True, progress=progress)
+
+
+def finish(root: bpy.types.Object, job: background.Job) -> BaseException | None:
+    """Put a finished background job into the scene (main thread), or its error into the
+    panel (the scene as it was); the error, or None."""
+    state = root.tessera.interlock
+    error = background.error_of(root, job)
+    if error is not None:
+        state.error = scene.error_text(error)
+        return error
+    apply(root, job.plan.assembly, job.result, job.seconds())
+    return None
 
 
 def apply(root: bpy.types.Object, kernel: Any, result: Any, seconds: float) -> None:

@@ -11,7 +11,7 @@ from bpy.props import EnumProperty, FloatProperty, IntVectorProperty, StringProp
 from bpy.types import Operator
 from bpy_extras.io_utils import ExportHelper
 
-from . import assembly, curves, equilibrium, explore, interlock, scene, stress
+from . import assembly, background, curves, equilibrium, explore, interlock, scene, stress
 
 # The kernel's export formats (`tessera.Assembly.export` picks the format by extension).
 EXPORT_FORMATS = [
@@ -395,24 +395,104 @@ class TESSERA_OT_copy_report(Operator):
         return {"FINISHED"}
 
 
-class TESSERA_OT_interlock(Operator):
-    """Analyse whether the active assembly interlocks with its frame of tiles held (the \
-kernel's rigid-block analysis); colours the tiles its witness motion moves"""
+class _BackgroundAnalysis:
+    """Invoked from the panel, a kernel analysis runs in a background thread (`background`)
+    with a timer polling it: progress in the status bar, Esc or Cancel stops it. Executed
+    (scripts, background mode), it runs in the foreground."""
 
-    bl_idname = "object.tessera_interlock"
-    bl_label = "Analyse Interlocking"
-    bl_options = {"REGISTER", "UNDO"}
+    kind = ""  # "interlock" or "equilibrium": the module and the state's name
+
+    _timer = None
+    _root_name = ""
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
-        return _active_assembly(context) is not None
+        root = _active_assembly(context)
+        return root is not None and not background.running(cls.kind, root)
+
+    def _module(self) -> Any:
+        return {"interlock": interlock, "equilibrium": equilibrium}[self.kind]
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         root = _active_assembly(context)
         assert root is not None
-        if interlock.run(root) is not None:
-            self.report({"ERROR"}, root.tessera.interlock.error)
+        state = getattr(root.tessera, self.kind)
+        try:
+            failed = self._module().run(root)
+        except Exception as e:  # bad settings or a bug: report, never break the scene
+            state.error = scene.error_text(e)
+            failed = e
+        if failed is not None:
+            self.report({"ERROR"}, state.error)
             return {"CANCELLED"}
+        return self._done(root)
+
+    def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        state = getattr(root.tessera, self.kind)
+        state.error = ""
+        try:
+            job = self._module().job(root).start()
+        except Exception as e:  # the build of the plan, bad settings
+            state.error = scene.error_text(e)
+            self.report({"ERROR"}, state.error)
+            return {"CANCELLED"}
+        background.jobs[(self.kind, root.name)] = job
+        self._root_name = root.name
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.modal_handler_add(self)
+        wm.progress_begin(0.0, 1.0)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        key = (self.kind, self._root_name)
+        root = bpy.data.objects.get(self._root_name)
+        job = background.jobs.get(key)
+        if root is None or job is None:
+            if job is not None:
+                job.cancel()
+                del background.jobs[key]
+            self._stop(context)
+            return {"CANCELLED"}
+        if event.type == "ESC":
+            job.cancel()
+        if event.type == "TIMER":
+            context.window_manager.progress_update(job.fraction)
+            for area in context.screen.areas if context.screen else ():
+                area.tag_redraw()
+            if job.poll():
+                self._stop(context)
+                del background.jobs[key]
+                if self._module().finish(root, job) is not None:
+                    self.report({"WARNING"}, getattr(root.tessera, self.kind).error)
+                    return {"CANCELLED"}
+                return self._done(root)
+        return {"PASS_THROUGH"}
+
+    def _stop(self, context: bpy.types.Context) -> None:
+        wm = context.window_manager
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+        wm.progress_end()
+
+    def _done(self, root: bpy.types.Object) -> set[str]:
+        raise NotImplementedError
+
+
+class TESSERA_OT_interlock(_BackgroundAnalysis, Operator):
+    """Analyse whether the active assembly interlocks with its frame of tiles held (the \
+kernel's rigid-block analysis, in the background: Esc cancels); colours the tiles its witness \
+motion moves"""
+
+    bl_idname = "object.tessera_interlock"
+    bl_label = "Analyse Interlocking"
+    bl_options = {"REGISTER", "UNDO"}
+    kind = "interlock"
+
+    def _done(self, root: bpy.types.Object) -> set[str]:
         state = root.tessera.interlock
         if state.interlocked:
             self.report({"INFO"}, f"{root.name}: interlocked ({state.free_tiles} free tiles)")
@@ -422,6 +502,33 @@ kernel's rigid-block analysis); colours the tiles its witness motion moves"""
                 f"{root.name}: not interlocked: {state.moving_tiles} of {state.free_tiles} free tiles "
                 f"move ({state.witness})",
             )
+        return {"FINISHED"}
+
+
+class TESSERA_OT_analysis_cancel(Operator):
+    """Stop the running interlocking or equilibrium analysis of the active assembly (the \
+scene stays as it was)"""
+
+    bl_idname = "object.tessera_analysis_cancel"
+    bl_label = "Cancel Analysis"
+
+    kind: EnumProperty(  # type: ignore[valid-type]
+        name="Analysis",
+        items=[("interlock", "Interlocking", ""), ("equilibrium", "Equilibrium", "")],
+    )
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        root = _active_assembly(context)
+        return root is not None and any(name == root.name for _, name in background.jobs)
+
+    def execute(self, context: bpy.types.Context) -> set[str]:
+        root = _active_assembly(context)
+        assert root is not None
+        job = background.jobs.get((self.kind, root.name))
+        if job is None:
+            return {"CANCELLED"}
+        job.cancel()
         return {"FINISHED"}
 
 
@@ -446,25 +553,18 @@ restored"""
         return {"FINISHED"}
 
 
-class TESSERA_OT_equilibrium(Operator):
+class TESSERA_OT_equilibrium(_BackgroundAnalysis, Operator):
     """Analyse whether the active assembly stands under its weight (and the load on the \
 selected tiles) with its frame held, friction and no tension (the kernel's rigid-block \
-equilibrium); draws the contact forces and colours the tiles by friction use"""
+equilibrium, in the background: Esc cancels); draws the contact forces and colours the tiles \
+by friction use"""
 
     bl_idname = "object.tessera_equilibrium"
     bl_label = "Analyse Equilibrium"
     bl_options = {"REGISTER", "UNDO"}
+    kind = "equilibrium"
 
-    @classmethod
-    def poll(cls, context: bpy.types.Context) -> bool:
-        return _active_assembly(context) is not None
-
-    def execute(self, context: bpy.types.Context) -> set[str]:
-        root = _active_assembly(context)
-        assert root is not None
-        if equilibrium.run(root) is not None:
-            self.report({"ERROR"}, root.tessera.equilibrium.error)
-            return {"CANCELLED"}
+    def _done(self, root: bpy.types.Object) -> set[str]:
         state = root.tessera.equilibrium
         factor = _load_factor_text(state)
         if state.stands:
@@ -516,7 +616,8 @@ class TESSERA_OT_stress(Operator):
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
         root = _active_assembly(context)
-        return root is not None and not root.tessera.stress.running
+        # Running is the job table's word, not the saved flag (a file saved mid-analysis).
+        return root is not None and root.name not in stress.jobs
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         """In the foreground (scripts, background mode)."""
@@ -780,6 +881,7 @@ classes = (
     TESSERA_OT_equilibrium_clear,
     TESSERA_OT_stress,
     TESSERA_OT_stress_cancel,
+    TESSERA_OT_analysis_cancel,
     TESSERA_OT_stress_clear,
     TESSERA_OT_explore,
     TESSERA_OT_explore_cancel,

@@ -159,6 +159,6 @@ def error_text(error: BaseException) -> str:
     """What the panel shows for a failed build."""
     import tessera
 
-    if isinstance(error, tessera.TesseraError):
+    if isinstance(error, tessera.TesseraError) or getattr(error, "plain", False):
         return str(error)
     return f"{type(error).__name__}: {error}"

@@ -8,7 +8,7 @@ from typing import Any
 import bpy
 from bpy.types import Menu, Panel, UILayout, UIList
 
-from . import explore, properties, scene
+from . import background, explore, properties, scene, stress
 from .operators import EXPORT_FORMATS, _load_factor_text
 
 
@@ -211,8 +211,12 @@ class VIEW3D_PT_tessera_interlock(_SidebarPanel, Panel):
         layout.use_property_decorate = False
         layout.prop(state, "fixed")
         row = layout.row(align=True)
-        row.operator("object.tessera_interlock", icon="LOCKED")
-        row.operator("object.tessera_interlock_clear", text="", icon="X")
+        if background.running("interlock", root):
+            row.label(text="Analysing...", icon="SORTTIME")
+            row.operator("object.tessera_analysis_cancel", text="Cancel", icon="CANCEL").kind = "interlock"
+        else:
+            row.operator("object.tessera_interlock", icon="LOCKED")
+            row.operator("object.tessera_interlock_clear", text="", icon="X")
         if state.error:
             box = layout.box()
             box.alert = True
@@ -264,8 +268,12 @@ class VIEW3D_PT_tessera_equilibrium(_SidebarPanel, Panel):
         for name in ("fixed", "friction", "density", "load"):
             layout.prop(state, name)
         row = layout.row(align=True)
-        row.operator("object.tessera_equilibrium", icon="FORCE_FORCE")
-        row.operator("object.tessera_equilibrium_clear", text="", icon="X")
+        if background.running("equilibrium", root):
+            row.label(text="Analysing...", icon="SORTTIME")
+            row.operator("object.tessera_analysis_cancel", text="Cancel", icon="CANCEL").kind = "equilibrium"
+        else:
+            row.operator("object.tessera_equilibrium", icon="FORCE_FORCE")
+            row.operator("object.tessera_equilibrium_clear", text="", icon="X")
         if state.error:
             box = layout.box()
             box.alert = True
@@ -320,7 +328,7 @@ class VIEW3D_PT_tessera_stress(_SidebarPanel, Panel):
             layout.prop(state, "poisson")
         layout.prop(state, "size_factor")
         row = layout.row(align=True)
-        if state.running:
+        if root.name in stress.jobs:
             row.label(text=state.stage or "running", icon="SORTTIME")
             row.operator("object.tessera_stress_cancel", text="Cancel", icon="CANCEL")
         else:

@@ -115,3 +115,36 @@ def test_gravity_points_down_the_scene_when_the_assembly_is_turned(scene) -> Non
     # In-plane gravity loads the tiles differently from the flat slab.
     flat = tessera.generate("hex-quad-hex", (3, 3)).equilibrium(fixed="ring")
     assert state.summary != flat.summary()
+
+
+def test_a_background_analysis_gives_the_foreground_verdict_and_cancels(scene) -> None:
+    import sys
+
+    import blender_env
+
+    equilibrium = sys.modules[f"{blender_env.MODULE}.equilibrium"]
+    root = add_preset("hex-quad-hex")
+    root.tessera.grid = (3, 3)
+    state = root.tessera.equilibrium
+    before = snapshot()
+    colours = {ob.name: tuple(ob.color) for ob in tiles(root)}
+    # Cancelled: nothing in the scene.
+    job = equilibrium.job(root)
+    job.cancel()
+    job.start().wait()
+    assert isinstance(job.error, tessera.CancelledError)
+    assert equilibrium.finish(root, job) is job.error
+    assert "cancelled" in state.error and not state.analysed and forces(root) is None
+    assert snapshot() == before and {ob.name: tuple(ob.color) for ob in tiles(root)} == colours
+    # Finished: the verdict, arrows and colours of the foreground operator.
+    job = equilibrium.job(root).start()
+    job.wait()
+    assert not state.analysed, "the thread never touches the scene"
+    assert equilibrium.finish(root, job) is None and not state.error
+    # The summary's last line is the solve time.
+    shown = (state.stands, state.load_factor_kind, state.free_tiles, state.contacts, state.summary.splitlines()[0])
+    arrows = len(forces(root).data.vertices)
+    assert bpy.ops.object.tessera_equilibrium_clear() == {"FINISHED"}
+    assert bpy.ops.object.tessera_equilibrium() == {"FINISHED"}
+    assert (state.stands, state.load_factor_kind, state.free_tiles, state.contacts, state.summary.splitlines()[0]) == shown
+    assert len(forces(root).data.vertices) == arrows > 0

@@ -141,3 +141,69 @@ def test_collection_instances_are_marked_and_moved_too(scene) -> None:
     assert by_name[name].matrix_basis != rest
     root.tessera.interlock.motion = 0.0
     assert np.allclose(np.array(by_name[name].matrix_basis), np.array(rest), atol=1e-6)
+
+
+def addon_module(name: str):
+    import sys
+
+    import blender_env
+
+    return sys.modules[f"{blender_env.MODULE}.{name}"]
+
+
+def test_a_background_analysis_gives_the_foreground_verdict(scene) -> None:
+    # The panel's path: the job is prepared in the main thread, the kernel runs in a thread,
+    # only finish() touches the scene; the verdict is the one execute() gives.
+    interlock, background = addon_module("interlock"), addon_module("background")
+    root = add_preset("scutoid")
+    root.tessera.grid = (3, 3)
+    state = root.tessera.interlock
+    job = interlock.job(root).start()
+    background.jobs[("interlock", root.name)] = job
+    assert background.running("interlock", root)
+    # While it runs, a second analysis of the same kind is refused; the cancel operator is there.
+    assert not bpy.ops.object.tessera_interlock.poll()
+    assert bpy.ops.object.tessera_analysis_cancel.poll()
+    job.wait()
+    del background.jobs[("interlock", root.name)]
+    assert not state.analysed, "the thread never touches the scene"
+    assert interlock.finish(root, job) is None
+    verdict = (state.interlocked, state.free_tiles, state.moving_tiles, state.witness, state.summary)
+    marks = scene_state(root)
+    assert bpy.ops.object.tessera_interlock_clear() == {"FINISHED"}
+    assert bpy.ops.object.tessera_interlock() == {"FINISHED"}
+    assert (state.interlocked, state.free_tiles, state.moving_tiles, state.witness, state.summary) == verdict
+    assert scene_state(root) == marks
+    assert state.moving_tiles > 0 and not state.interlocked
+
+
+def test_a_cancelled_background_analysis_leaves_the_scene(scene) -> None:
+    from scene_checks import snapshot
+
+    interlock = addon_module("interlock")
+    root = add_preset("hex-quad-hex")
+    root.tessera.grid = (6, 6)
+    state = root.tessera.interlock
+    before, marks = snapshot(), scene_state(root)
+    job = interlock.job(root)
+    job.cancel()  # before the kernel's first check: deterministic
+    job.start().wait()
+    assert isinstance(job.error, tessera.CancelledError)
+    assert interlock.finish(root, job) is job.error
+    assert "cancelled" in state.error and not state.analysed
+    assert snapshot() == before and scene_state(root) == marks
+
+
+def test_an_analysis_of_tiles_rebuilt_meanwhile_is_discarded(scene) -> None:
+    interlock = addon_module("interlock")
+    root = add_preset("scutoid")
+    root.tessera.grid = (3, 3)
+    job = interlock.job(root)
+    root.tessera.grid = (2, 2)  # the rebuild the user starts while the analysis runs
+    assert len(tiles(root)) == 2 * 2 * len(tessera.generate("scutoid").tiles)
+    marks = scene_state(root)
+    job.start().wait()
+    assert job.error is None
+    error = interlock.finish(root, job)
+    assert error is not None and "rebuilt while it was analysed" in root.tessera.interlock.error
+    assert not root.tessera.interlock.analysed and scene_state(root) == marks
