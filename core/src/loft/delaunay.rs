@@ -855,6 +855,60 @@ mod tests {
     }
 
     #[test]
+    fn a_flip_onto_a_line_that_rounding_calls_convex_is_refused() {
+        // Move the far vertex d of a quadrilateral onto the line through c and a, beyond a, to
+        // a point where the rounded cross product says the new triangle (c, a, d) turns
+        // counter-clockwise but the exact predicate says it does not: the flip must refuse,
+        // as the old rounded test did not.
+        let pts: Vec<DVec2> = (0..30)
+            .map(|i| {
+                let f = i as f64;
+                DVec2::new((f * 0.618_034).fract(), (f * 0.414_214 + 0.05).fract())
+            })
+            .collect();
+        let (sites, period) = layer(&pts, 1.0, 1.0);
+        let t = PeriodicTriangulation::delaunay(&Layer { sites: &sites, period }, 0.0, 1e-9)
+            .expect("triangulates");
+        let mut found = 0;
+        for (tr, k) in t.undirected_edges() {
+            let ([a, b, c, d], (t2, _)) = t.quad(tr, k).expect("closed");
+            if t2 == tr || d.site == a.site || d.site == c.site || d.site == b.site {
+                continue;
+            }
+            let base = Layer { sites: &sites, period };
+            let (pa, pc) = (base.pos(a), base.pos(c));
+            let line = pc + (pa - pc) * 1.5;
+            // Walk a few ulps around the line until rounding and the exact sign disagree.
+            let ulp = |x: f64| f64::from_bits(x.to_bits() + 1) - x;
+            let mut candidate = None;
+            'search: for i in -40..=40 {
+                for j in -40..=40 {
+                    let target = line + DVec2::new(f64::from(i) * ulp(line.x), f64::from(j) * ulp(line.y));
+                    let mut moved = sites.clone();
+                    moved[d.site as usize] =
+                        target - period * DVec2::new(f64::from(d.off[0]), f64::from(d.off[1]));
+                    let l = Layer { sites: &moved, period };
+                    let pd = l.pos(d);
+                    let naive = (pa - pc).perp_dot(pd - pc) > 0.0 && (l.pos(b) - pd).perp_dot(pc - pd) > 0.0;
+                    if naive && orient(pc, pa, pd) <= 0.0 {
+                        candidate = Some(moved);
+                        break 'search;
+                    }
+                }
+            }
+            let Some(moved) = candidate else { continue };
+            let mut flipped = t.clone();
+            assert!(
+                !flipped.flip(&Layer { sites: &moved, period }, tr, k),
+                "edge {tr}:{k} flipped onto a line"
+            );
+            assert_eq!(flipped.triangles, t.triangles);
+            found += 1;
+        }
+        assert!(found > 0, "no quadrilateral where rounding and the exact sign disagree");
+    }
+
+    #[test]
     fn flips_restore_delaunay_after_motion() {
         let pts: Vec<DVec2> = (0..30)
             .map(|i| {
