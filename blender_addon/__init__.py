@@ -8,14 +8,15 @@ properties to one kernel call and the result to linked-duplicate objects.
 
 Modules: `properties` (what is stored on objects), `assembly` (build in memory, then into
 the scene), `transfer` (numpy arrays into meshes), `curves` (curve objects as control
-curves), `interlock`, `equilibrium`, `stress` and `explore` (the analyses and studies),
+curves), `interlock`, `equilibrium`, `stress` and `explore` (the analyses and studies; `background`
+runs them in a thread),
 `surface` (a mesh as a shell's base surface, regenerated when it changes), `operators`, `ui`
 (menus and panels).
 """
 
 from __future__ import annotations
 
-from . import operators, properties, surface, ui
+from . import background, operators, properties, surface, ui
 
 
 def register() -> None:
@@ -26,11 +27,13 @@ def register() -> None:
         bpy.utils.register_class(cls)
     ui.register()
     surface.register()
+    background.register()
 
 
 def unregister() -> None:
     import bpy
 
+    background.unregister()
     surface.unregister()
     ui.unregister()
     for cls in reversed(operators.classes):

@@ -6,7 +6,10 @@ Cancel stops the kernel through its cancel token.
 The main thread prepares the job (the plan of the tiles shown, the settings read from the
 scene); the thread only calls the kernel, which releases the GIL. Only a finished job
 touches the scene, in the main thread: a failed or cancelled one, or one whose assembly was
-rebuilt while it ran, leaves the scene as it was.
+rebuilt while it ran, leaves the scene as it was. Loading a file (or disabling the add-on)
+cancels and forgets every running job, this module's and Analyse Stress's and Run Study's:
+their operators are gone, and an object of the new file with the same name must not look
+busy.
 """
 
 from __future__ import annotations
@@ -15,6 +18,9 @@ import threading
 import time
 from collections.abc import Callable
 from typing import Any
+
+import bpy
+from bpy.app.handlers import persistent
 
 #: The running job per analysis and assembly (by kind and object name): one at a time each.
 jobs: dict[tuple[str, str], Job] = {}
@@ -95,3 +101,26 @@ class Rebuilt(RuntimeError):
     gone."""
 
     plain = True  # the panel shows the message alone
+
+
+@persistent
+def forget_jobs(*_args: Any) -> None:
+    """Cancel and forget every running job of the add-on (a file is about to load: the
+    objects they analyse and the modal operators that would finish them are gone)."""
+    from . import explore, stress
+
+    for table in (jobs, stress.jobs, explore.jobs):
+        for job in list(table.values()):
+            job.cancel()
+        table.clear()
+
+
+def register() -> None:
+    if forget_jobs not in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.append(forget_jobs)
+
+
+def unregister() -> None:
+    forget_jobs()
+    if forget_jobs in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(forget_jobs)

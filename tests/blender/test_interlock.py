@@ -207,3 +207,18 @@ def test_an_analysis_of_tiles_rebuilt_meanwhile_is_discarded(scene) -> None:
     error = interlock.finish(root, job)
     assert error is not None and "rebuilt while it was analysed" in root.tessera.interlock.error
     assert not root.tessera.interlock.analysed and scene_state(root) == marks
+
+
+def test_loading_a_file_cancels_and_forgets_running_jobs(scene) -> None:
+    # A job left in the table after File > New or Open (its modal operator is gone) would make
+    # an object of the new file with the same name look busy for ever.
+    interlock, background = addon_module("interlock"), addon_module("background")
+    root = add_preset("scutoid")
+    job = interlock.job(root)
+    background.jobs[("interlock", root.name)] = job
+    name = root.name
+    bpy.ops.wm.read_homefile(use_empty=True)
+    assert background.jobs == {} and job.token.cancelled
+    again = add_preset("scutoid")
+    assert again.name == name and not background.running("interlock", again)
+    assert bpy.ops.object.tessera_interlock.poll()
