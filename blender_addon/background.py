@@ -1,6 +1,7 @@
 """Kernel analyses in a background thread (Analyse Interlocking, Analyse Equilibrium), so
 that Blender stays responsive on large assemblies (a 16 x 16 hex-quad-hex, 4096 tiles, takes
-about 50 s to analyse for interlocking): progress in the status bar, Esc or the panel's
+about 50 s to analyse for interlocking): progress on the window manager's progress
+indicator, Esc or the panel's
 Cancel stops the kernel through its cancel token.
 
 The main thread prepares the job (the plan of the tiles shown, the settings read from the

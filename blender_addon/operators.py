@@ -397,8 +397,9 @@ class TESSERA_OT_copy_report(Operator):
 
 class _BackgroundAnalysis:
     """Invoked from the panel, a kernel analysis runs in a background thread (`background`)
-    with a timer polling it: progress in the status bar, Esc or Cancel stops it. Executed
-    (scripts, background mode), it runs in the foreground."""
+    with a timer polling it: the kernel's progress on the window manager's progress
+    indicator, Esc or Cancel stops it. Executed (scripts, background mode), or invoked
+    without a window, it runs in the foreground."""
 
     kind = ""  # "interlock" or "equilibrium": the module and the state's name
 
@@ -428,6 +429,8 @@ class _BackgroundAnalysis:
         return self._done(root)
 
     def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        if context.window is None:  # no window to poll from (a script's INVOKE_DEFAULT under -b)
+            return self.execute(context)
         root = _active_assembly(context)
         assert root is not None
         state = getattr(root.tessera, self.kind)
@@ -470,6 +473,13 @@ class _BackgroundAnalysis:
                     return {"CANCELLED"}
                 return self._done(root)
         return {"PASS_THROUGH"}
+
+    def cancel(self, context: bpy.types.Context) -> None:
+        """Blender ends the modal operator (a file loads, the window closes): stop the job."""
+        job = background.jobs.pop((self.kind, self._root_name), None)
+        if job is not None:
+            job.cancel()
+        self._stop(context)
 
     def _stop(self, context: bpy.types.Context) -> None:
         wm = context.window_manager
@@ -525,7 +535,10 @@ scene stays as it was)"""
     def execute(self, context: bpy.types.Context) -> set[str]:
         root = _active_assembly(context)
         assert root is not None
+        # The named analysis, else whichever of the assembly's runs (from F3 search).
         job = background.jobs.get((self.kind, root.name))
+        if job is None:
+            job = next((j for (_, name), j in background.jobs.items() if name == root.name), None)
         if job is None:
             return {"CANCELLED"}
         job.cancel()

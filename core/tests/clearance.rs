@@ -4,9 +4,9 @@
 //! gap, at the median within 1e-3 and nowhere less than `gap - 1e-3` (the lofts' topology
 //! events included, where the slice offset alone comes 12 % closer). The caps (faces shared
 //! with no tile) do not move. Lofts (hex-quad-hex, pent-quad-pent: the slice
-//! method), GATs (pa2d, pa3d: the vertex offset with edge collapse) and grouped lofts (merged
-//! cells: the vertex offset, and at 10 % the slice offset of non-convex slices), gaps of 1, 5
-//! and 10 % of the spacing.
+//! method), GATs (pa2d, pa3d, tw2d, satin: the vertex offset with edge collapse) and grouped
+//! lofts (merged cells: the slice method on non-convex slices), gaps of 1, 5 and 10 % of the
+//! spacing (grouped also 3 and 8 %).
 
 use glam::DVec3;
 use tessera_core::job::Control;
@@ -77,14 +77,17 @@ fn measured_gaps(assembly: &Assembly, shrunk: &Assembly) -> Vec<f64> {
 
 #[test]
 fn shrunk_neighbours_end_the_requested_gap_apart() {
-    for preset in ["hex-quad-hex", "pent-quad-pent", "pa2d", "pa3d", "grouped"] {
+    for preset in ["hex-quad-hex", "pent-quad-pent", "pa2d", "pa3d", "tw2d", "satin", "grouped"] {
         let assembly = build(&Source::preset(preset), [1, 1], Control::default()).expect(preset).assembly;
-        for gap in [0.01_f64, 0.05, 0.1] {
+        // Grouped at its worst gaps too (0.03 and 0.08: 2.8 and 2.9 % short).
+        let gaps: &[f64] =
+            if preset == "grouped" { &[0.01, 0.03, 0.05, 0.08, 0.1] } else { &[0.01, 0.05, 0.1] };
+        for &gap in gaps {
             // Grouped tiles (two cells merged: slices with reflex corners) take the slice
-            // offset of non-convex slices, whose gaps stray up to 2.3 % of the gap around the
+            // offset of non-convex slices, whose gaps stray up to 2.9 % of the gap around the
             // topology events on the reflex edges (measured at 0.1: least 0.09799, median
             // 0.10188); everything else within 1e-3.
-            let within: f64 = if preset == "grouped" { (0.025 * gap).max(1e-3) } else { 1e-3 };
+            let within: f64 = if preset == "grouped" { (0.03 * gap).max(1e-3) } else { 1e-3 };
             let shrunk =
                 shrink_assembly(&assembly, gap).unwrap_or_else(|e| panic!("{preset} gap {gap}: {e}"));
             for (i, tile) in shrunk.tiles.iter().enumerate() {

@@ -222,3 +222,21 @@ def test_loading_a_file_cancels_and_forgets_running_jobs(scene) -> None:
     again = add_preset("scutoid")
     assert again.name == name and not background.running("interlock", again)
     assert bpy.ops.object.tessera_interlock.poll()
+
+
+def test_invoked_without_an_event_loop_it_runs_at_once_and_cancel_finds_any_job(scene) -> None:
+    # INVOKE_DEFAULT from a script in the bpy module (no window to poll a modal operator
+    # from): the analysis runs at once instead of leaving a job nobody finishes.
+    background, equilibrium = addon_module("background"), addon_module("equilibrium")
+    root = add_preset("scutoid")
+    root.tessera.grid = (3, 3)
+    assert bpy.ops.object.tessera_interlock("INVOKE_DEFAULT") == {"FINISHED"}
+    assert root.tessera.interlock.analysed and background.jobs == {}
+    assert bpy.ops.object.tessera_equilibrium("INVOKE_DEFAULT") == {"FINISHED"}
+    assert root.tessera.equilibrium.analysed and background.jobs == {}
+    # Cancel from F3 search (kind left at its default) stops whichever analysis runs.
+    job = equilibrium.job(root)
+    background.jobs[("equilibrium", root.name)] = job
+    assert bpy.ops.object.tessera_analysis_cancel() == {"FINISHED"}
+    assert job.token.cancelled
+    del background.jobs[("equilibrium", root.name)]

@@ -11,10 +11,11 @@
 //!   vanish collapse; nothing folds, whatever the triangulation of the sides. Then each vertex
 //!   moves within its slice to `gap / 2` from the tile's interface by the 3D distance, which
 //!   the slice offset misses near topology events and on twisted faces (`keep_half_gap`).
-//!   A tile with vertical-ish shared faces whose slices are not convex (two merged loft cells)
-//!   is sliced too: each slice traced through the mesh as one simple polygon and reduced to
-//!   its corners, offset with mitred reflex corners (`offset_ring_by`); the vertex offset is
-//!   its fallback.
+//!   A tile whose slices are not convex (two merged loft cells) is sliced too when its shared
+//!   faces are walls (within 60 degrees of vertical): each slice traced through the mesh as
+//!   one simple polygon and reduced to its corners, offset with mitred reflex corners
+//!   (`offset_ring_by`); a result with a vertex short of the gap is refused, and the vertex
+//!   offset is the fallback.
 //! - **Vertex offset** (any other tile): each vertex moves to the least-squares meeting point of
 //!   its moved incident planes (exact at edges and convex corners), and the vertices inside a
 //!   smooth or flat region slide along it as the discrete harmonic extension of their region's
@@ -371,14 +372,63 @@ pub fn shrink(tile: &Tile, gap: f64) -> Result<Tile> {
     validate(tile)?;
     if let Some(slices) = slices_of(tile) {
         if slices.iter().all(|s| s.convex) {
-            return shrink_slices(tile, gap, &slices);
+            return shrink_slices(tile, gap, &slices, true);
         }
-        // Non-convex slices (merged cells). The vertex offset comes nearer the gap where it
-        // works, but moves the caps off their planes (grouped: by 15 % of the gap), and folds
-        // at 7, 9 and 10 %; it stays as the fallback of a slice offset that fails.
-        return shrink_slices(tile, gap, &slices).or_else(|e| shrink_vertices(tile, gap).map_err(|_| e));
+        // Non-convex slices. For merged loft cells (grouped) the slices keep the caps in their
+        // planes, where the vertex offset moves them by 15 % of the gap and folds at 7, 9 and
+        // 10 %. GAT tiles slice too (no shared face is horizontal), but their cross-sections
+        // change shape between levels in ways the slice offset does not follow (tw2d at 9 %:
+        // a tile 0.032 from its neighbour; satin at 1 %: 11 % short): only tiles whose shared
+        // faces are walls (lofts) take it, and a result with a vertex short of gap / 2 from
+        // the interface is refused; the vertex offset takes over.
+        let walls = tile.triangles.iter().zip(&tile.neighbors).all(|(t, neighbor)| {
+            !matches!(neighbor, Neighbor::Tile { .. })
+                || face_cross(tile, t).normalize_or_zero().truncate().length() >= WALL_HORIZONTAL_NORMAL
+        });
+        if !walls {
+            return shrink_vertices(tile, gap);
+        }
+        let sliced = shrink_slices(tile, gap, &slices, false).ok().filter(|s| keeps_clear(tile, s, gap));
+        if let Some(shrunk) = sliced {
+            return Ok(shrunk);
+        }
+        return shrink_vertices(tile, gap).map_err(|vertex_error| {
+            // Both fail: the slices' bound when they take some smaller gap.
+            match shrink_slices(tile, gap, &slices, true) {
+                Err(e) if e.to_string().contains("takes gaps up to") => e,
+                _ => vertex_error,
+            }
+        });
     }
     shrink_vertices(tile, gap)
+}
+
+/// The smallest horizontal part `|n_xy|` of every shared face's normal for a tile with
+/// non-convex slices to take the slice method: walls within 60 degrees of vertical. Loft
+/// tiles have at least 0.73 (hermite), the GATs' bars 0.24 (pa3d's V skeletons 0.71: they
+/// try the slices, and [`keeps_clear`] refuses them).
+const WALL_HORIZONTAL_NORMAL: f64 = 0.5;
+
+/// Part of `gap / 2` by which a vertex of a non-convex slice offset may fall short of it
+/// before [`keeps_clear`] refuses the result.
+const CLEAR_SLACK: f64 = 0.05;
+
+/// Whether every vertex of `shrunk` on a face shared with another tile is at least
+/// `(1 - CLEAR_SLACK) * gap / 2` from `tile`'s interface (its shared faces).
+fn keeps_clear(tile: &Tile, shrunk: &Tile, gap: f64) -> bool {
+    let half = 0.5 * gap;
+    let interface = Interface::new(tile, gap);
+    let mut on_shared = vec![false; shrunk.vertices.len()];
+    for (t, neighbor) in shrunk.triangles.iter().zip(&shrunk.neighbors) {
+        if matches!(neighbor, Neighbor::Tile { .. }) {
+            t.iter().for_each(|&v| on_shared[v as usize] = true);
+        }
+    }
+    shrunk
+        .vertices
+        .par_iter()
+        .zip(&on_shared)
+        .all(|(&p, &shared)| !shared || interface.nearest(p, gap).0 >= (1.0 - CLEAR_SLACK) * half)
 }
 
 /// The vertex-offset method of [`shrink`] (module doc), with edge collapse: where a feature
@@ -804,7 +854,10 @@ enum Node {
 /// hull edge is that edge and a pocket (a reflex corner) keeps its corners. `None` when the
 /// cross-section is not one simple polygon through every hull point.
 fn slice_polygon(tile: &Tile, z: f64, hull: &[DVec2], slack: f64) -> Option<Vec<DVec2>> {
-    let side = |v: u32| tile.vertices[v as usize].z.total_cmp(&z) as i8;
+    let side = |v: u32| {
+        let h = tile.vertices[v as usize].z;
+        (h > z) as i8 - (h < z) as i8
+    };
     let edge = |a: u32, b: u32| Node::Edge(a.min(b), a.max(b));
     let mut segments: Vec<(Node, Node)> = Vec::new();
     // Edges in the plane, with the sides (-1, 1; 0 for a triangle in the plane) of their triangles.
@@ -1010,7 +1063,7 @@ fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
 }
 
 /// The slice method of [`shrink`] (module doc).
-fn shrink_slices(tile: &Tile, gap: f64, slices: &[Slice]) -> Result<Tile> {
+fn shrink_slices(tile: &Tile, gap: f64, slices: &[Slice], explain: bool) -> Result<Tile> {
     // The side triangles (not horizontal): normal, height range, whether they are shared.
     let sides: Vec<(usize, DVec3, f64, f64, bool)> = tile
         .triangles
@@ -1077,6 +1130,9 @@ fn shrink_slices(tile: &Tile, gap: f64, slices: &[Slice]) -> Result<Tile> {
         let mut vertices = tile.vertices.clone();
         for (k, slice) in slices.iter().enumerate() {
             let Some(inner) = slice.offset(&offsets(k, gap)) else {
+                if !explain {
+                    return Err(Error::Input(format!("gap {gap} too large for this tile's cross-sections")));
+                }
                 // The largest gap every slice takes (bisection: a slice's offset only shrinks).
                 let fits = |g: f64| (0..slices.len()).all(|j| slices[j].offset(&offsets(j, g)).is_some());
                 let (mut ok, mut bad) = (0.0, gap);
@@ -1089,10 +1145,16 @@ fn shrink_slices(tile: &Tile, gap: f64, slices: &[Slice]) -> Result<Tile> {
                     }
                 }
                 // The representative is shrunk about its centroid: say the height in the tile.
+                let height = slice.z - lo.z;
+                if ok <= 0.0 {
+                    return Err(Error::Input(format!(
+                        "gap {gap} too large for this tile: its cross-section at {height:.4} above its bottom \
+                         has no inward offset"
+                    )));
+                }
                 return Err(Error::Input(format!(
-                    "gap {gap} too large for this tile: its cross-section at {:.4} above its bottom vanishes \
-                     (it takes gaps up to {ok:.4})",
-                    slice.z - lo.z
+                    "gap {gap} too large for this tile: its cross-section at {height:.4} above its bottom \
+                     vanishes (it takes gaps up to {ok:.4})"
                 )));
             };
             for &v in &slice.vertices {
@@ -2010,11 +2072,21 @@ mod tests {
         let inner = offset_ring_by(&step, &[0.2; 6]).expect("a step offset");
         assert!(inner[3].distance(DVec2::new(1.3, 1.8)) < 1e-12, "{inner:?}");
         assert!(inner[4].distance(DVec2::new(1.3, 1.85)) < 1e-12, "{inner:?}");
-        // A short edge between two convex corners vanishes, its ends meeting.
+        // A bevel between two reflex-side corners (1.05, 1) and (1, 0.95) of the L's notch
+        // grows under the offset: its ends stay apart.
         let cut = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.05, 1.0], [1.0, 0.95], [1.0, 2.0], [0.0, 2.0]]
             .map(DVec2::from);
         let inner = offset_ring_by(&cut, &[0.1; 7]).expect("a notch offset");
-        assert!(inner[3].distance(inner[4]) > 0.0, "the notch's edge is reflex: it grows");
+        assert!(inner[3].distance(inner[4]) > cut[3].distance(cut[4]), "{inner:?}");
+        // A short edge between two convex corners of a non-convex polygon (the L's far end
+        // cut at 45 degrees) vanishes: its ends meet where its neighbours' lines do, the
+        // mitre of the uncut corner.
+        let chamfer = [[0.0, 0.0], [1.95, 0.0], [2.0, 0.05], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]]
+            .map(DVec2::from);
+        let inner = offset_ring_by(&chamfer, &[0.1; 7]).expect("a chamfered L offset");
+        assert!(inner[1].distance(DVec2::new(1.9, 0.1)) < 1e-12, "{inner:?}");
+        assert!(inner[2].distance(DVec2::new(1.9, 0.1)) < 1e-12, "{inner:?}");
+        assert!(inner[4].distance(DVec2::new(0.9, 0.9)) < 1e-12, "{inner:?}");
         // The L's arm closes at an offset of half its width: nothing simple is left.
         assert!(offset_ring_by(&l, &[0.6; 6]).is_none());
     }
@@ -2024,7 +2096,7 @@ mod tests {
         let tile = l_prism(4);
         let slices = slices_of(&tile).expect("slices");
         let gap = 0.1;
-        let shrunk = shrink_slices(&tile, gap, &slices).expect("the slice offset");
+        let shrunk = shrink_slices(&tile, gap, &slices, true).expect("the slice offset");
         assert_valid(&shrunk);
         assert_eq!(shrunk.triangles, tile.triangles);
         // Every vertex lies on the plane of each of its walls moved in by gap / 2: the walls
@@ -2046,8 +2118,9 @@ mod tests {
                 assert!((shrunk.vertices[v] - DVec3::new(0.95, 0.95, q.z)).length() < 1e-12);
             }
         }
-        // The slices take the gaps the vertex offset takes on this tile, and more.
-        assert!(shrink(&tile, gap).is_ok());
+        // Through the public entry point (walls: the non-convex slice method), the same tile.
+        let public = shrink(&tile, gap).expect("shrink");
+        assert_eq!(public.vertices, shrunk.vertices);
     }
 
     #[test]
