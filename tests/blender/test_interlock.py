@@ -225,8 +225,9 @@ def test_loading_a_file_cancels_and_forgets_running_jobs(scene) -> None:
 
 
 def test_invoked_without_an_event_loop_it_runs_at_once_and_cancel_finds_any_job(scene) -> None:
-    # INVOKE_DEFAULT from a script in the bpy module (no window to poll a modal operator
-    # from): the analysis runs at once instead of leaving a job nobody finishes.
+    # INVOKE_DEFAULT from a script in the bpy module: Blender in background mode calls
+    # execute, so the analysis runs at once and leaves no job in the table. (The operator's
+    # own fallback for a context without a window is not reached here.)
     background, equilibrium = addon_module("background"), addon_module("equilibrium")
     root = add_preset("scutoid")
     root.tessera.grid = (3, 3)
