@@ -78,6 +78,20 @@ class Job:
         return time.perf_counter() - self.started
 
 
+def finish(root: Any, job: Job, state: Any, apply: Callable[[], None]) -> BaseException | None:
+    """Put a finished `job` into the scene (main thread) by `apply()`, or its error
+    ([`error_of`]) into `state.error` for the panel, the scene as it was; the error, or
+    None."""
+    error = error_of(root, job)
+    if error is not None:
+        from . import scene
+
+        state.error = scene.error_text(error)
+        return error
+    apply()
+    return None
+
+
 def error_of(root: Any, job: Job) -> BaseException | None:
     """What stops a finished `job` from going into the scene of `root`: its error (a bug of
     the add-on is printed with its traceback as well), or a rebuild of the assembly while it

@@ -87,13 +87,10 @@ def job(root: bpy.types.Object) -> background.Job:
 def finish(root: bpy.types.Object, job: background.Job) -> BaseException | None:
     """Put a finished background job into the scene (main thread), or its error into the
     panel (the scene as it was); the error, or None."""
-    state = root.tessera.equilibrium
-    error = background.error_of(root, job)
-    if error is not None:
-        state.error = scene.error_text(error)
-        return error
-    apply(root, job.plan.assembly, job.result, job.loaded, job.seconds())  # type: ignore[attr-defined]
-    return None
+    loaded = job.loaded  # type: ignore[attr-defined]
+    return background.finish(
+        root, job, root.tessera.equilibrium, lambda: apply(root, job.plan.assembly, job.result, loaded, job.seconds())
+    )
 
 
 def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -> tuple[Any, Any, int]:

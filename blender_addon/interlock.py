@@ -84,13 +84,9 @@ def analyse(root: bpy.types.Object, progress: scene.ProgressBar | None = None) -
 def finish(root: bpy.types.Object, job: background.Job) -> BaseException | None:
     """Put a finished background job into the scene (main thread), or its error into the
     panel (the scene as it was); the error, or None."""
-    state = root.tessera.interlock
-    error = background.error_of(root, job)
-    if error is not None:
-        state.error = scene.error_text(error)
-        return error
-    apply(root, job.plan.assembly, job.result, job.seconds())
-    return None
+    return background.finish(
+        root, job, root.tessera.interlock, lambda: apply(root, job.plan.assembly, job.result, job.seconds())
+    )
 
 
 def apply(root: bpy.types.Object, kernel: Any, result: Any, seconds: float) -> None:

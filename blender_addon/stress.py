@@ -14,14 +14,13 @@ rebuild or a new analysis gives them back the shared mesh.
 
 from __future__ import annotations
 
-import threading
 import time
 from typing import Any
 
 import bpy
 import numpy as np
 
-from . import assembly, scene
+from . import assembly, background, scene
 
 ATTRIBUTE = "von_mises"
 #: The colour map: blue, cyan, green, yellow, red (the FEA convention), evenly spaced.
@@ -68,15 +67,14 @@ def loaded_tile(root: bpy.types.Object, kernel: Any) -> str:
     return "centre"
 
 
-class Job:
-    """One analysis in a background thread: `start()`, then `poll()` from the main thread
-    until it returns True, `cancel()` at any time. `result` or `error` hold the outcome."""
+class Job(background.Job):
+    """Analyse Stress as a background job (`background.Job`: `start()`, `poll()`, `cancel()`,
+    `result` or `error`); `stage` holds tessera.fem's last progress message."""
 
     def __init__(self, root: bpy.types.Object) -> None:
         import tessera
         from tessera import fem
 
-        self.root_name = root.name
         plan = assembly.current_plan(root)
         if plan.shell is not None:
             raise tessera.InputError(
@@ -90,45 +88,19 @@ class Job:
         self.load = fem.Load(self.tile, displacement=(0.0, 0.0, delta))
         self.options = settings(root)
         self.size_factor = scene.decimal_value(state.size_factor)
-        self.token = tessera.CancelToken()
         self.stage = "starting"
-        self.result: Any = None
-        self.error: BaseException | None = None
-        self.started = time.perf_counter()
-        self.thread = threading.Thread(target=self._work, daemon=True)
+        super().__init__("stress", root.name, plan, self._analyse)
 
-    def _work(self) -> None:
+    def _analyse(self, cancel: Any, progress: Any) -> Any:
         from tessera import fem
 
-        try:
-            surfaces = self.kernel.surfaces(fixed=[])
-            size = fem.default_size(surfaces) * self.size_factor
-            self.result = fem.analyse(
-                self.kernel,
-                load=self.load,
-                size=size,
-                cancel=self.token,
-                progress=self._progress,
-                **self.options,
-            )
-        except BaseException as e:  # noqa: BLE001 - handed to the main thread
-            self.error = e
+        surfaces = self.kernel.surfaces(fixed=[])
+        size = fem.default_size(surfaces) * self.size_factor
+        return fem.analyse(self.kernel, load=self.load, size=size, cancel=cancel, progress=progress, **self.options)
 
-    def _progress(self, message: str) -> None:
+    def _progress(self, message: str) -> None:  # type: ignore[override]
+        # tessera.fem reports its stages by name.
         self.stage = message
-
-    def start(self) -> Job:
-        self.thread.start()
-        return self
-
-    def poll(self) -> bool:
-        return not self.thread.is_alive()
-
-    def cancel(self) -> None:
-        self.token.cancel()
-
-    def wait(self) -> None:
-        self.thread.join()
 
 
 #: The running job per assembly (by object name): one at a time each.

@@ -192,6 +192,17 @@ class VIEW3D_PT_tessera_report(_SidebarPanel, Panel):
         layout.operator("object.tessera_copy_report", icon="COPYDOWN")
 
 
+def _analysis_row(layout: UILayout, root: bpy.types.Object, kind: str, icon: str) -> None:
+    """The Analyse and Clear buttons of a background analysis, or its Cancel while it runs."""
+    row = layout.row(align=True)
+    if background.running(kind, root):
+        row.label(text="Analysing...", icon="SORTTIME")
+        row.operator("object.tessera_analysis_cancel", text="Cancel", icon="CANCEL").kind = kind
+    else:
+        row.operator(f"object.tessera_{kind}", icon=icon)
+        row.operator(f"object.tessera_{kind}_clear", text="", icon="X")
+
+
 class VIEW3D_PT_tessera_interlock(_SidebarPanel, Panel):
     """The kernel's interlocking analysis of the active assembly"""
 
@@ -210,13 +221,7 @@ class VIEW3D_PT_tessera_interlock(_SidebarPanel, Panel):
         layout.use_property_split = True
         layout.use_property_decorate = False
         layout.prop(state, "fixed")
-        row = layout.row(align=True)
-        if background.running("interlock", root):
-            row.label(text="Analysing...", icon="SORTTIME")
-            row.operator("object.tessera_analysis_cancel", text="Cancel", icon="CANCEL").kind = "interlock"
-        else:
-            row.operator("object.tessera_interlock", icon="LOCKED")
-            row.operator("object.tessera_interlock_clear", text="", icon="X")
+        _analysis_row(layout, root, "interlock", "LOCKED")
         if state.error:
             box = layout.box()
             box.alert = True
@@ -267,13 +272,7 @@ class VIEW3D_PT_tessera_equilibrium(_SidebarPanel, Panel):
         layout.use_property_decorate = False
         for name in ("fixed", "friction", "density", "load"):
             layout.prop(state, name)
-        row = layout.row(align=True)
-        if background.running("equilibrium", root):
-            row.label(text="Analysing...", icon="SORTTIME")
-            row.operator("object.tessera_analysis_cancel", text="Cancel", icon="CANCEL").kind = "equilibrium"
-        else:
-            row.operator("object.tessera_equilibrium", icon="FORCE_FORCE")
-            row.operator("object.tessera_equilibrium_clear", text="", icon="X")
+        _analysis_row(layout, root, "equilibrium", "FORCE_FORCE")
         if state.error:
             box = layout.box()
             box.alert = True

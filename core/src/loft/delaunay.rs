@@ -854,18 +854,23 @@ mod tests {
         assert!(t.is_counter_clockwise(&l1));
     }
 
+    /// `n` sites scattered over the unit square by two irrational strides.
+    fn scattered(n: usize) -> Vec<DVec2> {
+        (0..n)
+            .map(|i| {
+                let f = i as f64;
+                DVec2::new((f * 0.618_034).fract(), (f * 0.414_214 + 0.05).fract())
+            })
+            .collect()
+    }
+
     #[test]
     fn a_flip_onto_a_line_that_rounding_calls_convex_is_refused() {
         // Move the far vertex d of a quadrilateral onto the line through c and a, beyond a, to
         // a point where the rounded cross product says the new triangle (c, a, d) turns
         // counter-clockwise but the exact predicate says it does not: the flip must refuse,
         // as the old rounded test did not.
-        let pts: Vec<DVec2> = (0..30)
-            .map(|i| {
-                let f = i as f64;
-                DVec2::new((f * 0.618_034).fract(), (f * 0.414_214 + 0.05).fract())
-            })
-            .collect();
+        let pts = scattered(30);
         let (sites, period) = layer(&pts, 1.0, 1.0);
         let t = PeriodicTriangulation::delaunay(&Layer { sites: &sites, period }, 0.0, 1e-9)
             .expect("triangulates");
@@ -910,12 +915,7 @@ mod tests {
 
     #[test]
     fn flips_restore_delaunay_after_motion() {
-        let pts: Vec<DVec2> = (0..30)
-            .map(|i| {
-                let f = i as f64;
-                DVec2::new((f * 0.618_034).fract(), (f * 0.414_214 + 0.05).fract())
-            })
-            .collect();
+        let pts = scattered(30);
         let (sites, period) = layer(&pts, 1.0, 1.0);
         let l = Layer { sites: &sites, period };
         let mut t = PeriodicTriangulation::delaunay(&l, 0.0, 1e-9).expect("triangulates");
