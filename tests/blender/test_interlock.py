@@ -241,3 +241,5 @@ def test_invoked_without_an_event_loop_it_runs_at_once_and_cancel_finds_any_job(
     assert bpy.ops.object.tessera_analysis_cancel() == {"FINISHED"}
     assert job.token.cancelled
     del background.jobs[("equilibrium", root.name)]
+    # With nothing running there is nothing to cancel: the operator is not offered.
+    assert not bpy.ops.object.tessera_analysis_cancel.poll()
